@@ -1,0 +1,45 @@
+# Two commands do all set-up from a fresh clone: `make demo` and `make test`.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+
+.PHONY: demo test lint format bench paper compare clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -q -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $(VENV)/.installed $@
+
+demo: $(VENV)/.installed
+	$(BIN)/dq-taskspace demo
+
+test: $(VENV)/.installed-test
+	$(BIN)/ruff check dq_taskspace tests scripts
+	$(BIN)/python -m pytest -q
+
+lint: $(VENV)/.installed-test
+	$(BIN)/ruff check dq_taskspace tests scripts
+	$(BIN)/ruff format --check dq_taskspace tests scripts
+
+format: $(VENV)/.installed-test
+	$(BIN)/ruff format dq_taskspace tests scripts
+	$(BIN)/ruff check --fix dq_taskspace tests scripts
+
+bench: $(VENV)/.installed
+	$(BIN)/dq-taskspace bench
+
+paper: $(VENV)/.installed
+	$(BIN)/dq-taskspace paper --out docs
+
+compare: $(VENV)/.installed
+	$(BIN)/python scripts/compare_laws.py
+
+clean:
+	rm -rf $(VENV) results build *.egg-info

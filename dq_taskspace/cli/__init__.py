@@ -1,0 +1,86 @@
+"""The ``dq-taskspace`` command.
+
+Each subcommand lives in its own module of this package and exposes two functions::
+
+    def add_parser(subparsers) -> argparse.ArgumentParser   # registers its flags
+    def run(args: argparse.Namespace) -> int                 # does the work, returns exit status
+
+Contract (DESIGN.md §6): every subcommand has ``--help``; bad input gives one line on stderr
+that names the bad value and exit status 2, never a traceback; ``--json PATH`` (``-`` for
+stdout) writes the figures as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from ..errors import DQTaskspaceError
+
+__all__ = ["main"]
+
+#: Subcommand name -> module (relative to this package). Imported lazily so that
+#: ``dq-taskspace --help`` and light subcommands do not pay for the heavy ones.
+SUBCOMMANDS: dict[str, str] = {
+    "demo": ".demo",
+    "track": ".track",
+    "rigid": ".rigid",
+    "paper": ".paper",
+    "compare": ".compare",
+    "bench": ".bench",
+    "view": ".view",
+    "soak": ".soak",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _available() -> dict[str, object]:
+    modules = {}
+    for name, mod in SUBCOMMANDS.items():
+        try:
+            modules[name] = importlib.import_module(mod, __name__)
+        except ModuleNotFoundError as exc:  # a subcommand not written yet
+            if exc.name and exc.name.startswith(__name__):
+                continue
+            raise
+    return modules
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser, one sub-parser per available subcommand."""
+    parser = _Parser(
+        prog="dq-taskspace",
+        description="Dual-quaternion task-space torque control for robot arms (Pinocchio + OSQP).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for mod in _available().values():
+        mod.add_parser(sub)  # type: ignore[attr-defined]
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``dq-taskspace`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except DQTaskspaceError as exc:
+        sys.stderr.write(f"dq-taskspace {args.command}: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("dq-taskspace: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""Shared argument parsing and output helpers for the subcommands.
+
+Every parser here raises :class:`~dq_taskspace.errors.InvalidInput` (or a subclass) with a
+message that names the flag and the bad value; the command line turns it into one line on
+stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidInput, InvalidPose
+
+__all__ = [
+    "add_json_flag",
+    "parse_floats",
+    "parse_gain",
+    "parse_pose",
+    "positive",
+    "write_json",
+]
+
+
+def parse_floats(text: str, *, flag: str, count: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """Comma-separated numbers -> float array; checks the count and that all are finite."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        values = np.array([float(p) for p in parts], dtype=float)
+    except ValueError:
+        raise InvalidInput(
+            f"{flag}: {text!r} is not a list of numbers", name=flag, value=text
+        ) from None
+    counts = (count,) if isinstance(count, int) else count
+    if counts is not None and values.size not in counts:
+        want = " or ".join(str(c) for c in counts)
+        raise InvalidInput(
+            f"{flag}: expected {want} comma-separated numbers, got {values.size} in {text!r}",
+            name=flag,
+            value=text,
+        )
+    if not np.all(np.isfinite(values)):
+        raise InvalidInput(f"{flag}: {text!r} contains NaN or inf", name=flag, value=text)
+    return values
+
+
+def parse_gain(text: str, *, flag: str) -> np.ndarray:
+    """``--kp``/``--kd``: one number (all six equal) or six in the paper's order, all > 0."""
+    values = parse_floats(text, flag=flag, count=(1, 6))
+    if np.any(values <= 0.0):
+        raise InvalidInput(f"{flag}: gains must be positive, got {text!r}", name=flag, value=text)
+    return np.full(6, values[0]) if values.size == 1 else values
+
+
+def parse_pose(text: str, *, flag: str = "--target") -> np.ndarray:
+    """``"x,y,z,qw,qx,qy,qz"`` (base frame, scalar-first) -> 7 floats, quaternion normalised.
+
+    A quaternion of norm below 1e-9 is an error; one off unit by more than 1e-6 is normalised.
+    """
+    values = parse_floats(text, flag=flag, count=7)
+    norm = float(np.linalg.norm(values[3:]))
+    if norm < 1e-9:
+        raise InvalidPose(f"{flag}: the quaternion of {text!r} is zero", name=flag, value=text)
+    values[3:] /= norm
+    return values
+
+
+def positive(flag: str, *, allow_zero: bool = False):
+    """An argparse ``type=`` for a finite positive (or non-negative) float."""
+
+    def convert(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag}: {text!r} is not a number") from None
+        ok = value >= 0.0 if allow_zero else value > 0.0
+        if not math.isfinite(value) or not ok:
+            kind = "non-negative" if allow_zero else "positive"
+            raise argparse.ArgumentTypeError(
+                f"{flag}: must be a finite {kind} number, got {text!r}"
+            )
+        return value
+
+    return convert
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--json", metavar="PATH", default=None, help="write the figures as JSON ('-' for stdout)"
+    )
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def write_json(data: dict[str, Any], path: str | None) -> None:
+    """Write ``data`` as JSON to ``path`` (``-`` is stdout); numpy values become plain numbers
+    and non-finite floats become ``null``."""
+    if path is None:
+        return
+    text = json.dumps(_jsonable(data), indent=2, allow_nan=False)
+    if path == "-":
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+    else:
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text + "\n")

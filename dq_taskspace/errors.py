@@ -1,0 +1,74 @@
+"""One exception root for dq-taskspace, with subclasses that carry context.
+
+Every error the package raises on purpose derives from :class:`DQTaskspaceError`. Input errors
+also derive from :class:`ValueError`, so ``except ValueError`` keeps working for callers who do
+not know this package. The command line maps every :class:`DQTaskspaceError` to one line on
+stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "ConfigError",
+    "DQTaskspaceError",
+    "InvalidInput",
+    "InvalidPose",
+    "QPFailure",
+    "SimulationError",
+]
+
+
+class DQTaskspaceError(Exception):
+    """Root of every error raised on purpose by dq-taskspace."""
+
+
+class InvalidInput(DQTaskspaceError, ValueError):
+    """A value given to a public entry point is malformed or out of range.
+
+    Attributes:
+        name: what the value is (``"duration"``, ``"kp"``, ``"x0"``...).
+        value: the offending value, as given.
+    """
+
+    def __init__(self, message: str, *, name: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.name = name
+        self.value = value
+
+
+class InvalidPose(InvalidInput):
+    """A pose or dual quaternion is NaN/inf, of the wrong shape, degenerate or not unit."""
+
+
+class ConfigError(InvalidInput):
+    """A robot configuration (TOML) is missing, malformed, or has unknown keys.
+
+    Attributes:
+        path: the file the error comes from, when there is one.
+        key: the offending key, when there is one.
+    """
+
+    def __init__(
+        self, message: str, *, path: Any = None, key: str | None = None, value: Any = None
+    ) -> None:
+        super().__init__(message, name=key, value=value)
+        self.path = path
+        self.key = key
+
+
+class QPFailure(DQTaskspaceError, RuntimeError):
+    """The torque QP could not be solved (raised only where no fallback is wanted).
+
+    Attributes:
+        status: the solver's status string.
+    """
+
+    def __init__(self, message: str, *, status: str | None = None) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+class SimulationError(DQTaskspaceError, RuntimeError):
+    """The simulated state left the finite numbers (NaN or inf) or another run-time fault."""
