@@ -1,0 +1,127 @@
+"""The shared interface of the task-space laws: reference in, desired body-twist derivative out.
+
+Every law maps the end-effector pose ``x`` (unit dual quaternion, DESIGN.md §3), its body twist
+``ω̂ = [ω, v]`` (EE frame, Pinocchio LOCAL, paper eq. 11) and a :class:`Reference` (pose ``x_d``,
+its body twist ``ω̂_d`` and the derivative ``Ω̂_d`` of that twist) to the desired derivative
+``ω̂̇*`` of the body twist, in the EE frame, paper order ``[angular, linear]``. The torque QP
+realises ``J q̈ + J̇ q̇ = ω̂̇*`` (Pinocchio's LOCAL spatial acceleration, not the classical one).
+
+Gains ``K_p``, ``K_d`` are 6-vectors in the paper's order ``(k1, k2, k3 | k4, k5, k6)`` =
+``(rotation | translation)``; a scalar means all six equal. They act component-wise on the
+6-vector of the error, whose half-sums are the paper's special dot product (eq. 6).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InvalidInput
+
+__all__ = ["Law", "LawOutput", "Reference", "validate_gain"]
+
+Array = NDArray[np.float64]
+
+
+class Reference(NamedTuple):
+    """A reference sample at one instant (all frames as in DESIGN.md §3)."""
+
+    x_d: Array
+    """(8,) reference pose, unit dual quaternion ``q_d + ε ½ q_d ∘ p_d``."""
+    twist_d: Array
+    """(6,) reference body twist ``ω̂_d = 2 x_d* ẋ_d = [ω_d, v_d]`` in the reference frame
+    (rad/s, m/s)."""
+    dtwist_d: Array
+    """(6,) its time derivative ``Ω̂_d = dω̂_d/dt`` in the same frame (rad/s², m/s²)."""
+
+
+class LawOutput(NamedTuple):
+    """What a law returns for one pose."""
+
+    accel: Array
+    """(6,) desired body-twist derivative ``ω̂̇* = [ω̇, v̇]`` in the EE frame (rad/s², m/s²);
+    the LOCAL spatial acceleration ``J q̈ + J̇ q̇`` the QP should realise."""
+    position_error_m: float
+    """``|t − t_d|``, base-frame translation error (m)."""
+    orientation_error_rad: float
+    """Angle of ``q_d* ∘ q`` in [0, π] (rad), double-cover aware."""
+
+
+def validate_gain(value: ArrayLike, name: str) -> tuple[float, ...]:
+    """A gain as six floats in the paper's order: a scalar means six equal values.
+
+    Raises :class:`~dq_taskspace.errors.InvalidInput` naming ``name`` and the value unless the
+    gain is one or six finite numbers, all > 0.
+    """
+    if isinstance(value, bool):
+        raise InvalidInput(
+            f"{name}: expected a number or 6 numbers, got {value!r}", name=name, value=value
+        )
+    try:
+        a = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name}: expected a number or 6 numbers, got {value!r}", name=name, value=value
+        ) from None
+    if a.size == 1:
+        a = np.full(6, a[0])
+    if a.size != 6:
+        raise InvalidInput(
+            f"{name}: expected 1 or 6 gains (paper order: 3 rotation, 3 translation), "
+            f"got {a.size}: {value!r}",
+            name=name,
+            value=value,
+        )
+    if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
+        raise InvalidInput(
+            f"{name}: gains must be finite and > 0, got {a.tolist()}", name=name, value=value
+        )
+    return tuple(float(k) for k in a)
+
+
+class Law(ABC):
+    """A task-space law ``(x, ω̂, reference) -> ω̂̇*`` with PD gains ``K_p``, ``K_d``.
+
+    Subclasses implement :meth:`compute` (the hot path: no validation, plain-float math) and
+    may keep state between calls (the λ switch of the dq law); :meth:`reset` forgets it.
+    """
+
+    name: ClassVar[str]
+
+    def __init__(self, kp: ArrayLike, kd: ArrayLike) -> None:
+        self._kp = validate_gain(kp, "kp")
+        self._kd = validate_gain(kd, "kd")
+
+    @property
+    def kp(self) -> Array:
+        """(6,) proportional gains, paper order (a copy)."""
+        return np.array(self._kp)
+
+    @property
+    def kd(self) -> Array:
+        """(6,) derivative gains, paper order (a copy)."""
+        return np.array(self._kd)
+
+    def reset(self) -> None:  # noqa: B027 - stateless laws need nothing
+        """Forget any state kept between calls (start of a new run)."""
+
+    @property
+    def lambda_switches(self) -> int:
+        """Number of λ flips since construction / :meth:`reset` (0 for laws without λ)."""
+        return 0
+
+    @abstractmethod
+    def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
+        """Desired body-twist derivative for pose ``x`` (8,), body twist ``twist`` (6,)."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(kp={list(self._kp)}, kd={list(self._kd)})"
+
+
+def _rotation_angle(w: float, vx: float, vy: float, vz: float) -> float:
+    """Angle in [0, π] of the rotation of a (unit) quaternion, double-cover aware."""
+    return 2.0 * math.atan2(math.sqrt(vx * vx + vy * vy + vz * vz), abs(w))

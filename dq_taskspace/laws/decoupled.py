@@ -1,0 +1,76 @@
+"""The "conventional" law of the paper's Fig. 3: rotation and translation controlled apart,
+the translation through the body-frame p of eq. 9 as if ``ṗ`` were its velocity.
+
+The paper (§4): "Recall that all the control laws are built from (11). In conventional methods
+the term ω^b × p is omitted. That is to say, the rotation's influence on translation is not
+taken into account." Eq. 11 reads ``ω̂ = ω + ε(ṗ + ω × p)``; omitting ``ω × p`` means treating
+``(log q, p)`` as independent coordinates with velocities ``(ω, ṗ)`` and closing a PD on each.
+This module is that reading, written for tracking with the error ``ê = x_d* x`` of eq. 36
+(``p_e`` its body-frame translation, ``ω̂_e = [ω_e, v_e]`` its twist, eq. 38)::
+
+    ṗ_e  = v_e − ω_e × p_e                       (eq. 11 solved for ṗ)
+    ω̇_e* = −K_p,a ∘ θ − K_d,a ∘ ω_e             (θ = log3(R_e), angle in [0, π])
+    p̈_e* = −K_p,b ∘ p_e − K_d,b ∘ ṗ_e            (a linear PD on the body-frame p)
+    ω̂̇*  = U_tr + [ω̇_e*, p̈_e* + ω̇_e* × p_e + ω_e × ṗ_e]    (eq. 23 for ê, eq. 39)
+
+so the closed loop is exactly ``p̈_e = −K_p p_e − K_d ṗ_e``: the body-frame p goes straight to 0
+in body coordinates while the body turns, and the origin spirals in the base frame. In
+regulation (``ω̂_d = Ω̂_d = 0``) this is ``ω̇ = −K_p θ − K_d ω``, ``p̈ = −K_p p − K_d ṗ``.
+
+It differs from :mod:`.geodesic` (translation error in the BASE frame, which gives a straight
+path from rest) and from :mod:`.dq` (whose dual part ``v̇ = −K_p p − K_d v`` uses the true
+``v = ṗ + ω × p``). Reading it as the double-geodesic law of Bullo & Murray, as the paper does,
+holds only with this body-frame translation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from ._kernel import error_terms, rotation_log
+from .base import Array, Law, LawOutput, Reference
+
+__all__ = ["DecoupledLaw"]
+
+
+class DecoupledLaw(Law):
+    """Paper Fig. 3 "conventional" law: PD on (log3 R_e, body-frame p_e) with velocity ṗ_e."""
+
+    name: ClassVar[str] = "decoupled"
+
+    def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
+        """Desired body-twist derivative (EE frame, [rad/s², m/s²])."""
+        (qw, qx, qy, qz, p0, p1, p2, e0, e1, e2, f0, f1, f2,
+         u0, u1, u2, u3, u4, u5, *_) = error_terms(
+            x, twist, ref.x_d, ref.twist_d, ref.dtwist_d)  # fmt: skip
+        if qw < 0.0:
+            th0, th1, th2 = rotation_log(-qw, -qx, -qy, -qz)
+        else:
+            th0, th1, th2 = rotation_log(qw, qx, qy, qz)
+        # ṗ_e = v_e − ω_e × p_e
+        s0 = f0 - (e1 * p2 - e2 * p1)
+        s1 = f1 - (e2 * p0 - e0 * p2)
+        s2 = f2 - (e0 * p1 - e1 * p0)
+        k0, k1, k2, k3, k4, k5 = self._kp
+        d0, d1, d2, d3, d4, d5 = self._kd
+        a0 = -k0 * th0 - d0 * e0
+        a1 = -k1 * th1 - d1 * e1
+        a2 = -k2 * th2 - d2 * e2
+        accel = np.array(
+            (
+                u0 + a0,
+                u1 + a1,
+                u2 + a2,
+                u3 - k3 * p0 - d3 * s0 + (a1 * p2 - a2 * p1) + (e1 * s2 - e2 * s1),
+                u4 - k4 * p1 - d4 * s1 + (a2 * p0 - a0 * p2) + (e2 * s0 - e0 * s2),
+                u5 - k5 * p2 - d5 * s2 + (a0 * p1 - a1 * p0) + (e0 * s1 - e1 * s0),
+            )
+        )
+        return LawOutput(
+            accel,
+            math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
+            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
+        )

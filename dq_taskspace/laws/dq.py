@@ -1,0 +1,144 @@
+"""The paper's dual-quaternion tracking law (Han, Wei, Li 2008, eq. 41), with a λ hysteresis.
+
+In acceleration form (DESIGN.md §4), with ``ê = x_d* ∘ x`` (eq. 36),
+``ω̂_e = ω̂ − Ad_{ê*} ω̂_d`` (eq. 38) and ``U_tr = Ad_{ê*} Ω̂_d + (Ad_{ê*} ω̂_d) × ω̂_e`` (eq. 39)::
+
+    ω̂̇* = U_tr − 2 K_p ∘ log(λ ê) − K_d ∘ ω̂_e
+
+``log`` is the paper's logarithm (eq. 14), so ``2 log(λê) = [φ n, p_e]``: the rotation vector
+of ``λ q_e`` (φ ∈ [0, 2π)) and the body-frame translation ``p_e = Rᵀ(t − t_d)`` of the error.
+The term f of eq. 41 cancels: for the arm the input is the twist derivative itself
+(the paper's ``Û = ω̂̇ − f``). Regulation is the case ``ω̂_d = Ω̂_d = 0``.
+
+**Sign of λ (DESIGN.md §4).** Eq. 29 and 35 print ``−2 k_p λ log(λ q̂)``. Since
+``2 (λê)˙ = (λê) ∘ ω̂_e``, the feedback that drives ``λê`` to ``Ô`` is ``−2 K_p log(λê)``
+(no extra λ). With the printed extra λ and λ = −1 the rotation feedback is reversed (the error
+goes the long way, towards ``ê = +Ô``) and the translation feedback ``+K_p p_e`` is
+destabilising until λ flips. ``sign="paper"`` reproduces the printed law for comparison.
+
+**λ as a hysteresis switch.** λ is set on the first call after construction / :meth:`reset`
+from the sign of ê's quaternion scalar part (eq. 28: +1 if ``q_e,w ≥ 0``) and flipped whenever
+``λ q_e,w < −δ`` (Kussaba, Figueredo, Ishihara, Adorno, "Hybrid kinematic control for rigid body
+pose stabilization using dual quaternions", J. Franklin Inst. 354, 2017). δ ∈ [0, 1), default
+0.2: ``q_e,w = cos(φ/2)`` so δ = 0.2 keeps λ while the error's rotation angle on the current
+sheet stays below 2·acos(−0.2) ≈ 203° (23° past the half turn) — a margin against chattering
+when the error hovers near ``q_e,w = 0`` (δ = 0 is the plain sign rule and chatters there).
+``delta=1`` never flips (λ fixed from the first call, the paper's eq. 28). Each flip is counted
+in :attr:`lambda_switches`. On the active sheet ``λ q_e,w ≥ −δ > −1``, where ``log`` is
+continuous.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import InvalidInput
+from ._kernel import error_terms, rotation_log
+from .base import Array, Law, LawOutput, Reference
+
+__all__ = ["DEFAULT_DELTA", "DQLaw"]
+
+#: Default hysteresis half-width δ of the λ switch (on the scalar part of the error quaternion).
+DEFAULT_DELTA = 0.2
+
+
+class DQLaw(Law):
+    """Dual-quaternion logarithmic PD tracking law (paper eq. 41) with hysteretic λ.
+
+    Args:
+        kp, kd: gains, scalar or 6 in the paper's order (rotation, translation), all > 0.
+        delta: hysteresis δ ∈ [0, 1] of the λ switch (1: never switch).
+        sign: ``"corrected"`` (default, ``−2K_p∘log(λê)``) or ``"paper"`` (eq. 29/35 as printed,
+            ``−2K_p∘λ log(λê)``; only for showing the pitfall).
+    """
+
+    name: ClassVar[str] = "dq"
+
+    def __init__(
+        self,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        *,
+        delta: float = DEFAULT_DELTA,
+        sign: Literal["corrected", "paper"] = "corrected",
+    ) -> None:
+        super().__init__(kp, kd)
+        try:
+            d = float(delta)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"delta: expected a number, got {delta!r}", name="delta", value=delta
+            ) from None
+        if not (math.isfinite(d) and 0.0 <= d <= 1.0):
+            raise InvalidInput(
+                f"delta: must be in [0, 1], got {delta!r}", name="delta", value=delta
+            )
+        if sign not in ("corrected", "paper"):
+            raise InvalidInput(
+                f"sign: expected 'corrected' or 'paper', got {sign!r}", name="sign", value=sign
+            )
+        self._delta = d
+        self._paper_sign = sign == "paper"
+        self._lam = 0
+        self._switches = 0
+
+    @property
+    def delta(self) -> float:
+        """Hysteresis δ of the λ switch."""
+        return self._delta
+
+    @property
+    def lam(self) -> int:
+        """Current λ (±1), 0 before the first :meth:`compute` after construction / reset."""
+        return self._lam
+
+    @property
+    def lambda_switches(self) -> int:
+        """Number of λ flips since construction / :meth:`reset` (the initial choice excluded)."""
+        return self._switches
+
+    def reset(self) -> None:
+        """Forget λ and the switch count (λ is chosen again on the next call)."""
+        self._lam = 0
+        self._switches = 0
+
+    def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
+        """``ω̂̇* = U_tr − 2K_p∘log(λê) − K_d∘ω̂_e`` (EE frame, [rad/s², m/s²])."""
+        (qw, qx, qy, qz, p0, p1, p2, e0, e1, e2, f0, f1, f2,
+         u0, u1, u2, u3, u4, u5, *_) = error_terms(
+            x, twist, ref.x_d, ref.twist_d, ref.dtwist_d)  # fmt: skip
+        lam = self._lam
+        if lam == 0:
+            lam = 1 if qw >= 0.0 else -1
+            self._lam = lam
+        elif lam * qw < -self._delta:
+            lam = -lam
+            self._lam = lam
+            self._switches += 1
+        if lam > 0:
+            r0, r1, r2 = rotation_log(qw, qx, qy, qz)
+        else:
+            r0, r1, r2 = rotation_log(-qw, -qx, -qy, -qz)
+        k0, k1, k2, k3, k4, k5 = self._kp
+        if self._paper_sign and lam < 0:
+            k0, k1, k2, k3, k4, k5 = -k0, -k1, -k2, -k3, -k4, -k5
+        d0, d1, d2, d3, d4, d5 = self._kd
+        accel = np.array(
+            (
+                u0 - k0 * r0 - d0 * e0,
+                u1 - k1 * r1 - d1 * e1,
+                u2 - k2 * r2 - d2 * e2,
+                u3 - k3 * p0 - d3 * f0,
+                u4 - k4 * p1 - d4 * f1,
+                u5 - k5 * p2 - d5 * f2,
+            )
+        )
+        return LawOutput(
+            accel,
+            math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
+            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
+        )
