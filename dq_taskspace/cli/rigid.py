@@ -1,0 +1,150 @@
+"""``dq-taskspace rigid``: the paper's free rigid body (eq. 22) under one of the laws.
+
+Regulates to ``--target`` (8 numbers, default Ô) or tracks ``--reference line`` (the paper's
+q̂_dl(t), a line at 0.2 m/s per axis along (1,1,1) with constant rotation), from ``--x0`` with
+body twist ``--twist0``, integrated by the geometric Crouch–Grossman step of
+:mod:`dq_taskspace.rigid_body`.
+
+Defaults: ``--x0`` is the paper's Fig. 1 start projected onto the unit dual quaternions
+(regulation) or its Fig. 2 start (1,0,0,0) + ε(0,−2,0,0) (``--reference line``);
+``--kp 1.5 --kd 0.8`` (the paper's §4 gains), ``--duration 20 --dt 0.001``.
+
+JSON (``--json``): ``final_dq`` (8), ``final_log_norm`` (min(‖log ê‖, ‖log(−ê)‖) at the end,
+log = [½φn, ½p]), ``equilibrium`` ("+" for ê → Ô, "-" for ê → −Ô, null when not converged),
+``converged`` (final_log_norm < 1e-6), ``path_length_m`` (base-frame path of the body origin),
+``rotation_angle_rad`` (total angle turned), ``lambda_switches``, and a trace decimated to at
+most 501 samples (``t`` [s], ``dq`` (n, 8)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from ..errors import InvalidInput
+from ._common import add_json_flag, parse_floats, parse_gain, positive, write_json
+
+__all__ = ["add_parser", "run"]
+
+#: Below this final double-cover log norm the run counts as converged.
+CONVERGED_TOL = 1e-6
+#: Largest number of samples in the JSON trace.
+TRACE_POINTS = 501
+_FIG2_START = "1,0,0,0,0,-2,0,0"
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    from ..laws import LAWS
+
+    p = subparsers.add_parser(
+        "rigid",
+        help="simulate the paper's free rigid body under a law",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--law", choices=LAWS, default="dq", help="control law (default dq)")
+    p.add_argument(
+        "--x0",
+        default=None,
+        help="initial pose, 8 numbers q,q° (projected onto unit dual quaternions with a warning "
+        "when off by more than 1e-6; write --x0=-0.66,... when the first is negative); "
+        "default: the paper's Fig. 1 start, projected (or (1,0,0,0)+ε(0,-2,0,0) with "
+        "--reference line)",
+    )
+    p.add_argument("--twist0", default="0,0,0,0,0,0", help="initial body twist ω,v (6 numbers)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--target", default=None, help="regulation target, 8 numbers (default Ô)")
+    group.add_argument(
+        "--reference", choices=("line",), default=None, help="track the paper's q̂_dl(t)"
+    )
+    p.add_argument("--kp", default="1.5", help="K_p: one number or six [rot, trans] (default 1.5)")
+    p.add_argument("--kd", default="0.8", help="K_d: one number or six (default 0.8)")
+    p.add_argument("--duration", type=positive("--duration"), default=20.0, help="seconds")
+    p.add_argument("--dt", type=positive("--dt"), default=1e-3, help="integration step, s")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def _parse_dq(text: str, flag: str) -> np.ndarray:
+    from ..rigid_body import project_unit
+
+    raw = parse_floats(text, flag=flag, count=8)
+    unit, dist = project_unit(raw, name=flag)
+    if dist > 1e-6:
+        sys.stderr.write(
+            f"dq-taskspace rigid: warning: {flag} {raw.tolist()} is not a unit dual quaternion "
+            f"(off by {dist:.3g}); projected to {np.round(unit, 6).tolist()}\n"
+        )
+    return unit
+
+
+def summarize(result, law_name: str) -> dict:
+    """The JSON figures of a :class:`~dq_taskspace.rigid_body.RigidBodyResult`."""
+    from ..rigid_body import path_length, rotation_turned
+
+    final_norm = float(result.log_error_norm[-1])
+    converged = final_norm < CONVERGED_TOL
+    equilibrium = None
+    if converged:
+        equilibrium = "+" if result.error[-1, 0] >= 0 else "-"
+    n = len(result.t)
+    keep = np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
+    return {
+        "law": law_name,
+        "final_dq": result.x[-1],
+        "final_error_dq": result.error[-1],
+        "final_log_norm": final_norm,
+        "final_twist_norm": float(np.linalg.norm(result.twist[-1])),
+        "equilibrium": equilibrium,
+        "converged": bool(converged),
+        "path_length_m": path_length(result.x),
+        "rotation_angle_rad": rotation_turned(result.x),
+        "lambda_switches": int(result.lambda_switches),
+        "duration_s": float(result.t[-1]),
+        "dt_s": result.dt,
+        "t": result.t[keep],
+        "dq": result.x[keep],
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..laws import make_law
+    from ..rigid_body import paper_fig1_start, paper_line_reference, simulate
+
+    if args.dt > args.duration:
+        raise InvalidInput(
+            f"--dt {args.dt} is larger than --duration {args.duration}", name="--dt", value=args.dt
+        )
+    kp = parse_gain(args.kp, flag="--kp")
+    kd = parse_gain(args.kd, flag="--kd")
+    twist0 = parse_floats(args.twist0, flag="--twist0", count=6)
+    if args.x0 is not None:
+        x0 = _parse_dq(args.x0, "--x0")
+    elif args.reference == "line":
+        x0 = _parse_dq(_FIG2_START, "--x0")
+    else:
+        x0 = paper_fig1_start()[1]
+    target = _parse_dq(args.target, "--target") if args.target is not None else None
+    reference = paper_line_reference() if args.reference == "line" else None
+    law = make_law(args.law, kp, kd)
+    result = simulate(
+        law,
+        x0,
+        twist0,
+        duration=args.duration,
+        dt=args.dt,
+        target=target,
+        reference=reference,
+    )
+    out = summarize(result, args.law)
+    write_json(out, args.json)
+    if args.json != "-":
+        eq = out["equilibrium"] or "not converged"
+        sys.stdout.write(
+            f"{args.law}: final log norm {out['final_log_norm']:.3g} ({eq}), "
+            f"path {out['path_length_m']:.3f} m, turned {out['rotation_angle_rad']:.3f} rad, "
+            f"lambda switches {out['lambda_switches']}\n"
+        )
+    return 0
