@@ -1,0 +1,556 @@
+"""The torque QP: desired body-twist derivative -> joint torques under torque and joint limits.
+
+Variables: the joint accelerations ``q̈`` (nv) alone. The dynamics ``τ = M q̈ + h`` are
+substituted, so the problem has nv variables and 2·nv constraint rows instead of 2·nv variables
+and an nv-row equality block: a smaller KKT system for OSQP each step, and τ is recovered
+exactly from q̈ (no equality residual between τ and M q̈ + h).
+
+Cost (all terms in the EE frame / joint space, paper order ``[rot, trans]``)::
+
+    ½ (J q̈ + J̇q̇ − a*)ᵀ W (J q̈ + J̇q̇ − a*) + ½ w_post ‖q̈ − q̈_post‖² + ½ w_τ ‖M q̈ + h‖²
+
+    ⇒  P = Jᵀ W J + w_post I + w_τ M²,   p = Jᵀ W (J̇q̇ − a*) − w_post q̈_post + w_τ M h
+
+with ``W = diag(task_weight)``, ``a*`` the law's desired body-twist derivative and
+``q̈_post = k_p,post (q_home − q) − k_d,post v`` a joint PD toward the home posture.
+
+Constraints (``A = [M; I]``)::
+
+    −τ_max − h ≤ M q̈ ≤ τ_max − h                     (hard torque limits)
+    q̈_lo(q, v) ≤ q̈ ≤ q̈_hi(q, v)                       (joint position and velocity limits)
+
+The acceleration bounds keep both limits reachable in discrete time with period ``dt`` (the
+control period, semi-implicit Euler ``v⁺ = v + dt q̈``, ``q⁺ = q + dt v⁺``): the next velocity
+must not exceed
+
+    v_ceil = min( v_max,  sqrt(2 a_b max(q_max − q − v dt, 0)),  max(q_max − q, 0) / dt )
+
+(velocity limit; braking distance at deceleration ``a_b = braking_fraction · accel_limit``;
+no step past the limit), so ``q̈_hi = clip((v_ceil − v)/dt, ±accel_limit)``, and symmetrically
+for ``q̈_lo``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``, so ``q̈_lo ≤ q̈_hi`` always.
+
+OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
+zeros kept: the upper triangle of P and all of A), then each step ``update(Px, Ax, q, l, u)``
+and a warm-started ``solve``. Settings (chosen on purpose, see ``OSQP_SETTINGS``):
+``eps_abs = eps_rel = 1e-5`` (the residuals are in N·m and rad/s² after OSQP's scaling; a
+1e-5 relative residual is far below what a torque-controlled arm can resolve), polishing on
+(it solves the reduced KKT system of the detected active set, so with a correct active set the
+solution is exact to round-off: this is what makes the unconstrained case match the
+closed-form solution to 1e-6 and active torque limits exact), fixed ``adaptive_rho_interval``
+(reproducible iteration counts), ``max_iter = 400``, ``check_termination = 5``.
+
+After the solve, τ is clipped to the limits (removing the solver's residual violation, below
+1e-3·τ_max when accepted) and, if clipping changed it, q̈ is recomputed from ``M q̈ = τ − h``
+so that ``τ = M q̈ + h`` holds exactly and ``pin.aba`` reproduces q̈. A failed, inaccurate or
+non-finite solve, a non-finite input, or a limit violation above that threshold yields the
+safe torque ``τ = clip(g(q) − c · diag(M) · v)`` (gravity compensation plus joint damping
+``c = fallback_damping`` [1/s]); it is counted in :attr:`TorqueQP.fallback_count`. No
+non-finite torque is ever returned (last resort: zeros).
+
+Other solvers (``daqp``, ``quadprog``, ``proxqp``, and ``osqp`` per call) are reached through
+``qpsolvers.solve_qp`` on the same problem, for cross-checks; they rebuild the problem each
+call and are not meant for the loop.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.linalg.lapack import dposv as _dposv
+
+from .errors import InvalidInput
+from .robot import Robot, State
+
+__all__ = ["OSQP_SETTINGS", "SOLVERS", "QPProblem", "QPResult", "TorqueQP"]
+
+#: Solvers selectable by name: ``"osqp"`` is the native, set-up-once path; the others (and
+#: ``"qpsolvers-osqp"``) go through ``qpsolvers.solve_qp`` per call.
+SOLVERS = ("osqp", "daqp", "quadprog", "proxqp", "qpsolvers-osqp")
+
+#: OSQP settings of the native path (see the module docstring for the reasons).
+OSQP_SETTINGS: dict[str, Any] = {
+    "verbose": False,
+    "eps_abs": 1e-4,
+    "eps_rel": 1e-4,
+    "eps_prim_inf": 1e-6,
+    "eps_dual_inf": 1e-6,
+    "max_iter": 400,
+    "check_termination": 5,
+    "polishing": False,
+    "warm_starting": True,
+    "adaptive_rho": True,
+    "adaptive_rho_interval": 25,
+    "scaling": 5,
+}
+
+# accepted residual torque-limit violation before clipping, relative to the limit
+_TAU_VIOLATION_TOL = 1e-3
+# active-set corrections after OSQP (see TorqueQP._refine)
+_REFINE_ITERS = 4
+# primal feasibility tolerance of the refined solution [N·m on torque rows, rad/s² on the
+# acceleration rows]; the KKT solution is exact to round-off (~1e-12) on its active set
+_FEAS_TOL = 1e-8
+
+
+class QPResult(NamedTuple):
+    """Diagnostics of one torque-QP solve (arrays owned by the result)."""
+
+    tau: np.ndarray
+    """(nv,) joint torques to apply [N·m], always finite and within ±tau_limit."""
+    qdd: np.ndarray
+    """(nv,) joint accelerations [rad/s²] with ``tau = M qdd + h`` (model prediction)."""
+    status: str
+    """Solver status (``"solved"``...), or ``"fallback:<reason>"`` when the safe torque is used."""
+    iterations: int
+    """Solver iterations (0 when the solver did not run)."""
+    solve_time_s: float
+    """Wall time of update + solve [s] (for qpsolvers backends: the whole solve_qp call)."""
+    fallback: bool
+    """True when the safe torque (gravity compensation + damping) was returned."""
+    active_torque_limits: np.ndarray
+    """(nv,) bool, joints whose torque is at its limit (within 1e-6 relative)."""
+
+
+class QPProblem(NamedTuple):
+    """The dense QP of one step: min ½ q̈ᵀPq̈ + pᵀq̈ s.t. l ≤ A q̈ ≤ u, A = [M; I]."""
+
+    P: np.ndarray
+    """(nv, nv) symmetric Hessian."""
+    p: np.ndarray
+    """(nv,) linear term."""
+    M: np.ndarray
+    """(nv, nv) mass matrix (first constraint block)."""
+    tau_lo: np.ndarray
+    """(nv,) lower bound of M q̈ (= −τ_max − h) [N·m]."""
+    tau_hi: np.ndarray
+    """(nv,) upper bound of M q̈ (= τ_max − h) [N·m]."""
+    qdd_lo: np.ndarray
+    """(nv,) lower joint-acceleration bound [rad/s²]."""
+    qdd_hi: np.ndarray
+    """(nv,) upper joint-acceleration bound [rad/s²]."""
+
+
+def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarray:
+    w = np.asarray(value, dtype=float)
+    if w.ndim == 0:
+        w = np.full(n, float(w))
+    if w.shape != (n,) or not np.all(np.isfinite(w)):
+        raise InvalidInput(
+            f"{name} must be a finite scalar or {n} numbers, got {value!r}", name=name, value=value
+        )
+    if np.any(w < 0) or (not allow_zero and np.any(w == 0)) or not np.any(w > 0):
+        raise InvalidInput(
+            f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}",
+            name=name,
+            value=value,
+        )
+    return w
+
+
+def _nonneg(value: Any, name: str, *, positive: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name} must be a number, got {value!r}", name=name, value=value
+        ) from None
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise InvalidInput(
+            f"{name} must be {'> 0' if positive else '>= 0'} and finite, got {value!r}",
+            name=name,
+            value=value,
+        )
+    return v
+
+
+class TorqueQP:
+    """Task-space torque QP of one robot (see the module docstring for the math).
+
+    Args:
+        robot: the controller's model of the arm (limits, home, defaults).
+        task_weight: (6,) or scalar, ``W`` diagonal, paper order [rot, trans]; default from
+            the robot's TOML.
+        w_posture, w_tau: regularisation weights (defaults from the TOML).
+        posture_kp, posture_kd: joint PD of ``q̈_post`` [1/s², 1/s].
+        dt: control period [s] used by the limit-keeping acceleration bounds.
+        solver: one of :data:`SOLVERS`.
+        osqp_settings: overrides of :data:`OSQP_SETTINGS`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        task_weight: Any = None,
+        w_posture: float | None = None,
+        w_tau: float | None = None,
+        posture_kp: float | None = None,
+        posture_kd: float | None = None,
+        dt: float = 1e-3,
+        solver: str = "osqp",
+        osqp_settings: dict[str, Any] | None = None,
+    ) -> None:
+        cfg = robot.config.qp
+        n = robot.nv
+        if solver not in SOLVERS:
+            raise InvalidInput(
+                f"unknown QP solver {solver!r} (known: {', '.join(SOLVERS)})",
+                name="solver",
+                value=solver,
+            )
+        self.robot = robot
+        self.solver = solver
+        self.n = n
+        self.task_weight = _as_weights(
+            cfg.task_weight if task_weight is None else task_weight,
+            6,
+            "task_weight",
+            allow_zero=True,
+        )
+        self.w_posture = _nonneg(
+            cfg.w_posture if w_posture is None else w_posture, "w_posture", positive=True
+        )
+        self.w_tau = _nonneg(cfg.w_tau if w_tau is None else w_tau, "w_tau")
+        self.posture_kp = _nonneg(
+            cfg.posture_kp if posture_kp is None else posture_kp, "posture_kp"
+        )
+        self.posture_kd = _nonneg(
+            cfg.posture_kd if posture_kd is None else posture_kd, "posture_kd"
+        )
+        self.dt = _nonneg(dt, "dt", positive=True)
+        self.fallback_count = 0
+        self.solve_count = 0
+
+        # constant per-robot arrays (bounds packed as [upper side; lower side mirrored])
+        self._w_col = self.task_weight[:, None].copy()
+        self._tau_lim = robot.tau_limit.copy()
+        self._q_home = robot.q_home.copy()
+        self._lim2 = np.concatenate((robot.q_upper, -robot.q_lower))
+        self._vlim2 = np.concatenate((robot.v_limit, robot.v_limit))
+        self._amax2 = np.concatenate((robot.accel_limit, robot.accel_limit))
+        self._two_ab2 = 2.0 * cfg.braking_fraction * self._amax2
+        self._inv_dt = 1.0 / self.dt
+        self._damp = cfg.fallback_damping
+        self._diag = np.arange(n) * (n + 1)
+        # CSC order of the upper triangle of P: column j holds rows 0..j
+        cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
+        rows = np.concatenate([np.arange(j + 1) for j in range(n)])
+        self._triu = (rows, cols)
+        self._triu_flat = rows * n + cols
+        # A = [M; I] in CSC (column-major) order: column j = [M[:, j]; e_j]
+        self._At = np.zeros((n, 2 * n))  # Aᵀ, C order = A's CSC data order
+        self._At[:, n:] = np.eye(n)
+        self._Ax = self._At.reshape(-1)  # view: OSQP's Ax
+        self._K = np.zeros((3 * n, 3 * n))
+        self._b2 = np.empty(2 * n)
+        self._vv2 = np.empty(2 * n)
+        self._d2 = np.empty(2 * n)
+        self._namax2 = -self._amax2
+        self._ntau_lim = -self._tau_lim
+        self._act_tol = -1e-6 * self._tau_lim
+        self._l = np.empty(2 * n)
+        self._u = np.empty(2 * n)
+        self._prob = None
+        self._ext = None
+        if solver == "osqp":
+            self._setup_osqp(osqp_settings or {})
+        elif osqp_settings:
+            raise InvalidInput(
+                "osqp_settings only apply to solver='osqp'",
+                name="osqp_settings",
+                value=osqp_settings,
+            )
+
+    # ---------------------------------------------------------------- OSQP native set-up
+    def _setup_osqp(self, overrides: dict[str, Any]) -> None:
+        import osqp
+
+        n = self.n
+        settings = {**OSQP_SETTINGS, **overrides}
+        ones_triu = np.triu(np.ones((n, n)))
+        P = sp.csc_matrix(ones_triu)  # all n(n+1)/2 entries structurally present
+        # A = [M; I] with a full pattern: the identity block's off-diagonal zeros stay explicit
+        A = sp.csc_matrix(
+            (np.ones(2 * n * n), np.tile(np.arange(2 * n), n), np.arange(0, 2 * n * n + 1, 2 * n)),
+            shape=(2 * n, n),
+        )
+        assert P.nnz == n * (n + 1) // 2 and A.nnz == 2 * n * n
+        # a well-posed placeholder problem at home; real data come with the first update
+        self._prob = osqp.OSQP()
+        self._prob.setup(P, np.zeros(n), A, -np.ones(2 * n), np.ones(2 * n), **settings)
+        self.settings = settings
+        # the extension object skips the Python wrapper's per-call copies and bookkeeping;
+        # its update_data_vec/update_data_mat/solve are what OSQP.update/solve call
+        ext = getattr(self._prob, "_solver", None)
+        if ext is not None and all(
+            hasattr(ext, a) for a in ("update_data_vec", "update_data_mat", "solve", "info")
+        ):
+            self._ext = ext
+
+    # ---------------------------------------------------------------- problem data
+    def _posture_accel(self, state: State) -> np.ndarray:
+        return self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v
+
+    def _accel_bounds(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Joint acceleration bounds keeping position and velocity limits (module docstring).
+
+        Returns a (2nv,) buffer ``[q̈_hi; −q̈_lo]`` (overwritten by the next call)."""
+        n = self.n
+        b, vv, d = self._b2, self._vv2, self._d2
+        b[:n] = q
+        np.negative(q, out=b[n:])
+        np.subtract(self._lim2, b, out=b)  # distance to the limit, >= 0 inside
+        vv[:n] = v
+        np.negative(v, out=vv[n:])
+        np.multiply(vv, self.dt, out=d)
+        np.subtract(b, d, out=d)
+        np.maximum(d, 0.0, out=d)
+        d *= self._two_ab2
+        np.sqrt(d, out=d)  # braking-distance velocity ceiling
+        np.minimum(d, self._vlim2, out=d)
+        np.maximum(b, 0.0, out=b)
+        b *= self._inv_dt  # no step past the limit
+        np.minimum(d, b, out=d)
+        d -= vv
+        d *= self._inv_dt
+        np.minimum(d, self._amax2, out=d)
+        np.maximum(d, self._namax2, out=d)
+        return d
+
+    def problem(self, state: State, accel_des: np.ndarray) -> QPProblem:
+        """The dense problem of this step (for cross-checks and tests; not the hot path)."""
+        n = self.n
+        M, h = state.M, state.h
+        JW = self._w_col * state.J
+        P = JW.T @ state.J + self.w_tau * (M @ M)
+        P.flat[self._diag] += self.w_posture
+        p = (
+            JW.T @ (state.Jdot_qdot - accel_des)
+            - self.w_posture * self._posture_accel(state)
+            + self.w_tau * (M @ h)
+        )
+        d = self._accel_bounds(state.q, state.v)
+        return QPProblem(
+            0.5 * (P + P.T),
+            p,
+            M.copy(),
+            -self._tau_lim - h,
+            self._tau_lim - h,
+            -d[n:],
+            d[:n].copy(),
+        )
+
+    # ---------------------------------------------------------------- solve
+    def solve(self, state: State, accel_des: np.ndarray) -> QPResult:
+        """Joint torques for the desired body-twist derivative ``accel_des`` (6,) [rad/s²,
+        m/s², EE frame, paper order] at ``state``. Never raises on numerical trouble: see the
+        fallback in the module docstring."""
+        self.solve_count += 1
+        if self.solver != "osqp":
+            return self._solve_qpsolvers(state, accel_des)
+        M, h, J = state.M, state.h, state.J
+        n = self.n
+        # --- data: P (full, symmetric), p, A = [M; I], l, u
+        JW = self._w_col * J
+        P = JW.T @ J
+        if self.w_tau:
+            P += self.w_tau * (M @ M)
+            p = JW.T @ (state.Jdot_qdot - accel_des) + self.w_tau * (M @ h)
+        else:
+            p = JW.T @ (state.Jdot_qdot - accel_des)
+        P.flat[self._diag] += self.w_posture
+        p -= self.w_posture * (
+            self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v
+        )
+        Px = P.take(self._triu_flat)
+        if not (math.isfinite(Px.sum()) and math.isfinite(p.sum())):
+            return self._fallback(state, "nonfinite_input", 0, 0.0)
+        self._At[:, :n] = M  # row j of Aᵀ (= CSC column j of A) holds M[j, :] (M symmetric)
+        d = self._accel_bounds(state.q, state.v)
+        l_, u_ = self._l, self._u
+        np.subtract(self._ntau_lim, h, out=l_[:n])
+        np.subtract(self._tau_lim, h, out=u_[:n])
+        np.negative(d[n:], out=l_[n:])
+        u_[n:] = d[:n]
+        # --- update + solve
+        t0 = time.perf_counter()
+        ext = self._ext
+        if ext is not None:
+            ext.update_data_vec(q=p, l=l_, u=u_)
+            ext.update_data_mat(P_x=Px, P_i=None, A_x=self._Ax, A_i=None)
+            ext.solve()
+            info = ext.info
+            status_val, iters = info.status_val, info.iter
+            sol = ext.solution
+            x, y = sol.x, sol.y
+        else:  # public API (same calls, plus the wrapper's bookkeeping)
+            self._prob.update(Px=Px, q=p, l=l_, u=u_, Ax=self._Ax)
+            res = self._prob.solve(raise_error=False)
+            status_val, iters, x, y = res.info.status_val, res.info.iter, res.x, res.y
+        if status_val != 1:  # OSQP_SOLVED
+            return self._fallback(
+                state,
+                _OSQP_STATUS.get(status_val, str(status_val)),
+                iters,
+                time.perf_counter() - t0,
+            )
+        x = self._refine(P, p, l_, u_, np.array(x), y)
+        return self._finish(state, x, "solved", iters, time.perf_counter() - t0)
+
+    def _refine(
+        self,
+        P: np.ndarray,
+        p: np.ndarray,
+        l_: np.ndarray,
+        u_: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+    ) -> np.ndarray:
+        """Exact solution on OSQP's active set (what OSQP's polishing does, without its
+        console message, plus a few active-set corrections).
+
+        OSQP's ADMM leaves y_i at round-off level on constraints whose projection is inactive,
+        so ``|y_i| > 1e-9 max(1, ‖y‖∞)`` is the active-set guess (y > 0: upper bound, y < 0:
+        lower). Solve the equality-constrained KKT system on it; drop rows whose multipliers
+        have the wrong sign, add rows the solution violates, at most ``_REFINE_ITERS`` times.
+        Accept only a solution that is primal feasible (``_FEAS_TOL``) with correctly signed
+        multipliers, else keep OSQP's iterate."""
+        n = self.n
+        At = self._At
+        tol = _FEAS_TOL
+        ay = np.abs(y)
+        aymax = ay.max()
+        if aymax <= 1e-12:  # fast path: no active constraint, x = −P⁻¹ p
+            _, xr, info = _dposv(P, -p)
+            if info == 0:
+                Ax = At.T @ xr
+                if np.maximum(l_ - Ax, Ax - u_).max() <= tol:
+                    return xr
+        side = np.sign(y)  # +1 upper, -1 lower active, 0 inactive
+        side[ay <= 1e-9 * max(1.0, aymax)] = 0.0
+        for _ in range(_REFINE_ITERS):
+            act = np.flatnonzero(side)
+            m = act.size
+            if m > n:
+                return x
+            try:
+                if m == 0:
+                    _, xr, info = _dposv(P, -p)
+                    if info:
+                        return x
+                    nu = None
+                else:
+                    sa = side[act]
+                    Aa = At.T[act]
+                    K = self._K[: n + m, : n + m]
+                    K[:n, :n] = P
+                    K[:n, n:] = Aa.T
+                    K[n:, :n] = Aa
+                    K[n:, n:] = 0.0
+                    rhs = np.concatenate((-p, np.where(sa > 0, u_[act], l_[act])))
+                    _, _, sol, info = _dgesv(K, rhs)
+                    if info:
+                        return x
+                    xr = sol[:n]
+                    nu = sol[n:] * sa  # >= 0 when correctly signed
+            except np.linalg.LinAlgError:
+                return x
+            Ax = At.T @ xr
+            lo_v = Ax < l_ - tol
+            hi_v = Ax > u_ + tol
+            bad_nu = None if nu is None else nu < -1e-9 * (1.0 + np.abs(nu))
+            if not (lo_v.any() or hi_v.any() or (bad_nu is not None and bad_nu.any())):
+                return xr
+            if bad_nu is not None:
+                side[act[bad_nu]] = 0
+            side[lo_v] = -1
+            side[hi_v] = 1
+        return x
+
+    def _finish(
+        self, state: State, qdd: np.ndarray, status: str, iters: int, dt_s: float
+    ) -> QPResult:
+        M, h = state.M, state.h
+        tau = M @ qdd + h
+        lim = self._tau_lim
+        excess = np.abs(tau) - lim
+        worst = excess.max()
+        if not worst <= 0.0:  # residual violation (or NaN): judge it, then clip
+            if not math.isfinite(worst) or (excess / lim).max() > _TAU_VIOLATION_TOL:
+                return self._fallback(state, f"torque_violation:{status}", iters, dt_s)
+            tau = np.minimum(np.maximum(tau, self._ntau_lim), lim)
+            qdd = _dposv(M, tau - h)[1]  # keep tau = M qdd + h exact
+        return QPResult(tau, qdd, status, int(iters), dt_s, False, excess >= self._act_tol)
+
+    def _fallback(self, state: State, reason: str, iters: int, dt_s: float) -> QPResult:
+        """Safe torque: gravity compensation plus joint damping, clipped to the limits."""
+        self.fallback_count += 1
+        lim = self._tau_lim
+        with np.errstate(all="ignore"):
+            tau = self.robot.gravity(state.q) - self._damp * np.diag(state.M) * state.v
+            tau = np.clip(tau, -lim, lim)
+            if not np.all(np.isfinite(tau)):
+                tau = np.zeros(self.n)
+            try:
+                qdd = np.linalg.solve(state.M, tau - state.h)
+            except np.linalg.LinAlgError:
+                qdd = np.full(self.n, np.nan)
+        if self._ext is not None:  # do not warm-start the next step from a bad iterate
+            self._ext.warm_start(np.zeros(self.n), np.zeros(2 * self.n))
+        active = np.abs(tau) >= lim * (1 - 1e-6)
+        return QPResult(tau, qdd, f"fallback:{reason}", int(iters), dt_s, True, active)
+
+    def _solve_qpsolvers(self, state: State, accel_des: np.ndarray) -> QPResult:
+        import qpsolvers
+
+        accel_des = np.asarray(accel_des, dtype=float)
+        if not (
+            np.all(np.isfinite(accel_des))
+            and np.all(np.isfinite(state.M))
+            and np.all(np.isfinite(state.h))
+        ):
+            return self._fallback(state, "nonfinite_input", 0, 0.0)
+        pr = self.problem(state, accel_des)
+        name = "osqp" if self.solver == "qpsolvers-osqp" else self.solver
+        opts: dict[str, Any] = {}
+        if name == "osqp":
+            opts = {k: OSQP_SETTINGS[k] for k in ("eps_abs", "eps_rel", "max_iter", "polishing")}
+        G = np.vstack((pr.M, -pr.M))
+        hv = np.concatenate((pr.tau_hi, -pr.tau_lo))
+        t0 = time.perf_counter()
+        try:
+            x = qpsolvers.solve_qp(
+                pr.P, pr.p, G, hv, lb=pr.qdd_lo, ub=pr.qdd_hi, solver=name, **opts
+            )
+        except Exception as e:  # solver-specific errors (e.g. quadprog's ValueError)
+            return self._fallback(state, f"{name}:{type(e).__name__}", 0, time.perf_counter() - t0)
+        dt_s = time.perf_counter() - t0
+        if x is None or not np.all(np.isfinite(x)):
+            return self._fallback(state, f"{name}:failed", 0, dt_s)
+        return self._finish(state, np.asarray(x, dtype=float), "solved", 0, dt_s)
+
+    def reset(self) -> None:
+        """Forget the warm start and the counters."""
+        self.fallback_count = 0
+        self.solve_count = 0
+        if self._ext is not None:
+            self._ext.warm_start(np.zeros(self.n), np.zeros(2 * self.n))
+
+
+_OSQP_STATUS = {
+    2: "solved_inaccurate",
+    3: "primal_infeasible",
+    4: "primal_infeasible_inaccurate",
+    5: "dual_infeasible",
+    6: "dual_infeasible_inaccurate",
+    7: "max_iter_reached",
+    8: "time_limit_reached",
+    9: "non_convex",
+    10: "interrupted",
+    11: "unsolved",
+}

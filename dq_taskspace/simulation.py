@@ -1,0 +1,355 @@
+"""Closed-loop arm simulation: controller at its period, Pinocchio ABA, integration on the manifold.
+
+Per simulation step of length ``dt`` (semi-implicit / symplectic Euler on the configuration
+manifold)::
+
+    q̈     = ABA(q, v, τ)                  (the plant model: pin.aba)
+    v⁺    = v + dt q̈
+    q⁺    = integrate(q, dt v⁺)           (pin.integrate)
+
+The controller runs every ``control_period`` (an integer multiple of ``dt``); its torque is
+held (zero-order hold) between control steps and saturated at the plant's torque limits.
+
+Faults (issue 8), all off by default:
+
+* measurement noise: Gaussian ``noise_q`` [rad], ``noise_v`` [rad/s] standard deviations added
+  to the (q, v) the controller sees (seeded by ``seed``);
+* measurement delay: the controller sees the measurement of ``delay`` control steps earlier;
+* model errors live in the two Robot objects: the plant is the ``robot`` given to the
+  Simulator, the controller uses its own ``controller.robot``. :func:`fault_models` builds the
+  pair for a controller-side mass error (``mass_error``), an unknown payload at the end
+  effector (plant only) and reduced torque limits (``torque_scale``, both sides: the QP plans
+  with the reduced limits and the plant saturates at them).
+
+Logs go to preallocated arrays (:class:`SimLog`), one row every ``log_every`` simulation steps
+plus the final state. The wall time of each control step (State + controller) is measured with
+``time.perf_counter_ns``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInput, SimulationError
+from .robot import Robot, dq_from_xyzquat_list
+
+__all__ = ["SimLog", "Simulator", "fault_models"]
+
+
+class SimLog(NamedTuple):
+    """Logged run; row i is the state at ``t[i]`` and the torque applied from ``t[i]`` on."""
+
+    t: np.ndarray
+    """(N,) time [s]."""
+    q: np.ndarray
+    """(N, nq) true joint positions [rad]."""
+    v: np.ndarray
+    """(N, nv) true joint velocities [rad/s]."""
+    tau: np.ndarray
+    """(N, nv) applied torque (after the plant's saturation) [N·m]."""
+    x: np.ndarray
+    """(N, 8) true EE pose (unit dual quaternion, sign kept continuous)."""
+    x_ref: np.ndarray
+    """(N, 8) reference pose of the last control step (initial pose if there is none)."""
+    pos_err: np.ndarray
+    """(N,) ``|t − t_ref|`` [m], true pose vs reference."""
+    rot_err: np.ndarray
+    """(N,) angle of ``q_ref* q`` in [0, π] [rad]."""
+    qp_fallback: np.ndarray
+    """(N,) bool, the last control step used the QP's safe torque."""
+    qp_status: np.ndarray
+    """(N,) str, the last control step's QP status ("" without a QP)."""
+    qp_iterations: np.ndarray
+    """(N,) int, the last control step's solver iterations."""
+    control_step: np.ndarray
+    """(N,) bool, a control step ran at this row."""
+    control_us: np.ndarray
+    """(N,) wall time of the control step at this row [µs] (State + controller), NaN where no
+    control step ran."""
+    lambda_switches: np.ndarray
+    """(N,) int, cumulative λ switches of the law (0 for laws without λ)."""
+    saturated: np.ndarray
+    """(N,) bool, the plant clipped the commanded torque (should not happen with the QP)."""
+    fallback_count: int
+    """QP fallbacks over the run."""
+    control_steps: int
+    """Control steps over the run."""
+
+
+def fault_models(
+    robot: Robot, *, mass_error: float = 1.0, payload: float = 0.0, torque_scale: float = 1.0
+) -> tuple[Robot, Robot]:
+    """(plant, controller_robot) for the model-error faults.
+
+    ``mass_error`` scales the controller's link masses and inertias (0.8 = the controller
+    believes the arm 20 % lighter); ``payload`` [kg] is a point mass at the EE frame that only
+    the plant has; ``torque_scale`` in (0, 1] reduces the torque limits of both."""
+    plant = robot.variant(payload=payload, torque_scale=torque_scale)
+    ctrl = robot.variant(mass_scale=mass_error, torque_scale=torque_scale)
+    return plant, ctrl
+
+
+def _positive(value: Any, name: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name} must be a number, got {value!r}", name=name, value=value
+        ) from None
+    if not math.isfinite(v) or v <= 0:
+        raise InvalidInput(f"{name} must be > 0 and finite, got {value!r}", name=name, value=value)
+    return v
+
+
+def _nonneg(value: Any, name: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name} must be a number, got {value!r}", name=name, value=value
+        ) from None
+    if not math.isfinite(v) or v < 0:
+        raise InvalidInput(f"{name} must be >= 0 and finite, got {value!r}", name=name, value=value)
+    return v
+
+
+class Simulator:
+    """Closed-loop simulation of ``robot`` (the plant) under ``controller``.
+
+    Args:
+        robot: the plant (true model: ABA, torque saturation).
+        controller: ``controller(t, state) -> τ``; ``controller.robot`` (if present) computes
+            the State from the measurement, else the plant's robot does.
+        dt: simulation step [s].
+        control_period: controller period [s], an integer multiple of ``dt``.
+        noise_q, noise_v: measurement noise standard deviations [rad, rad/s].
+        delay: measurement delay in control steps (int >= 0).
+        seed: noise seed.
+        log_every: log one row every this many simulation steps.
+        max_steps: refuse runs longer than this many simulation steps (memory guard).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        controller,
+        *,
+        dt: float = 1e-3,
+        control_period: float = 1e-3,
+        noise_q: float = 0.0,
+        noise_v: float = 0.0,
+        delay: int = 0,
+        seed: int = 0,
+        log_every: int = 1,
+        max_steps: int = 50_000_000,
+    ) -> None:
+        self.robot = robot
+        self.controller = controller
+        self.dt = _positive(dt, "dt")
+        self.control_period = _positive(control_period, "control_period")
+        ratio = self.control_period / self.dt
+        k = round(ratio)
+        if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
+            raise InvalidInput(
+                f"control_period ({control_period!r}) must be an integer multiple of dt ({dt!r})",
+                name="control_period",
+                value=control_period,
+            )
+        self.control_every = k
+        self.noise_q = _nonneg(noise_q, "noise_q")
+        self.noise_v = _nonneg(noise_v, "noise_v")
+        if isinstance(delay, bool) or not isinstance(delay, int | np.integer) or delay < 0:
+            raise InvalidInput(
+                f"delay must be an integer >= 0 (control steps), got {delay!r}",
+                name="delay",
+                value=delay,
+            )
+        self.delay = int(delay)
+        if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
+            raise InvalidInput(
+                f"log_every must be an integer >= 1, got {log_every!r}",
+                name="log_every",
+                value=log_every,
+            )
+        self.log_every = log_every
+        self.max_steps = int(max_steps)
+        self.seed = seed
+        self.ctrl_robot: Robot = getattr(controller, "robot", None) or robot
+        if self.ctrl_robot.nq != robot.nq or self.ctrl_robot.nv != robot.nv:
+            raise InvalidInput(
+                f"controller robot {self.ctrl_robot!r} does not match plant {robot!r}",
+                name="controller",
+            )
+
+    def run(self, q0: Any, v0: Any = None, duration: float = 1.0) -> SimLog:
+        """Simulate from ``(q0, v0)`` (v0 defaults to zero) for ``duration`` seconds."""
+        robot = self.robot
+        if v0 is None:
+            v0 = np.zeros(robot.nv)
+        q, v = robot.check_qv(q0, v0)
+        q = q.copy()
+        v = v.copy()
+        duration = _positive(duration, "duration")
+        dt = self.dt
+        n = round(duration / dt)
+        if n < 1:
+            raise InvalidInput(
+                f"duration {duration!r} is shorter than dt {dt!r}", name="duration", value=duration
+            )
+        if n > self.max_steps:
+            raise InvalidInput(
+                f"duration {duration!r} needs {n} steps > max_steps {self.max_steps}",
+                name="duration",
+                value=duration,
+            )
+        every = self.log_every
+        rows = n // every + 1 + (1 if n % every else 0)
+        nq, nv = robot.nq, robot.nv
+        L_t = np.zeros(rows)
+        L_q = np.zeros((rows, nq))
+        L_v = np.zeros((rows, nv))
+        L_tau = np.zeros((rows, nv))
+        L_x = np.zeros((rows, 8))
+        L_xr = np.zeros((rows, 8))
+        L_fb = np.zeros(rows, dtype=bool)
+        L_st = np.full(rows, "", dtype="<U40")
+        L_it = np.zeros(rows, dtype=np.int64)
+        L_cs = np.zeros(rows, dtype=bool)
+        L_us = np.full(rows, np.nan)
+        L_ls = np.zeros(rows, dtype=np.int64)
+        L_sat = np.zeros(rows, dtype=bool)
+
+        model = robot.model
+        data = model.createData()
+        fid = robot.frame_id
+        lim = robot.tau_limit.copy()
+        ctrl = self.controller
+        crobot = self.ctrl_robot
+        law = getattr(ctrl, "law", None)
+        rng = np.random.default_rng(self.seed)
+        nqs, nvs = self.noise_q, self.noise_v
+        buf: list[tuple[np.ndarray, np.ndarray]] = []
+        tau = np.zeros(nv)
+        sat = False
+        row = 0
+        x_prev = None
+        x_ref0 = None
+        ctrl_us = math.nan
+        ran = False
+        fallback_count = 0
+        control_steps = 0
+        perf = time.perf_counter_ns
+
+        def pose(qc: np.ndarray) -> np.ndarray:
+            pin.forwardKinematics(model, data, qc)
+            return dq_from_xyzquat_list(
+                pin.SE3ToXYZQUAT(pin.updateFramePlacement(model, data, fid)).tolist()
+            )
+
+        for k in range(n + 1):
+            t = k * dt
+            if k < n and k % self.control_every == 0:
+                qm = q + nqs * rng.standard_normal(nq) if nqs else q.copy()
+                vm = v + nvs * rng.standard_normal(nv) if nvs else v.copy()
+                buf.append((qm, vm))
+                if len(buf) > self.delay + 1:
+                    buf.pop(0)
+                qm, vm = buf[0]
+                t0 = perf()
+                state = crobot.state(qm, vm)
+                cmd = ctrl(t, state)
+                ctrl_us = (perf() - t0) * 1e-3
+                ran = True
+                control_steps += 1
+                cmd = np.asarray(cmd, dtype=float)
+                if cmd.shape != (nv,) or not np.all(np.isfinite(cmd)):
+                    raise SimulationError(
+                        f"controller returned a non-finite or mis-shaped "
+                        f"torque at t={t:.6f} s: {cmd!r}"
+                    )
+                tau = np.minimum(np.maximum(cmd, -lim), lim)
+                sat = bool(np.any(tau != cmd))
+                res = getattr(ctrl, "last_qp", None)
+                if res is not None and res.fallback:
+                    fallback_count += 1
+            if k % every == 0 or k == n:
+                x = pose(q)
+                if x_prev is not None and float(x[:4] @ x_prev[:4]) < 0.0:
+                    x = -x
+                x_prev = x
+                ref = getattr(ctrl, "last_ref", None)
+                if ref is not None:
+                    L_xr[row] = ref.x_d
+                else:
+                    if x_ref0 is None:
+                        x_ref0 = x.copy()
+                    L_xr[row] = x_ref0
+                L_t[row] = t
+                L_q[row] = q
+                L_v[row] = v
+                L_tau[row] = tau
+                L_x[row] = x
+                res = getattr(ctrl, "last_qp", None)
+                if res is not None:
+                    L_fb[row] = res.fallback
+                    L_st[row] = res.status
+                    L_it[row] = res.iterations
+                if ran:
+                    L_cs[row] = True
+                    L_us[row] = ctrl_us
+                    ran = False
+                L_sat[row] = sat
+                if law is not None:
+                    L_ls[row] = getattr(law, "lambda_switches", 0)
+                row += 1
+            if k == n:
+                break
+            a = pin.aba(model, data, q, v, tau)
+            v += dt * a
+            q = pin.integrate(model, q, v * dt)
+            if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
+                raise SimulationError(f"simulation left the finite numbers at t={t + dt:.6f} s")
+
+        pos_err, rot_err = _errors(L_x[:row], L_xr[:row])
+        return SimLog(
+            L_t[:row],
+            L_q[:row],
+            L_v[:row],
+            L_tau[:row],
+            L_x[:row],
+            L_xr[:row],
+            pos_err,
+            rot_err,
+            L_fb[:row],
+            L_st[:row],
+            L_it[:row],
+            L_cs[:row],
+            L_us[:row],
+            L_ls[:row],
+            L_sat[:row],
+            fallback_count,
+            control_steps,
+        )
+
+
+def _errors(x: np.ndarray, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched position error |t − t_r| [m] and rotation angle of q_r* q [rad]."""
+
+    def trans(d: np.ndarray) -> np.ndarray:  # t = 2 q° q*
+        w, v = d[:, 0:1], d[:, 1:4]
+        dw, dv = d[:, 4:5], d[:, 5:8]
+        # (q° ∘ q*) vector part = -dw v + w dv - dv × v ... with q* = (w, -v)
+        return 2.0 * (-dw * v + w * dv - np.cross(dv, v))
+
+    pe = np.linalg.norm(trans(x) - trans(xr), axis=1)
+    # q_r* q: scalar w = q_r·q, vector = w_r v − w v_r − v_r × v; angle = 2 atan2(|vec|, |w|)
+    qr, qq = xr[:, :4], x[:, :4]
+    w = np.sum(qr * qq, axis=1)
+    vec = qr[:, 0:1] * qq[:, 1:4] - qq[:, 0:1] * qr[:, 1:4] - np.cross(qr[:, 1:4], qq[:, 1:4])
+    re = 2.0 * np.arctan2(np.linalg.norm(vec, axis=1), np.abs(w))
+    return pe, re
