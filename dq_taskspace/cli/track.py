@@ -1,0 +1,201 @@
+"""``dq-taskspace track``: simulate the arm tracking a task-space reference in closed loop.
+
+Prints a short summary table (on stderr when ``--json -`` takes stdout), writes the JSON of
+:func:`dq_taskspace.tracking.track_json` with ``--json``, and plots, ``run.npz`` and the
+Meshcat ``scene.html`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from typing import Any
+
+from ._common import add_json_flag, parse_floats, parse_gain, parse_pose, positive, write_json
+
+__all__ = ["add_parser", "add_track_flags", "run", "spec_from_args"]
+
+
+def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
+                    out: str | None = None) -> None:  # fmt: skip
+    """The flags shared by ``track`` and ``demo``."""
+    from ..tracking import ARM_LAWS
+    from ..trajectory import KINDS
+
+    p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
+    p.add_argument("--law", default="dq", choices=ARM_LAWS, help="task-space law (default dq)")
+    p.add_argument("--trajectory", default=trajectory, choices=KINDS,
+                   help=f"reference kind (default {trajectory})")  # fmt: skip
+    p.add_argument(
+        "--target",
+        default=None,
+        metavar="x,y,z,qw,qx,qy,qz",
+        help="target pose for --trajectory pose (base frame, scalar-first)",
+    )
+    p.add_argument("--radius", type=positive("--radius"), default=0.1, help="m (default 0.1)")
+    p.add_argument("--period", type=positive("--period"), default=5.0, help="s (default 5)")
+    p.add_argument(
+        "--tilt",
+        type=positive("--tilt", allow_zero=True),
+        default=0.3,
+        help="orientation oscillation amplitude, rad (default 0.3)",
+    )
+    p.add_argument(
+        "--ramp",
+        type=positive("--ramp", allow_zero=True),
+        default=1.0,
+        help="ramp-in time of the reference, s (0 = step; default 1)",
+    )
+    p.add_argument(
+        "--velocity",
+        default="0.02,0,0",
+        metavar="vx,vy,vz",
+        help="base-frame velocity of --trajectory line, m/s (default 0.02,0,0)",
+    )
+    p.add_argument(
+        "--duration",
+        type=positive("--duration"),
+        default=10.0,
+        help="simulated time, s (default 10)",
+    )
+    p.add_argument(
+        "--dt",
+        type=positive("--dt"),
+        default=1e-3,
+        help="simulation step = control period, s (default 0.001)",
+    )
+    p.add_argument("--kp", default=None, help="one gain or six (paper order: rot x3, trans x3)")
+    p.add_argument("--kd", default=None, help="one gain or six (paper order)")
+    p.add_argument("--q0", default=None, help="initial joint positions, comma-separated rad")
+    p.add_argument(
+        "--solver",
+        default="osqp",
+        help="QP solver: osqp (native) or a qpsolvers backend (daqp, quadprog, ...)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
+    p.add_argument(
+        "--out",
+        default=out,
+        metavar="DIR",
+        help="write metrics.json, plots, run.npz and scene.html here",
+    )
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
+    p.add_argument("--quiet", action="store_true", help="no summary table")
+    add_json_flag(p)
+    g = p.add_argument_group("faults (off by default)")
+    g.add_argument(
+        "--noise-q",
+        type=positive("--noise-q", allow_zero=True),
+        default=0.0,
+        help="Gaussian measurement noise std on q, rad",
+    )
+    g.add_argument(
+        "--noise-v",
+        type=positive("--noise-v", allow_zero=True),
+        default=0.0,
+        help="Gaussian measurement noise std on v, rad/s",
+    )
+    g.add_argument(
+        "--mass-error",
+        type=positive("--mass-error"),
+        default=1.0,
+        help="controller-side scale of the link masses (e.g. 0.8, 1.2)",
+    )
+    g.add_argument(
+        "--payload",
+        type=positive("--payload", allow_zero=True),
+        default=0.0,
+        help="kg at the end effector, unknown to the controller",
+    )
+    g.add_argument("--delay", type=int, default=0, help="measurement delay, control steps")
+    g.add_argument("--torque-scale", type=positive("--torque-scale"), default=1.0,
+                   help="scale of the torque limits, (0, 1]")  # fmt: skip
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "track",
+        help="simulate the arm tracking a task-space reference",
+        description="Simulate the arm tracking a task-space reference in closed loop "
+        "(law -> torque QP -> Pinocchio forward dynamics) and print its figures.",
+    )
+    add_track_flags(p)
+    p.add_argument("--view", action="store_true",
+                   help="stream to a live Meshcat (127.0.0.1) while simulating")  # fmt: skip
+    p.set_defaults(func=run)
+    return p
+
+
+def spec_from_args(args: argparse.Namespace):
+    """A :class:`~dq_taskspace.tracking.TrackSpec` from parsed flags (validates them)."""
+    from ..errors import InvalidInput
+    from ..tracking import TrackSpec
+
+    if args.delay < 0:
+        raise InvalidInput(f"--delay: must be >= 0 control steps, got {args.delay}",
+                           name="--delay", value=args.delay)  # fmt: skip
+    if args.torque_scale > 1.0:
+        raise InvalidInput(
+            f"--torque-scale: must be in (0, 1] (limits are only ever reduced), "
+            f"got {args.torque_scale}",
+            name="--torque-scale",
+            value=args.torque_scale,
+        )
+    return TrackSpec(
+        robot=args.robot,
+        law=args.law,
+        trajectory=args.trajectory,
+        target=None if args.target is None else tuple(parse_pose(args.target, flag="--target")),
+        radius=args.radius,
+        period=args.period,
+        tilt=args.tilt,
+        ramp=args.ramp,
+        velocity=tuple(parse_floats(args.velocity, flag="--velocity", count=3)),
+        duration=args.duration,
+        dt=args.dt,
+        kp=None if args.kp is None else tuple(parse_gain(args.kp, flag="--kp")),
+        kd=None if args.kd is None else tuple(parse_gain(args.kd, flag="--kd")),
+        q0=None if args.q0 is None else tuple(parse_floats(args.q0, flag="--q0")),
+        solver=args.solver,
+        seed=args.seed,
+        noise_q=args.noise_q,
+        noise_v=args.noise_v,
+        mass_error=args.mass_error,
+        payload=args.payload,
+        delay=args.delay,
+        torque_scale=args.torque_scale,
+    )
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Run, print, write: shared by ``track`` and ``demo``."""
+    from ..tracking import WorkspaceWarning, run_track, summary_table, track_json, write_outputs
+
+    spec = spec_from_args(args)
+    viewer = None
+    if getattr(args, "view", False):
+        from ..viz import LiveViewer
+
+        viewer = LiveViewer.for_robot(spec.robot)
+        sys.stderr.write(f"Meshcat: {viewer.url}\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", WorkspaceWarning)
+        result = run_track(spec, viewer=viewer)
+    for w in caught:
+        sys.stderr.write(f"dq-taskspace {args.command}: warning: {w.message}\n")
+    text_out = sys.stderr if args.json == "-" else sys.stdout
+    if not args.quiet:
+        text_out.write(summary_table(result) + "\n")
+    if args.out:
+        paths = write_outputs(result, args.out, plots=not args.no_plots,
+                              scene=not args.no_scene)  # fmt: skip
+        if not args.quiet:
+            text_out.write(f"wrote {', '.join(str(p) for p in paths)}\n")
+    write_json(track_json(result), args.json)
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    return execute(args)

@@ -1,0 +1,379 @@
+"""A scripted task-space tracking run on an arm: the job behind ``track``, ``demo`` and ``compare``.
+
+``run_track(TrackSpec(...))`` builds the robot (``robots/<name>.toml``), the reference
+(:mod:`dq_taskspace.trajectory`, starting at the arm's initial end-effector pose), the law
+(:mod:`dq_taskspace.laws`), the torque QP and the simulator, runs the closed loop and returns
+the logs and the figures. ``write_outputs`` writes ``metrics.json``, the PNG plots, ``run.npz``
+and the Meshcat ``scene.html`` into a directory.
+
+Frames: poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); ``TrackSpec.target`` is
+``[x, y, z, qw, qx, qy, qz]`` in the base frame (the command line's form).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .dualquat import dq_from_pose7
+from .errors import InvalidInput
+from .laws import make_law
+from .metrics import TrackMetrics, summarize_run
+from .robot import Robot, load_robot
+from .simulation import SimLog, Simulator, fault_models
+from .trajectory import KINDS, Trajectory, make_trajectory
+
+__all__ = [
+    "TrackResult",
+    "TrackSpec",
+    "WorkspaceWarning",
+    "run_track",
+    "track_json",
+    "write_outputs",
+]
+
+ARM_LAWS = ("dq", "se3", "geodesic")
+
+
+class WorkspaceWarning(UserWarning):
+    """A target lies outside the arm's reach; the controller stays stable but cannot get there."""
+
+
+@dataclass(frozen=True)
+class TrackSpec:
+    """Everything that defines a tracking run (the flags of ``dq-taskspace track``)."""
+
+    robot: str = "panda"
+    """Robot name (``robots/<name>.toml``) or a path to a TOML file."""
+    law: str = "dq"
+    """``dq`` | ``se3`` | ``geodesic``."""
+    trajectory: str = "circle"
+    """``pose`` | ``line`` | ``circle`` | ``figure8``."""
+    target: tuple[float, ...] | None = None
+    """(7,) ``[x, y, z, qw, qx, qy, qz]`` base frame, for ``pose`` [m, -]."""
+    radius: float = 0.1
+    """Circle / figure-eight radius [m]."""
+    period: float = 5.0
+    """Circle / figure-eight period [s]."""
+    tilt: float = 0.3
+    """Amplitude of the orientation oscillation along circle / figure-eight [rad]."""
+    ramp: float = 1.0
+    """Ramp-in time of the reference [s] (0 = step)."""
+    velocity: tuple[float, float, float] = (0.02, 0.0, 0.0)
+    """Base-frame velocity of ``line`` [m/s]."""
+    duration: float = 10.0
+    """Simulated time [s]."""
+    dt: float = 1e-3
+    """Simulation step and control period [s]."""
+    kp: tuple[float, ...] | None = None
+    """(6,) proportional gains, paper order [rot, trans]; None = the robot's defaults."""
+    kd: tuple[float, ...] | None = None
+    """(6,) derivative gains; None = the robot's defaults."""
+    q0: tuple[float, ...] | None = None
+    """(nq,) initial joint positions [rad]; None = the robot's home."""
+    solver: str = "osqp"
+    """QP solver (``osqp`` native, or a qpsolvers backend)."""
+    seed: int = 0
+    """Seed of the measurement noise."""
+    noise_q: float = 0.0
+    """Measurement noise std on q [rad]."""
+    noise_v: float = 0.0
+    """Measurement noise std on v [rad/s]."""
+    mass_error: float = 1.0
+    """Controller-side scale of the link masses (1 = exact model)."""
+    payload: float = 0.0
+    """Point mass at the end effector the controller does not know [kg]."""
+    delay: int = 0
+    """Measurement delay in control steps."""
+    torque_scale: float = 1.0
+    """Scale of the torque limits, (0, 1]."""
+    log_every: int = 1
+    """Log one row every this many simulation steps."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """The outcome of :func:`run_track`."""
+
+    spec: TrackSpec
+    robot: Robot
+    """The plant's robot."""
+    trajectory: Trajectory
+    log: SimLog
+    metrics: TrackMetrics
+    swept_volume_m3: float | None
+    """Volume swept by the end-effector geometry [m³] (None when not computed)."""
+    warnings: tuple[str, ...] = ()
+    """Warnings raised during the run (e.g. a target outside the workspace)."""
+
+
+def _validate(spec: TrackSpec) -> None:
+    if spec.law not in ARM_LAWS:
+        raise InvalidInput(
+            f"law: unknown law {spec.law!r}; expected one of {', '.join(ARM_LAWS)}",
+            name="law",
+            value=spec.law,
+        )
+    if spec.trajectory not in KINDS:
+        raise InvalidInput(
+            f"trajectory: unknown kind {spec.trajectory!r}; expected one of {', '.join(KINDS)}",
+            name="trajectory",
+            value=spec.trajectory,
+        )
+    for name in ("duration", "dt"):
+        v = getattr(spec, name)
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise InvalidInput(f"{name}: must be a positive number of seconds, got {v!r}",
+                               name=name, value=v)  # fmt: skip
+    if spec.dt > spec.duration:
+        raise InvalidInput(
+            f"dt ({spec.dt!r} s) is longer than duration ({spec.duration!r} s)",
+            name="dt",
+            value=spec.dt,
+        )
+    if spec.trajectory == "pose" and spec.target is None:
+        raise InvalidInput("target: --trajectory pose needs --target x,y,z,qw,qx,qy,qz",
+                           name="target")  # fmt: skip
+    if spec.target is not None:
+        t = np.asarray(spec.target, dtype=float)
+        if t.shape != (7,) or not np.all(np.isfinite(t)):
+            raise InvalidInput(
+                f"target: expected 7 finite numbers x,y,z,qw,qx,qy,qz, got {spec.target!r}",
+                name="target",
+                value=spec.target,
+            )
+        if np.linalg.norm(t[3:]) < 1e-9:
+            raise InvalidInput(f"target: the quaternion of {spec.target!r} is zero",
+                               name="target", value=spec.target)  # fmt: skip
+
+
+def reach_radius(robot: Robot) -> float:
+    """An upper bound of the end-effector's distance from the first joint axis origin [m]:
+    the sum of the lengths of the kinematic chain's links (joint placements) plus the
+    end-effector frame offset."""
+    model = robot.model
+    total = 0.0
+    for j in range(2, model.njoints):
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+    total += float(np.linalg.norm(model.frames[robot.frame_id].placement.translation))
+    return total
+
+
+def _check_workspace(robot: Robot, target7: np.ndarray) -> str | None:
+    origin = np.asarray(robot.model.jointPlacements[1].translation)
+    d = float(np.linalg.norm(target7[:3] - origin))
+    r = reach_radius(robot)
+    if d > r:
+        return (
+            f"target {target7[:3].tolist()} is {d:.3f} m from the arm's base, beyond its reach "
+            f"of {r:.3f} m: it cannot be reached; the controller stays stable and stops short"
+        )
+    return None
+
+
+def run_track(
+    spec: TrackSpec, *, robot: Robot | None = None, swept: bool = True, viewer: Any = None
+) -> TrackResult:
+    """Run ``spec`` in closed loop and compute its figures.
+
+    Args:
+        spec: the run.
+        robot: a robot to reuse (must be the one ``spec.robot`` names); loaded when None.
+        swept: compute the end effector's swept volume (5 mm voxels).
+        viewer: an object with ``callback(t, q)`` (a live Meshcat stream), or None.
+    """
+    _validate(spec)
+    base = robot if robot is not None else load_robot(spec.robot)
+    plant, ctrl_robot = fault_models(
+        base, mass_error=spec.mass_error, payload=spec.payload, torque_scale=spec.torque_scale
+    )
+    q0 = base.q_home.copy() if spec.q0 is None else np.asarray(spec.q0, dtype=float)
+    q0, v0 = base.check_qv(q0, np.zeros(base.nv))
+    x0 = base.state(q0, v0).x
+    notes: list[str] = []
+    target = None
+    if spec.target is not None:
+        t7 = np.asarray(spec.target, dtype=float).copy()
+        t7[3:] /= np.linalg.norm(t7[3:])
+        target = dq_from_pose7(t7)
+        msg = _check_workspace(base, t7)
+        if msg:
+            warnings.warn(msg, WorkspaceWarning, stacklevel=2)
+            notes.append(msg)
+    traj = make_trajectory(
+        spec.trajectory,
+        x0,
+        target=target,
+        radius=spec.radius,
+        period=spec.period,
+        tilt=spec.tilt,
+        ramp=spec.ramp,
+        velocity=spec.velocity,
+    )
+    kp = base.config.kp if spec.kp is None else spec.kp
+    kd = base.config.kd if spec.kd is None else spec.kd
+    law = make_law(spec.law, kp, kd, **spec.extra)
+    from .controller import TaskSpaceController
+    from .qp import TorqueQP
+
+    qp = TorqueQP(ctrl_robot, dt=spec.dt, solver=spec.solver)
+    controller = TaskSpaceController(ctrl_robot, law, traj, qp)
+    sim = Simulator(
+        plant,
+        controller,
+        dt=spec.dt,
+        control_period=spec.dt,
+        noise_q=spec.noise_q,
+        noise_v=spec.noise_v,
+        delay=spec.delay,
+        seed=spec.seed,
+        log_every=spec.log_every,
+        **({"callback": viewer.callback} if viewer is not None else {}),
+    )
+    log = sim.run(q0, v0, spec.duration)
+    metrics = summarize_run(
+        t=log.t,
+        x=log.x,
+        x_ref=log.x_ref,
+        tau=log.tau,
+        tau_limit=plant.tau_limit,
+        qp_fallback=log.qp_fallback,
+        step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
+        lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
+        qp_failures=log.fallback_count,
+    )
+    volume = None
+    if swept:
+        from .swept_volume import geometry_from_robot, swept_volume
+
+        volume = swept_volume(geometry_from_robot(base), log.x).volume_m3
+    return TrackResult(spec, plant, traj, log, metrics, volume, tuple(notes))
+
+
+def track_json(result: TrackResult) -> dict[str, Any]:
+    """The JSON of ``dq-taskspace track`` (every field always present, SI units)."""
+    s = result.spec
+    m = result.metrics
+    pe, oe = m.position_error_m, m.orientation_error_rad
+    return {
+        "robot": result.robot.name,
+        "law": s.law,
+        "trajectory": s.trajectory,
+        "duration_s": s.duration,
+        "dt_s": s.dt,
+        "steps": m.steps,
+        "position_error_m": {"max": pe.max, "rms": pe.rms, "final": pe.final,
+                             "steady_max": pe.steady_max},
+        "orientation_error_rad": {"max": oe.max, "rms": oe.rms, "final": oe.final,
+                                  "steady_max": oe.steady_max},
+        "torque_ratio_max": m.torque_ratio_max,
+        "torque_limit_violations": m.torque_limit_violations,
+        "torque_saturated_s": m.torque_saturated_s,
+        "qp_failures": m.qp_failures,
+        "control_step_us": m.control_step_us,
+        "path_length_m": m.path_length_m,
+        "swept_volume_m3": result.swept_volume_m3,
+        "lambda_switches": m.lambda_switches,
+        "faults": {
+            "noise_q": s.noise_q,
+            "noise_v": s.noise_v,
+            "mass_error": s.mass_error,
+            "payload": s.payload,
+            "delay": s.delay,
+            "torque_scale": s.torque_scale,
+        },
+        "warnings": list(result.warnings),
+    }  # fmt: skip
+
+
+def summary_table(result: TrackResult) -> str:
+    """A short human-readable table of a run's figures."""
+    m = result.metrics
+    s = result.spec
+    pe, oe = m.position_error_m, m.orientation_error_rad
+    sv = "n/a" if result.swept_volume_m3 is None else f"{result.swept_volume_m3 * 1e6:,.0f} cm³"
+    rows = [
+        ("robot / law / trajectory", f"{result.robot.name} / {s.law} / {s.trajectory}"),
+        ("simulated", f"{s.duration:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
+        ("position error max / rms / final",
+         f"{pe.max * 1e3:.3f} / {pe.rms * 1e3:.3f} / {pe.final * 1e3:.4f} mm"),
+        ("  after the transient (last half), max", f"{pe.steady_max * 1e3:.4f} mm"),
+        ("orientation error max / rms / final",
+         f"{oe.max:.4f} / {oe.rms:.4f} / {oe.final:.6f} rad"),
+        ("  after the transient (last half), max", f"{oe.steady_max:.6f} rad"),
+        ("max |τ|/limit", f"{m.torque_ratio_max:.3f}"),
+        ("torque-limit violations", f"{m.torque_limit_violations}"),
+        ("QP failures (fallbacks)", f"{m.qp_failures}"),
+        ("control step median / p99", f"{m.control_step_us['median']:.1f} / "
+                                      f"{m.control_step_us['p99']:.1f} µs"),
+        ("path length", f"{m.path_length_m:.3f} m"),
+        ("swept volume (5 mm voxels)", sv),
+        ("λ switches", f"{m.lambda_switches}"),
+    ]  # fmt: skip
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
+
+
+def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
+                  scene: bool = True) -> list[Path]:  # fmt: skip
+    """Write ``metrics.json``, ``run.npz``, the PNG plots and ``scene.html`` into ``out``.
+
+    Returns the written paths. Files are written only under ``out``.
+    """
+    import json
+
+    from .cli._common import _jsonable
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = result.log
+    written = []
+    p = out / "metrics.json"
+    p.write_text(json.dumps(_jsonable(track_json(result)), indent=2, allow_nan=False) + "\n")
+    written.append(p)
+    p = out / "run.npz"
+    np.savez_compressed(
+        p, t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
+        pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
+        law=np.array(result.spec.law),
+    )  # fmt: skip
+    written.append(p)
+    if plots:
+        from .plots import plot_errors, plot_path, plot_torques
+
+        title = f"{result.robot.name}: {result.spec.law} law, {result.spec.trajectory}"
+        written.append(plot_errors(out / "errors.png", log.t, log.pos_err, log.rot_err, title))
+        written.append(
+            plot_torques(out / "torques.png", log.t, log.tau, result.robot.tau_limit, title)
+        )
+        written.append(plot_path(out / "path.png", log.x, log.x_ref, title))
+    if scene:
+        written.append(write_track_scene(result, out / "scene.html"))
+    return written
+
+
+def write_track_scene(result: TrackResult, path: Path) -> Path:
+    """The Meshcat scene of a run as a self-contained HTML file."""
+    from . import viz
+
+    return viz.write_scene_html(path, result.robot, [run_for_viz(result)])
+
+
+def run_for_viz(result: TrackResult, name: str | None = None) -> dict[str, Any]:
+    """A run as the dict :mod:`dq_taskspace.viz` takes."""
+    log = result.log
+    run: dict[str, Any] = {
+        "name": name or result.spec.law,
+        "t": log.t,
+        "q": log.q,
+        "x": log.x,
+        "x_ref": log.x_ref,
+    }
+    return run
