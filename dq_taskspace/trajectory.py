@@ -122,7 +122,8 @@ def _vector3(value: Any, name: str) -> tuple[float, float, float]:
 def _unit_pose(value: Any, name: str) -> Array:
     """A unit dual quaternion (8,), read-only, projected exactly onto the unit set.
 
-    Accepts an 8-vector or a DualQuaternion within 1e-6 of unit (|q| = 1, q·q° = 0).
+    Accepts an 8-vector or a DualQuaternion within 1e-6 of unit (|q| = 1, q·q° = 0), or the
+    command line's 7-vector ``[x, y, z, qw, qx, qy, qz]`` (base frame; quaternion normalised).
     """
     coeffs = getattr(value, "coeffs", value)
     try:
@@ -133,6 +134,13 @@ def _unit_pose(value: Any, name: str) -> Array:
             name=name,
             value=value,
         ) from None
+    if a.shape == (7,) and np.all(np.isfinite(a)):
+        nq = float(np.linalg.norm(a[3:]))
+        if nq < 1e-9:
+            raise InvalidPose(
+                f"{name}: zero quaternion in pose {a.tolist()}", name=name, value=value
+            )
+        a = dq.dq_from_pose7(np.r_[a[:3], a[3:] / nq])
     if a.shape != (8,):
         raise InvalidPose(
             f"{name}: expected 8 numbers (a dual quaternion), got shape {a.shape}",
@@ -622,7 +630,8 @@ def make_trajectory(
 ) -> Trajectory:
     """A trajectory of ``kind`` (one of :data:`KINDS`) starting at ``x0`` (8,).
 
-    ``pose`` needs ``target`` (8,) and uses ``ramp`` (0 = step); ``line`` uses ``velocity``
+    ``pose`` needs ``target`` (8, or the command line's 7: ``x, y, z, qw, qx, qy, qz``) and
+    uses ``ramp`` (0 = step); ``line`` uses ``velocity``
     (base frame, m/s; default 2 cm/s along base x, so a 10 s run stays in reach) and ``ramp``;
     ``circle``/``figure8`` use ``radius`` (m), ``period`` (s), ``tilt`` (rad), ``plane``
     and ``ramp``. Bad values raise :class:`~dq_taskspace.errors.InvalidInput` naming them.

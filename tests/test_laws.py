@@ -218,6 +218,26 @@ def test_pose_sign_irrelevant_except_dq_lambda() -> None:
         np.testing.assert_allclose(a, b, atol=1e-12)
 
 
+@settings(max_examples=50, deadline=None)
+@given(x=poses, tw=twists)
+def test_eq34_translation_dynamics_has_factor_two(x, tw) -> None:
+    """Regulation to Ô with the dq law: the body-frame p obeys
+    p̈ = −k_p p − k_d ṗ + 2 k_p r × p − ω × ṗ (r = log q); the paper's eq. 34 prints k_p r × p."""
+    if x[0] < 0.0:
+        x = -x  # λ = +1
+    kp, kd = 2.5, 1.5
+    ident = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
+    a = DQLaw(kp, kd).compute(x, tw, Reference(ident, np.zeros(6), np.zeros(6))).accel
+    p, r = dq.dq_translation_body(x), dq.quat_log(x[:4])
+    w, v = tw[:3], tw[3:]
+    pdot = v - np.cross(w, p)  # eq. 11
+    pddot = a[3:] - np.cross(w, pdot) - np.cross(a[:3], p)  # eq. 23
+    base = -kp * p - kd * pdot - np.cross(w, pdot)
+    np.testing.assert_allclose(pddot, base + 2 * kp * np.cross(r, p), atol=1e-9)
+    if np.linalg.norm(np.cross(r, p)) > 1e-3:
+        assert np.abs(pddot - (base + kp * np.cross(r, p))).max() > 1e-4
+
+
 # --------------------------------------------------------------------------------------------
 # linearisation: equal gains -> the same closed loop near the reference
 # --------------------------------------------------------------------------------------------

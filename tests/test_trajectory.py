@@ -315,3 +315,11 @@ def test_accepts_dual_quaternion_and_projects() -> None:
     near = X0 * (1.0 + 5e-7)
     x = make_trajectory("line", near).x0
     np.testing.assert_allclose(dq.dq_norm(x), [1.0, 0.0], atol=1e-15)
+
+
+def test_target_as_command_line_pose7() -> None:
+    """``x, y, z, qw, qx, qy, qz`` (quaternion normalised) is accepted for the target."""
+    t = dq.dq_translation(XT)
+    q = XT[:4] * 3.0
+    traj = make_trajectory("pose", X0, target=np.r_[t, q], ramp=0.0)
+    assert same_pose(traj(0.0).x_d, XT, 1e-12)
