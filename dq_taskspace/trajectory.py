@@ -337,6 +337,7 @@ class PoseTarget(Trajectory):
         self._xi = tuple(xi.tolist())
         self._xs_t = tuple(self._xs.tolist())
         self._xt_t = tuple(self._xt.tolist())
+        self._xend_t = _dq_mul(self._xs_t, _exp_screw(self._xi))  # ±x_t, the end of the screw
 
     @property
     def x0(self) -> Array:
@@ -359,12 +360,11 @@ class PoseTarget(Trajectory):
         if u <= 0.0:
             return _ref(self._xs_t, (0.0,) * 6, (0.0,) * 6)
         if u >= 1.0:
-            s, ds, dds = 1.0, 0.0, 0.0
-        else:
-            u2 = u * u
-            s = u2 * u * (10.0 + u * (-15.0 + 6.0 * u))
-            ds = 30.0 * u2 * (1.0 - u) ** 2 / ramp
-            dds = 60.0 * u * (1.0 + u * (-3.0 + 2.0 * u)) / (ramp * ramp)
+            return _ref(self._xend_t, (0.0,) * 6, (0.0,) * 6)
+        u2 = u * u
+        s = u2 * u * (10.0 + u * (-15.0 + 6.0 * u))
+        ds = 30.0 * u2 * (1.0 - u) ** 2 / ramp
+        dds = 60.0 * u * (1.0 + u * (-3.0 + 2.0 * u)) / (ramp * ramp)
         xi = self._xi
         x8 = _dq_mul(self._xs_t, _exp_screw(tuple(s * c for c in xi)))
         return _ref(x8, tuple(ds * c for c in xi), tuple(dds * c for c in xi))

@@ -201,6 +201,26 @@ def test_zero_error_gives_feedforward(name: str, r: Reference) -> None:
     assert out.orientation_error_rad < 1e-7
 
 
+@pytest.mark.parametrize("name", LAWS)
+@pytest.mark.parametrize(
+    "q",
+    [[1, 0, 0, 0], [-1, 0, 0, 0], [0, 1, 0, 0], [0, 0.6, 0, 0.8], [1e-12, 1, 0, 0],
+     [math.cos(1e-9), math.sin(1e-9), 0, 0], [-math.cos(1e-9), math.sin(1e-9), 0, 0]],
+    ids=["O", "-O", "pi-x", "pi-xz", "near-pi", "tiny", "near--O"],
+)  # fmt: skip
+def test_special_errors_finite(name: str, q) -> None:
+    """Identity, −Ô, half turns and their neighbourhoods give finite, bounded outputs."""
+    ident = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
+    x = dq.dq_from_rt(np.array(q, dtype=float), [0.1, -0.2, 0.3])
+    out = make_law(name, KP6, KD6).compute(
+        x, np.zeros(6), Reference(ident, np.zeros(6), np.zeros(6))
+    )
+    assert np.all(np.isfinite(out.accel))
+    # rotation feedback ≤ k_p · π on the short sheet (≤ k_p · 2·acos(−δ) for dq)
+    assert np.abs(out.accel[:3]).max() <= KP6[:3].max() * math.pi + 1e-9
+    assert 0.0 <= out.orientation_error_rad <= math.pi
+
+
 def test_pose_sign_irrelevant_except_dq_lambda() -> None:
     """x and −x are the same pose: se3, geodesic, decoupled give the same output."""
     rng = np.random.default_rng(3)
