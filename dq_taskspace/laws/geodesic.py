@@ -12,8 +12,13 @@ Translation (the straight line of R³), in the BASE frame, with ``t_d``, ``ṫ_d
     ẗ* = ẗ_d − K_p,b ∘ (t − t_d) − K_d,b ∘ (ṫ − ṫ_d)      (base frame, gains on base axes)
     v̇* = Rᵀ ẗ* − ω × v                                     (since ṫ = R v)
 
-The rotation part equals that of the se3 and dq laws; the translation error does not see the
-rotation at all. In regulation from rest the origin of the EE frame moves on a straight line.
+The rotation part equals that of the se3 law (and of the dq law on the short sheet, λ q_e,w ≥ 0);
+the translation error does not see the rotation at all. In regulation from rest the origin of
+the EE frame moves on a straight line. Near the reference it agrees with the other laws to
+first order only while the reference frame does not rotate (ω_d = Ω_d,ω = 0); otherwise the
+base-frame PD, seen in the body frame, adds the first-order rotating-frame terms
+``−W×(W×p_e) − 2W×v_e − A×p_e − k_d W×p_e`` (``W = R_eᵀω_d``, ``A = R_eᵀΩ_d,ω``; isotropic
+gains), with the same convergence rate (``|t − t_d| = |p_e|``).
 """
 
 from __future__ import annotations
