@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -91,7 +92,7 @@ OSQP_SETTINGS: dict[str, Any] = {
 # accepted residual torque-limit violation before clipping, relative to the limit
 _TAU_VIOLATION_TOL = 1e-3
 # active-set corrections after OSQP (see TorqueQP._refine)
-_REFINE_ITERS = 4
+_REFINE_ITERS = 8
 # primal feasibility tolerance of the refined solution [N·m on torque rows, rad/s² on the
 # acceleration rows]; the KKT solution is exact to round-off (~1e-12) on its active set
 _FEAS_TOL = 1e-8
@@ -416,8 +417,9 @@ class TorqueQP:
 
         OSQP's ADMM leaves y_i at round-off level on constraints whose projection is inactive,
         so ``|y_i| > 1e-9 max(1, ‖y‖∞)`` is the active-set guess (y > 0: upper bound, y < 0:
-        lower). Solve the equality-constrained KKT system on it; drop rows whose multipliers
-        have the wrong sign, add rows the solution violates, at most ``_REFINE_ITERS`` times.
+        lower). Solve the equality-constrained KKT system on it; then, one row at a time, drop
+        the row with the most wrongly signed multiplier or else add the most violated row, at
+        most ``_REFINE_ITERS`` solves.
         Accept only a solution that is primal feasible (``_FEAS_TOL``) with correctly signed
         multipliers, else keep OSQP's iterate."""
         n = self.n
@@ -461,15 +463,16 @@ class TorqueQP:
             except np.linalg.LinAlgError:
                 return x
             Ax = At.T @ xr
-            lo_v = Ax < l_ - tol
-            hi_v = Ax > u_ + tol
-            bad_nu = None if nu is None else nu < -1e-9 * (1.0 + np.abs(nu))
-            if not (lo_v.any() or hi_v.any() or (bad_nu is not None and bad_nu.any())):
+            lo_v = l_ - Ax
+            hi_v = Ax - u_
+            worst = np.maximum(lo_v, hi_v)
+            if nu is not None and nu.min() < -1e-9 * (1.0 + np.abs(nu).max()):
+                side[act[np.argmin(nu)]] = 0.0  # drop the most wrongly signed row
+            elif worst.max() > tol:
+                i = int(np.argmax(worst))  # add the most violated row
+                side[i] = 1.0 if hi_v[i] > lo_v[i] else -1.0
+            else:
                 return xr
-            if bad_nu is not None:
-                side[act[bad_nu]] = 0
-            side[lo_v] = -1
-            side[hi_v] = 1
         return x
 
     def _finish(
@@ -524,9 +527,11 @@ class TorqueQP:
         hv = np.concatenate((pr.tau_hi, -pr.tau_lo))
         t0 = time.perf_counter()
         try:
-            x = qpsolvers.solve_qp(
-                pr.P, pr.p, G, hv, lb=pr.qdd_lo, ub=pr.qdd_hi, solver=name, **opts
-            )
+            with warnings.catch_warnings():  # per-call conversions/status chatter
+                warnings.simplefilter("ignore")
+                x = qpsolvers.solve_qp(
+                    pr.P, pr.p, G, hv, lb=pr.qdd_lo, ub=pr.qdd_hi, solver=name, **opts
+                )
         except Exception as e:  # solver-specific errors (e.g. quadprog's ValueError)
             return self._fallback(state, f"{name}:{type(e).__name__}", 0, time.perf_counter() - t0)
         dt_s = time.perf_counter() - t0
