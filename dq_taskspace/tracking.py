@@ -154,6 +154,26 @@ def _validate(spec: TrackSpec) -> None:
                                name="target", value=spec.target)  # fmt: skip
 
 
+def _check_q0(robot: Robot, q0: Any) -> np.ndarray:
+    q = np.asarray(q0, dtype=float).reshape(-1)
+    if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
+        raise InvalidInput(
+            f"q0: expected {robot.nq} finite joint positions for {robot.name}, got {list(q0)!r}",
+            name="q0",
+            value=q0,
+        )
+    out = (q < robot.q_lower) | (q > robot.q_upper)
+    if np.any(out):
+        j = int(np.flatnonzero(out)[0])
+        raise InvalidInput(
+            f"q0: joint {j + 1} = {q[j]:g} rad is outside its limits "
+            f"[{robot.q_lower[j]:g}, {robot.q_upper[j]:g}]",
+            name="q0",
+            value=q0,
+        )
+    return q
+
+
 def reach_radius(robot: Robot) -> float:
     """An upper bound of the end-effector's distance from the first joint axis origin [m]:
     the sum of the lengths of the kinematic chain's links (joint placements) plus the
@@ -194,7 +214,7 @@ def run_track(
     plant, ctrl_robot = fault_models(
         base, mass_error=spec.mass_error, payload=spec.payload, torque_scale=spec.torque_scale
     )
-    q0 = base.q_home.copy() if spec.q0 is None else np.asarray(spec.q0, dtype=float)
+    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
     q0, v0 = base.check_qv(q0, np.zeros(base.nv))
     x0 = base.state(q0, v0).x
     notes: list[str] = []

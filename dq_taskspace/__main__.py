@@ -1,0 +1,8 @@
+"""``python -m dq_taskspace`` is the ``dq-taskspace`` command."""
+
+import sys
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())
