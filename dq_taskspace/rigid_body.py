@@ -215,7 +215,7 @@ def constant_reference(x_d: np.ndarray | None = None):
 
 
 def paper_line_reference(speed: float = 0.2):
-    """The tracking reference q̂_dl(t) of the paper's §4.
+    """The tracking reference q̂_dl(t) of the paper's §4, as a :class:`trajectory.Line`.
 
     ``x = y = z = speed·t`` in the base frame (a line along (1,1,1) at ‖v‖ = √3·speed,
     0.346 m/s for speed = 0.2) with the constant rotation 2 log q = (π/4)(1,1,1). Since the
@@ -223,16 +223,11 @@ def paper_line_reference(speed: float = 0.2):
     ω̂_d = 0 + ε(speed, speed, speed), Ω̂_d = 0. With speed = 0.2 the coefficients are the
     printed (0.7775, 0.3631, 0.3631, 0.3631) + ε(−0.1089, 0.0777, 0.0777, 0.0777) t to 4 digits.
     """
-    Reference = _reference_type()
+    from .trajectory import Line
+
     q = np.asarray(dq.quat_exp(np.full(3, math.pi / 8.0)), dtype=float)  # log q = (π/8)(1,1,1)
-    v = np.full(3, float(speed))
-    twist = np.concatenate([np.zeros(3), v])
-    zeros = np.zeros(6)
-
-    def reference(t: float):
-        return Reference(np.asarray(dq.dq_from_rt(q, v * t), dtype=float), twist, zeros)
-
-    return reference
+    x0 = np.asarray(dq.dq_from_rt(q, np.zeros(3)), dtype=float)
+    return Line(x0, np.full(3, float(speed)), ramp=0.0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -543,44 +538,63 @@ def swept_area_2d(
     """Area [m²] swept by a ``length × width`` rectangle (long side along the body x axis,
     centred on the body origin) moving along the planar trace ``x`` (N, 8).
 
-    The footprint is rasterised on a square grid of ``cell`` metres at every pose of the trace
-    and at screw-interpolated (ScLERP) poses in between, enough that no point of the footprint
-    moves more than half a cell between two rasterised poses, so the union has no gaps.
+    The footprint is rasterised on a square grid of ``cell`` metres (a cell counts when its
+    centre is inside the rectangle) at poses spaced so that no point of the footprint moves
+    more than half a cell between two rasterised poses: samples of the trace that moved less
+    are skipped, and screw-interpolated (ScLERP) poses are inserted where a step moved more,
+    so the union has no gaps.
 
-    Returns ``(area_m2, mask, (x_min, y_min))``: the occupancy raster (rows = y) and its origin.
+    Returns ``(area_m2, mask, (x_min, y_min))``: the occupancy raster (rows = y, columns = x,
+    cell (r, c) covering [x_min + c·cell, +cell) × [y_min + r·cell, +cell)) and its origin.
     """
-    from skimage.draw import polygon
-
     if not (length > 0 and width > 0 and cell > 0):
         raise InvalidInput(f"length, width, cell must be > 0, got {(length, width, cell)}")
     xs = np.atleast_2d(np.asarray(x, dtype=float))
     c = se2_coords(xs)
     radius = 0.5 * math.hypot(length, width)
+    step = 0.5 * cell
     move = np.linalg.norm(np.diff(c[:, :2], axis=0), axis=1) + np.abs(np.diff(c[:, 2])) * radius
-    n_sub = np.maximum(1, np.ceil(move / (0.5 * cell)).astype(int))
-    pieces = [xs[:1]]
-    # Batched ScLERP between consecutive poses: s = j / n_sub for j = 1..n_sub.
-    pair = np.repeat(np.arange(len(xs) - 1), n_sub)
-    starts = np.concatenate([[0], np.cumsum(n_sub)[:-1]])
-    s = (np.arange(pair.size) - np.repeat(starts, n_sub) + 1) / np.repeat(n_sub, n_sub)
-    if pair.size:
-        pieces.append(np.asarray(dq.sclerp(xs[pair], xs[pair + 1], s), dtype=float))
+    # keep a sample once the motion accumulated since the last kept one reaches `step`
+    keep = [0]
+    acc = 0.0
+    for k, m in enumerate(move, start=1):
+        acc += m
+        if acc >= step or k == len(xs) - 1:
+            keep.append(k)
+            acc = 0.0
+    kept = xs[keep]
+    ck = c[keep]
+    gap = np.linalg.norm(np.diff(ck[:, :2], axis=0), axis=1) + np.abs(np.diff(ck[:, 2])) * radius
+    n_sub = np.maximum(1, np.ceil(gap / step).astype(int))
+    pieces = [kept[:1]]
+    if n_sub.size:
+        pair = np.repeat(np.arange(len(kept) - 1), n_sub)
+        starts = np.concatenate([[0], np.cumsum(n_sub)[:-1]])
+        s = (np.arange(pair.size) - np.repeat(starts, n_sub) + 1) / np.repeat(n_sub, n_sub)
+        pieces.append(np.asarray(dq.sclerp(kept[pair], kept[pair + 1], s), dtype=float))
     poses = se2_coords(np.concatenate(pieces))
-    half = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * np.array([length, width]) / 2.0
-    cos, sin = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    cx = poses[:, :1] + half[:, 0] * cos[:, None] - half[:, 1] * sin[:, None]
-    cy = poses[:, 1:2] + half[:, 0] * sin[:, None] + half[:, 1] * cos[:, None]
-    x_min, y_min = float(cx.min()) - 2 * cell, float(cy.min()) - 2 * cell
+    nb = math.ceil(radius / cell) + 1
+    x_min = float(poses[:, 0].min()) - (nb + 1) * cell
+    y_min = float(poses[:, 1].min()) - (nb + 1) * cell
     shape = (
-        math.ceil((cy.max() - y_min) / cell) + 3,
-        math.ceil((cx.max() - x_min) / cell) + 3,
+        math.ceil((poses[:, 1].max() - y_min) / cell) + nb + 2,
+        math.ceil((poses[:, 0].max() - x_min) / cell) + nb + 2,
     )
     mask = np.zeros(shape, dtype=bool)
-    # Pixel (r, c) covers [x_min + c·cell, +cell) × [y_min + r·cell, +cell); polygon() fills
-    # pixels whose centre lies inside, so shift the corners by half a cell.
-    cols = (cx - x_min) / cell - 0.5
-    rows = (cy - y_min) / cell - 0.5
-    for r, cc in zip(rows, cols, strict=True):
-        rr, ccc = polygon(r, cc, shape)
-        mask[rr, ccc] = True
+    off = np.arange(-nb, nb + 1)
+    hl, hw = 0.5 * length, 0.5 * width
+    chunk = max(1, 2_000_000 // off.size**2)
+    for i in range(0, len(poses), chunk):
+        p = poses[i : i + chunk]
+        ci = np.floor((p[:, 0] - x_min) / cell).astype(int)
+        cj = np.floor((p[:, 1] - y_min) / cell).astype(int)
+        cols = ci[:, None] + off  # (n, m)
+        rows = cj[:, None] + off
+        dx = (x_min + (cols + 0.5) * cell - p[:, :1])[:, None, :]  # (n, 1, m)
+        dy = (y_min + (rows + 0.5) * cell - p[:, 1:2])[:, :, None]  # (n, m, 1)
+        co = np.cos(p[:, 2])[:, None, None]
+        si = np.sin(p[:, 2])[:, None, None]
+        inside = (np.abs(co * dx + si * dy) <= hl) & (np.abs(co * dy - si * dx) <= hw)
+        n_idx, r_idx, c_idx = np.nonzero(inside)
+        mask[rows[n_idx, r_idx], cols[n_idx, c_idx]] = True
     return float(mask.sum()) * cell * cell, mask, (x_min, y_min)

@@ -158,9 +158,9 @@ def test_kinematic_law_26_from_negative_scalar_takes_the_long_way() -> None:
 
 
 def test_swept_area_of_simple_motions() -> None:
-    """Raster footprint (0.2 × 0.1 m, 1 mm cells): at rest 0.02 m², a 0.5 m slide along the
+    """Raster footprint (0.2 × 0.1 m, 2 mm cells): at rest 0.02 m², a 0.5 m slide along the
     long axis 0.02 + 0.05 m², a half turn in place the disc π(0.1118)² — all within 2 %."""
-    cell = 1e-3
+    cell = 2e-3
     rest = np.stack([rb.se2_pose(0.3, -0.2, 0.4)] * 2)
     area, _mask, _ = rb.swept_area_2d(rest, cell=cell)
     assert area == pytest.approx(0.02, rel=0.02)
