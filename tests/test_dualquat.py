@@ -91,10 +91,13 @@ def test_xyzquat_matches_pinocchio(T):
 
 @given(se3s(), st.booleans())
 def test_exp_log_round_trip(T, flip):
+    """exp(log x) = x exactly (not only up to sign), except at −Ô whose log the paper defines
+    as 0 (exp gives +Ô, the same pose)."""
     x = dq.dq_from_se3(T) * (-1.0 if flip else 1.0)
-    np.testing.assert_allclose(dq.dq_exp(dq.dq_log(x)), x, atol=1e-8)
     y = DualQuaternion(x)
     assert DualQuaternion.exp(y.log()).equivalent(y, 1e-8)
+    if np.linalg.norm(x[1:4]) > 0.0 or x[0] > 0.0:
+        np.testing.assert_allclose(dq.dq_exp(dq.dq_log(x)), x, atol=1e-8)
 
 
 @given(se3s(), twists)

@@ -1,0 +1,217 @@
+"""Performance benchmark of the control step on one robot (the job of ``dq-taskspace bench``).
+
+Measured in one run, along a real closed-loop trajectory (the default circle), so every piece
+sees the states it sees in use:
+
+* ``state_us``: :meth:`Robot.state` (computeAllTerms, frame placement, Jacobian, J̇q̇);
+* ``law_us``: each law's ``compute`` on those states;
+* ``qp_us``: :meth:`TorqueQP.solve` (update + warm-started OSQP solve + refinement);
+* ``step_us``: the whole control step (State + reference + law + QP), timed as one block;
+* ``naive_qpsolvers_osqp_us``: the same QP by ``qpsolvers.solve_qp(..., solver="osqp")`` per
+  call (sparse conversion and OSQP set-up every call);
+* ``pinocchio_floor_us``: ``computeAllTerms`` + ``updateFramePlacements`` + frame Jacobian +
+  frame acceleration alone (what Pinocchio itself costs);
+* ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz;
+* ``swept_volume_s``: the swept volume of the end effector along that run (5 mm voxels).
+
+Timings are wall-clock ``time.perf_counter_ns`` medians and 99th percentiles after a warm-up.
+BLAS and OpenMP must be single-threaded before numpy is imported: ``dq-taskspace bench``
+re-executes itself with ``OPENBLAS_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1`` when they are not
+set (see :mod:`dq_taskspace.cli.bench`).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TARGETS", "run_bench"]
+
+#: Targets on the 2-core development machine (issue 7).
+TARGETS = {
+    "step_us.median": ("<=", 100.0),
+    "ratio_naive_over_step": (">=", 10.0),
+    "ratio_step_over_floor": ("<=", 6.0),
+    "sim_realtime_factor": (">=", 10.0),
+    "swept_volume_s": ("<=", 1.0),
+}
+
+
+def _stats(ns: np.ndarray) -> dict[str, float]:
+    us = np.asarray(ns, dtype=float) / 1e3
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
+
+
+def run_bench(
+    robot_name: str = "panda",
+    *,
+    steps: int = 5000,
+    warmup: int = 500,
+    naive_steps: int = 1000,
+    sim_duration: float = 10.0,
+) -> dict[str, Any]:
+    """Run the benchmark and return its figures (the JSON of ``dq-taskspace bench``)."""
+    import pinocchio as pin
+
+    from .controller import TaskSpaceController
+    from .laws import make_law
+    from .qp import TorqueQP
+    from .robot import load_robot
+    from .simulation import Simulator
+    from .tracking import TrackSpec, run_track
+    from .trajectory import make_trajectory
+
+    robot = load_robot(robot_name)
+    q0 = robot.q_home.copy()
+    v0 = np.zeros(robot.nv)
+    x0 = robot.state(q0, v0).x
+    traj = make_trajectory("circle", x0)
+    kp, kd = robot.config.kp, robot.config.kd
+    laws = {name: make_law(name, kp, kd) for name in ("dq", "se3", "geodesic")}
+    qp = TorqueQP(robot)
+
+    # a closed-loop run of the dq law gives the (q, v) samples every piece is timed on
+    total = warmup + steps
+    ctrl = TaskSpaceController(robot, make_law("dq", kp, kd), traj, qp)
+    sim = Simulator(robot, ctrl)
+    log = sim.run(q0, v0, total * sim.dt)
+    qs, vs = log.q[:total], log.v[:total]
+    ts = log.t[:total]
+
+    perf = time.perf_counter_ns
+    n_state = np.empty(total, dtype=np.int64)
+    n_law = {k: np.empty(total, dtype=np.int64) for k in laws}
+    n_qp = np.empty(total, dtype=np.int64)
+    n_step = np.empty(total, dtype=np.int64)
+    n_floor = np.empty(total, dtype=np.int64)
+    model, fid = robot.model, robot.frame_id
+    fdata = model.createData()
+    qp.reset()
+    for law in laws.values():
+        law.reset()
+    dq_law = laws["dq"]
+    for i in range(total):
+        q, v, t = qs[i], vs[i], float(ts[i])
+        a = perf()
+        pin.computeAllTerms(model, fdata, q, v)
+        pin.updateFramePlacements(model, fdata)
+        pin.getFrameJacobian(model, fdata, fid, pin.LOCAL)
+        pin.getFrameAcceleration(model, fdata, fid, pin.LOCAL)
+        b = perf()
+        n_floor[i] = b - a
+        # the whole step, as the controller runs it
+        a = perf()
+        st = robot.state(q, v)
+        ref = traj(t)
+        out = dq_law.compute(st.x, st.twist, ref)
+        qp.solve(st, out.accel)
+        b = perf()
+        n_step[i] = b - a
+        # the pieces
+        a = perf()
+        st = robot.state(q, v)
+        b = perf()
+        n_state[i] = b - a
+        for name, law in laws.items():
+            a = perf()
+            law.compute(st.x, st.twist, ref)
+            n_law[name][i] = perf() - a
+        a = perf()
+        qp.solve(st, out.accel)
+        n_qp[i] = perf() - a
+
+    # the same QP through qpsolvers, per call
+    import qpsolvers
+
+    naive = np.empty(min(naive_steps, steps), dtype=np.int64)
+    for k in range(naive.size):
+        i = warmup + k * max(1, steps // naive.size)
+        st = robot.state(qs[i], vs[i])
+        out = dq_law.compute(st.x, st.twist, traj(float(ts[i])))
+        pr = qp.problem(st, out.accel)
+        G = np.vstack((pr.M, -pr.M))
+        h = np.concatenate((pr.tau_hi, -pr.tau_lo))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a = perf()
+            qpsolvers.solve_qp(pr.P, pr.p, G, h, lb=pr.qdd_lo, ub=pr.qdd_hi, solver="osqp",
+                               eps_abs=1e-6, eps_rel=1e-6)  # fmt: skip
+            naive[k] = perf() - a
+
+    # real-time factor and swept volume of a full run
+    t0 = time.perf_counter()
+    res = run_track(TrackSpec(robot=robot_name, duration=sim_duration), robot=robot, swept=False)
+    wall = time.perf_counter() - t0
+    from .swept_volume import geometry_from_robot, swept_volume
+
+    geom = geometry_from_robot(robot)
+    t0 = time.perf_counter()
+    sv = swept_volume(geom, res.log.x)
+    sv_s = time.perf_counter() - t0
+
+    sl = slice(warmup, total)
+    step = _stats(n_step[sl])
+    floor = _stats(n_floor[sl])
+    naive_s = _stats(naive)
+    out: dict[str, Any] = {
+        "robot": robot.name,
+        "steps": steps,
+        "warmup": warmup,
+        "state_us": _stats(n_state[sl]),
+        "law_us": {k: _stats(v[sl]) for k, v in n_law.items()},
+        "qp_us": _stats(n_qp[sl]),
+        "step_us": step,
+        "naive_qpsolvers_osqp_us": naive_s,
+        "pinocchio_floor_us": floor,
+        "ratio_naive_over_step": naive_s["median"] / step["median"],
+        "ratio_step_over_floor": step["median"] / floor["median"],
+        "sim_realtime_factor": sim_duration / wall,
+        "sim_duration_s": sim_duration,
+        "swept_volume_s": sv_s,
+        "swept_volume_m3": sv.volume_m3,
+        "blas_threads": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS",
+                                                          "OMP_NUM_THREADS")},
+    }  # fmt: skip
+    out["targets"] = {
+        key: {"target": f"{op} {val:g}", "met": _met(out, key, op, val)}
+        for key, (op, val) in TARGETS.items()
+    }
+    return out
+
+
+def _met(out: dict[str, Any], key: str, op: str, val: float) -> bool:
+    v: Any = out
+    for part in key.split("."):
+        v = v[part]
+    return bool(v <= val) if op == "<=" else bool(v >= val)
+
+
+def bench_table(out: dict[str, Any]) -> str:
+    """A human-readable table of :func:`run_bench`'s figures."""
+
+    def ms(d: dict[str, float]) -> str:
+        return f"{d['median']:9.1f} µs median  {d['p99']:9.1f} µs p99"
+
+    rows = [
+        ("State (Pinocchio bridge)", ms(out["state_us"])),
+        *[(f"law {k}", ms(v)) for k, v in out["law_us"].items()],
+        ("QP (native OSQP)", ms(out["qp_us"])),
+        ("whole control step", ms(out["step_us"])),
+        ("qpsolvers.solve_qp osqp/call", ms(out["naive_qpsolvers_osqp_us"])),
+        ("Pinocchio floor", ms(out["pinocchio_floor_us"])),
+        ("naive / step", f"{out['ratio_naive_over_step']:.1f}x"),
+        ("step / floor", f"{out['ratio_step_over_floor']:.2f}x"),
+        ("simulation real-time factor", f"{out['sim_realtime_factor']:.1f}x "
+                                        f"({out['sim_duration_s']:g} s at 1 kHz)"),
+        ("swept volume of that run", f"{out['swept_volume_s']:.3f} s"),
+    ]  # fmt: skip
+    w = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{w}}  {v}" for k, v in rows]
+    lines.append("targets: " + ", ".join(
+        f"{k} {t['target']}: {'met' if t['met'] else 'MISSED'}" for k, t in out["targets"].items()
+    ))  # fmt: skip
+    return "\n".join(lines)
