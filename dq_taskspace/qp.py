@@ -179,6 +179,8 @@ class TorqueQP:
         w_posture, w_tau: regularisation weights (defaults from the TOML).
         posture_kp, posture_kd: joint PD of ``q̈_post`` [1/s², 1/s].
         dt: control period [s] used by the limit-keeping acceleration bounds.
+        position_margin: the bounds keep each joint this far [rad] inside its position
+            limits (default 0.01 rad), so that the arm stops short of the hardware limit.
         solver: one of :data:`SOLVERS`.
         osqp_settings: overrides of :data:`OSQP_SETTINGS`.
     """
@@ -193,6 +195,7 @@ class TorqueQP:
         posture_kp: float | None = None,
         posture_kd: float | None = None,
         dt: float = 1e-3,
+        position_margin: float = 0.01,
         solver: str = "osqp",
         osqp_settings: dict[str, Any] | None = None,
     ) -> None:
@@ -224,6 +227,13 @@ class TorqueQP:
             cfg.posture_kd if posture_kd is None else posture_kd, "posture_kd"
         )
         self.dt = _nonneg(dt, "dt", positive=True)
+        self.position_margin = _nonneg(position_margin, "position_margin")
+        if np.any(robot.q_upper - robot.q_lower <= 2 * self.position_margin):
+            raise InvalidInput(
+                f"position_margin {position_margin!r} leaves no joint range",
+                name="position_margin",
+                value=position_margin,
+            )
         self.fallback_count = 0
         self.solve_count = 0
 
@@ -231,7 +241,8 @@ class TorqueQP:
         self._w_col = self.task_weight[:, None].copy()
         self._tau_lim = robot.tau_limit.copy()
         self._q_home = robot.q_home.copy()
-        self._lim2 = np.concatenate((robot.q_upper, -robot.q_lower))
+        m = self.position_margin
+        self._lim2 = np.concatenate((robot.q_upper - m, -(robot.q_lower + m)))
         self._vlim2 = np.concatenate((robot.v_limit, robot.v_limit))
         self._amax2 = np.concatenate((robot.accel_limit, robot.accel_limit))
         self._two_ab2 = 2.0 * cfg.braking_fraction * self._amax2

@@ -175,10 +175,10 @@ def test_following_the_upper_bound_stops_short_of_the_limit(dt: float) -> None:
         hi = qp.problem(r.state(q, v), np.zeros(6)).qdd_hi
         v = v + dt * hi
         q = q + dt * v
-        assert np.all(q <= r.q_upper + 1e-12)
+        assert np.all(q <= r.q_upper - qp.position_margin + 1e-12)
         assert np.all(np.abs(v) <= r.v_limit + 1e-12)
-        hit |= q > r.q_upper - 1e-3
-    assert hit.all()  # every joint got within 1 mrad of its limit: the bound is not too timid
+        hit |= q > r.q_upper - qp.position_margin - 1e-3
+    assert hit.all()  # every joint got within 1 mrad of its margin: the bound is not too timid
 
 
 # --------------------------------------------------------------------------------------------
