@@ -1,0 +1,108 @@
+"""``dq-taskspace soak``: random reachable targets one after another for M simulated minutes.
+
+Checks after every target: finite state, torque, joint position and velocity limits, steady
+memory (RSS); see :mod:`dq_taskspace.soak`. Prints the counts (on stderr when ``--json -``
+takes stdout); exit status 0 when every check passed, 1 on any failure, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ._common import add_json_flag, positive, write_json
+
+__all__ = ["add_parser", "run"]
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed: {text!r} is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"--seed: must be >= 0, got {text!r}")
+    return v
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    from ..tracking import ARM_LAWS
+
+    p = sub.add_parser(
+        "soak",
+        help="long run: random reachable targets, checked after each",
+        description="Drive the arm through random reachable pose targets (FK of random joint "
+        "configurations, each held --hold seconds) for --minutes of simulated time; after each "
+        "target check for NaN, torque / joint position / joint velocity limit violations and "
+        "memory growth. Exit status 1 on any failure.",
+    )
+    p.add_argument("--minutes", type=positive("--minutes"), default=10.0,
+                   help="simulated time, minutes (fractions allowed; default 10)")  # fmt: skip
+    p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
+    p.add_argument("--law", default="dq", choices=ARM_LAWS, help="task-space law (default dq)")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the target sequence")
+    p.add_argument("--hold", type=positive("--hold"), default=3.0,
+                   help="time per target, s (default 3)")  # fmt: skip
+    p.add_argument("--ramp", type=positive("--ramp", allow_zero=True), default=1.5,
+                   help="approach time of each target, s, < --hold (default 1.5)")  # fmt: skip
+    p.add_argument("--memory-limit-mb", type=positive("--memory-limit-mb"), default=64.0,
+                   help="largest RSS growth after the warm-up, MB (default 64)")  # fmt: skip
+    p.add_argument("--verbose", action="store_true", help="one line per target")
+    p.add_argument("--quiet", action="store_true", help="no summary")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def _summary(res: Any) -> str:
+    rows = [
+        ("robot / law", f"{res.robot} / {res.spec.law}"),
+        ("simulated", f"{res.simulated_s:g} s ({res.steps} steps), {res.targets} targets"),
+        ("targets reached (5 mm, 0.05 rad)", f"{res.reached} / {res.targets}"),
+        ("NaN / non-finite", f"{res.nan_count}"),
+        ("torque-limit violations", f"{res.torque_limit_violations}"),
+        ("joint position / velocity violations",
+         f"{res.position_limit_violations} / {res.velocity_limit_violations}"),
+        ("QP fallbacks", f"{res.qp_fallbacks}"),
+        ("max |v|/v_max, max |τ|/τ_max", f"{res.max_speed_ratio:.3f}, {res.max_torque_ratio:.3f}"),
+        ("RSS baseline / final / max growth",
+         f"{res.rss_baseline_mb:.1f} / {res.rss_final_mb:.1f} / {res.rss_max_growth_mb:.1f} MB"),
+        ("result", "PASSED" if res.passed else f"FAILED ({len(res.failures)} failures)"),
+    ]  # fmt: skip
+    w = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{w}}  {v}" for k, v in rows]
+    lines += [f"  {f}" for f in res.failures[:20]]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..soak import SoakSpec, run_soak, soak_json
+
+    spec = SoakSpec(
+        minutes=args.minutes,
+        robot=args.robot,
+        law=args.law,
+        seed=args.seed,
+        hold=args.hold,
+        ramp=args.ramp,
+        memory_limit_mb=args.memory_limit_mb,
+    )
+    text_out = sys.stderr if args.json == "-" else sys.stdout
+
+    def progress(rec: Any) -> None:
+        if args.verbose:
+            flag = "ok" if not rec.failures else "FAIL"
+            text_out.write(
+                f"target {rec.index:4d}: final error {rec.final_position_error_m * 1e3:8.3f} mm "
+                f"{rec.final_orientation_error_rad:7.4f} rad, max |v|/v_max "
+                f"{rec.max_speed_ratio:.3f}, fallbacks {rec.qp_fallbacks}, "
+                f"RSS {rec.rss_mb:.1f} MB  {flag}\n"
+            )
+            text_out.flush()
+
+    result = run_soak(spec, progress=progress)
+    if not args.quiet:
+        text_out.write(_summary(result) + "\n")
+    write_json(soak_json(result, targets=args.verbose), args.json)
+    return 0 if result.passed else 1

@@ -1,0 +1,235 @@
+"""Fault injection, singularities and infeasibility on the Panda (issue 8, items 3 and 4).
+
+Every run goes through :func:`dq_taskspace.tracking.run_track` with the fault fields of
+:class:`~dq_taskspace.tracking.TrackSpec` (the flags of ``dq-taskspace track``). The task is a
+short circle (radius 0.1 m, period 2 s, 0.5 s ramp, 2 s simulated) or a pose target.
+
+What every run must show ("safe"): every logged q, v, τ and pose finite; 0 torque-limit
+violations (``|τ_i| <= τ_max,i (1 + 1e-9)``, τ_max of the plant, i.e. scaled by
+``torque_scale``); ``|v_i| <= v_max,i (1 + 1e-3)``. For each fault the metrics must report the
+degradation: an error above the fault-free run's, below the bound stated in ``BOUNDS``
+(measured values are in docs/reliability.md).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from dq_taskspace.controller import TaskSpaceController
+from dq_taskspace.laws import make_law
+from dq_taskspace.qp import TorqueQP
+from dq_taskspace.robot import load_robot
+from dq_taskspace.simulation import Simulator, fault_models
+from dq_taskspace.tracking import TrackSpec, WorkspaceWarning, run_track, track_json
+from dq_taskspace.trajectory import make_trajectory
+
+CIRCLE = {"trajectory": "circle", "radius": 0.1, "period": 2.0, "ramp": 0.5, "duration": 2.0}
+
+#: fault -> (TrackSpec fields, bound on the max position error [m], bound on the max
+#: orientation error [rad]). Measured (2 s circle): nominal 0.35 mm / 0.0011 rad;
+#: noise_q 0.36 mm; noise_v 0.35 mm (rms 0.120 vs 0.092 mm); mass 0.8: 95 mm; mass 1.2:
+#: 17.5 mm; payload 2 kg: 55 mm / 0.20 rad; delay 5 steps: 2.0 mm; torque_scale 0.3: 0.35 mm.
+BOUNDS: dict[str, tuple[dict, float, float]] = {
+    "noise_q=1e-3": ({"noise_q": 1e-3}, 2e-3, 0.01),
+    "noise_v=1e-2": ({"noise_v": 1e-2}, 2e-3, 0.01),
+    "mass_error=0.8": ({"mass_error": 0.8}, 0.15, 0.1),
+    "mass_error=1.2": ({"mass_error": 1.2}, 0.03, 0.05),
+    "payload=2": ({"payload": 2.0}, 0.08, 0.3),
+    "delay=5": ({"delay": 5}, 5e-3, 0.02),
+    "torque_scale=0.3": ({"torque_scale": 0.3}, 2e-3, 0.01),
+}
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+@pytest.fixture(scope="module")
+def nominal(panda):
+    return run_track(TrackSpec(**CIRCLE), robot=panda, swept=False)
+
+
+@pytest.fixture(scope="module")
+def fault_runs(panda):
+    """fault name -> result, run once per module (each run costs a few seconds)."""
+    cache: dict[str, object] = {}
+
+    def get(fault: str):
+        if fault not in cache:
+            cache[fault] = _run(panda, **BOUNDS[fault][0])[0]
+        return cache[fault]
+
+    return get
+
+
+def _run(panda, **fields):
+    spec = TrackSpec(**{**CIRCLE, **fields})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = run_track(spec, robot=panda, swept=False)
+    return res, [w for w in caught if issubclass(w.category, WorkspaceWarning)]
+
+
+def _assert_safe(res) -> None:
+    log, plant = res.log, res.robot
+    for name in ("q", "v", "tau", "x", "pos_err", "rot_err"):
+        assert np.all(np.isfinite(getattr(log, name))), name
+    assert res.metrics.torque_limit_violations == 0
+    assert np.all(np.abs(log.tau) <= plant.tau_limit * (1 + 1e-9))
+    assert np.all(np.abs(log.v) <= plant.v_limit * (1 + 1e-3))
+    assert res.metrics.qp_failures == log.fallback_count
+
+
+def _joint_limit_margin(res) -> float:
+    """Smallest distance to a joint position limit over the run [rad] (< 0: violated)."""
+    r = res.robot
+    return float(min(np.min(res.log.q - r.q_lower), np.min(r.q_upper - res.log.q)))
+
+
+def test_fault_free_run_is_the_reference(nominal) -> None:
+    _assert_safe(nominal)
+    assert nominal.metrics.position_error_m.max < 1e-3  # measured 0.35 mm
+    assert nominal.metrics.qp_failures == 0
+    assert _joint_limit_margin(nominal) > 0.1
+
+
+@pytest.mark.parametrize("fault", list(BOUNDS))
+def test_each_fault_stays_bounded_and_reports_its_degradation(
+    panda, nominal, fault_runs, fault
+) -> None:
+    fields, pos_bound, rot_bound = BOUNDS[fault]
+    res = fault_runs(fault)
+    _assert_safe(res)
+    m, m0 = res.metrics, nominal.metrics
+    assert m.position_error_m.max < pos_bound
+    assert m.orientation_error_rad.max < rot_bound
+    if fault.startswith("torque_scale"):
+        # same task, same errors; the torques sit closer to the (scaled) limits
+        assert np.all(res.robot.tau_limit == pytest.approx(0.3 * panda.tau_limit))
+        assert m.torque_ratio_max > 2.0 * m0.torque_ratio_max
+        assert m.torque_ratio_max <= 1.0
+    else:
+        # the degradation shows in the figures (rms: the noise may not raise the max)
+        assert m.position_error_m.rms > m0.position_error_m.rms
+    key = next(iter(fields))
+    assert track_json(res)["faults"][key] == fields[key]
+
+
+@pytest.mark.parametrize("fault", [f for f in BOUNDS if f != "mass_error=0.8"])
+def test_faults_keep_the_joint_position_limits(fault_runs, fault) -> None:
+    res = fault_runs(fault)
+    assert _joint_limit_margin(res) > 0.0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="qp.py (robot owner): with mass_error=0.8 the under-compensated gravity drives the "
+    "7-dof arm's null space (held only by the posture PD, kp=10) into joint 2's lower limit; "
+    "the QP's limit-keeping bound is clipped at -accel_limit and planned with the wrong model, "
+    "so the true joint passes its limit (by 0.43 rad in 2 s, 0.74 rad in 6 s) while joint 1 "
+    "runs at its velocity limit. Fix: in TorqueQP._accel_bounds do not clip the braking / "
+    "return side at accel_limit (only the torque limits bound it), and stiffen the null space "
+    "(posture_kp ~100 in robots/panda.toml).",
+)
+def test_mass_error_keeps_the_joint_position_limits(fault_runs) -> None:
+    res = fault_runs("mass_error=0.8")
+    assert _joint_limit_margin(res) > 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# singularities and infeasibility
+# ---------------------------------------------------------------------------------------------
+
+FAR_X = (1.5, 0.0, 0.3, 0.0, 1.0, 0.0, 0.0)  # 1.5 m along base x: the Panda reaches ~1.2 m
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "target",
+    [FAR_X, (0.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0)],
+    ids=["stretched-along-x", "straight-up"],
+)
+def test_unreachable_target_is_warned_and_the_arm_stays_within_limits(panda, target) -> None:
+    res, caught = _run(panda, trajectory="pose", target=target, duration=3.0, ramp=1.0)
+    _assert_safe(res)
+    assert caught and "beyond its reach" in str(caught[0].message)
+    assert res.warnings and "beyond its reach" in res.warnings[0]
+    assert _joint_limit_margin(res) > 0.0
+    # the metrics report it: the arm stops short by more than 0.3 m
+    assert res.metrics.position_error_m.final > 0.3
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="controller/laws/qp (robot + laws owners): toward an unreachable target the "
+    "stretched arm never settles: the PD asks ~kp*0.67 m = 67 m/s^2 along the singular "
+    "direction and the QP (weak posture damping, w_posture=1e-4) answers with self-motion at "
+    "up to 2 rad/s for the whole run (max |v| over the last second measured 1.3-2.1 rad/s). "
+    "Fix: saturate the law's pose error (e.g. |e_t| <= 0.1 m, |e_r| <= 0.5 rad) in "
+    "TaskSpaceController, and in tracking.run_track project a target beyond the reach onto "
+    "the reach sphere as the WorkspaceWarning promises ('stops short').",
+)
+def test_unreachable_target_the_arm_comes_to_rest(panda) -> None:
+    res, _ = _run(panda, trajectory="pose", target=FAR_X, duration=3.0, ramp=1.0)
+    last = res.log.t >= res.log.t[-1] - 1.0
+    assert np.max(np.abs(res.log.v[last])) < 0.2
+
+
+@pytest.mark.slow
+def test_near_singular_wrist_and_elbow_start(panda) -> None:
+    """Joint 6 at 0.02 rad (joints 5 and 7 almost aligned) and the elbow almost stretched
+    (joint 4 at -0.1 rad, its limit is -0.07): the circle runs safely and the QP keeps the
+    joints inside their limits; the elbow limit costs accuracy (measured max 133 mm, final
+    40 mm), which the metrics report."""
+    q0 = panda.q_home.copy()
+    q0[5] = 0.02
+    q0[3] = -0.1
+    res, _ = _run(panda, q0=tuple(q0))
+    _assert_safe(res)
+    assert _joint_limit_margin(res) > -1e-6
+    assert 0.01 < res.metrics.position_error_m.max < 0.2
+
+
+def _sim_tiny_torque(panda, scale: float, duration: float):
+    """The plant and controller of ``torque_scale=scale`` built directly (run_track may
+    refuse such a run), circle task."""
+    plant, ctrl_robot = fault_models(panda, torque_scale=scale)
+    x0 = panda.state(panda.q_home, np.zeros(panda.nv)).x
+    traj = make_trajectory("circle", x0, radius=0.1, period=2.0, ramp=0.5)
+    law = make_law("dq", panda.config.kp, panda.config.kd)
+    ctrl = TaskSpaceController(ctrl_robot, law, traj, TorqueQP(ctrl_robot))
+    return plant, Simulator(plant, ctrl).run(panda.q_home, None, duration)
+
+
+@pytest.mark.slow
+def test_torque_limits_below_gravity_fall_back_without_nan_or_violation(panda) -> None:
+    """torque_scale 0.05: joint 4 needs 22 N·m against gravity at home, its limit becomes
+    4.35 N·m. The QP is infeasible; every such step falls back to the safe torque and is
+    counted; the torque limits still hold and nothing is NaN."""
+    plant, log = _sim_tiny_torque(panda, 0.05, 1.0)
+    assert np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.tau))
+    assert np.all(np.abs(log.tau) <= plant.tau_limit * (1 + 1e-9))
+    assert log.fallback_count > 100
+    assert int(np.count_nonzero(log.qp_fallback & log.control_step)) == log.fallback_count
+    assert all(s.startswith("fallback:") for s in log.qp_status[log.qp_fallback])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="tracking.py (lead): run_track starts a run whose torque limits cannot hold the "
+    "arm against gravity (torque_scale=0.05: |g_4(q0)| = 22 N·m > 4.35 N·m); the safe torque "
+    "cannot hold it either, so the arm falls through its joint limits at up to 11x v_max. "
+    "Fix: in run_track, after fault_models, check np.abs(plant.gravity(q0)) <= "
+    "plant.tau_limit and otherwise raise InvalidInput naming torque_scale, the joint, the "
+    "gravity torque and the limit (the CLI then exits 2 with one line).",
+)
+def test_torque_limits_below_gravity_are_refused_up_front(panda) -> None:
+    from dq_taskspace.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match="torque_scale"):
+        run_track(TrackSpec(**{**CIRCLE, "torque_scale": 0.05}), robot=panda, swept=False)
