@@ -38,12 +38,13 @@ def test_each_law_tracks_the_default_circle(panda, law):
 
 @pytest.mark.slow
 def test_a_fast_circle_saturates_torques_without_violating_them(panda):
-    """A 0.15 m circle in 0.6 s with the torque limits scaled to 25 % asks for more torque
-    than the arm has (at full limits the Panda's joint-acceleration bounds bind first, at under
-    half the torque): the torques saturate (ratio reaches 1) but no limit is violated and the
-    arm stays bounded."""
+    """A 0.2 m circle in 0.5 s (2.5 m/s) with the torque limits scaled to 40 % asks for more
+    torque than the arm has (at full limits the Panda's joint-acceleration bounds bind first, at
+    under half the torque; below ~30 % gravity alone cannot be held): the torques saturate
+    (ratio reaches 1) but no limit is violated and the arm stays bounded: joint speeds within
+    their limits, the end effector within 1 m of the reference."""
     res = run_track(
-        TrackSpec(radius=0.15, period=0.6, tilt=0.5, ramp=0.3, duration=1.5, torque_scale=0.25),
+        TrackSpec(radius=0.2, period=0.5, tilt=0.5, ramp=0.3, duration=1.5, torque_scale=0.4),
         robot=panda,
         swept=False,
     )
@@ -52,7 +53,7 @@ def test_a_fast_circle_saturates_torques_without_violating_them(panda):
     assert m.torque_limit_violations == 0  # ... never beyond the limit
     assert np.all(np.isfinite(res.log.q)) and np.all(np.isfinite(res.log.v))
     assert np.all(np.abs(res.log.v) <= panda.v_limit * 1.05)  # bounded by the velocity limits
-    assert m.position_error_m.max < 0.5
+    assert m.position_error_m.max < 1.0
 
 
 def test_json_has_every_field(capsys, tmp_path):

@@ -1,0 +1,49 @@
+"""``dq-taskspace bench --json -`` emits every field (a short run; no timing is asserted)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+FIELDS = (
+    "state_us",
+    "law_us",
+    "qp_us",
+    "step_us",
+    "naive_qpsolvers_osqp_us",
+    "pinocchio_floor_us",
+    "ratio_naive_over_step",
+    "ratio_step_over_floor",
+    "sim_realtime_factor",
+    "swept_volume_s",
+)
+
+
+def test_bench_json_has_every_field():
+    proc = subprocess.run(
+        [sys.executable, "-m", "dq_taskspace.cli", "bench", "--steps", "60", "--warmup", "10",
+         "--naive-steps", "5", "--sim-duration", "0.05", "--json", "-"],
+        capture_output=True, text=True, timeout=600, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    for key in FIELDS:
+        assert key in data, key
+    assert set(data["law_us"]) == {"dq", "se3", "geodesic"}
+    for key in ("state_us", "qp_us", "step_us", "naive_qpsolvers_osqp_us", "pinocchio_floor_us"):
+        assert set(data[key]) >= {"median", "p99"}
+        assert data[key]["median"] > 0 and math.isfinite(data[key]["p99"])
+    # the child process ran with single-threaded BLAS
+    assert data["blas_threads"] == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    assert "whole control step" in proc.stderr  # the table goes to stderr when JSON is stdout
+
+
+def test_bench_rejects_bad_counts():
+    proc = subprocess.run(
+        [sys.executable, "-m", "dq_taskspace.cli", "bench", "--steps", "0"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "--steps" in proc.stderr
