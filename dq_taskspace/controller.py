@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InvalidInput
 from .qp import QPResult, TorqueQP
 from .robot import Robot, State
 
@@ -41,18 +42,21 @@ class TaskSpaceController:
     """
 
     def __init__(self, robot: Robot, law, trajectory, qp: TorqueQP | None = None) -> None:
+        if not callable(getattr(law, "compute", None)) or not callable(getattr(law, "reset", None)):
+            raise InvalidInput(f"law must be a Law (compute, reset), got {law!r}", name="law")
+        if not callable(trajectory):
+            raise InvalidInput(
+                f"trajectory must be callable t -> Reference, got {trajectory!r}",
+                name="trajectory",
+            )
+        if qp is not None and not isinstance(qp, TorqueQP):
+            raise InvalidInput(f"qp must be a TorqueQP, got {qp!r}", name="qp")
         self.robot = robot
         self.law = law
         self.trajectory = trajectory
         self.qp = qp if qp is not None else TorqueQP(robot)
-        if self.qp.robot is not robot:
-            # the QP may use another instance of the same robot (e.g. built separately)
-            if self.qp.robot.nv != robot.nv:
-                from .errors import InvalidInput
-
-                raise InvalidInput(
-                    f"qp is for {self.qp.robot!r}, controller for {robot!r}", name="qp"
-                )
+        if self.qp.robot.nv != robot.nv or self.qp.robot.name != robot.name:
+            raise InvalidInput(f"qp is for {self.qp.robot!r}, controller for {robot!r}", name="qp")
         self.reset()
 
     def reset(self) -> None:

@@ -20,24 +20,38 @@ Constraints (``A = [M; I]``)::
     q̈_lo(q, v) ≤ q̈ ≤ q̈_hi(q, v)                       (joint position and velocity limits)
 
 The acceleration bounds keep both limits reachable in discrete time with period ``dt`` (the
-control period, semi-implicit Euler ``v⁺ = v + dt q̈``, ``q⁺ = q + dt v⁺``): the next velocity
-must not exceed
+control period, semi-implicit Euler ``v⁺ = v + dt q̈``, ``q⁺ = q + dt v⁺``), with the position
+limits moved inward by ``position_margin`` (default 0.01 rad): the next velocity must not
+exceed
 
     v_ceil = min( v_max,  sqrt(2 a_b max(q_max − q − v dt, 0)),  max(q_max − q, 0) / dt )
 
 (velocity limit; braking distance at deceleration ``a_b = braking_fraction · accel_limit``;
 no step past the limit), so ``q̈_hi = clip((v_ceil − v)/dt, ±accel_limit)``, and symmetrically
-for ``q̈_lo``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``, so ``q̈_lo ≤ q̈_hi`` always.
+for ``q̈_lo``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``, so ``q̈_lo ≤ q̈_hi`` always; outside
+them both bounds brake toward zero velocity. Whether the torques can deliver that braking is
+the QP's feasibility question (an infeasible step falls back, see below).
 
 OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
-zeros kept: the upper triangle of P and all of A), then each step ``update(Px, Ax, q, l, u)``
-and a warm-started ``solve``. Settings (chosen on purpose, see ``OSQP_SETTINGS``):
-``eps_abs = eps_rel = 1e-5`` (the residuals are in N·m and rad/s² after OSQP's scaling; a
-1e-5 relative residual is far below what a torque-controlled arm can resolve), polishing on
-(it solves the reduced KKT system of the detected active set, so with a correct active set the
-solution is exact to round-off: this is what makes the unconstrained case match the
-closed-form solution to 1e-6 and active torque limits exact), fixed ``adaptive_rho_interval``
-(reproducible iteration counts), ``max_iter = 400``, ``check_termination = 5``.
+zeros kept: the n(n+1)/2 upper-triangle entries of P and all 2n² entries of A), then each step
+``update(Px, Ax, q, l, u)`` and a warm-started ``solve`` (the extension object's
+``update_data_vec`` / ``update_data_mat`` / ``solve``, which is what ``OSQP.update`` and
+``OSQP.solve`` call, without the wrapper's per-call bookkeeping). Settings, chosen on purpose
+(``OSQP_SETTINGS``):
+
+- ``eps_abs = eps_rel = 1e-4``: OSQP only has to find the active set; the answer itself comes
+  from the exact refinement below. Tighter tolerances cost iterations (15 instead of 5 per
+  warm-started step on the Panda) without changing the refined result.
+- ``polishing = False``: OSQP 1.x prints "Polishing not needed" on stdout whenever no
+  constraint is active, which is most steps. :meth:`TorqueQP._refine` does what polishing
+  does (solve the KKT system of the detected active set; y_i is exactly 0 up to round-off on
+  inactive rows after ADMM's projection), plus one-row-at-a-time active-set corrections, and
+  accepts the result only if it is primal feasible (1e-8) with correctly signed multipliers.
+  Without active constraints this is the closed-form solution ``−P⁻¹p`` to round-off.
+- ``scaling = 5`` (Ruiz iterations, redone at each matrix update; 10 costs ~4 µs more per
+  step here without fewer iterations), fixed ``adaptive_rho_interval = 25`` (reproducible
+  iteration counts; the automatic interval depends on measured set-up time), ``max_iter =
+  400``, ``check_termination = 5``, warm start on.
 
 After the solve, τ is clipped to the limits (removing the solver's residual violation, below
 1e-3·τ_max when accepted) and, if clipping changed it, q̈ is recomputed from ``M q̈ = τ − h``

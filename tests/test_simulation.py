@@ -264,6 +264,19 @@ def test_a_controller_returning_nan_stops_the_run_with_a_named_error() -> None:
         Simulator(r, Bad(r)).run(r.q_home, None, 0.01)
 
 
+def test_controller_rejects_what_is_not_a_law_trajectory_or_qp() -> None:
+    r = robot("z1")
+    x0 = r.ee_pose(r.q_home)
+    traj = make_trajectory("pose", x0, target=x0)
+    law = make_law("dq", 1.0, 1.0)
+    with pytest.raises(InvalidInput, match="law"):
+        TaskSpaceController(r, object(), traj)
+    with pytest.raises(InvalidInput, match="trajectory"):
+        TaskSpaceController(r, law, 3.0)
+    with pytest.raises(InvalidInput, match="qp"):
+        TaskSpaceController(r, law, traj, TorqueQP(robot("ur5")))
+
+
 def test_the_controller_keeps_the_pose_sign_continuous() -> None:
     """Rotating the hand through q_w = 0 flips the State's sign convention; the controller
     hands the law a continuous x, so the dq law's λ does not switch."""
