@@ -394,7 +394,8 @@ class TorqueQP:
             self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v
         )
         Px = P.take(self._triu_flat)
-        if not (math.isfinite(Px.sum()) and math.isfinite(p.sum())):
+        # squares, not sums: ±inf entries must not produce inf − inf warnings
+        if not math.isfinite(Px @ Px + p @ p):
             return self._fallback(state, "nonfinite_input", 0, 0.0)
         self._At[:, :n] = M  # row j of Aᵀ (= CSC column j of A) holds M[j, :] (M symmetric)
         d = self._accel_bounds(state.q, state.v)

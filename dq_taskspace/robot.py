@@ -421,17 +421,21 @@ class Robot:
         mass_scale: float = 1.0,
         torque_scale: float = 1.0,
         payload: float = 0.0,
+        _source: tuple[pin.Model, pin.GeometryModel, pin.GeometryModel] | None = None,
     ) -> None:
-        import example_robot_data as erd
-
         path = config.path or Path(config.name)
-        try:
-            wrapper = erd.load(config.loader)
-        except Exception as e:  # example-robot-data raises plain exceptions
-            raise _err(
-                path, "loader", f"example_robot_data cannot load it: {e}", config.loader
-            ) from None
-        full = wrapper.model
+        if _source is None:  # (full model, visual, collision) as loaded; never modified
+            import example_robot_data as erd
+
+            try:
+                wrapper = erd.load(config.loader)
+            except Exception as e:  # example-robot-data raises plain exceptions
+                raise _err(
+                    path, "loader", f"example_robot_data cannot load it: {e}", config.loader
+                ) from None
+            _source = (wrapper.model, wrapper.visual_model, wrapper.collision_model)
+        self._source = _source
+        full = _source[0]
         lock_ids = []
         q_ref = pin.neutral(full)
         for name, pos in zip(config.lock_joints, config.lock_positions, strict=True):
@@ -442,7 +446,7 @@ class Robot:
                 raise _err(path, "lock_joints", f"joint {name!r} is not 1-dof", name)
             lock_ids.append(jid)
             q_ref[full.joints[jid].idx_q] = pos
-        geoms = [wrapper.visual_model, wrapper.collision_model]
+        geoms = [_source[1], _source[2]]
         if lock_ids:
             model, (visual, collision) = pin.buildReducedModel(full, geoms, lock_ids, q_ref)
         else:
@@ -567,6 +571,7 @@ class Robot:
             mass_scale=self.mass_scale * mass_scale,
             torque_scale=self.torque_scale * torque_scale,
             payload=self.payload + payload,
+            _source=self._source,  # reuse the loaded URDF (no second parse)
         )
 
     def random_configuration(self, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
