@@ -105,6 +105,9 @@ OSQP_SETTINGS: dict[str, Any] = {
 
 # accepted residual torque-limit violation before clipping, relative to the limit
 _TAU_VIOLATION_TOL = 1e-3
+# ndarray.max() goes through a Python wrapper; the ufunc reduction is ~1 µs cheaper per call
+_max = np.maximum.reduce
+
 # active-set corrections after OSQP (see TorqueQP._refine)
 _REFINE_ITERS = 8
 # primal feasibility tolerance of the refined solution [N·m on torque rows, rad/s² on the
@@ -451,14 +454,14 @@ class TorqueQP:
         n = self.n
         At = self._At
         tol = _FEAS_TOL
-        ay = np.abs(y)
-        aymax = ay.max()
-        if aymax <= 1e-12:  # fast path: no active constraint, x = −P⁻¹ p
+        if y @ y <= 1e-24:  # fast path: no active constraint, x = −P⁻¹ p
             _, xr, info = _dposv(P, -p)
             if info == 0:
                 Ax = At.T @ xr
-                if np.maximum(l_ - Ax, Ax - u_).max() <= tol:
+                if _max(np.maximum(l_ - Ax, Ax - u_)) <= tol:
                     return xr
+        ay = np.abs(y)
+        aymax = _max(ay)
         side = np.sign(y)  # +1 upper, -1 lower active, 0 inactive
         side[ay <= 1e-9 * max(1.0, aymax)] = 0.0
         for _ in range(_REFINE_ITERS):
@@ -508,7 +511,7 @@ class TorqueQP:
         tau = M @ qdd + h
         lim = self._tau_lim
         excess = np.abs(tau) - lim
-        worst = excess.max()
+        worst = _max(excess)
         if not worst <= 0.0:  # residual violation (or NaN): judge it, then clip
             if not math.isfinite(worst) or (excess / lim).max() > _TAU_VIOLATION_TOL:
                 return self._fallback(state, f"torque_violation:{status}", iters, dt_s)
