@@ -288,3 +288,28 @@ def test_the_controller_keeps_the_pose_sign_continuous() -> None:
     assert log.lambda_switches[-1] == 0
     signs = np.sign(np.sum(log.x[1:, :4] * log.x[:-1, :4], axis=1))
     assert np.all(signs > 0)
+
+
+def test_bench_script_runs_and_reports_every_figure() -> None:
+    """Smoke test of scripts/bench_step.py's run_bench (figures only; timings not asserted)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "bench_step.py"
+    spec = importlib.util.spec_from_file_location("bench_step", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.run_bench("ur5", steps=60, warmup=5, qpsolvers_steps=10)
+    for key in (
+        "state",
+        "law_and_reference",
+        "qp",
+        "osqp_update_solve",
+        "step",
+        "qpsolvers_osqp_per_call",
+    ):
+        assert res[key]["median_us"] > 0 and res[key]["p99_us"] >= res[key]["median_us"]
+    assert res["qp_fallbacks"] == 0 and res["qpsolvers_steps"] == 10
+    assert res["qpsolvers_max_rel_diff_task_accel"] < 1e-2
+    with pytest.raises(InvalidInput, match="steps"):
+        mod.run_bench("ur5", steps=0)
