@@ -1,0 +1,123 @@
+"""``dq-taskspace compare``: the dq, se3 and geodesic laws on the same sampled regulation tasks.
+
+Prints a summary table (on stderr when ``--json -`` takes stdout), writes the JSON of
+:meth:`dq_taskspace.compare.StudyResult.to_json` with ``--json``, and with ``--out DIR`` the
+JSON, ``runs.csv``, box plots per metric, the paired swept-volume plot, the TCP paths of one
+task and its Meshcat ``scene.html`` (the three laws side by side). See
+:mod:`dq_taskspace.compare` for the tasks, the runs and the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import Any
+
+from ._common import add_json_flag, parse_gain, positive, write_json
+
+__all__ = ["add_parser", "run"]
+
+
+def _count(flag: str):
+    def convert(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag}: {text!r} is not an integer") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{flag}: must be >= 1, got {text!r}")
+        return v
+
+    return convert
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "compare",
+        help="compare the dq, se3 and geodesic laws on sampled regulation tasks",
+        description="Sample regulation tasks the arm can reach (target = FK of a random "
+        "configuration within the joint limits, 30°-170° and 0.05-0.4 m from the home pose, "
+        "away from singularities), run every law on every task with the same gains, QP and "
+        "limits (step target), and report success, time to converge, path length, swept "
+        "volume, deviations from the straight line and the screw path, torque use and QP "
+        "time per law.",
+    )
+    p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
+    p.add_argument(
+        "--tasks", type=_count("--tasks"), default=50, help="number of reachable tasks (default 50)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
+    p.add_argument(
+        "--workers",
+        type=_count("--workers"),
+        default=None,
+        help=f"worker processes (default: all cores, {os.cpu_count()} here)",
+    )
+    p.add_argument(
+        "--duration",
+        type=positive("--duration"),
+        default=3.0,
+        help="simulated time per run, s (default 3)",
+    )
+    p.add_argument("--kp", default=None, help="one gain or six (paper order); default: robot's")
+    p.add_argument("--kd", default=None, help="one gain or six (paper order); default: robot's")
+    p.add_argument(
+        "--rigid",
+        action="store_true",
+        help="the same study on the paper's free rigid body (no arm, QP or limits)",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="write compare.json, runs.csv, PNG plots and scene.html here",
+    )
+    p.add_argument(
+        "--scene-task",
+        type=int,
+        default=None,
+        metavar="INDEX",
+        help="task index of the scene and path plot (default: the task whose "
+        "dq-vs-geodesic swept-volume difference is the median one)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..compare import run_study, summary_table, write_outputs
+
+    kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
+    kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")
+    study = run_study(
+        args.robot,
+        args.tasks,
+        seed=args.seed,
+        duration=args.duration,
+        kp=kp,
+        kd=kd,
+        rigid=args.rigid,
+        workers=args.workers,
+        progress=not args.no_progress,
+    )
+    table = sys.stderr if args.json == "-" else sys.stdout
+    table.write(summary_table(study) + "\n")
+    if args.out is not None:
+        written, notes = write_outputs(
+            study,
+            args.out,
+            plots=not args.no_plots,
+            scene=not args.no_scene,
+            scene_task=args.scene_task,
+        )
+        for n in notes:
+            table.write(n + "\n")
+        table.write(f"wrote {len(written)} files to {args.out}\n")
+    table.flush()
+    write_json(study.to_json(), args.json)
+    return 0
