@@ -113,6 +113,8 @@ class TargetRecord(NamedTuple):
     """Both final errors within the spec's tolerances."""
     max_speed_ratio: float
     """``max_t,i |v_i| / v_max,i`` over the target."""
+    final_speed: float
+    """``max_i |v_i|`` at the end of the hold [rad/s] (small: the arm came to rest)."""
     max_torque_ratio: float
     """``max_t,i |τ_i| / τ_max,i`` over the target."""
     qp_fallbacks: int
@@ -146,6 +148,8 @@ class SoakResult:
     """(step, joint) pairs with ``|v| > v_max (1 + 1e-6)``."""
     qp_fallbacks: int
     max_speed_ratio: float
+    max_final_speed: float
+    """Largest ``max_i |v_i|`` at the end of a hold [rad/s]."""
     max_torque_ratio: float
     worst_final_position_error_m: float
     rss_baseline_mb: float
@@ -275,13 +279,14 @@ def run_soak(
             fallbacks += log.fallback_count
             steps += log.control_steps
             sr = float(np.max(np.abs(log.v) / vlim))
+            vf = float(np.max(np.abs(log.v[-1])))
             tr = float(np.max(np.abs(log.tau) / lim))
             pe, re = float(log.pos_err[-1]), float(log.rot_err[-1])
             q, v = log.q[-1].copy(), log.v[-1].copy()
             fb = log.fallback_count
             log = arrays = None  # free the logs before the memory check
         else:
-            sr = tr = pe = re = math.nan
+            sr = tr = pe = re = vf = math.nan
             fb = 0
         elapsed += seg
         rss = rss_mb()
@@ -297,7 +302,7 @@ def run_soak(
                     f"baseline (limit {spec.memory_limit_mb:g} MB)"
                 )
         reached = pe <= spec.reach_tol_m and re <= spec.reach_tol_rad
-        rec = TargetRecord(index, target7, seg, pe, re, bool(reached), sr, tr, fb, rss,
+        rec = TargetRecord(index, target7, seg, pe, re, bool(reached), sr, vf, tr, fb, rss,
                            tuple(fails))  # fmt: skip
         records.append(rec)
         failures.extend(fails)
@@ -322,6 +327,9 @@ def run_soak(
         velocity_limit_violations=v_viol,
         qp_fallbacks=fallbacks,
         max_speed_ratio=speed_max,
+        max_final_speed=max(
+            (r.final_speed for r in records if math.isfinite(r.final_speed)), default=0.0
+        ),
         max_torque_ratio=torque_max,
         worst_final_position_error_m=worst_pe,
         rss_baseline_mb=baseline,
@@ -354,6 +362,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "velocity_limit_violations": result.velocity_limit_violations,
         "qp_fallbacks": result.qp_fallbacks,
         "max_speed_ratio": result.max_speed_ratio,
+        "max_final_speed_rad_s": result.max_final_speed,
         "max_torque_ratio": result.max_torque_ratio,
         "worst_final_position_error_m": result.worst_final_position_error_m,
         "memory": {

@@ -66,6 +66,7 @@ def _summary(res: Any) -> str:
          f"{res.position_limit_violations} / {res.velocity_limit_violations}"),
         ("QP fallbacks", f"{res.qp_fallbacks}"),
         ("max |v|/v_max, max |τ|/τ_max", f"{res.max_speed_ratio:.3f}, {res.max_torque_ratio:.3f}"),
+        ("largest |v| at the end of a hold", f"{res.max_final_speed:.4f} rad/s"),
         ("RSS baseline / final / max growth",
          f"{res.rss_baseline_mb:.1f} / {res.rss_final_mb:.1f} / {res.rss_max_growth_mb:.1f} MB"),
         ("result", "PASSED" if res.passed else f"FAILED ({len(res.failures)} failures)"),
@@ -96,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
             text_out.write(
                 f"target {rec.index:4d}: final error {rec.final_position_error_m * 1e3:8.3f} mm "
                 f"{rec.final_orientation_error_rad:7.4f} rad, max |v|/v_max "
-                f"{rec.max_speed_ratio:.3f}, fallbacks {rec.qp_fallbacks}, "
+                f"{rec.max_speed_ratio:.3f}, final |v| {rec.final_speed:.3f} rad/s, "
+                f"fallbacks {rec.qp_fallbacks}, "
                 f"RSS {rec.rss_mb:.1f} MB  {flag}\n"
             )
             text_out.flush()
