@@ -541,6 +541,20 @@ def dq_from_pose7(v: ArrayLike) -> Array:
 # --------------------------------------------------------------------------------------------
 
 
+def _as_array(value: Any, n: int, what: str) -> Array:
+    """``value`` as a finite float array of shape (..., n), else :class:`InvalidPose`."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InvalidPose(f"{what}: {value!r} is not numeric ({exc})", value=value) from None
+    if a.ndim == 0 or a.shape[-1] != n:
+        raise InvalidPose(f"{what}: expected shape (..., {n}), got {a.shape} from {value!r}",
+                          value=value)  # fmt: skip
+    if not np.all(np.isfinite(a)):
+        raise InvalidPose(f"{what}: contains NaN or inf: {a.tolist()}", value=value)
+    return a
+
+
 def _validate(coeffs: ArrayLike, what: str = "dual quaternion") -> Array:
     try:
         a = np.array(coeffs, dtype=float)
@@ -592,12 +606,14 @@ class DualQuaternion:
     def from_rt(cls, quat_wxyz: ArrayLike, t_base: ArrayLike) -> DualQuaternion:
         """From a scalar-first quaternion (normalised here; zero/NaN raises) and a base-frame
         translation (m)."""
-        q = np.array(quat_wxyz, dtype=float)
-        t = np.array(t_base, dtype=float)
-        if q.ndim == 0 or q.shape[-1] != 4 or not np.all(np.isfinite(q)):
-            raise InvalidPose(f"quaternion: expected finite (..., 4), got {quat_wxyz!r}")
-        if t.ndim == 0 or t.shape[-1] != 3 or not np.all(np.isfinite(t)):
-            raise InvalidPose(f"translation: expected finite (..., 3), got {t_base!r}")
+        q = _as_array(quat_wxyz, 4, "quaternion")
+        t = _as_array(t_base, 3, "translation")
+        try:
+            np.broadcast_shapes(q.shape[:-1], t.shape[:-1])
+        except ValueError:
+            raise InvalidPose(
+                f"from_rt: batch shapes {q.shape[:-1]} and {t.shape[:-1]} do not broadcast"
+            ) from None
         n = np.linalg.norm(q, axis=-1, keepdims=True)
         if np.any(n < 1e-12):
             raise InvalidPose(f"quaternion: zero quaternion {q.tolist()}", value=quat_wxyz)
@@ -611,26 +627,18 @@ class DualQuaternion:
     @classmethod
     def from_xyzquat(cls, v: ArrayLike) -> DualQuaternion:
         """From Pinocchio's XYZQUAT ``[x, y, z, qx, qy, qz, qw]``."""
-        a = np.asarray(v, dtype=float)
-        if a.ndim == 0 or a.shape[-1] != 7:
-            raise InvalidPose(f"xyzquat: expected 7 numbers, got {v!r}")
+        a = _as_array(v, 7, "xyzquat")
         return cls.from_rt(a[..., [6, 3, 4, 5]], a[..., :3])
 
     @classmethod
     def exp(cls, v: ArrayLike) -> DualQuaternion:
         """Inverse of :meth:`log` (paper eq. 14): ``v = [½φn, ½p]`` (6,) or (..., 6)."""
-        a = np.asarray(v, dtype=float)
-        if a.ndim == 0 or a.shape[-1] != 6 or not np.all(np.isfinite(a)):
-            raise InvalidPose(f"exp: expected a finite (..., 6) dual vector, got {v!r}")
-        return cls._trusted(dq_exp(a))
+        return cls._trusted(dq_exp(_as_array(v, 6, "exp")))
 
     @classmethod
     def exp_screw(cls, xi: ArrayLike) -> DualQuaternion:
         """Group exponential of a twist × time ``[ω, v]`` (see :func:`dq_exp_screw`)."""
-        a = np.asarray(xi, dtype=float)
-        if a.ndim == 0 or a.shape[-1] != 6 or not np.all(np.isfinite(a)):
-            raise InvalidPose(f"exp_screw: expected a finite (..., 6) twist, got {xi!r}")
-        return cls._trusted(dq_exp_screw(a))
+        return cls._trusted(dq_exp_screw(_as_array(xi, 6, "exp_screw")))
 
     # --- access -------------------------------------------------------------------------
     @property
@@ -699,7 +707,13 @@ class DualQuaternion:
 
     def normalized(self) -> DualQuaternion:
         """Projection onto unit dual quaternions (see :func:`dq_normalize`)."""
-        return DualQuaternion._trusted(dq_normalize(self._c))
+        out = dq_normalize(self._c)
+        if not np.all(np.isfinite(out)):
+            raise InvalidPose(
+                f"normalized: {self._c.tolist()} is too close to degenerate to normalise",
+                value=self._c,
+            )
+        return DualQuaternion._trusted(out)
 
     def is_unit(self, tol: float = 1e-6) -> bool:
         """Whether ``|q| = 1`` and ``q·q° = 0`` to ``tol`` (for every member of a batch)."""
@@ -727,15 +741,23 @@ class DualQuaternion:
 
     def ad(self, v: ArrayLike) -> Array:
         """``Ad_x v = x v x*`` (paper eq. 16) for a dual vector (..., 6)."""
-        return dq_ad(self._c, v)
+        return dq_ad(self._c, _as_array(v, 6, "ad"))
 
     def sclerp(self, other: DualQuaternion, s: ArrayLike) -> DualQuaternion:
         """Screw linear interpolation from self (s = 0) to other (s = 1)."""
-        return DualQuaternion._trusted(sclerp(self._c, other._c, s))
+        if not isinstance(other, DualQuaternion):
+            raise InvalidPose(f"sclerp: expected a DualQuaternion, got {other!r}", value=other)
+        try:
+            s_arr = np.array(s, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidPose(f"sclerp: s = {s!r} is not numeric", value=s) from None
+        if not np.all(np.isfinite(s_arr)):
+            raise InvalidPose(f"sclerp: s = {s!r} is not finite", value=s)
+        return DualQuaternion._trusted(sclerp(self._c, other._c, s_arr))
 
     def equivalent(self, other: DualQuaternion | ArrayLike, tol: float = 1e-9) -> bool:
         """Same pose up to the double cover: ``min(|x − y|, |x + y|) ≤ tol``."""
-        o = other.coeffs if isinstance(other, DualQuaternion) else np.asarray(other, float)
+        o = other.coeffs if isinstance(other, DualQuaternion) else _as_array(other, 8, "other")
         d = np.minimum(np.linalg.norm(self._c - o, axis=-1), np.linalg.norm(self._c + o, axis=-1))
         return bool(np.all(d <= tol))
 
@@ -762,7 +784,7 @@ class DualQuaternion:
 
     def transform_points(self, points: ArrayLike) -> Array:
         """Body-frame points (..., 3) to the base frame."""
-        return dq_transform_points(self._c, points)
+        return dq_transform_points(self._c, _as_array(points, 3, "points"))
 
     def to_se3(self) -> Any:
         """``pin.SE3`` of a single unit dual quaternion."""
@@ -778,4 +800,12 @@ class DualQuaternion:
     @staticmethod
     def stack(items: Sequence[DualQuaternion]) -> DualQuaternion:
         """A batch from a sequence of dual quaternions."""
-        return DualQuaternion._trusted(np.stack([it.coeffs for it in items]))
+        items = list(items)
+        if not items or not all(isinstance(it, DualQuaternion) for it in items):
+            raise InvalidPose(
+                f"stack: expected a non-empty sequence of DualQuaternion, got {items!r}"
+            )
+        try:
+            return DualQuaternion._trusted(np.stack([it.coeffs for it in items]))
+        except ValueError as exc:
+            raise InvalidPose(f"stack: batch shapes differ ({exc})") from None

@@ -174,6 +174,22 @@ def _check_q0(robot: Robot, q0: Any) -> np.ndarray:
     return q
 
 
+def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
+    """Refuse a run whose torque limits cannot even hold the arm against gravity at q0: no
+    controller (and no safe torque) could keep it from falling."""
+    g = np.abs(plant.gravity(q0))
+    bad = g > plant.tau_limit
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        raise InvalidInput(
+            f"torque_scale: {spec.torque_scale:g} leaves joint {j + 1} a limit of "
+            f"{plant.tau_limit[j]:.3g} N·m, below the {g[j]:.3g} N·m gravity needs at q0 "
+            f"(payload {spec.payload:g} kg): the arm cannot be held",
+            name="torque_scale",
+            value=spec.torque_scale,
+        )
+
+
 def reach_radius(robot: Robot) -> float:
     """An upper bound of the end-effector's distance from the first joint axis origin [m]:
     the sum of the lengths of the kinematic chain's links (joint placements) plus the
@@ -216,6 +232,7 @@ def run_track(
     )
     q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
     q0, v0 = base.check_qv(q0, np.zeros(base.nv))
+    _check_holdable(plant, q0, spec)
     x0 = base.state(q0, v0).x
     notes: list[str] = []
     target = None
