@@ -49,6 +49,7 @@ def test_fig1_corrected_sign_reaches_minus_identity_printed_sign_does_not() -> N
     assert bad.lambda_switches == 0
 
 
+@pytest.mark.slow
 def test_fig1_qs_is_not_monotone(quick_run) -> None:
     """A finding: with ζ = k_d/(2√k_p) = 0.33 the rotation overshoots, q_s rebounds."""
     f1 = quick_run[2]["fig1"]
@@ -66,6 +67,7 @@ def test_fig1_qs_is_not_monotone(quick_run) -> None:
 # ----------------------------------------------------------------------------- Fig. 2
 
 
+@pytest.mark.slow
 def test_fig2_tracking_error_converges_to_identity(quick_run) -> None:
     f2 = quick_run[2]["fig2"]
     assert f2["equilibrium"] == "+"
@@ -89,6 +91,7 @@ def test_line_reference_is_the_printed_one() -> None:
 # ----------------------------------------------------------------------------- Fig. 3 etc.
 
 
+@pytest.mark.slow
 def test_fig3_numbers_and_report(quick_run) -> None:
     figs, md, data = quick_run
     f3 = data["fig3"]

@@ -577,13 +577,21 @@ _FIG3_TITLES = {
     "dq": "(a) dual-quaternion law (35)",
     "decoupled": "(b) conventional: drops ω × p",
     "geodesic": "(c) double geodesic (base-frame t)",
+    "se3": "(d) Bullo–Murray SE(3) log6",
 }
+
+
+def _panels(plt, n: int):
+    """n square panels, in one row up to 3, else 2 × 2."""
+    rows, cols = (1, n) if n <= 3 else (2, math.ceil(n / 2))
+    fig, ax = plt.subplots(rows, cols, figsize=(5.2 * cols, 5.4 * rows), squeeze=False)
+    return fig, list(ax.ravel())[:n]
 
 
 def fig3(d: dict[str, Any], path: Path) -> None:
     plt = _plt()
     names = [n for n in _FIG3_TITLES if n in d["runs"]]
-    fig, ax = plt.subplots(1, len(names), figsize=(5.2 * len(names), 5.4))
+    fig, ax = _panels(plt, len(names))
     for a, name in zip(ax, names, strict=True):
         for r in d["runs"][name]:
             c = r["_c"]
@@ -591,7 +599,7 @@ def fig3(d: dict[str, Any], path: Path) -> None:
             _draw_frames(a, c, 0.12, 0.07)
             a.plot(*c[0, :2], "bo", ms=4)
         a.set(title=_FIG3_TITLES[name], xlabel="x [m]", ylabel="y [m]", aspect="equal")
-        a.set(xlim=(-1.15, 1.15), ylim=(-1.15, 1.15))
+        a.set(xlim=(-1.2, 1.2), ylim=(-1.2, 1.2))
         a.plot(0, 0, "k+", ms=10)
         a.grid(alpha=0.3)
     fig.suptitle(
@@ -606,7 +614,7 @@ def fig3(d: dict[str, Any], path: Path) -> None:
 def fig3_swept(d: dict[str, Any], path: Path) -> None:
     plt = _plt()
     names = [n for n in _FIG3_TITLES if n in d["runs"]]
-    fig, ax = plt.subplots(1, len(names), figsize=(5.2 * len(names), 5.4))
+    fig, ax = _panels(plt, len(names))
     cell = d["cell_m"]
     for a, name in zip(ax, names, strict=True):
         for k, r in enumerate(d["runs"][name]):
@@ -619,7 +627,7 @@ def fig3_swept(d: dict[str, Any], path: Path) -> None:
             a.plot(r["_c"][:, 0], r["_c"][:, 1], "k-", lw=0.5)
         total = d["summary"][name]["swept_area_m2_total"]
         a.set(title=f"{name}: {total:.4f} m² (4 starts)", xlabel="x [m]", ylabel="y [m]")
-        a.set(xlim=(-1.25, 1.25), ylim=(-1.25, 1.25), aspect="equal")
+        a.set(xlim=(-1.35, 1.35), ylim=(-1.35, 1.35), aspect="equal")
     fig.suptitle(
         f"Area swept by a {FOOTPRINT[0]} m × {FOOTPRINT[1]} m footprint "
         f"({cell * 1e3:g} mm raster, ScLERP between samples)"
@@ -732,6 +740,7 @@ def _report(d: dict[str, Any], rel: str) -> str:
     h_dq, h_dc = sm["dq"]["winding_1cm_rad_total"], sm["decoupled"]["winding_1cm_rad_total"]
     dev_dq, dev_dc = sm["dq"]["max_deviation_m"], sm["decoupled"]["max_deviation_m"]
     geo = sm.get("geodesic")
+    se3 = sm.get("se3")
     r_far, r_near = f3["wind_radii_m"]
     kp_min = min(r["kp"] for r in dk["runs"])
     dq_ok = all(r["converged"] for r in dk["runs"] if r["law"].startswith("dq"))
@@ -801,7 +810,13 @@ def _report(d: dict[str, Any], rel: str) -> str:
         f"{w_dc:.2f} rad (conventional), 4 starts; dq deviates less from the straight line "
         f"({dev_dq:.3f} vs {dev_dc:.3f} m) but hooks round the goal (r > {r_near:g} m: "
         f"{h_dq:.2f} vs {h_dc:.2f} rad)"
-        + (f"; the true double geodesic winds {geo['winding_rad_total']:.2f} rad" if geo else ""),
+        + (f"; the true double geodesic winds {geo['winding_rad_total']:.2f} rad" if geo else "")
+        + (
+            f"; the one that does spiral is se3 (log6): {se3['winding_rad_total']:.2f} rad, "
+            f"deviation {se3['max_deviation_m']:.3f} m"
+            if se3 and se3["winding_rad_total"] > 2 * max(w_dq, w_dc)
+            else ""
+        ),
     )
     row(
         "no lower bound on k_p (Bullo–Murray need one)",
@@ -977,6 +992,19 @@ def _report(d: dict[str, Any], rel: str) -> str:
         "runs are mirror pairs. With heading π/2 the set of starts {(±1, 0), (0, ±1)} is the ",
         "same whether (x, y) is read in the body frame (the paper's p of eq. 9) or the base ",
         "frame (used here).",
+        (
+            f" The geometric SE(3) law (`se3`, log6) sweeps {se3['swept_area_m2_total']:.4f} m² "
+            f"and winds {se3['winding_rad_total'] / 4:.2f} rad per start (r > {r_far:g} m), "
+            f"largest deviation {se3['max_deviation_m']:.3f} m: its translation error follows "
+            "the screw motion, an arc about the goal"
+            + (
+                ", so of the laws run here it is the one that spirals."
+                if se3["winding_rad_total"] >= max(v["winding_rad_total"] for v in sm.values())
+                else "."
+            )
+        )
+        if se3
+        else "",
     )
     # ---------------------------------------------------------------- small k_p
     out.append("## No lower bound on k_p")
@@ -1002,11 +1030,11 @@ def _report(d: dict[str, Any], rel: str) -> str:
     para(
         "The dq law needs no bound on k_p. But in simulation se3 does not need one either: at ",
         "the cut locus (180°) log6 jumps to the other side and the feedback keeps pointing to ",
-        "the nearer identity, so the motion crosses the cut instead of sticking to it, exactly ",
-        "like dq with its λ switch (identical runs). The bound is a condition of Bullo & ",
-        "Murray's proof; this experiment shows no practical advantage. With λ fixed (δ = 1, ",
-        "eq. 28) the dq law is continuous across 180° and therefore unwinds: it turns back ",
-        "the long way.",
+        "the nearer identity, so the motion crosses the cut instead of sticking to it (it ",
+        "ends at −Ô, like dq once its λ switch flips). The bound is a condition of Bullo & ",
+        "Murray's proof; this experiment shows no practical advantage of dq. Where dq crosses ",
+        "180° by less than the hysteresis (203°), or with λ fixed (δ = 1, eq. 28), its ",
+        "feedback is continuous across 180° and it turns back: it unwinds the way it came.",
     )
     # ---------------------------------------------------------------- random starts
     out.append("## Random starts")
@@ -1016,5 +1044,13 @@ def _report(d: dict[str, Any], rel: str) -> str:
         f"random twists, k_p = {dr['kp']}, k_d = {dr['kd']}, {dr['duration_s']:g} s: largest ",
         f"final ‖log‖ = {_f(dr['max_final_log_norm'])}; reached Ô ",
         f"{dr['equilibria'].count('+')} times and −Ô {dr['equilibria'].count('-')} times.",
+    )
+    para(
+        "The exception the paper names, −Ô, is an equilibrium of (26)/(30) only because ",
+        "log(−Ô) is defined as 0: every neighbour of −Ô has φ ≈ 2π, ‖log q‖ ≈ π, and is ",
+        "driven to Ô the long way, turning by φ0 > π instead of 2π − φ0 ",
+        "(`test_kinematic_law_26_from_negative_scalar_takes_the_long_way`). The feedback of ",
+        "(26)/(30) is discontinuous there; λ moves that discontinuity to λq_s = 0 (eq. 28) or, ",
+        "with the hysteresis, to λq_s = −δ.",
     )
     return "\n".join(out)
