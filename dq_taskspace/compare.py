@@ -520,21 +520,28 @@ def _memoized_geometry(geometry):
         return geometry
 
 
-def _run_job(job: _Job) -> tuple[int, list[RunRecord], list[Trace]]:
-    """Every law of one task (module-level so that any executor can pickle it)."""
+def _run_chunk(jobs: tuple[_Job, ...]) -> list[tuple[int, list[RunRecord], list[Trace]]]:
+    """Every law of each task of ``jobs`` (all for one robot), loading the robot and sampling
+    the EE geometry once for the chunk. Module-level so that any executor can pickle it."""
+    return list(_iter_chunk(jobs))
+
+
+def _iter_chunk(jobs: Sequence[_Job]):
+    """Generator behind :func:`_run_chunk`: yields (task index, records, traces) per task."""
     from .robot import load_robot
     from .swept_volume import geometry_from_robot
 
-    robot = load_robot(job.robot)
+    robot = load_robot(jobs[0].robot)
     geometry = _memoized_geometry(geometry_from_robot(robot))
-    recs, traces = [], []
-    for law in job.laws:
-        rec, tr = (
-            _rigid_run(job, law, geometry) if job.rigid else _arm_run(robot, job, law, geometry)
-        )
-        recs.append(rec)
-        traces.append(tr)
-    return job.task.index, recs, traces
+    for job in jobs:
+        recs, traces = [], []
+        for law in job.laws:
+            rec, tr = (
+                _rigid_run(job, law, geometry) if job.rigid else _arm_run(robot, job, law, geometry)
+            )
+            recs.append(rec)
+            traces.append(tr)
+        yield job.task.index, recs, traces
 
 
 # --------------------------------------------------------------------------------------------
@@ -552,20 +559,27 @@ def _gains(value, default, name: str) -> tuple[float, ...]:
     return tuple(float(a) for a in v)
 
 
-def _execute(jobs: list[_Job], pool: Executor | None, bar) -> dict[int, tuple[list, list]]:
-    """Run ``jobs`` on ``pool`` (None: in this process); results keyed by task index."""
+def _execute(
+    jobs: list[_Job], pool: Executor | None, bar, n_workers: int
+) -> dict[int, tuple[list, list]]:
+    """Run ``jobs`` on ``pool`` (None: in this process), in chunks of consecutive tasks (about
+    three chunks per worker; each chunk loads the robot and samples the geometry once); results keyed by task index. The
+    chunking only groups work: every task's figures are the same in any chunk."""
     out: dict[int, tuple[list, list]] = {}
+    n_chunks = 1 if pool is None else max(1, min(len(jobs), 3 * n_workers))
+    size = -(-len(jobs) // n_chunks)
+    chunks = [tuple(jobs[k : k + size]) for k in range(0, len(jobs), size)]
     if pool is None:
-        for job in jobs:
-            i, recs, trs = _run_job(job)
+        for i, recs, trs in _iter_chunk(jobs):
             out[i] = (recs, trs)
             bar.update()
         return out
-    futures = [pool.submit(_run_job, job) for job in jobs]
+    futures = [pool.submit(_run_chunk, c) for c in chunks]
     for fut in as_completed(futures):
-        i, recs, trs = fut.result()
-        out[i] = (recs, trs)
-        bar.update()
+        res = fut.result()
+        for i, recs, trs in res:
+            out[i] = (recs, trs)
+        bar.update(len(res))
     return out
 
 
@@ -667,7 +681,7 @@ def run_study(
         if task_indices is not None:
             batch = [job(i) for i in task_indices]
             jobs.update((j.task.index, j) for j in batch)
-            results.update(_execute(batch, pool, bar))
+            results.update(_execute(batch, pool, bar, n_workers))
             chosen = list(task_indices)
         else:
             nxt = 0
@@ -692,7 +706,7 @@ def run_study(
                     bar.total = nxt
                     bar.refresh()
                 jobs.update((j.task.index, j) for j in batch)
-                results.update(_execute(batch, pool, bar))
+                results.update(_execute(batch, pool, bar, n_workers))
     finally:
         bar.close()
         if own:
