@@ -17,6 +17,8 @@ the simulator and as a reference for the safe torque.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import InvalidInput
@@ -41,7 +43,18 @@ class TaskSpaceController:
         steps: number of control steps since construction / :meth:`reset`.
     """
 
-    def __init__(self, robot: Robot, law, trajectory, qp: TorqueQP | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        law,
+        trajectory,
+        qp: TorqueQP | None = None,
+        *,
+        max_position_error: float | None = 0.1,
+        max_rotation_error: float | None = 0.5,
+        governed_posture_scale: float = 100.0,
+        governor_time_constant: float = 0.1,
+    ) -> None:
         if not callable(getattr(law, "compute", None)) or not callable(getattr(law, "reset", None)):
             raise InvalidInput(f"law must be a Law (compute, reset), got {law!r}", name="law")
         if not callable(trajectory):
@@ -51,6 +64,24 @@ class TaskSpaceController:
             )
         if qp is not None and not isinstance(qp, TorqueQP):
             raise InvalidInput(f"qp must be a TorqueQP, got {qp!r}", name="qp")
+        for nm, val in (
+            ("max_position_error", max_position_error),
+            ("max_rotation_error", max_rotation_error),
+        ):
+            if val is not None and not (
+                isinstance(val, int | float) and math.isfinite(val) and val > 0
+            ):
+                raise InvalidInput(f"{nm} must be > 0 (or None), got {val!r}", name=nm, value=val)
+        for nm, val, lo in (
+            ("governed_posture_scale", governed_posture_scale, 1.0),
+            ("governor_time_constant", governor_time_constant, 0.0),
+        ):
+            if not (isinstance(val, int | float) and math.isfinite(val) and val >= lo):
+                raise InvalidInput(f"{nm} must be >= {lo}, got {val!r}", name=nm, value=val)
+        self.governed_posture_scale = float(governed_posture_scale)
+        self.governor_time_constant = float(governor_time_constant)
+        self.max_position_error = max_position_error
+        self.max_rotation_error = max_rotation_error
         self.robot = robot
         self.law = law
         self.trajectory = trajectory
@@ -64,7 +95,10 @@ class TaskSpaceController:
         self.last_law = None
         self.last_qp: QPResult | None = None
         self.last_ref = None
+        self.last_governed_ref = None
         self.steps = 0
+        self.governed_steps = 0
+        self._g = 0.0  # low-pass filtered "governor active" flag in [0, 1]
         self._x_prev: np.ndarray | None = None
         self.law.reset()
         self.qp.reset()
@@ -76,13 +110,66 @@ class TaskSpaceController:
             x = -x
         self._x_prev = x
         ref = self.trajectory(t)
-        out = self.law.compute(x, state.twist, ref)
-        res = self.qp.solve(state, out.accel)
+        used = ref
+        lo = self.last_law
+        if lo is not None and self._governing(lo):
+            used = self._govern(x, ref)
+        g = self._g
+        flag = 1.0 if used is not ref else 0.0
+        if g or flag:  # first-order filter: the posture weight changes smoothly
+            tc = self.governor_time_constant
+            g += (flag - g) * (1.0 if tc == 0.0 else min(1.0, self.qp.dt / tc))
+            self._g = g = 0.0 if g < 1e-6 else g
+        out = self.law.compute(x, state.twist, used)
+        if g:
+            res = self.qp.solve(state, out.accel, 1.0 + (self.governed_posture_scale - 1.0) * g)
+        else:
+            res = self.qp.solve(state, out.accel)
         self.last_ref = ref
+        self.last_governed_ref = used if used is not ref else None
         self.last_law = out
         self.last_qp = res
         self.steps += 1
         return res.tau
+
+    def _governing(self, lo) -> bool:
+        """Is the last step's error close to the saturation thresholds (cheap trigger)?"""
+        ep, er = self.max_position_error, self.max_rotation_error
+        return (ep is not None and lo.position_error_m > 0.9 * ep) or (
+            er is not None and lo.orientation_error_rad > 0.9 * er
+        )
+
+    def _govern(self, x: np.ndarray, ref):
+        """Reference governor: a reference no farther than the thresholds from the arm.
+
+        ``x_g = sclerp(x, x_d, s)`` (the screw path from the current pose toward the
+        reference) with ``s = min(1, e_max / |t − t_d|, r_max / angle(q_d* q))``, and zero
+        feed-forward twist and derivative while saturated. Far or unreachable targets then ask
+        for at most ``kp · e_max`` of task acceleration instead of pulling the arm through a
+        singular configuration at full stiffness; the law sees ``x_g`` and the log keeps the
+        true reference. While it saturates, the QP's posture weight is raised smoothly by
+        ``governed_posture_scale`` (first-order filter, ``governor_time_constant``): near the
+        reach boundary the arm is singular and the weak default regularisation would let it
+        wander in self-motion; accuracy does not matter while the target is out of reach."""
+        from .dualquat import dq_conj, dq_translation, quat_mul, rotation_angle, sclerp
+
+        xd = ref.x_d
+        et = float(np.linalg.norm(dq_translation(x) - dq_translation(xd)))
+        er = float(rotation_angle(quat_mul(dq_conj(xd)[:4], x[:4])))
+        s = 1.0
+        if self.max_position_error is not None and et > self.max_position_error:
+            s = min(s, self.max_position_error / et)
+        if self.max_rotation_error is not None and er > self.max_rotation_error:
+            s = min(s, self.max_rotation_error / er)
+        if s >= 1.0:
+            return ref
+        self.governed_steps += 1
+        # shortest way: interpolate toward the x_d representative on x's hemisphere
+        if float(np.dot(x[:4], xd[:4])) < 0.0:
+            xd = -xd
+        xg = sclerp(x, xd, s)
+        z = np.zeros(6)
+        return type(ref)(np.asarray(xg, dtype=float), z, z.copy())
 
     @property
     def fallback_count(self) -> int:

@@ -27,10 +27,15 @@ exceed
     v_ceil = min( v_max,  sqrt(2 a_b max(q_max − q − v dt, 0)),  max(q_max − q, 0) / dt )
 
 (velocity limit; braking distance at deceleration ``a_b = braking_fraction · accel_limit``;
-no step past the limit), so ``q̈_hi = clip((v_ceil − v)/dt, ±accel_limit)``, and symmetrically
-for ``q̈_lo``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``, so ``q̈_lo ≤ q̈_hi`` always; outside
-them both bounds brake toward zero velocity. Whether the torques can deliver that braking is
-the QP's feasibility question (an infeasible step falls back, see below).
+no step past the limit), so ``q̈_hi = min((v_ceil − v)/dt, accel_limit)``, and symmetrically
+``q̈_lo = max((v_floor − v)/dt, −accel_limit)``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``,
+so ``q̈_lo ≤ q̈_hi``. A braking demand is never clipped: when the velocity is above the
+ceiling (model error, disturbance, a start outside the limits) ``(v_ceil − v)/dt`` is below
+``−accel_limit`` and that joint gets the raw interval ``[(v_floor − v)/dt, (v_ceil − v)/dt]``,
+bounded only by the torque limits (clipping it at ``−accel_limit``, as a first version did,
+let a joint under a 20 % gravity-model error brake too weakly and pass its limit). Whether
+the torques can deliver that braking is the QP's feasibility question (an infeasible step
+falls back, see below).
 
 OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
 zeros kept: the n(n+1)/2 upper-triangle entries of P and all 2n² entries of A), then each step
@@ -107,6 +112,7 @@ OSQP_SETTINGS: dict[str, Any] = {
 _TAU_VIOLATION_TOL = 1e-3
 # ndarray.max() goes through a Python wrapper; the ufunc reduction is ~1 µs cheaper per call
 _max = np.maximum.reduce
+_min = np.minimum.reduce
 
 # active-set corrections after OSQP (see TorqueQP._refine)
 _REFINE_ITERS = 8
@@ -279,6 +285,7 @@ class TorqueQP:
         self._b2 = np.empty(2 * n)
         self._vv2 = np.empty(2 * n)
         self._d2 = np.empty(2 * n)
+        self._e2 = np.empty(2 * n)
         self._namax2 = -self._amax2
         self._ntau_lim = -self._tau_lim
         self._act_tol = -1e-6 * self._tau_lim
@@ -346,21 +353,29 @@ class TorqueQP:
         b *= self._inv_dt  # no step past the limit
         np.minimum(d, b, out=d)
         d -= vv
-        d *= self._inv_dt
-        np.minimum(d, self._amax2, out=d)
-        np.maximum(d, self._namax2, out=d)
-        return d
+        d *= self._inv_dt  # raw bounds [q̈_hi; −q̈_lo]: reach the ceiling in one period
+        e = self._e2
+        np.minimum(d, self._amax2, out=e)  # never accelerate harder than accel_limit ...
+        if _min(e[:n] + e[n:]) < 0.0:
+            # ... but braking demands beyond accel_limit stay: with v above the ceiling the
+            # clipped interval would be empty (or force too weak a braking); use the raw
+            # interval on those joints, bounded only by the torque limits
+            bad = e[:n] + e[n:] < 0.0
+            e[:n][bad] = d[:n][bad]
+            e[n:][bad] = d[n:][bad]
+        return e
 
-    def problem(self, state: State, accel_des: np.ndarray) -> QPProblem:
+    def problem(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPProblem:
         """The dense problem of this step (for cross-checks and tests; not the hot path)."""
         n = self.n
         M, h = state.M, state.h
         JW = self._w_col * state.J
         P = JW.T @ state.J + self.w_tau * (M @ M)
-        P.flat[self._diag] += self.w_posture
+        wp = self.w_posture * posture_scale
+        P.flat[self._diag] += wp
         p = (
             JW.T @ (state.Jdot_qdot - accel_des)
-            - self.w_posture * self._posture_accel(state)
+            - wp * self._posture_accel(state)
             + self.w_tau * (M @ h)
         )
         d = self._accel_bounds(state.q, state.v)
@@ -375,13 +390,14 @@ class TorqueQP:
         )
 
     # ---------------------------------------------------------------- solve
-    def solve(self, state: State, accel_des: np.ndarray) -> QPResult:
+    def solve(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPResult:
         """Joint torques for the desired body-twist derivative ``accel_des`` (6,) [rad/s²,
-        m/s², EE frame, paper order] at ``state``. Never raises on numerical trouble: see the
-        fallback in the module docstring."""
+        m/s², EE frame, paper order] at ``state``; ``posture_scale`` multiplies ``w_posture``
+        for this step (the controller raises it while its reference governor saturates).
+        Never raises on numerical trouble: see the fallback in the module docstring."""
         self.solve_count += 1
         if self.solver != "osqp":
-            return self._solve_qpsolvers(state, accel_des)
+            return self._solve_qpsolvers(state, accel_des, posture_scale)
         M, h, J = state.M, state.h, state.J
         n = self.n
         # --- data: P (full, symmetric), p, A = [M; I], l, u
@@ -392,10 +408,9 @@ class TorqueQP:
             p = JW.T @ (state.Jdot_qdot - accel_des) + self.w_tau * (M @ h)
         else:
             p = JW.T @ (state.Jdot_qdot - accel_des)
-        P.flat[self._diag] += self.w_posture
-        p -= self.w_posture * (
-            self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v
-        )
+        wp = self.w_posture * posture_scale
+        P.flat[self._diag] += wp
+        p -= wp * (self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v)
         Px = P.take(self._triu_flat)
         # squares, not sums: ±inf entries must not produce inf − inf warnings
         if not math.isfinite(Px @ Px + p @ p):
@@ -537,7 +552,9 @@ class TorqueQP:
         active = np.abs(tau) >= lim * (1 - 1e-6)
         return QPResult(tau, qdd, f"fallback:{reason}", int(iters), dt_s, True, active)
 
-    def _solve_qpsolvers(self, state: State, accel_des: np.ndarray) -> QPResult:
+    def _solve_qpsolvers(
+        self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0
+    ) -> QPResult:
         import qpsolvers
 
         accel_des = np.asarray(accel_des, dtype=float)
@@ -547,7 +564,7 @@ class TorqueQP:
             and np.all(np.isfinite(state.h))
         ):
             return self._fallback(state, "nonfinite_input", 0, 0.0)
-        pr = self.problem(state, accel_des)
+        pr = self.problem(state, accel_des, posture_scale)
         name = "osqp" if self.solver == "qpsolvers-osqp" else self.solver
         opts: dict[str, Any] = {}
         if name == "osqp":

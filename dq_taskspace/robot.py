@@ -103,10 +103,10 @@ class QPConfig:
     """
 
     task_weight: tuple[float, ...] = (1.0,) * 6
-    w_posture: float = 1e-4
-    w_tau: float = 1e-6
-    posture_kp: float = 10.0
-    posture_kd: float = 2.0 * math.sqrt(10.0)
+    w_posture: float = 1e-5
+    w_tau: float = 1e-7
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
     accel_limit: tuple[float, ...] = ()
     braking_fraction: float = 0.5
     fallback_damping: float = 10.0
@@ -583,14 +583,26 @@ class Robot:
 
     def check_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
         """Validate and convert (q, v) (public entry points; not used in the hot path)."""
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"q must be {self.nq} numbers, got {q!r}", name="q", value=q
+            ) from None
+        try:
+            v = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"v must be {self.nv} numbers, got {v!r}", name="v", value=v
+            ) from None
         if q.shape != (self.nq,):
             raise InvalidInput(f"q must have shape ({self.nq},), got {q.shape}", name="q", value=q)
         if v.shape != (self.nv,):
             raise InvalidInput(f"v must have shape ({self.nv},), got {v.shape}", name="v", value=v)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise InvalidInput("q and v must be finite", name="q", value=q)
+        if not np.all(np.isfinite(q)):
+            raise InvalidInput(f"q must be finite, got {q!r}", name="q", value=q)
+        if not np.all(np.isfinite(v)):
+            raise InvalidInput(f"v must be finite, got {v!r}", name="v", value=v)
         return q, v
 
     def state(self, q: np.ndarray, v: np.ndarray) -> State:

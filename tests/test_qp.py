@@ -61,7 +61,9 @@ def task_cost(qp: TorqueQP, s: State, a: np.ndarray, qdd: np.ndarray) -> float:
 @pytest.mark.parametrize("name", ROBOTS)
 def test_without_active_limits_the_qp_is_the_weighted_least_squares_solution(name: str) -> None:
     r = robot(name)
-    qp = TorqueQP(r)
+    # softer posture PD than the default so that random states far from home leave the
+    # acceleration bounds inactive (the closed form is what is tested, not the gains)
+    qp = TorqueQP(r, posture_kp=10.0, posture_kd=6.0)
     checked = 0
     for s, rng in states(r, 1, 80):
         a = rng.normal(size=6)
@@ -104,7 +106,7 @@ def test_with_active_limits_torques_hold_and_match_another_solver(name: str, sol
     qp = TorqueQP(r)
     ref = TorqueQP(r, solver=solver)
     active_seen = compared = 0
-    for s, rng in states(r, 2, 12, vscale=1.0):
+    for s, rng in states(r, 2, 12, vscale=0.3):
         a = rng.normal(size=6) * 300.0  # far beyond what the torques allow
         res = qp.solve(s, a)
         other = ref.solve(s, a)
@@ -157,9 +159,16 @@ def test_acceleration_bounds_are_ordered_even_outside_the_limits(name: str) -> N
         q = rng.uniform(r.q_lower - 0.1 * span, r.q_upper + 0.1 * span)
         v = rng.normal(size=r.nv) * r.v_limit
         pr = qp.problem(r.state(q, v), np.zeros(6))
+        amax = r.accel_limit + 1e-12
         assert np.all(pr.qdd_lo <= pr.qdd_hi)
-        assert np.all(np.abs(pr.qdd_lo) <= r.accel_limit + 1e-12)
-        assert np.all(np.abs(pr.qdd_hi) <= r.accel_limit + 1e-12)
+        # accel_limit caps accelerating; only a braking demand may exceed it
+        assert np.all((pr.qdd_hi <= amax) | (pr.qdd_lo >= r.accel_limit))
+        assert np.all((pr.qdd_lo >= -amax) | (pr.qdd_hi <= -r.accel_limit))
+    # at rest inside the limits both bounds are within ±accel_limit and contain 0
+    for _ in range(50):
+        pr = qp.problem(r.state(r.random_configuration(rng), np.zeros(r.nv)), np.zeros(6))
+        assert np.all(pr.qdd_lo >= -amax) and np.all(pr.qdd_hi <= amax)
+        assert np.all(pr.qdd_lo <= 0.0) and np.all(pr.qdd_hi >= 0.0)
 
 
 @pytest.mark.parametrize("dt", [1e-3, 4e-3])

@@ -113,7 +113,7 @@ BASE = (ROBOTS_DIR / "ur5.toml").read_text()
             ),
             "gains.kp",
         ),
-        (lambda s: s.replace("w_posture = 1e-4", "w_posture = 'big'"), "qp.w_posture"),
+        (lambda s: s.replace("w_posture = 1e-5", "w_posture = 'big'"), "qp.w_posture"),
         (lambda s: s.replace('loader = "ur5"', "loader = 5"), "loader"),
         (lambda s: s.replace("home = [0.0, -1.57", "home = [nan, -1.57"), "home"),
     ],

@@ -72,7 +72,7 @@ def test_without_compensation_the_arm_falls() -> None:
     assert log.pos_err.max() > 1e-2
 
 
-@pytest.mark.parametrize("angle", [2.5, 3.0])
+@pytest.mark.parametrize("angle", [2.9, 3.0])
 def test_a_task_pulling_a_joint_past_its_limit_stops_short_of_it(angle: float) -> None:
     """Rotating the Panda's hand about its axis by `angle` needs joint 7 beyond 2.8973 rad."""
     r = robot("panda")
