@@ -35,6 +35,7 @@ import os
 import select
 import subprocess
 import sys
+import threading
 import time
 import weakref
 from collections.abc import Sequence
@@ -49,6 +50,7 @@ from .errors import InvalidInput
 __all__ = [
     "LAW_COLORS",
     "LiveView",
+    "LiveViewer",
     "MeshcatServer",
     "RecordingWindow",
     "build_scene",
@@ -549,17 +551,24 @@ class MeshcatServer:
         lines: dict[str, str] = {}
         deadline = time.monotonic() + timeout
         assert self.process.stdout is not None
-        while len(lines) < 2:
+        fd = self.process.stdout.fileno()
+        buf = b""
+        while "web_url" not in lines:
             left = deadline - time.monotonic()
             if left <= 0 or self.process.poll() is not None:
                 self.close()
                 raise RuntimeError(f"the Meshcat server did not start on {host!r}")
-            ready, _, _ = select.select([self.process.stdout], [], [], min(left, 0.5))
+            ready, _, _ = select.select([fd], [], [], min(left, 0.5))
             if ready:
-                line = self.process.stdout.readline().decode("utf-8", "replace").strip()
-                if "=" in line:
-                    k, v = line.split("=", 1)
-                    lines[k] = v
+                buf += os.read(fd, 4096)
+                *done, buf = buf.split(b"\n")
+                for line in done:
+                    text = line.decode("utf-8", "replace").strip()
+                    if "=" in text:
+                        k, v = text.split("=", 1)
+                        lines[k] = v
+        # keep reading the server's stdout so that it never blocks on a full pipe
+        threading.Thread(target=_drain, args=(self.process.stdout,), daemon=True).start()
         self.zmq_url = lines["zmq_url"]
         self.web_url = lines["web_url"]
         self.port = int(self.web_url.rsplit(":", 1)[1].split("/")[0])
@@ -581,6 +590,12 @@ class MeshcatServer:
         self.close()
 
 
+def _drain(stream: Any) -> None:
+    with contextlib.suppress(Exception):
+        while os.read(stream.fileno(), 65536):
+            pass
+
+
 def _kill(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.terminate()
@@ -589,8 +604,6 @@ def _kill(proc: subprocess.Popen) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    if proc.stdout is not None:
-        proc.stdout.close()
 
 
 class LiveView:
@@ -656,9 +669,19 @@ class LiveView:
         if q_home is not None:
             self.viz.display(np.asarray(q_home, dtype=float))
 
+    @classmethod
+    def for_robot(cls, robot: Any, **kwargs: Any) -> LiveView:
+        """A live view of ``robot`` on a new server (kwargs as for the constructor)."""
+        return cls(robot, **kwargs)
+
     @property
     def url(self) -> str:
         return self.server.web_url
+
+    def callback(self, t: float, q: Any) -> None:
+        """``callback(t, q)`` for the simulator: :meth:`update` with the EE path taken from
+        the forward kinematics of the frames that are shown."""
+        self.update(t, q)
 
     @property
     def frames(self) -> int:
@@ -667,7 +690,8 @@ class LiveView:
 
     def update(self, t: float, q: Any, x: Any = None) -> bool:
         """Show configuration q at simulated time t [s] if a frame is due; x (8,) the EE pose
-        for the path (else the path is not drawn). Returns whether a frame was sent."""
+        for the path (default: from the forward kinematics). Returns whether a frame was
+        sent."""
         if t < self._next:
             return False
         self._next = t + self._period if self._next == -math.inf else self._next + self._period
@@ -675,10 +699,18 @@ class LiveView:
             self._next = t + self._period
         self.viz.display(np.asarray(q, dtype=float))
         self._frames += 1
+        point = None
         if x is not None:
             from .dualquat import dq_translation
 
-            self._points.append(dq_translation(np.asarray(x, dtype=float)))
+            point = dq_translation(np.asarray(x, dtype=float))
+        elif self._frame_id is not None:
+            import pinocchio as pin
+
+            pin.updateFramePlacement(self.viz.model, self.viz.data, self._frame_id)
+            point = np.array(self.viz.data.oMf[self._frame_id].translation)
+        if point is not None:
+            self._points.append(point)
             if len(self._points) > 1 and self._frames % self._path_every == 0:
                 self.vis[f"{self._root}/path"].set_object(
                     _line(np.array(self._points), LAW_COLORS["dq"], 3.0)
@@ -695,3 +727,7 @@ class LiveView:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+#: the name ``track --view`` uses
+LiveViewer = LiveView
