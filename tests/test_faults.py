@@ -119,24 +119,12 @@ def test_each_fault_stays_bounded_and_reports_its_degradation(
     assert track_json(res)["faults"][key] == fields[key]
 
 
-@pytest.mark.parametrize("fault", [f for f in BOUNDS if f != "mass_error=0.8"])
+@pytest.mark.parametrize("fault", list(BOUNDS))
 def test_faults_keep_the_joint_position_limits(fault_runs, fault) -> None:
+    """Regression: with mass_error=0.8 joint 2 used to pass its lower limit by 0.43 rad (the
+    null space sagging under the under-compensated gravity); fixed in qp.py by the position
+    margin of the limit-keeping bounds (commit 221270d)."""
     res = fault_runs(fault)
-    assert _joint_limit_margin(res) > 0.0
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="qp.py (robot owner): with mass_error=0.8 the under-compensated gravity drives the "
-    "7-dof arm's null space (held only by the posture PD, kp=10) into joint 2's lower limit; "
-    "the QP's limit-keeping bound is clipped at -accel_limit and planned with the wrong model, "
-    "so the true joint passes its limit (by 0.43 rad in 2 s, 0.74 rad in 6 s) while joint 1 "
-    "runs at its velocity limit. Fix: in TorqueQP._accel_bounds do not clip the braking / "
-    "return side at accel_limit (only the torque limits bound it), and stiffen the null space "
-    "(posture_kp ~100 in robots/panda.toml).",
-)
-def test_mass_error_keeps_the_joint_position_limits(fault_runs) -> None:
-    res = fault_runs("mass_error=0.8")
     assert _joint_limit_margin(res) > 0.0
 
 
@@ -164,17 +152,10 @@ def test_unreachable_target_is_warned_and_the_arm_stays_within_limits(panda, tar
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="controller/laws/qp (robot + laws owners): toward an unreachable target the "
-    "stretched arm never settles: the PD asks ~kp*0.67 m = 67 m/s^2 along the singular "
-    "direction and the QP (weak posture damping, w_posture=1e-4) answers with self-motion at "
-    "up to 2 rad/s for the whole run (max |v| over the last second measured 1.3-2.1 rad/s). "
-    "Fix: saturate the law's pose error (e.g. |e_t| <= 0.1 m, |e_r| <= 0.5 rad) in "
-    "TaskSpaceController, and in tracking.run_track project a target beyond the reach onto "
-    "the reach sphere as the WorkspaceWarning promises ('stops short').",
-)
 def test_unreachable_target_the_arm_comes_to_rest(panda) -> None:
+    """Regression: the stretched arm used to thrash at up to 2 rad/s for the whole run
+    (measured 1.3-2.1 rad/s over the last second); fixed by the robot owner's reference
+    governor (e8e1fbe). Bound: every joint below 0.2 rad/s over the last second."""
     res, _ = _run(panda, trajectory="pose", target=FAR_X, duration=3.0, ramp=1.0)
     last = res.log.t >= res.log.t[-1] - 1.0
     assert np.max(np.abs(res.log.v[last])) < 0.2
@@ -219,16 +200,9 @@ def test_torque_limits_below_gravity_fall_back_without_nan_or_violation(panda) -
     assert all(s.startswith("fallback:") for s in log.qp_status[log.qp_fallback])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tracking.py (lead): run_track starts a run whose torque limits cannot hold the "
-    "arm against gravity (torque_scale=0.05: |g_4(q0)| = 22 N·m > 4.35 N·m); the safe torque "
-    "cannot hold it either, so the arm falls through its joint limits at up to 11x v_max. "
-    "Fix: in run_track, after fault_models, check np.abs(plant.gravity(q0)) <= "
-    "plant.tau_limit and otherwise raise InvalidInput naming torque_scale, the joint, the "
-    "gravity torque and the limit (the CLI then exits 2 with one line).",
-)
 def test_torque_limits_below_gravity_are_refused_up_front(panda) -> None:
+    """Regression: run_track used to start such a run; the arm then fell through its joint
+    limits at up to 11x v_max (measured). Fixed by the lead in 7f2ebb3 (_check_holdable)."""
     from dq_taskspace.errors import InvalidInput
 
     with pytest.raises(InvalidInput, match="torque_scale"):

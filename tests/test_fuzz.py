@@ -297,7 +297,7 @@ def test_make_trajectory_validates(kind, x0, target, radius, period, tilt, ramp,
     radius=st.floats(1e-3, 10.0),
     period=st.floats(1e-2, 1e3),
     tilt=st.floats(-math.pi, math.pi),
-    ramp=st.floats(0.0, 100.0),
+    ramp=st.one_of(st.just(0.0), st.floats(1e-3, 100.0)),  # tiny ramps: regression below
     velocity=st.lists(st.floats(-10, 10), min_size=3, max_size=3),
     t=st.floats(-10.0, 1e3),
 )
@@ -714,11 +714,10 @@ def _xfail(reason: str):
     return pytest.mark.xfail(strict=True, reason=reason)
 
 
-DQ_CONVERT = (
-    "dualquat.py (lead): np.asarray(..., dtype=float) outside try; non-numeric input raises a "
-    "bare ValueError/TypeError. Fix: wrap the conversion in try/except (TypeError, ValueError) "
-    "-> InvalidPose naming the value, as _validate does"
-)
+# Found by the fuzz, fixed by the lead in 7f2ebb3 (dualquat.py): the factories and methods of
+# DualQuaternion converted their arguments outside try (bare ValueError/TypeError/
+# AttributeError), sclerp(x, nan) and normalized() of a near-degenerate input returned NaN
+# coefficients. Robot.check_qv had the same conversion problem (fixed by the robot owner).
 
 
 @pytest.mark.parametrize(
@@ -732,7 +731,6 @@ DQ_CONVERT = (
         pytest.param(lambda: DualQuaternion.from_rt([1, 0, 0, 0], [[], [0.0]]), id="ragged"),
     ],
 )
-@_xfail(DQ_CONVERT)
 def test_regression_dual_quaternion_factories_reject_non_numbers(call) -> None:
     with pytest.raises(InvalidPose):
         call()
@@ -750,22 +748,11 @@ def test_regression_dual_quaternion_factories_reject_non_numbers(call) -> None:
         pytest.param(lambda x: DualQuaternion.stack([]), id="stack-empty"),
     ],
 )
-@_xfail(
-    "dualquat.py (lead): DualQuaternion.ad/sclerp/equivalent/transform_points/stack do not "
-    "validate their argument: bare ValueError/AttributeError, and sclerp(x, nan) returns a "
-    "DualQuaternion full of NaN. Fix: check 'other' is a DualQuaternion (or validate it), s "
-    "finite, v of shape (..., 6), points (..., 3), a non-empty sequence; raise InvalidPose"
-)
 def test_regression_dual_quaternion_methods_validate_arguments(call) -> None:
     with pytest.raises(InvalidPose):
         call(DualQuaternion.identity())
 
 
-@_xfail(
-    "dualquat.py (lead): DualQuaternion([1e-11,0,0,0,1e300,0,0,0]).normalized() overflows "
-    "to NaN coefficients (a 'unit' DualQuaternion full of NaN). Fix: in normalized() check "
-    "the result is finite, else raise InvalidPose (the input is too close to degenerate)"
-)
 def test_regression_normalized_never_returns_nan() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -810,6 +797,33 @@ def test_regression_tiny_period_gives_finite_reference() -> None:
         warnings.simplefilter("ignore")
         ref = traj(1.0)
     assert all(np.all(np.isfinite(a)) for a in ref)
+
+
+def _subnormal_ramp_reference(kind: str) -> None:
+    x0 = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+    try:
+        traj = make_trajectory(kind, x0, target=x0, ramp=2.225073858507203e-309)
+    except InvalidInput:
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = traj(5e-324)
+    assert all(np.all(np.isfinite(a)) for a in ref)
+
+
+@pytest.mark.parametrize("kind", ["circle", "figure8", "line"])
+def test_subnormal_ramp_moving_kinds(kind) -> None:
+    _subnormal_ramp_reference(kind)
+
+
+@_xfail(
+    "trajectory.py (laws owner): a subnormal ramp (2.2e-309 s) is accepted; at t = 5e-324 "
+    "PoseTarget.__call__ divides by ramp*ramp == 0.0 (ZeroDivisionError), found by the fuzz. "
+    "Fix: in PoseTarget.__init__ accept ramp == 0 or ramp >= a floor (e.g. 1e-6 s), raising "
+    "InvalidInput naming ramp"
+)
+def test_regression_subnormal_ramp_pose() -> None:
+    _subnormal_ramp_reference("pose")
 
 
 @_xfail(
@@ -905,11 +919,6 @@ def test_regression_simulator_bad_arguments(kwargs) -> None:
         pytest.param({"a": 1}, id="dict"),
         pytest.param([[], [0.0]], id="ragged"),
     ],
-)
-@_xfail(
-    "robot.py (robot owner): Robot.check_qv('abc', v) raises a bare ValueError/TypeError from "
-    "np.asarray (reached from Simulator.run and run_track's q0). Fix: wrap the conversions of "
-    "q and v in try/except (TypeError, ValueError) -> InvalidInput naming q / v"
 )
 def test_regression_check_qv_non_numbers(q0) -> None:
     r = _panda()

@@ -107,13 +107,19 @@ def test_soak_spec_is_validated(fields, name) -> None:
 
 
 def test_rss_is_measured() -> None:
+    """rss_mb sees 64 MB of freshly mapped pages once they are touched (an anonymous mmap, so
+    the allocator cannot hand back pages that are already resident)."""
+    import mmap
+
     a = rss_mb()
-    block = bytearray(32 * 2**20)  # touch 32 MB
-    for i in range(0, len(block), 4096):
-        block[i] = 1
-    b = rss_mb()
-    del block
-    assert a > 10.0 and b - a > 16.0
+    block = mmap.mmap(-1, 64 * 2**20)
+    try:
+        for i in range(0, len(block), mmap.PAGESIZE):
+            block[i] = 1
+        b = rss_mb()
+    finally:
+        block.close()
+    assert a > 10.0 and b - a > 32.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -138,23 +144,35 @@ def _listening(port: int) -> set[str]:
 
 
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net/tcp")
-def test_live_meshcat_listens_on_loopback_only() -> None:
-    if importlib.util.find_spec("dq_taskspace.viz") is None:
-        pytest.skip("dq_taskspace/viz.py (viz owner) is not there yet")
-    from dq_taskspace.viz import LiveViewer
+def test_live_meshcat_server_listens_on_loopback_only() -> None:
+    """Both of the server's sockets (HTTP/websocket and ZeroMQ) listen on 127.0.0.1 only:
+    checked in the kernel's socket table, not only in the URLs it prints."""
+    viz = pytest.importorskip("dq_taskspace.viz")
+    loopback = {"0100007F", "0000000000000000FFFF00000100007F", "00000000000000000000000001000000"}
+    with viz.MeshcatServer() as server:
+        web, zmq = urlparse(server.web_url), urlparse(server.zmq_url)
+        assert web.hostname == "127.0.0.1" and zmq.hostname == "127.0.0.1"
+        for port in (web.port, zmq.port):
+            addrs = _listening(port)
+            assert addrs, f"nothing listens on port {port}"
+            assert addrs <= loopback, f"port {port} also listens on {addrs - loopback}"
 
-    viewer = LiveViewer.for_robot("panda")
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="cli/track.py (lead) + viz.py (viz owner): 'track --view' imports "
+    "viz.LiveViewer and calls LiveViewer.for_robot(spec.robot) and viewer.callback, but "
+    "viz.py provides LiveView(robot, x_ref=..., host=..., port=...) (no LiveViewer): "
+    "ImportError traceback. Fix: agree on one name; e.g. in cli/track.py build "
+    "viz.LiveView(load_robot(spec.robot)) and pass it as run_track(viewer=...), or add "
+    "LiveViewer = LiveView with for_robot/callback in viz.py",
+)
+def test_track_view_starts_without_a_traceback(capsys) -> None:
     try:
-        url = urlparse(viewer.url)
-        assert url.hostname == "127.0.0.1"
-        addrs = _listening(url.port)
-        assert addrs, f"nothing listens on port {url.port}"
-        loopback = {"0100007F", "00000000000000000000000001000000"}
-        assert addrs <= loopback, f"port {url.port} also listens on {addrs - loopback}"
-    finally:
-        close = getattr(viewer, "close", None)
-        if callable(close):
-            close()
+        code, _, err = _main(["track", "--view", "--duration", "0.002", "--quiet"], capsys)
+    except ImportError as e:
+        pytest.fail(f"ImportError escaped main(): {e}")
+    assert code == 0, err
 
 
 # ---------------------------------------------------------------------------------------------
