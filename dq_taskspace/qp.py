@@ -32,10 +32,15 @@ no step past the limit), so ``q̈_hi = min((v_ceil − v)/dt, accel_limit)``, an
 so ``q̈_lo ≤ q̈_hi``. A braking demand is never clipped: when the velocity is above the
 ceiling (model error, disturbance, a start outside the limits) ``(v_ceil − v)/dt`` is below
 ``−accel_limit`` and that joint gets the raw interval ``[(v_floor − v)/dt, (v_ceil − v)/dt]``,
-bounded only by the torque limits (clipping it at ``−accel_limit``, as a first version did,
-let a joint under a 20 % gravity-model error brake too weakly and pass its limit). Whether
-the torques can deliver that braking is the QP's feasibility question (an infeasible step
-falls back, see below).
+clipped to ``±max_braking · accel_limit`` (default 4×: reaching the ceiling in one period can
+ask for hundreds of rad/s², an infeasible step; clipping keeps the interval ordered) and
+otherwise bounded only by the torque limits (clipping it at ``−accel_limit``, as a first
+version did, let a joint under a 20 % gravity-model error brake too weakly and pass its
+limit). Whether the torques can deliver that braking is the QP's feasibility question (an
+infeasible step falls back, see below). When OSQP stops at ``max_iter`` or "solved
+inaccurate" (it does on such degenerate steps, which DAQP solves), the active-set refinement
+is tried from its iterate and accepted only if the KKT conditions verify (status
+``"solved_refined"``).
 
 OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
 zeros kept: the n(n+1)/2 upper-triangle entries of P and all 2n² entries of A), then each step
@@ -204,6 +209,9 @@ class TorqueQP:
         dt: control period [s] used by the limit-keeping acceleration bounds.
         position_margin: the bounds keep each joint this far [rad] inside its position
             limits (default 0.01 rad), so that the arm stops short of the hardware limit.
+        max_braking: a braking demand (velocity above the braking ceiling) may exceed
+            accel_limit up to this factor (default 4); beyond the one-period demand it is
+            capped so that the step stays feasible whenever the torques allow that much.
         solver: one of :data:`SOLVERS`.
         osqp_settings: overrides of :data:`OSQP_SETTINGS`.
     """
@@ -219,6 +227,7 @@ class TorqueQP:
         posture_kd: float | None = None,
         dt: float = 1e-3,
         position_margin: float = 0.01,
+        max_braking: float = 4.0,
         solver: str = "osqp",
         osqp_settings: dict[str, Any] | None = None,
     ) -> None:
@@ -251,6 +260,13 @@ class TorqueQP:
         )
         self.dt = _nonneg(dt, "dt", positive=True)
         self.position_margin = _nonneg(position_margin, "position_margin")
+        self.max_braking = _nonneg(max_braking, "max_braking", positive=True)
+        if self.max_braking < 1.0:
+            raise InvalidInput(
+                f"max_braking must be >= 1, got {max_braking!r}",
+                name="max_braking",
+                value=max_braking,
+            )
         if np.any(robot.q_upper - robot.q_lower <= 2 * self.position_margin):
             raise InvalidInput(
                 f"position_margin {position_margin!r} leaves no joint range",
@@ -287,6 +303,7 @@ class TorqueQP:
         self._d2 = np.empty(2 * n)
         self._e2 = np.empty(2 * n)
         self._namax2 = -self._amax2
+        self._nbrake2 = -self.max_braking * self._amax2
         self._ntau_lim = -self._tau_lim
         self._act_tol = -1e-6 * self._tau_lim
         self._l = np.empty(2 * n)
@@ -361,8 +378,12 @@ class TorqueQP:
             # clipped interval would be empty (or force too weak a braking); use the raw
             # interval on those joints, bounded only by the torque limits
             bad = e[:n] + e[n:] < 0.0
-            e[:n][bad] = d[:n][bad]
-            e[n:][bad] = d[n:][bad]
+            cap = -self._nbrake2[:n][bad]
+            hi = np.clip(d[:n][bad], -cap, cap)
+            # keep the interval at least 0.1·accel_limit wide: OSQP converges badly on
+            # an equality-like box row (measured: max_iter on a problem DAQP solves)
+            e[n:][bad] = np.maximum(np.clip(d[n:][bad], -cap, cap), 0.025 * cap - hi)
+            e[:n][bad] = hi
         return e
 
     def problem(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPProblem:
@@ -437,15 +458,17 @@ class TorqueQP:
             self._prob.update(Px=Px, q=p, l=l_, u=u_, Ax=self._Ax)
             res = self._prob.solve(raise_error=False)
             status_val, iters, x, y = res.info.status_val, res.info.iter, res.x, res.y
-        if status_val != 1:  # OSQP_SOLVED
-            return self._fallback(
-                state,
-                _OSQP_STATUS.get(status_val, str(status_val)),
-                iters,
-                time.perf_counter() - t0,
-            )
-        x = self._refine(P, p, l_, u_, np.array(x), y)
-        return self._finish(state, x, "solved", iters, time.perf_counter() - t0)
+        if status_val == 1:  # OSQP_SOLVED
+            x = self._refine(P, p, l_, u_, np.array(x), y)
+            return self._finish(state, x, "solved", iters, time.perf_counter() - t0)
+        if status_val in (2, 7):  # solved_inaccurate / max_iter_reached: KKT-verify instead
+            x0 = np.array(x)
+            xr = self._refine(P, p, l_, u_, x0, y)
+            if xr is not x0:  # _refine returns its input unless the KKT conditions hold
+                return self._finish(state, xr, "solved_refined", iters, time.perf_counter() - t0)
+        return self._fallback(
+            state, _OSQP_STATUS.get(status_val, str(status_val)), iters, time.perf_counter() - t0
+        )
 
     def _refine(
         self,

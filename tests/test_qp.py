@@ -268,3 +268,22 @@ def test_native_osqp_keeps_a_dense_fixed_pattern() -> None:
     res = qp.solve(s._replace(M=M), np.zeros(6))
     assert res.status == "solved"
     assert OSQP_SETTINGS["warm_starting"] and not OSQP_SETTINGS["polishing"]
+
+
+def test_a_braking_demand_beyond_accel_limit_is_not_clipped() -> None:
+    """Faster toward the limit than the braking ceiling allows: the upper bound demands more
+    deceleration than accel_limit (only the torque limits bound it), the lower bound stays
+    below it, and the solve brakes at that demand."""
+    r = robot("panda")
+    qp = TorqueQP(r)
+    q = r.q_home.copy()
+    v = np.zeros(r.nv)
+    q[3] = r.q_upper[3] - 0.05  # elbow 5 cm from its upper limit (margin 0.01)
+    v[3] = 1.5  # braking distance at 0.5·12.5 rad/s² is 0.18 rad
+    s = r.state(q, v)
+    pr = qp.problem(s, np.zeros(6))
+    assert pr.qdd_hi[3] < -r.accel_limit[3]
+    assert pr.qdd_lo[3] <= pr.qdd_hi[3]
+    res = qp.solve(s, np.zeros(6))
+    assert not res.fallback
+    assert res.qdd[3] <= pr.qdd_hi[3] + 1e-9

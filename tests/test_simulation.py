@@ -313,3 +313,37 @@ def test_bench_script_runs_and_reports_every_figure() -> None:
     assert res["qpsolvers_max_rel_diff_task_accel"] < 1e-2
     with pytest.raises(InvalidInput, match="steps"):
         mod.run_bench("ur5", steps=0)
+
+
+@pytest.mark.parametrize(
+    "pose7", [(1.5, 0.0, 0.3, 0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0)]
+)
+def test_an_unreachable_target_is_governed_and_the_arm_comes_to_rest(pose7) -> None:
+    r = robot("panda")
+    x0 = r.ee_pose(r.q_home)
+    target = dq.dq_from_pose7(np.array(pose7))
+    c = controller(r, make_trajectory("pose", x0, target=target, ramp=1.0))
+    log = Simulator(r, c).run(r.q_home, None, 3.0)
+    assert_sane(log, r)
+    last = log.t >= log.t[-1] - 1.0
+    assert np.abs(log.v[last]).max() < 0.2  # no self-motion at the reach boundary
+    assert c.governed_steps > 1000
+    np.testing.assert_allclose(log.x_ref[-1], target, atol=1e-12)  # the true reference
+    assert log.pos_err[-1] > 0.5  # and reports how far short the arm stops
+
+
+def test_without_the_governor_the_stretched_arm_keeps_moving() -> None:
+    """The governor test can fail: with saturation off the arm wanders at ~2 rad/s."""
+    r = robot("panda")
+    x0 = r.ee_pose(r.q_home)
+    target = dq.dq_from_pose7(np.array([1.5, 0.0, 0.3, 0.0, 1.0, 0.0, 0.0]))
+    c = TaskSpaceController(
+        r,
+        make_law("dq", r.config.kp, r.config.kd),
+        make_trajectory("pose", x0, target=target, ramp=1.0),
+        TorqueQP(r),
+        max_position_error=None,
+        max_rotation_error=None,
+    )
+    log = Simulator(r, c).run(r.q_home, None, 3.0)
+    assert np.abs(log.v[log.t >= 2.0]).max() > 0.5 and c.governed_steps == 0
