@@ -108,10 +108,16 @@ class TrackResult:
     trajectory: Trajectory
     log: SimLog
     metrics: TrackMetrics
-    swept_volume_m3: float | None
-    """Volume swept by the end-effector geometry [m³] (None when not computed)."""
+    swept: Any = None
+    """The :class:`~dq_taskspace.swept_volume.SweptVolume` of the end effector (5 mm voxels),
+    or None when not computed."""
     warnings: tuple[str, ...] = ()
     """Warnings raised during the run (e.g. a target outside the workspace)."""
+
+    @property
+    def swept_volume_m3(self) -> float | None:
+        """Volume swept by the end-effector geometry [m³] (None when not computed)."""
+        return None if self.swept is None else float(self.swept.volume_m3)
 
 
 def _validate(spec: TrackSpec) -> None:
@@ -214,6 +220,23 @@ def _check_workspace(robot: Robot, target7: np.ndarray) -> str | None:
     return None
 
 
+class _Streaming:
+    """The controller, plus a call of ``viewer.callback(t, q)`` with the measured q at every
+    control step (the viewer decimates to its frame rate). Other attributes are the
+    controller's."""
+
+    def __init__(self, controller: Any, viewer: Any) -> None:
+        self._controller = controller
+        self._callback = viewer.callback
+
+    def __call__(self, t: float, state: Any) -> np.ndarray:
+        self._callback(t, state.q)
+        return self._controller(t, state)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._controller, name)
+
+
 def run_track(
     spec: TrackSpec, *, robot: Robot | None = None, swept: bool = True, viewer: Any = None
 ) -> TrackResult:
@@ -223,7 +246,8 @@ def run_track(
         spec: the run.
         robot: a robot to reuse (must be the one ``spec.robot`` names); loaded when None.
         swept: compute the end effector's swept volume (5 mm voxels).
-        viewer: an object with ``callback(t, q)`` (a live Meshcat stream), or None.
+        viewer: an object with ``callback(t, q)`` (a live Meshcat stream,
+            :class:`dq_taskspace.viz.LiveView`), or None.
     """
     _validate(spec)
     base = robot if robot is not None else load_robot(spec.robot)
@@ -264,7 +288,7 @@ def run_track(
     controller = TaskSpaceController(ctrl_robot, law, traj, qp)
     sim = Simulator(
         plant,
-        controller,
+        controller if viewer is None else _Streaming(controller, viewer),
         dt=spec.dt,
         control_period=spec.dt,
         noise_q=spec.noise_q,
@@ -272,7 +296,6 @@ def run_track(
         delay=spec.delay,
         seed=spec.seed,
         log_every=spec.log_every,
-        **({"callback": viewer.callback} if viewer is not None else {}),
     )
     log = sim.run(q0, v0, spec.duration)
     metrics = summarize_run(
@@ -286,12 +309,12 @@ def run_track(
         lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
         qp_failures=log.fallback_count,
     )
-    volume = None
+    sv = None
     if swept:
         from .swept_volume import geometry_from_robot, swept_volume
 
-        volume = swept_volume(geometry_from_robot(base), log.x).volume_m3
-    return TrackResult(spec, plant, traj, log, metrics, volume, tuple(notes))
+        sv = swept_volume(geometry_from_robot(base), log.x)
+    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes))
 
 
 def track_json(result: TrackResult) -> dict[str, Any]:
@@ -413,4 +436,6 @@ def run_for_viz(result: TrackResult, name: str | None = None) -> dict[str, Any]:
         "x": log.x,
         "x_ref": log.x_ref,
     }
+    if result.swept is not None:
+        run["swept_mesh"] = result.swept
     return run

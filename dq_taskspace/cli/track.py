@@ -174,15 +174,22 @@ def execute(args: argparse.Namespace) -> int:
     from ..tracking import WorkspaceWarning, run_track, summary_table, track_json, write_outputs
 
     spec = spec_from_args(args)
+    from ..robot import load_robot
+
+    robot = load_robot(spec.robot)
     viewer = None
     if getattr(args, "view", False):
-        from ..viz import LiveViewer
+        from ..viz import LiveView
 
-        viewer = LiveViewer.for_robot(spec.robot)
-        sys.stderr.write(f"Meshcat: {viewer.url}\n")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", WorkspaceWarning)
-        result = run_track(spec, viewer=viewer)
+        viewer = LiveView(robot)
+        sys.stderr.write(f"Meshcat (live, 127.0.0.1): {viewer.url}\n")
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", WorkspaceWarning)
+            result = run_track(spec, robot=robot, viewer=viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
     for w in caught:
         sys.stderr.write(f"dq-taskspace {args.command}: warning: {w.message}\n")
     text_out = sys.stderr if args.json == "-" else sys.stdout
