@@ -353,7 +353,7 @@ def _frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
 def set_camera(
     vis: Any,
     target: Sequence[float] = (0.3, 0.0, 0.35),
-    position: Sequence[float] = (1.5, 1.1, 0.95),
+    position: Sequence[float] = (1.3, 0.95, 0.85),
 ) -> None:
     """Point Meshcat's default camera from ``position`` at ``target`` (base frame, z up) [m].
 

@@ -84,19 +84,25 @@ def instrumented_copy(src: Path, dst: Path) -> Path:
 def screenshot(html: Path, png: Path) -> str:
     """Run headless Chromium on file://html, return its console lines (stderr CONSOLE)."""
     exe = chromium()
-    with tempfile.TemporaryDirectory() as profile:
-        proc = subprocess.run(
-            [
-                exe,
-                *CHROMIUM_FLAGS,
-                f"--user-data-dir={profile}",
-                f"--screenshot={png}",
-                html.resolve().as_uri(),
-            ],
-            capture_output=True,
-            text=True,
-            timeout=180,
-        )
+    for attempt in (1, 2):  # on a loaded 2-core machine headless Chromium now and then stalls
+        with tempfile.TemporaryDirectory() as profile:
+            try:
+                proc = subprocess.run(
+                    [
+                        exe,
+                        *CHROMIUM_FLAGS,
+                        f"--user-data-dir={profile}",
+                        f"--screenshot={png}",
+                        html.resolve().as_uri(),
+                    ],
+                    capture_output=True,
+                    text=True,
+                    timeout=120,
+                )
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == 2:
+                    raise
     assert png.exists(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
     return "\n".join(line for line in proc.stderr.splitlines() if "CONSOLE" in line)
 
@@ -179,3 +185,42 @@ def test_console_check_catches_errors(tmp_path):
     console = screenshot(instrumented_copy(page, tmp_path / "bad2.html"), tmp_path / "bad.png")
     errors = console_errors(console)
     assert any("boom" in e for e in errors) and any("Uncaught" in e for e in errors), console
+
+
+def test_live_server_scene_reaches_a_real_browser(tmp_path):
+    """Headless Chromium opens the live server's URL (127.0.0.1) and the scene streamed over
+    its websocket shows up: two robots in their law colours (small collision meshes, so they
+    arrive before the screenshot) against the same server with the runs layer hidden."""
+    from dq_taskspace.robot import load_robot
+    from dq_taskspace.viz import MeshcatServer, build_scene
+
+    robot = load_robot("panda")
+    home = robot.q_home[None]
+    runs = [{"name": "dq", "q": home}, {"name": "se3", "q": home + 0.3}]
+    shots = []
+    for hide in (False, True):
+        with MeshcatServer() as server:
+            assert server.web_url.startswith("http://127.0.0.1:")
+            vis = server.visualizer()
+            build_scene(vis, robot, runs)
+            if hide:
+                vis["runs"].set_property("visible", False)
+            png = tmp_path / f"live{int(hide)}.png"
+            console = screenshot_url(server.web_url, png)
+            assert console_errors(console) == [], console
+            shots.append(load_png(png))
+    differ = np.any(np.abs(shots[0] - shots[1]) > 40, axis=-1)
+    assert differ.mean() > 0.003, f"only {differ.mean():.4%} of the pixels show the robots"
+
+
+def screenshot_url(url: str, png: Path) -> str:
+    exe = chromium()
+    with tempfile.TemporaryDirectory() as profile:
+        proc = subprocess.run(
+            [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--screenshot={png}", url],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert png.exists(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    return "\n".join(line for line in proc.stderr.splitlines() if "CONSOLE" in line)
