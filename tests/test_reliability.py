@@ -158,16 +158,9 @@ def test_live_meshcat_server_listens_on_loopback_only() -> None:
             assert addrs <= loopback, f"port {port} also listens on {addrs - loopback}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="cli/track.py (lead) + viz.py (viz owner): 'track --view' imports "
-    "viz.LiveViewer and calls LiveViewer.for_robot(spec.robot) and viewer.callback, but "
-    "viz.py provides LiveView(robot, x_ref=..., host=..., port=...) (no LiveViewer): "
-    "ImportError traceback. Fix: agree on one name; e.g. in cli/track.py build "
-    "viz.LiveView(load_robot(spec.robot)) and pass it as run_track(viewer=...), or add "
-    "LiveViewer = LiveView with for_robot/callback in viz.py",
-)
 def test_track_view_starts_without_a_traceback(capsys) -> None:
+    """Regression: 'track --view' imported viz.LiveViewer, which viz.py never had (ImportError
+    traceback); fixed by the lead in e9b236f (viz.LiveView)."""
     try:
         code, _, err = _main(["track", "--view", "--duration", "0.002", "--quiet"], capsys)
     except ImportError as e:
