@@ -133,6 +133,20 @@ def test_small_kp_still_converges(law: str) -> None:
     assert res.log_error_norm[-1] < 1e-6
 
 
+@pytest.mark.parametrize("flag", ["--out", "--md"])
+def test_paper_unwritable_output_exits_2_before_running(tmp_path, capsys, flag) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    argv = ["paper", "--out", str(tmp_path / "ok"), "--quick"]
+    if flag == "--out":
+        argv[2] = str(blocker / "sub")
+    else:
+        argv += ["--md", str(blocker / "sub" / "paper.md")]
+    assert main(argv) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and flag in lines[0]  # one line, and no progress lines: nothing ran
+
+
 # ----------------------------------------------------------------------------- rigid CLI
 
 

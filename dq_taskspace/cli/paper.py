@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidInput
 from ._common import add_json_flag, write_json
 
 __all__ = ["add_parser", "reproduce", "run"]
@@ -51,9 +52,27 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def _check_outputs(out: Path, md: Path) -> None:
+    """Fail fast (InvalidInput naming the flag) when the outputs cannot be written."""
+    for flag, folder in (("--out", out), ("--md", md.parent)):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InvalidInput(
+                f"{flag}: cannot create directory {str(folder)!r} ({exc.strerror or exc})",
+                name=flag,
+                value=str(folder),
+            ) from None
+        if not os.access(folder, os.W_OK):
+            raise InvalidInput(f"{flag}: directory {str(folder)!r} is not writable", name=flag)
+    if md.is_dir():
+        raise InvalidInput(f"--md: {str(md)!r} is a directory", name="--md", value=str(md))
+
+
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     md = Path(args.md) if args.md else out / "paper.md"
+    _check_outputs(out, md)
     data = reproduce(out, md_path=md, quick=bool(args.quick), log=sys.stderr)
     write_json(data, args.json)
     if args.json != "-":
@@ -1051,7 +1070,8 @@ def _report(d: dict[str, Any], rel: str) -> str:
         "log(−Ô) is defined as 0: every neighbour of −Ô has φ ≈ 2π, ‖log q‖ ≈ π, and is ",
         "driven to Ô the long way, turning by φ0 > π instead of 2π − φ0 ",
         "(`test_kinematic_law_26_from_negative_scalar_takes_the_long_way`). The feedback of ",
-        "(26)/(30) is discontinuous there; λ moves that discontinuity to λq_s = 0 (eq. 28) or, ",
-        "with the hysteresis, to λq_s = −δ.",
+        "(26)/(30) is discontinuous there. λ chosen once (eq. 28) keeps that point (now at ",
+        "λx = −Ô); a memoryless λ = sign(q_s) would move the discontinuity to q_s = 0, where it ",
+        "chatters; the hysteresis switches at λq_s = −δ instead.",
     )
     return "\n".join(out)
