@@ -25,7 +25,10 @@ Runs
     transient is what is compared, which is the fairest test of its geometry (a ramp would
     impose the ScLERP screw path on all three laws). Same ``kp``, ``kd`` (default: the robot's
     TOML), the same :class:`~dq_taskspace.qp.TorqueQP` (the robot's QP settings, torque, joint
-    position, velocity and acceleration limits), dt = control period = 1 ms, no faults.
+    position, velocity and acceleration limits), dt = control period = 1 ms, no faults. The
+    controller's reference governor (which replaces a far target by a nearby pose on the screw
+    path toward it) is **off** unless ``governor=True``: with it on, every law would be led
+    along the same screw path and the comparison would measure the governor, not the laws.
 
     ``rigid=True`` runs the same tasks on the paper's free rigid body
     (:func:`dq_taskspace.rigid_body.simulate`, eq. 22, Crouch–Grossman order 2, dt = 1 ms):
@@ -233,6 +236,8 @@ class StudyResult(NamedTuple):
     """(task index, law) -> decimated logs."""
     rejected: tuple[Task, ...] = ()
     """Candidates on which no law converged (replaced by later candidates)."""
+    governor: bool = False
+    """The controller's reference governor was on (arm only)."""
 
     def run(self, task: int, law: str) -> RunRecord:
         """The run of ``law`` on the task of index ``task``."""
@@ -266,6 +271,7 @@ class StudyResult(NamedTuple):
             "duration_s": self.duration_s,
             "dt_s": self.dt_s,
             "reference": "step (PoseTarget, ramp 0)",
+            "reference_governor": self.governor,
             "kp": list(self.kp),
             "kd": list(self.kd),
             "success_tolerance": {"position_m": POS_TOL, "orientation_rad": ROT_TOL},
@@ -370,6 +376,7 @@ class _Job(NamedTuple):
     kd: tuple[float, ...]
     rigid: bool
     trace_every: int
+    governor: bool = False
 
 
 def _rotation_path(x: np.ndarray) -> float:
@@ -433,7 +440,8 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
             self.k += 1
             return tau
 
-    ctrl = _Timed(robot, law, traj, qp)
+    gov = {} if job.governor else {"max_position_error": None, "max_rotation_error": None}
+    ctrl = _Timed(robot, law, traj, qp, **gov)
     sim = Simulator(robot, ctrl, dt=job.dt, control_period=job.dt)
     q0 = np.array(robot.q_home, dtype=float)
     log = sim.run(q0, np.zeros(robot.nv), job.duration)
@@ -562,9 +570,10 @@ def _gains(value, default, name: str) -> tuple[float, ...]:
 def _execute(
     jobs: list[_Job], pool: Executor | None, bar, n_workers: int
 ) -> dict[int, tuple[list, list]]:
-    """Run ``jobs`` on ``pool`` (None: in this process), in chunks of consecutive tasks (about
-    three chunks per worker; each chunk loads the robot and samples the geometry once); results keyed by task index. The
-    chunking only groups work: every task's figures are the same in any chunk."""
+    """Run ``jobs`` on ``pool`` (None: in this process), in chunks of consecutive tasks
+    (about three chunks per worker; each chunk loads the robot and samples the geometry once);
+    results keyed by task index. The chunking only groups work: every task's figures are the
+    same in any chunk."""
     out: dict[int, tuple[list, list]] = {}
     n_chunks = 1 if pool is None else max(1, min(len(jobs), 3 * n_workers))
     size = -(-len(jobs) // n_chunks)
@@ -601,6 +610,7 @@ def run_study(
     workers: int | None = None,
     progress: bool = True,
     trace_every: int = 10,
+    governor: bool = False,
 ) -> StudyResult:
     """Run the comparison study (module docstring).
 
@@ -628,7 +638,12 @@ def run_study(
             process when ``workers == 1``.
         progress: a tqdm progress bar on stderr.
         trace_every: keep every n-th logged row in the traces.
+        governor: keep the controller's reference governor (which replaces a far target by
+            a pose on the screw path from the arm toward it); off by default, so that each
+            law sees the step itself.
     """
+    import importlib
+
     from tqdm import tqdm
 
     from .laws import LAWS as ALL_LAWS
@@ -662,13 +677,18 @@ def run_study(
                            name="workers", value=workers)  # fmt: skip
     cap = 4 * n_tasks + 8 if max_candidates is None else int(max_candidates)
     bounds = bounds or SamplingBounds()
+    # import everything the workers use before they are forked, so that every worker runs
+    # the same code as this process even if the files change while the study runs
+    for mod in ("controller", "qp", "rigid_body", "simulation", "swept_volume", "trajectory"):
+        importlib.import_module(f".{mod}", __package__)
     rob = load_robot(robot)
     kp_t = _gains(kp, rob.config.kp, "kp")
     kd_t = _gains(kd, rob.config.kd, "kd")
 
     def job(i: int) -> _Job:
-        return _Job(str(robot), sample_task(rob, seed, i, bounds), laws, float(duration),
-                    float(dt), kp_t, kd_t, bool(rigid), int(trace_every))  # fmt: skip
+        task = sample_task(rob, seed, i, bounds)
+        return _Job(str(robot), task, laws, float(duration), float(dt), kp_t, kd_t,
+                    bool(rigid), int(trace_every), bool(governor))  # fmt: skip
 
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
     own = executor is None and n_workers > 1
@@ -737,6 +757,7 @@ def run_study(
         runs=tuple(runs),
         traces=traces,
         rejected=rejected,
+        governor=bool(governor) and not rigid,
     )
 
 

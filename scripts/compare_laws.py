@@ -92,6 +92,8 @@ def paired_table(study) -> list[str]:
         for key in PAIRED_METRICS:
             r = pair[key]
             label, unit, scale = METRICS[key]
+            if unit in ("m", "s"):  # differences are small: show them in mm / ms
+                unit, scale = "m" + unit, scale * 1e3
             out.append(
                 f"| {a} − {b} | {label} | {r['n']} | {r[f'{a}_less']} | {r[f'{b}_less']} | "
                 f"{_num(r['median_diff'], scale, 2)} {unit} | {_pct(r['median_rel_diff'])} | "
@@ -100,8 +102,16 @@ def paired_table(study) -> list[str]:
     return out
 
 
-def verdict(study, where: str) -> str:
-    """A sentence on dq vs geodesic swept volume, generated from the numbers."""
+#: Paired swept-volume comparisons reported on the page (3 studies x 3 pairs): the
+#: Bonferroni level for a family-wise 5 % is 0.05 / N_TESTS.
+N_TESTS = 9
+ALPHA = 0.05
+
+
+def verdict(study, where: str) -> tuple[str, str]:
+    """A sentence on dq vs geodesic swept volume, generated from the numbers, and its class:
+    ``dq_less`` / ``dq_less_nominal`` (p < 0.05 but not at the Bonferroni level) /
+    ``geodesic_less`` / ``geodesic_less_nominal`` / ``no_difference``."""
     pair = study.paired()["dq_vs_geodesic"]
     sv = pair["swept_volume_m3"]
     s = study.summary()
@@ -116,15 +126,57 @@ def verdict(study, where: str) -> str:
         f"{med_dq:,.0f} cm³ (dq) vs {med_geo:,.0f} cm³ (geodesic), median paired difference "
         f"{_num(sv['median_diff'], 1e6, 1)} cm³ ({_pct(rel)}), two-sided sign test p = {_p(p)}."
     )
-    if p is not None and p < 0.05 and less > more:
-        return (
-            base + " **dq sweeps less than geodesic** here, consistently but by the margin given."
+    strict = ALPHA / N_TESTS
+    if p is not None and p < ALPHA and less != more:
+        who = "dq_less" if less > more else "geodesic_less"
+        text = (
+            " **dq sweeps less than geodesic** here"
+            if less > more
+            else " **dq does not sweep less than geodesic: geodesic sweeps less** here"
         )
-    if p is not None and p < 0.05 and more > less:
-        return base + " **dq does not sweep less than geodesic: geodesic sweeps less** here."
-    return base + (
-        " **dq does not sweep measurably less than geodesic** here: the per-task differences "
-        "go both ways and are not distinguishable from chance at this sample size."
+        if p < strict:
+            return base + text + f" (significant also at the Bonferroni level {strict:.4f}).", who
+        return (
+            base + text + f", but only nominally: p is above the Bonferroni level {strict:.4f} "
+            f"for the {N_TESTS} swept-volume comparisons of this page, and the margin is "
+            f"{_pct(rel)}.",
+            who + "_nominal",
+        )
+    return (
+        base + " **dq does not sweep measurably less than geodesic** here: the per-task "
+        "differences go both ways and are not distinguishable from chance at this sample size.",
+        "no_difference",
+    )
+
+
+def overall(results: dict[str, str], rel: dict[str, float | None]) -> str:
+    """One generated sentence over the studies' verdict classes."""
+    strong = [k for k, v in results.items() if v == "dq_less"]
+    nominal = [k for k, v in results.items() if v == "dq_less_nominal"]
+    against = [k for k, v in results.items() if v.startswith("geodesic_less")]
+    none = [k for k, v in results.items() if v == "no_difference"]
+    parts = []
+    if strong:
+        parts.append(f"dq sweeps significantly less than geodesic on {', '.join(strong)}")
+    if nominal:
+        parts.append(f"nominally less (not after correction) on {', '.join(nominal)}")
+    if none:
+        parts.append(f"no measurable difference on {', '.join(none)}")
+    if against:
+        parts.append(f"geodesic sweeps less on {', '.join(against)}")
+    verdict_word = (
+        "supported"
+        if strong and not against
+        else "not supported"
+        if not strong and not nominal
+        else "at best weakly supported"
+    )
+    return (
+        f"**Overall: the claim that the dual-quaternion law sweeps less volume is "
+        f"{verdict_word} against the double-geodesic law** — " + "; ".join(parts) + ". "
+        "Median paired differences dq − geodesic: "
+        + ", ".join(f"{_pct(v)} ({k})" for k, v in rel.items())
+        + "."
     )
 
 
@@ -164,6 +216,20 @@ def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path)
     import dq_taskspace.compare as C
 
     studies = [arm, rigid, soft]
+    which = "the same" if len(soft.tasks) == len(arm.tasks) else "the first"
+    rel_dq_geo = {
+        name: st.paired()["dq_vs_geodesic"]["swept_volume_m3"]["median_rel_diff"]
+        for name, st in zip(
+            (f"Panda kp = {arm.kp[0]:g}", "rigid body", f"Panda kp = {soft.kp[0]:g}"),
+            studies,
+            strict=True,
+        )
+    }
+    verdicts = {
+        f"the Panda at kp = {arm.kp[0]:g}": verdict(arm, f"the Panda at kp = {arm.kp[0]:g}"),
+        "the free rigid body": verdict(rigid, "the free rigid body"),
+        f"the Panda at kp = {soft.kp[0]:g}": verdict(soft, f"the Panda at kp = {soft.kp[0]:g}"),
+    }
     figs_arm, figs_rigid, figs_soft = figs["arm"], figs["rigid"], figs["soft"]
     b = arm.bounds
     rej = len(arm.rejected)
@@ -205,7 +271,9 @@ def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path)
         f"compared. Gains kp = {list(arm.kp)}, kd = {list(arm.kd)} (the robot's TOML) for "
         f"every law; the same torque QP (OSQP) with the torque, joint position, velocity and "
         f"acceleration limits; dt = control period = {arm.dt_s * 1e3:g} ms; "
-        f"{arm.duration_s:g} s per run.",
+        f"{arm.duration_s:g} s per run. The controller's reference governor (which would "
+        f"replace a far target by a nearby pose on the screw path toward it, leading every law "
+        f"along the same path) is {'on' if arm.governor else 'off'}.",
         f"* Success: position error < {C.POS_TOL * 1e3:g} mm and orientation error < "
         f"{C.ROT_TOL:g} rad from some time on until the end of the run. Swept volume of the "
         f"Panda hand and fingers (their collision meshes) in {C.VOXEL * 1e3:g} mm voxels.",
@@ -213,7 +281,7 @@ def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path)
         f"accelerations applied exactly (paper eq. 22, Crouch–Grossman order 2, dt = "
         f"{rigid.dt_s * 1e3:g} ms), the same hand geometry swept along the body's path. No arm, "
         f"no QP, no limits: what differs there is the laws' geometry alone.",
-        f"* The Panda at lower gains: the first {len(soft.tasks)} of these tasks again, with kp = "
+        f"* The Panda at lower gains: {which} {len(soft.tasks)} tasks again, with kp = "
         f"{list(soft.kp)}, kd = {list(soft.kd)} and {soft.duration_s:g} s per run, where the "
         f"limits bind less, to see whether the arm then follows each law's own geometry.",
         f"* Wall time: arm {wall['arm']:.0f} s, rigid body {wall['rigid']:.0f} s, arm at "
@@ -226,9 +294,8 @@ def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path)
         "",
         "## Verdict on the swept-volume claim",
         "",
-        "* " + verdict(arm, "the Panda"),
-        "* " + verdict(rigid, "the free rigid body"),
-        "* " + verdict(soft, f"the Panda at kp = {soft.kp[0]:g}"),
+        *[f"* {v[0]}" for v in verdicts.values()],
+        "* " + overall({k: v[1] for k, v in verdicts.items()}, rel_dq_geo),
     ]
     rels = [
         st.paired()[pair]["swept_volume_m3"]["median_rel_diff"]
@@ -242,7 +309,8 @@ def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path)
         f"* Path shape (rigid body, dq − geodesic, median over tasks): TCP path length "
         f"{_pct(pr['path_length_m']['median_rel_diff'])}, largest deviation from the straight "
         f"line {_num(pr['line_deviation_m']['median_diff'], 1e3, 1)} mm, from the screw path "
-        f"{_num(pr['screw_deviation_m']['median_diff'], 1e3, 1)} mm. On the arm: path length "
+        f"{_num(pr['screw_deviation_m']['median_diff'], 1e3, 1)} mm. On the Panda at kp = "
+        f"{arm.kp[0]:g}: path length "
         f"{_pct(pa['path_length_m']['median_rel_diff'])}, straight-line deviation "
         f"{_num(pa['line_deviation_m']['median_diff'], 1e3, 1)} mm, screw deviation "
         f"{_num(pa['screw_deviation_m']['median_diff'], 1e3, 1)} mm.",
@@ -355,7 +423,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=3.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--soft-tasks", type=int, default=20, help="tasks of the low-gain arm study")
+    ap.add_argument("--soft-tasks", type=int, default=50, help="tasks of the low-gain arm study")
     ap.add_argument("--soft-kp", type=float, default=25.0)
     ap.add_argument("--soft-kd", type=float, default=10.0)
     ap.add_argument("--soft-duration", type=float, default=4.0)

@@ -68,6 +68,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="the same study on the paper's free rigid body (no arm, QP or limits)",
     )
     p.add_argument(
+        "--governor",
+        action="store_true",
+        help="keep the controller's reference governor (off by default: each law sees the step)",
+    )
+    p.add_argument(
         "--out",
         default=None,
         metavar="DIR",
@@ -102,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
         kp=kp,
         kd=kd,
         rigid=args.rigid,
+        governor=args.governor,
         workers=args.workers,
         progress=not args.no_progress,
     )
