@@ -187,6 +187,7 @@ def test_rigid_line_reference(capsys) -> None:
         (["--dt", "2", "--duration", "1"], "--dt"),
         (["--law", "pid"], "--law"),
         (["--target", "1,0,0,0,0,0,0,0", "--reference", "line"], "--reference"),
+        (["--duration", "0.01", "--json", "/"], "--json"),
     ],
 )
 def test_rigid_bad_input_exits_2_with_one_line(argv, needle, capsys) -> None:

@@ -139,7 +139,12 @@ def run(args: argparse.Namespace) -> int:
         reference=reference,
     )
     out = summarize(result, args.law)
-    write_json(out, args.json)
+    try:
+        write_json(out, args.json)
+    except OSError as exc:
+        raise InvalidInput(
+            f"--json: cannot write {args.json!r} ({exc.strerror or exc})", name="--json"
+        ) from None
     if args.json != "-":
         eq = out["equilibrium"] or "not converged"
         sys.stdout.write(
