@@ -113,6 +113,23 @@ OSQP_SETTINGS: dict[str, Any] = {
     "scaling": 5,
 }
 
+# further OSQP settings accepted in osqp_settings (OSQP 1.x names)
+_OTHER_OSQP_SETTINGS = frozenset(
+    {
+        "rho",
+        "sigma",
+        "alpha",
+        "delta",
+        "time_limit",
+        "linsys_solver",
+        "polish_refine_iter",
+        "scaled_termination",
+        "adaptive_rho_tolerance",
+        "adaptive_rho_fraction",
+        "rho_is_vec",
+    }
+)
+
 # accepted residual torque-limit violation before clipping, relative to the limit
 _TAU_VIOLATION_TOL = 1e-3
 # ndarray.max() goes through a Python wrapper; the ufunc reduction is ~1 µs cheaper per call
@@ -165,7 +182,12 @@ class QPProblem(NamedTuple):
 
 
 def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarray:
-    w = np.asarray(value, dtype=float)
+    try:
+        w = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name} must be a finite scalar or {n} numbers, got {value!r}", name=name, value=value
+        ) from None
     if w.ndim == 0:
         w = np.full(n, float(w))
     if w.shape != (n,) or not np.all(np.isfinite(w)):
@@ -324,6 +346,19 @@ class TorqueQP:
         import osqp
 
         n = self.n
+        if not isinstance(overrides, dict):
+            raise InvalidInput(
+                f"osqp_settings must be a dict, got {overrides!r}",
+                name="osqp_settings",
+                value=overrides,
+            )
+        unknown = sorted(set(overrides) - set(OSQP_SETTINGS) - _OTHER_OSQP_SETTINGS)
+        if unknown:
+            raise InvalidInput(
+                f"osqp_settings: unknown setting(s) {unknown}",
+                name="osqp_settings",
+                value=overrides,
+            )
         settings = {**OSQP_SETTINGS, **overrides}
         ones_triu = np.triu(np.ones((n, n)))
         P = sp.csc_matrix(ones_triu)  # all n(n+1)/2 entries structurally present
@@ -335,7 +370,14 @@ class TorqueQP:
         assert P.nnz == n * (n + 1) // 2 and A.nnz == 2 * n * n
         # a well-posed placeholder problem at home; real data come with the first update
         self._prob = osqp.OSQP()
-        self._prob.setup(P, np.zeros(n), A, -np.ones(2 * n), np.ones(2 * n), **settings)
+        try:
+            self._prob.setup(P, np.zeros(n), A, -np.ones(2 * n), np.ones(2 * n), **settings)
+        except (TypeError, ValueError) as e:  # OSQP rejects a setting's type or value
+            raise InvalidInput(
+                f"osqp_settings: OSQP rejects {overrides!r}: {e}",
+                name="osqp_settings",
+                value=overrides,
+            ) from None
         self.settings = settings
         # the extension object skips the Python wrapper's per-call copies and bookkeeping;
         # its update_data_vec/update_data_mat/solve are what OSQP.update/solve call

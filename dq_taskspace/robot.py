@@ -192,9 +192,16 @@ def _str(path: Path, key: str, v: Any) -> str:
 
 
 def _num(path: Path, key: str, v: Any, *, lo: float | None = None, lo_open: bool = True) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+    if isinstance(v, bool) or not isinstance(v, int | float):
         raise _err(path, key, f"expected a finite number, got {v!r}", v)
-    v = float(v)
+    try:
+        fv = float(v)  # a TOML integer may be too large for a float
+    except OverflowError:
+        fv = math.inf
+    if not math.isfinite(fv):
+        shown = v if isinstance(v, float) else f"an integer of {len(str(v))} digits"
+        raise _err(path, key, f"expected a finite number, got {shown}", v)
+    v = fv
     if lo is not None and (v <= lo if lo_open else v < lo):
         raise _err(path, key, f"must be {'>' if lo_open else '>='} {lo}, got {v!r}", v)
     return v
@@ -223,13 +230,17 @@ def load_config(path: str | Path) -> RobotConfig:
     """Parse and validate one robot TOML (no model is loaded; sizes are checked later)."""
     path = Path(path)
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such robot file", path=path) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"{path}: cannot read: {e}", path=path) from None
+    except (OSError, ValueError) as e:  # ValueError: undecodable bytes, NUL byte in the path
+        raise ConfigError(f"{str(path)!r}: cannot read: {e}", path=path) from None
+    try:
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: malformed TOML: {e}", path=path) from None
+    except RecursionError:  # tomllib recurses on nested arrays/tables
+        raise ConfigError(f"{path}: malformed TOML: nested too deeply", path=path) from None
     _check_keys(path, raw, _TOP_KEYS, "")
     for k in _REQUIRED_TOP:
         if k not in raw:

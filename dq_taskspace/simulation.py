@@ -153,7 +153,7 @@ class Simulator:
         self.dt = _positive(dt, "dt")
         self.control_period = _positive(control_period, "control_period")
         ratio = self.control_period / self.dt
-        k = round(ratio)
+        k = round(ratio) if math.isfinite(ratio) and ratio < 1e9 else 0
         if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
             raise InvalidInput(
                 f"control_period ({control_period!r}) must be an integer multiple of dt ({dt!r})",
@@ -177,8 +177,13 @@ class Simulator:
                 value=log_every,
             )
         self.log_every = log_every
+        for nm, val, lo in (("max_steps", max_steps, 1), ("seed", seed, 0)):
+            if isinstance(val, bool) or not isinstance(val, int | np.integer) or val < lo:
+                raise InvalidInput(
+                    f"{nm} must be an integer >= {lo}, got {val!r}", name=nm, value=val
+                )
         self.max_steps = int(max_steps)
-        self.seed = seed
+        self.seed = int(seed)
         self.ctrl_robot: Robot = getattr(controller, "robot", None) or robot
         if self.ctrl_robot.nq != robot.nq or self.ctrl_robot.nv != robot.nv:
             raise InvalidInput(

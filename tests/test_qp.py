@@ -287,3 +287,21 @@ def test_a_braking_demand_beyond_accel_limit_is_not_clipped() -> None:
     res = qp.solve(s, np.zeros(6))
     assert not res.fallback
     assert res.qdd[3] <= pr.qdd_hi[3] + 1e-9
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"task_weight": "abc"},
+        {"task_weight": {"a": 1}},
+        {"task_weight": [[], [0.0]]},
+        {"osqp_settings": {"no_such_setting": 1}},
+        {"osqp_settings": {"max_iter": "abc"}},
+        {"osqp_settings": [1]},
+        {"max_braking": 0.5},
+        {"position_margin": 10.0},
+    ],
+)
+def test_malformed_settings_are_invalid_input(kwargs: dict) -> None:
+    with pytest.raises(InvalidInput):
+        TorqueQP(robot("panda"), **kwargs)

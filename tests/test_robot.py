@@ -327,3 +327,20 @@ def test_check_qv_rejects_bad_input() -> None:
         r.check_qv(np.zeros(6), np.zeros(7))
     with pytest.raises(InvalidInput, match="finite"):
         r.check_qv(np.full(7, np.nan), np.zeros(7))
+
+
+def test_hostile_toml_is_a_config_error(tmp_path) -> None:
+    """Regressions found by the fuzz tests: huge integers, deep nesting, NUL in the path."""
+    p = _write(
+        tmp_path,
+        BASE.replace('loader = "ur5"', 'loader = "ur5"\ntorque_limit_scale = ' + "9" * 400),
+    )
+    with pytest.raises(ConfigError, match="torque_limit_scale"):
+        load_config(p)
+    p = _write(tmp_path, "a = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match="malformed"):
+        load_config(p)
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_robot("/tmp/pan\x00da.toml")
+    with pytest.raises(InvalidInput):
+        robot("panda").check_qv("abcdefg", np.zeros(7))

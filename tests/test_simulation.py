@@ -347,3 +347,21 @@ def test_without_the_governor_the_stretched_arm_keeps_moving() -> None:
     )
     log = Simulator(r, c).run(r.q_home, None, 3.0)
     assert np.abs(log.v[log.t >= 2.0]).max() > 0.5 and c.governed_steps == 0
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"control_period": 1e308},
+        {"max_steps": "abc"},
+        {"max_steps": 0},
+        {"seed": -1},
+        {"seed": "abc"},
+        {"seed": 1.5},
+        {"seed": True},
+    ],
+)
+def test_hostile_simulator_arguments_are_invalid_input(kw: dict) -> None:
+    r = robot("z1")
+    with pytest.raises(InvalidInput):
+        Simulator(r, GravityCompensation(r), **kw)
