@@ -370,8 +370,12 @@ class Mesh:
         surface samples (spacing `spacing`) and its normal; |depth| capped at `bound`."""
         from scipy.spatial import cKDTree
 
-        dense, nrm = self._surface(spacing)
-        dist, idx = cKDTree(dense).query(points, distance_upper_bound=bound)
+        key = ("surface-tree", spacing)
+        if key not in self._cache:
+            dense, nrm = self._surface(spacing)
+            self._cache[key] = (dense, nrm, cKDTree(dense))
+        dense, nrm, tree = self._cache[key]
+        dist, idx = tree.query(points, distance_upper_bound=bound)
         far = ~np.isfinite(dist)
         idx = np.where(far, 0, idx)
         side = np.einsum("ij,ij->i", points - dense[idx], nrm[idx])
@@ -386,11 +390,11 @@ class Mesh:
             g, coarse = self._inside_grid(lo + e, hi - e, h)
         else:
             g, coarse = np.zeros((0, 3)), np.zeros(0)
-        # exact depth (error ~ (h/3)² / e) only where it matters: beyond 6h (3 voxels) it is
+        # exact depth (error ~ (h/3)² / e) only where it matters: beyond 4.5h (2.25 voxels) it is
         # only compared with the deep-sample threshold
-        far = coarse >= 6.0 * h
+        far = coarse >= 4.5 * h
         cand = np.concatenate([g[~far], surf - e * nrm])
-        depth = np.concatenate([self._signed_depth(cand, h / 3, 6.0 * h), coarse[far]])
+        depth = np.concatenate([self._signed_depth(cand, h / 3, 4.5 * h), coarse[far]])
         cand = np.concatenate([cand, g[far]])
         keep = depth >= 0.98 * e
         if not np.any(keep):  # thinner than 2e: keep the surface itself
@@ -431,7 +435,7 @@ class Mesh:
         rep = np.repeat(np.arange(len(k)), k + 1)
         s = (np.arange(len(rep)) - np.repeat(np.cumsum(k + 1) - (k + 1), k + 1)) / k[rep]
         pts = pa[rep] + s[:, None] * (pb - pa)[rep]
-        return pts[self._signed_depth(pts, rho / 6, 4 * rho) > 0.5 * d]
+        return pts[self._signed_depth(pts, rho / 3, 4 * rho) > 0.5 * d]
 
     def _signed_volume(self) -> float:
         t = self.vertices[self.faces]
