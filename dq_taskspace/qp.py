@@ -65,11 +65,13 @@ zeros kept: the n(n+1)/2 upper-triangle entries of P and all 2n² entries of A),
 
 After the solve, τ is clipped to the limits (removing the solver's residual violation, below
 1e-3·τ_max when accepted) and, if clipping changed it, q̈ is recomputed from ``M q̈ = τ − h``
-so that ``τ = M q̈ + h`` holds exactly and ``pin.aba`` reproduces q̈. A failed, inaccurate or
-non-finite solve, a non-finite input, or a limit violation above that threshold yields the
-safe torque ``τ = clip(g(q) − c · diag(M) · v)`` (gravity compensation plus joint damping
+so that ``τ = M q̈ + h`` holds exactly and ``pin.aba`` reproduces q̈. A failed solve (an
+infeasible one, or an inaccurate one whose refinement does not verify), a non-finite input or
+solution, or a limit violation above that threshold yields the safe torque
+``τ = clip(g(q) − c · diag(M) · v)`` (gravity compensation plus joint damping
 ``c = fallback_damping`` [1/s]); it is counted in :attr:`TorqueQP.fallback_count`. No
-non-finite torque is ever returned (last resort: zeros).
+non-finite torque is ever returned (last resort: zeros). After a fallback the warm start is
+reset to zero.
 
 Other solvers (``daqp``, ``quadprog``, ``proxqp``, and ``osqp`` per call) are reached through
 ``qpsolvers.solve_qp`` on the same problem, for cross-checks; they rebuild the problem each
