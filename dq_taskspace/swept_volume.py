@@ -26,11 +26,27 @@ Method (issue 6):
 
 Why the erosion: marking "the voxel that contains a sample" dilates the solid by about half a
 voxel per face (+15 % for a 10 cm box at 5 mm voxels). Marking voxel centres within ρ of a
-sample of the solid eroded by ``e`` instead gives the morphological opening of the solid (its
-convex edges rounded with radius ρ, a second-order loss), which is isotropic: the estimate has
-no first-order bias whatever the orientation of the faces. ``e`` is a little less than ρ
-(``_EROSION``) to compensate for the finite sample spacing; the tests check box, rotated box
-and sphere volumes against closed forms. Parts thinner than ``2e`` keep their mid-surface.
+sample of the solid eroded by ``e`` instead gives (nearly) the morphological opening of the
+solid, which is isotropic: no first-order bias whatever the orientation of the faces. ``e`` is
+a little less than ρ (``_EROSION`` = 0.45 voxel) to make up for the finite sample spacing. The
+opening would round the convex edges by ρ, and in a sweep the edges trace the outer boundary
+(a box turning about its axis sweeps a cylinder through its edges), so the convex edges get
+extra samples ``_FEATURE`` = 0.25 voxel inside both faces, spaced voxel/8 along the edge, with a
+marking radius that never pokes more than ρ − e out of a face (per-sample radius
+``min(ρ, depth + ρ − e)``). The constants were calibrated on the closed-form volumes of
+tests/test_swept_volume.py (box along lines, box turned 90°/360°, sphere, torus; random
+orientations): errors within ±1 % at 5 mm for generic orientations. Parts thinner than ``2e``
+keep their mid-surface.
+
+Voxel (i, j, k) is the cube ``[lo + i v, lo + (i+1) v)``, faces on multiples of the voxel in
+the base frame (so runs share one grid). Faces parallel to the grid keep the layer
+quantisation of any voxel count (± half a layer per pair of faces), worst when a face lies
+exactly on a plane of voxel centres.
+
+Cost: a sample deeper than ``e + ρ + v/2 + h√3/2`` only matters at the first pose (a voxel it
+marks later was already marked by a neighbour at the previous pose), so only the shallow
+samples are transformed by every kept pose. The samples of a geometry are computed once per
+voxel size and cached on the geometry object.
 
 Limits: the occupancy grid is dense (``InvalidInput`` beyond ``max_cells``); meshes must be
 closed and consistently oriented (inside tests by ray parity and by the normal of the

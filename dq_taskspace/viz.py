@@ -631,7 +631,7 @@ class LiveView:
         server: MeshcatServer | None = None,
         host: str = "127.0.0.1",
         port: int | None = None,
-        name: str = "live",
+        name: str = "live",  # a law name picks the law's colour for the path
         path_every: int = 10,
     ) -> None:
         from pinocchio.visualize import MeshcatVisualizer
@@ -646,6 +646,7 @@ class LiveView:
         self._period = 1.0 / fps
         self._next = -math.inf
         self._root = f"runs/{name}"
+        self._color = _color_of(name, 0)
         self._points: list[np.ndarray] = []
         self._path_every = max(1, int(path_every))
         self._frames = 0
@@ -713,7 +714,7 @@ class LiveView:
             self._points.append(point)
             if len(self._points) > 1 and self._frames % self._path_every == 0:
                 self.vis[f"{self._root}/path"].set_object(
-                    _line(np.array(self._points), LAW_COLORS["dq"], 3.0)
+                    _line(np.array(self._points), self._color, 3.0)
                 )
         return True
 
