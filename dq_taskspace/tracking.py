@@ -120,35 +120,61 @@ class TrackResult:
         return None if self.swept is None else float(self.swept.volume_m3)
 
 
+def _number(spec: TrackSpec, name: str, lo: float, hi: float = math.inf, *,
+            lo_open: bool = False) -> None:  # fmt: skip
+    v = getattr(spec, name)
+    ok = isinstance(v, int | float | np.floating | np.integer) and not isinstance(v, bool)
+    ok = ok and math.isfinite(float(v)) and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise InvalidInput(f"{name}: expected a finite number in {rng}, got {v!r}",
+                           name=name, value=v)  # fmt: skip
+
+
+def _integer(spec: TrackSpec, name: str, lo: int) -> None:
+    v = getattr(spec, name)
+    if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+        raise InvalidInput(f"{name}: expected an integer >= {lo}, got {v!r}", name=name, value=v)
+
+
 def _validate(spec: TrackSpec) -> None:
-    if spec.law not in ARM_LAWS:
+    """Check every field before any model is loaded (InvalidInput naming the field)."""
+    if not isinstance(spec.law, str) or spec.law not in ARM_LAWS:
         raise InvalidInput(
             f"law: unknown law {spec.law!r}; expected one of {', '.join(ARM_LAWS)}",
             name="law",
             value=spec.law,
         )
-    if spec.trajectory not in KINDS:
+    if not isinstance(spec.trajectory, str) or spec.trajectory not in KINDS:
         raise InvalidInput(
             f"trajectory: unknown kind {spec.trajectory!r}; expected one of {', '.join(KINDS)}",
             name="trajectory",
             value=spec.trajectory,
         )
-    for name in ("duration", "dt"):
-        v = getattr(spec, name)
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-            raise InvalidInput(f"{name}: must be a positive number of seconds, got {v!r}",
-                               name=name, value=v)  # fmt: skip
+    _number(spec, "duration", 0.0, lo_open=True)
+    _number(spec, "dt", 0.0, lo_open=True)
     if spec.dt > spec.duration:
         raise InvalidInput(
             f"dt ({spec.dt!r} s) is longer than duration ({spec.duration!r} s)",
             name="dt",
             value=spec.dt,
         )
+    _number(spec, "noise_q", 0.0)
+    _number(spec, "noise_v", 0.0)
+    _number(spec, "mass_error", 0.0, lo_open=True)
+    _number(spec, "payload", 0.0)
+    _number(spec, "torque_scale", 0.0, 1.0, lo_open=True)
+    _integer(spec, "delay", 0)
+    _integer(spec, "seed", 0)
+    _integer(spec, "log_every", 1)
     if spec.trajectory == "pose" and spec.target is None:
         raise InvalidInput("target: --trajectory pose needs --target x,y,z,qw,qx,qy,qz",
                            name="target")  # fmt: skip
     if spec.target is not None:
-        t = np.asarray(spec.target, dtype=float)
+        try:
+            t = np.asarray(spec.target, dtype=float)
+        except (TypeError, ValueError):
+            t = np.full(1, np.nan)
         if t.shape != (7,) or not np.all(np.isfinite(t)):
             raise InvalidInput(
                 f"target: expected 7 finite numbers x,y,z,qw,qx,qy,qz, got {spec.target!r}",

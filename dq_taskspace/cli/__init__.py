@@ -79,6 +79,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DQTaskspaceError as exc:
         sys.stderr.write(f"dq-taskspace {args.command}: error: {exc}\n")
         return 2
+    except OSError as exc:  # e.g. an output that cannot be written
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        sys.stderr.write(f"dq-taskspace {args.command}: error: cannot write{where}: "
+                         f"{exc.strerror or exc}\n")  # fmt: skip
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write("dq-taskspace: interrupted\n")
         return 130

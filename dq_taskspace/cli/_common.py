@@ -20,6 +20,7 @@ from ..errors import InvalidInput, InvalidPose
 
 __all__ = [
     "add_json_flag",
+    "check_writable",
     "parse_floats",
     "parse_gain",
     "parse_pose",
@@ -88,6 +89,30 @@ def positive(flag: str, *, allow_zero: bool = False):
         return value
 
     return convert
+
+
+def check_writable(*, out_dir: str | None = None, json_path: str | None = None) -> None:
+    """Fail before any work when ``--out`` cannot be a directory or ``--json`` cannot be
+    written (InvalidInput naming the flag), so a long run never ends in a traceback."""
+    if out_dir is not None:
+        p = Path(out_dir)
+        if p.exists() and not p.is_dir():
+            raise InvalidInput(f"--out: {out_dir!r} exists and is not a directory",
+                               name="--out", value=out_dir)  # fmt: skip
+        try:
+            p.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InvalidInput(f"--out: cannot create directory {out_dir!r} ({exc.strerror})",
+                               name="--out", value=out_dir) from None  # fmt: skip
+    if json_path is not None and json_path != "-":
+        p = Path(json_path)
+        if p.is_dir():
+            raise InvalidInput(f"--json: {json_path!r} is a directory", name="--json",
+                               value=json_path)  # fmt: skip
+        parent = p.parent
+        if parent.exists() and not parent.is_dir():
+            raise InvalidInput(f"--json: {str(parent)!r} is not a directory", name="--json",
+                               value=json_path)  # fmt: skip
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:

@@ -12,7 +12,15 @@ import sys
 import warnings
 from typing import Any
 
-from ._common import add_json_flag, parse_floats, parse_gain, parse_pose, positive, write_json
+from ._common import (
+    add_json_flag,
+    check_writable,
+    parse_floats,
+    parse_gain,
+    parse_pose,
+    positive,
+    write_json,
+)
 
 __all__ = ["add_parser", "add_track_flags", "run", "spec_from_args"]
 
@@ -174,6 +182,7 @@ def execute(args: argparse.Namespace) -> int:
     from ..tracking import WorkspaceWarning, run_track, summary_table, track_json, write_outputs
 
     spec = spec_from_args(args)
+    check_writable(out_dir=args.out, json_path=args.json)
     from ..robot import load_robot
 
     robot = load_robot(spec.robot)
