@@ -405,12 +405,41 @@ def dq_exp_screw(xi: ArrayLike) -> Array:
     constant body twist ``x(t + h) = x(t) ∘ dq_exp_screw(h ω̂)``.
     """
     xi = np.asarray(xi, dtype=float)
+    if xi.ndim == 1:  # one twist: plain floats (the rigid-body integrator's hot path)
+        return np.array(_exp_screw_1(*xi.tolist()))
     w = xi[..., :3]
     v = xi[..., 3:]
     _, a, b = _skew_terms(w)
     wv = _cross(w, v)
     t = v + a[..., None] * wv + b[..., None] * _cross(w, wv)
     return dq_from_rt(quat_exp(0.5 * w), t)
+
+
+def _exp_screw_1(
+    wx: float, wy: float, wz: float, vx: float, vy: float, vz: float
+) -> tuple[float, ...]:
+    """:func:`dq_exp_screw` of one twist in plain floats (same formulas and series)."""
+    th2 = wx * wx + wy * wy + wz * wz
+    th = math.sqrt(th2)
+    if th < 1e-4:
+        a, b = 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+    else:
+        a, b = (1.0 - math.cos(th)) / th2, (th - math.sin(th)) / (th2 * th)
+    cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # ω × v
+    dx, dy, dz = wy * cz - wz * cy, wz * cx - wx * cz, wx * cy - wy * cx  # ω × (ω × v)
+    tx, ty, tz = vx + a * cx + b * dx, vy + a * cy + b * dy, vz + a * cz + b * dz
+    h = 0.5 * th
+    qw = math.cos(h)
+    s = 0.5 * (math.sin(h) / h if h > _SMALL else 1.0 - h * h / 6.0)
+    qx, qy, qz = s * wx, s * wy, s * wz
+    # q° = ½ t ∘ q  (t pure)
+    return (
+        qw, qx, qy, qz,
+        0.5 * (-tx * qx - ty * qy - tz * qz),
+        0.5 * (tx * qw + ty * qz - tz * qy),
+        0.5 * (ty * qw + tz * qx - tx * qz),
+        0.5 * (tz * qw + tx * qy - ty * qx),
+    )  # fmt: skip
 
 
 def dq_log_screw(x: ArrayLike) -> Array:
