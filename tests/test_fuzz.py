@@ -60,6 +60,12 @@ rect_numeric = st.one_of(
     st.lists(st.lists(any_float, min_size=7, max_size=7), max_size=3),
     st.none(),
 )
+#: finite magnitudes up to 1e100 (whose norms stay finite), NaN and inf
+moderate_numeric = st.one_of(
+    st.lists(st.one_of(st.floats(-1e100, 1e100), st.sampled_from([math.nan, math.inf])),
+             max_size=10),
+    st.none(),
+)  # fmt: skip
 numeric_junk = st.one_of(
     num,
     float_list,
@@ -133,9 +139,9 @@ def test_dual_quaternion_constructor_raises_only_invalid_pose(coeffs) -> None:
 
 
 @FAST
-@given(q=rect_numeric, t=rect_numeric, v=rect_numeric)
+@given(q=rect_numeric, t=rect_numeric, v=moderate_numeric)
 @example(q=[0.0, 0, 0, 0], t=[0.0, 0, 0], v=[math.nan] * 6)
-@example(q=[1.0, 0, 0, 0], t=[1e308, 1e308, 0], v=[1e308] * 6)
+@example(q=[1.0, 0, 0, 0], t=[1e308, 1e308, 0], v=[1e100] * 6)
 def test_dual_quaternion_factories_raise_only_invalid_pose(q, t, v) -> None:
     for fn, args in (
         (DualQuaternion.from_rt, (q, t)),
@@ -146,6 +152,7 @@ def test_dual_quaternion_factories_raise_only_invalid_pose(q, t, v) -> None:
         x = _only_documented(fn, *args)
         if x is not None:
             assert x.coeffs.shape[-1] == 8
+            assert np.all(np.isfinite(x.coeffs)), (fn.__name__, args)
 
 
 @FAST
@@ -611,8 +618,9 @@ def test_track_flags_give_one_line_and_exit_2(capsys, flag, text) -> None:
     code, _, err = _main(argv, capsys)
     _assert_one_line_error(code, err)
     sentinel = "needs --target" in err or "longer than duration" in err
-    if not sentinel:
-        assert flag in err or flag.lstrip("-").replace("-", "_") in err, err
+    if not sentinel:  # the line names the flag or the value
+        named = (flag, flag.lstrip("-").replace("-", "_"), repr(text), text.strip() or flag)
+        assert any(n in err for n in named), err
 
 
 @FAST
@@ -717,7 +725,10 @@ def _xfail(reason: str):
 # Found by the fuzz, fixed by the lead in 7f2ebb3 (dualquat.py): the factories and methods of
 # DualQuaternion converted their arguments outside try (bare ValueError/TypeError/
 # AttributeError), sclerp(x, nan) and normalized() of a near-degenerate input returned NaN
-# coefficients. Robot.check_qv had the same conversion problem (fixed by the robot owner).
+# coefficients. Robot.check_qv had the same conversion problem, and robot.py / qp.py /
+# simulation.py the TOML (huge int, deep nesting, NUL path), TorqueQP (non-numeric weights,
+# bad osqp_settings) and Simulator (period overflow, max_steps, seed) cases below: fixed by
+# the robot owner (e8e1fbe, 6107912).
 
 
 @pytest.mark.parametrize(
@@ -799,6 +810,30 @@ def test_regression_tiny_period_gives_finite_reference() -> None:
     assert all(np.all(np.isfinite(a)) for a in ref)
 
 
+@pytest.mark.parametrize(
+    "call",
+    [
+        pytest.param(lambda: DualQuaternion.exp([1e308] * 6), id="exp"),
+        pytest.param(lambda: DualQuaternion.exp_screw([1e308] * 6), id="exp_screw"),
+    ],
+)
+@_xfail(
+    "dualquat.py (lead): exp/exp_screw of a finite but huge 6-vector ([1e308]*6: its norm "
+    "overflows to inf) returns a DualQuaternion of NaN (exp) or raises a bare ValueError "
+    "'math domain error' from math.cos(inf) in _exp_screw_1 (exp_screw). Fix: in the class "
+    "methods reject a vector whose norm is not finite (np.isfinite(np.linalg.norm(a, "
+    "axis=-1))) with InvalidPose, and check the result is finite"
+)
+def test_regression_exp_of_huge_vectors(call) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            x = call()
+        except InvalidPose:
+            return
+    assert np.all(np.isfinite(x.coeffs))
+
+
 def _subnormal_ramp_reference(kind: str) -> None:
     x0 = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
     try:
@@ -826,11 +861,6 @@ def test_regression_subnormal_ramp_pose() -> None:
     _subnormal_ramp_reference("pose")
 
 
-@_xfail(
-    "robot.py (robot owner): a TOML integer too large for a float (home = [999...9]) raises "
-    "OverflowError from math.isfinite in _num. Fix: in _num convert with float(v) inside "
-    "try/except OverflowError and raise _err(path, key, 'expected a finite number')"
-)
 def test_regression_toml_huge_integer(tmp_path) -> None:
     src = (ROBOTS_DIR / "panda.toml").read_text()
     p = tmp_path / "r.toml"
@@ -839,11 +869,6 @@ def test_regression_toml_huge_integer(tmp_path) -> None:
         load_config(p)
 
 
-@_xfail(
-    "robot.py (robot owner): deeply nested TOML ('a = [[[[...]]]]', 5000 levels) raises "
-    "RecursionError out of tomllib. Fix: add RecursionError to the 'malformed TOML' except "
-    "clause of load_config"
-)
 def test_regression_toml_deep_nesting(tmp_path) -> None:
     p = tmp_path / "r.toml"
     p.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
@@ -851,11 +876,6 @@ def test_regression_toml_deep_nesting(tmp_path) -> None:
         load_config(p)
 
 
-@_xfail(
-    "robot.py (robot owner): a robot path with a NUL byte ('/tmp/a\\x00.toml') raises a bare "
-    "ValueError ('embedded null byte') from Path.read_text. Fix: catch ValueError next to "
-    "OSError in load_config ('cannot read')"
-)
 def test_regression_robot_path_with_nul_byte() -> None:
     with pytest.raises(ConfigError):
         load_robot("/tmp/pan\x00da.toml")
@@ -871,13 +891,6 @@ def test_regression_robot_path_with_nul_byte() -> None:
         pytest.param({"osqp_settings": {"max_iter": "abc"}}, id="osqp-bad-type"),
         pytest.param({"osqp_settings": [1]}, id="osqp-not-a-dict"),
     ],
-)
-@_xfail(
-    "qp.py (robot owner): TorqueQP(task_weight='abc') raises ValueError/TypeError from "
-    "np.asarray in _as_weights; osqp_settings with an unknown key, a wrong type or a non-dict "
-    "raise OSQP's ValueError/TypeError. Fix: try/except around the conversion in _as_weights; "
-    "check osqp_settings is a dict whose keys are in OSQP_SETTINGS and wrap OSQP.setup in "
-    "try/except (ValueError, TypeError) -> InvalidInput naming osqp_settings"
 )
 def test_regression_torque_qp_bad_settings(kwargs) -> None:
     from dq_taskspace.qp import TorqueQP
@@ -895,13 +908,6 @@ def test_regression_torque_qp_bad_settings(kwargs) -> None:
         pytest.param({"seed": "abc"}, id="seed-str"),
         pytest.param({"seed": 1.5}, id="seed-float"),
     ],
-)
-@_xfail(
-    "simulation.py (robot owner): Simulator(control_period=1e308) raises OverflowError "
-    "(round(inf)); max_steps='abc' a bare ValueError; seed=-1/'abc'/1.5 is accepted and "
-    "np.random.default_rng fails in run() with ValueError/TypeError (also from the CLI: "
-    "'track --seed=-1' prints a traceback). Fix: check math.isfinite(ratio) before round(); "
-    "validate max_steps (int >= 1) and seed (int >= 0, not bool) in __init__ -> InvalidInput"
 )
 def test_regression_simulator_bad_arguments(kwargs) -> None:
     from dq_taskspace.controller import GravityCompensation
@@ -932,22 +938,23 @@ def test_regression_check_qv_non_numbers(q0) -> None:
         pytest.param({"trajectory": "pose", "target": ("a",) * 7}, id="target-str"),
         pytest.param({"trajectory": "pose", "target": {"a": 1}}, id="target-dict"),
         pytest.param({"mass_error": "a"}, id="mass_error-str"),
-        pytest.param({"seed": -1}, id="seed-negative"),
     ],
 )
-@_xfail(
-    "tracking.py (lead): TrackSpec(target=('a',)*7) raises ValueError and target={...} "
-    "TypeError from np.asarray in _validate; mass_error='a' raises TypeError in "
-    "Robot.variant (arithmetic before validation), seed=-1 ValueError from default_rng. Fix: "
-    "in tracking._validate convert target inside try/except -> InvalidInput, and validate the "
-    "fault fields (noise_q, noise_v, mass_error, payload, torque_scale: finite numbers in "
-    "range; delay, seed, log_every: ints >= 0 / >= 1) before any model is loaded"
-)
 def test_regression_track_spec_fields(fields) -> None:
+    """Found by the fuzz (bare ValueError/TypeError); fixed by the lead in cac693c."""
     from dq_taskspace.tracking import TrackSpec, run_track
 
     with pytest.raises(InvalidInput):
         run_track(TrackSpec(**{"duration": 0.002, **fields}), robot=_panda(), swept=False)
+
+
+def test_regression_track_spec_negative_seed() -> None:
+    """Found by the fuzz: seed=-1 reached np.random.default_rng (ValueError; CLI traceback);
+    Simulator validates it since 6107912."""
+    from dq_taskspace.tracking import TrackSpec, run_track
+
+    with pytest.raises(InvalidInput, match="seed"):
+        run_track(TrackSpec(duration=0.002, seed=-1), robot=_panda(), swept=False)
 
 
 @pytest.mark.parametrize(
@@ -957,12 +964,8 @@ def test_regression_track_spec_fields(fields) -> None:
         pytest.param({"trajectory": np.array(["pose", "line"])}, id="trajectory-array"),
     ],
 )
-@_xfail(
-    "tracking.py (lead): TrackSpec(law=np.array([])) raises 'truth value of an empty array "
-    "is ambiguous' (ValueError) from 'spec.law not in ARM_LAWS'. Fix: "
-    "'if not isinstance(spec.law, str) or spec.law not in ARM_LAWS' (same for trajectory)"
-)
 def test_regression_track_spec_array_names(fields) -> None:
+    """Found by the fuzz ('truth value of an empty array is ambiguous'); fixed in cac693c."""
     from dq_taskspace.tracking import TrackSpec, run_track
 
     with pytest.raises(InvalidInput):
@@ -976,15 +979,9 @@ def test_regression_track_spec_array_names(fields) -> None:
         pytest.param(["--json", "."], id="json-is-a-directory"),
     ],
 )
-@_xfail(
-    "cli/__init__.py + cli/track.py (lead): an unwritable --out or --json ends the run with "
-    "a NotADirectoryError / IsADirectoryError traceback and exit 1, after the whole "
-    "simulation. Fix: in track.execute check up front that --out is (or can be created as) a "
-    "directory and --json's parent exists and is not a directory target, raising "
-    "InvalidInput; and in main() map OSError to one line 'dq-taskspace <cmd>: error: cannot "
-    "write ...' with exit 2"
-)
 def test_regression_unwritable_outputs(capsys, tmp_path, monkeypatch, extra) -> None:
+    """Found here: an unwritable --out / --json ended the whole run with a traceback and exit
+    1; fixed by the lead in cac693c (refused up front, OSError -> one line, exit 2)."""
     monkeypatch.chdir(tmp_path)
     try:
         code, _, err = _main(["track", "--duration", "0.002", "--quiet", *extra], capsys)
