@@ -94,6 +94,10 @@ class TrackSpec:
     """Scale of the torque limits, (0, 1]."""
     log_every: int = 1
     """Log one row every this many simulation steps."""
+    governor: bool = True
+    """Keep the controller's reference governor (a reference farther than 0.1 m / 0.5 rad from
+    the arm is replaced by the pose that far along the screw toward it; see
+    :class:`~dq_taskspace.controller.TaskSpaceController`). Off: each law sees the raw error."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
 
@@ -311,7 +315,8 @@ def run_track(
     from .qp import TorqueQP
 
     qp = TorqueQP(ctrl_robot, dt=spec.dt, solver=spec.solver)
-    controller = TaskSpaceController(ctrl_robot, law, traj, qp)
+    off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
+    controller = TaskSpaceController(ctrl_robot, law, traj, qp, **off)
     sim = Simulator(
         plant,
         controller if viewer is None else _Streaming(controller, viewer),
@@ -375,6 +380,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
             "delay": s.delay,
             "torque_scale": s.torque_scale,
         },
+        "reference_governor": s.governor,
         "warnings": list(result.warnings),
     }  # fmt: skip
 

@@ -91,6 +91,12 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--quiet", action="store_true", help="no summary table")
+    p.add_argument(
+        "--no-governor",
+        action="store_true",
+        help="let the law see the raw error of a far target (default: a reference "
+        "governor caps it at 0.1 m / 0.5 rad along the screw toward the target)",
+    )
     add_json_flag(p)
     g = p.add_argument_group("faults (off by default)")
     g.add_argument(
@@ -174,6 +180,7 @@ def spec_from_args(args: argparse.Namespace):
         payload=args.payload,
         delay=args.delay,
         torque_scale=args.torque_scale,
+        governor=not args.no_governor,
     )
 
 
