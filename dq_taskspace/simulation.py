@@ -55,7 +55,10 @@ class SimLog(NamedTuple):
     x: np.ndarray
     """(N, 8) true EE pose (unit dual quaternion, sign kept continuous)."""
     x_ref: np.ndarray
-    """(N, 8) reference pose of the last control step (initial pose if there is none)."""
+    """(N, 8) reference pose at ``t[i]``: the control step's reference on rows where one ran;
+    on the other rows (the final row at ``t_n``, rows between control steps) the controller's
+    ``trajectory(t[i])`` when it has one, else the last control step's reference (the initial
+    pose before the first)."""
     pos_err: np.ndarray
     """(N,) ``|t − t_ref|`` [m], true pose vs reference."""
     rot_err: np.ndarray
@@ -236,6 +239,9 @@ class Simulator:
         ctrl = self.controller
         crobot = self.ctrl_robot
         law = getattr(ctrl, "law", None)
+        traj = getattr(ctrl, "trajectory", None)
+        if not callable(traj):
+            traj = None
         rng = np.random.default_rng(self.seed)
         nqs, nvs = self.noise_q, self.noise_v
         buf: list[tuple[np.ndarray, np.ndarray]] = []
@@ -258,7 +264,8 @@ class Simulator:
 
         for k in range(n + 1):
             t = k * dt
-            if k < n and k % self.control_every == 0:
+            now = k < n and k % self.control_every == 0
+            if now:
                 qm = q + nqs * rng.standard_normal(nq) if nqs else q.copy()
                 vm = v + nvs * rng.standard_normal(nv) if nvs else v.copy()
                 buf.append((qm, vm))
@@ -287,7 +294,7 @@ class Simulator:
                 if x_prev is not None and float(x[:4] @ x_prev[:4]) < 0.0:
                     x = -x
                 x_prev = x
-                ref = getattr(ctrl, "last_ref", None)
+                ref = getattr(ctrl, "last_ref", None) if now or traj is None else traj(t)
                 if ref is not None:
                     L_xr[row] = ref.x_d
                 else:

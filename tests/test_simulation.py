@@ -133,6 +133,25 @@ def test_control_period_holds_the_torque_between_control_steps() -> None:
     assert np.isnan(log.control_us[1]) and np.isfinite(log.control_us[0])
 
 
+@pytest.mark.parametrize(("name", "every"), [("panda", 1), ("ur5", 4)])
+def test_every_row_pairs_the_state_with_the_reference_at_its_own_time(name, every) -> None:
+    """x_ref[i] = trajectory(t[i]), also on the final row (t_n, after the last control step)
+    and between control steps; a stale reference would add |v_ref| dt to the final error."""
+    r = robot(name)
+    x0 = r.ee_pose(r.q_home)
+    traj = make_trajectory("circle", x0, radius=0.05, period=1.0, tilt=0.2)
+    dt = 1e-3
+    sim = Simulator(r, controller(r, traj, dt=every * dt), dt=dt, control_period=every * dt)
+    log = sim.run(r.q_home, None, 0.5)
+    assert log.t[-1] == pytest.approx(0.5) and not log.control_step[-1]
+    expect = np.array([traj(float(t)).x_d for t in log.t])
+    np.testing.assert_allclose(log.x_ref, expect, rtol=0, atol=1e-15)
+    # the final error is the tracking error, not the reference's advance over one period
+    step_m = np.linalg.norm(dq.dq_translation(expect[-1]) - dq.dq_translation(expect[-2]))
+    assert step_m > 1e-4  # 0.05 m · 2π / 1 s · 1 ms ≈ 0.3 mm
+    assert abs(log.pos_err[-1] - log.pos_err[-2]) < 0.25 * step_m
+
+
 def test_one_step_matches_aba_and_the_manifold_integrator() -> None:
     r = robot("panda")
     q0 = r.q_home + 0.1
