@@ -149,6 +149,34 @@ def verdict(study, where: str) -> tuple[str, str]:
     )
 
 
+def by_rotation(study, where: str) -> str:
+    """Mean paired relative swept-volume difference dq − geodesic, overall and by the task's
+    rotation angle (the skew the median hides), generated from the numbers."""
+    import numpy as np
+
+    rows = []
+    for t in study.tasks:
+        a, b = study.run(t.index, "dq"), study.run(t.index, "geodesic")
+        if a.success and b.success:
+            rel = (a.swept_volume_m3 - b.swept_volume_m3) / b.swept_volume_m3
+            rows.append((math.degrees(t.rotation_rad), rel))
+    if len(rows) < 3:
+        return f"On {where}: too few tasks to split by rotation."
+    rot, rel = np.array(rows).T
+    parts = []
+    for lo, hi in ((30, 90), (90, 120), (120, 170)):
+        m = (rot >= lo) & (rot < hi if hi < 170 else rot <= hi)
+        if m.any():
+            parts.append(f"{_pct(float(rel[m].mean()))} for {lo}°–{hi}° ({int(m.sum())} tasks)")
+    corr = float(np.corrcoef(rot, rel)[0, 1])
+    return (
+        f"On {where}, the mean paired difference dq − geodesic is {_pct(float(rel.mean()))} "
+        f"(largest {_pct(float(rel.max()))}, smallest {_pct(float(rel.min()))}); by the "
+        f"task's rotation: " + ", ".join(parts) + f"; correlation with the rotation angle "
+        f"{corr:.2f}."
+    )
+
+
 def overall(results: dict[str, str], rel: dict[str, float | None]) -> str:
     """One generated sentence over the studies' verdict classes."""
     strong = [k for k, v in results.items() if v == "dq_less"]
@@ -296,6 +324,7 @@ def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path)
         "",
         *[f"* {v[0]}" for v in verdicts.values()],
         "* " + overall({k: v[1] for k, v in verdicts.items()}, rel_dq_geo),
+        *[f"* {by_rotation(st, name)}" for name, st in zip(verdicts, studies, strict=True)],
     ]
     rels = [
         st.paired()[pair]["swept_volume_m3"]["median_rel_diff"]
