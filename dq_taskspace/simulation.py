@@ -24,12 +24,21 @@ Faults (issue 8), all off by default:
 Logs go to preallocated arrays (:class:`SimLog`), one row every ``log_every`` simulation steps
 plus the final state. The wall time of each control step (State + controller) is measured with
 ``time.perf_counter_ns``.
+
+Per-step cost outside the controller is kept small (it bounds the real-time factor): the
+logged pose of a control row is the controller's State pose when the measurement is exact
+(no noise, no delay) and the controller's robot has the plant's kinematics (a
+:meth:`~dq_taskspace.robot.Robot.variant`; bit-identical to a forward-kinematics pass), other
+rows run forward kinematics; the pose's sign is made continuous in one batched pass after the
+run; q and v are rebound each step, never modified in place, so the State and the delay buffer
+hold them without copies; one reduction checks the torque for NaN and saturation.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -70,7 +79,8 @@ class SimLog(NamedTuple):
     qp_iterations: np.ndarray
     """(N,) int, the last control step's solver iterations."""
     control_step: np.ndarray
-    """(N,) bool, a control step ran at this row."""
+    """(N,) bool, a control step ran at this row's time step (with ``log_every`` > 1 a
+    control step between two logged rows is not marked)."""
     control_us: np.ndarray
     """(N,) wall time of the control step at this row [µs] (State + controller), NaN where no
     control step ran."""
@@ -231,11 +241,13 @@ class Simulator:
         L_us = np.full(rows, np.nan)
         L_ls = np.zeros(rows, dtype=np.int64)
         L_sat = np.zeros(rows, dtype=bool)
+        L_noref = np.zeros(rows, dtype=bool)
 
         model = robot.model
         data = model.createData()
         fid = robot.frame_id
         lim = robot.tau_limit.copy()
+        nlim = -lim
         ctrl = self.controller
         crobot = self.ctrl_robot
         law = getattr(ctrl, "law", None)
@@ -244,17 +256,23 @@ class Simulator:
             traj = None
         rng = np.random.default_rng(self.seed)
         nqs, nvs = self.noise_q, self.noise_v
-        buf: list[tuple[np.ndarray, np.ndarray]] = []
+        delay = self.delay
+        buf: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=delay + 1)
+        # the controller's State is the plant's pose when it sees the true, current (q, v)
+        # through the same kinematics (a variant of the plant: only inertias differ)
+        reuse_pose = not (nqs or nvs or delay) and _same_kinematics(crobot, robot)
+        control_every = self.control_every
         tau = np.zeros(nv)
         sat = False
         row = 0
-        x_prev = None
-        x_ref0 = None
-        ctrl_us = math.nan
-        ran = False
+        ref = None
+        res = None
+        lsw = 0
         fallback_count = 0
         control_steps = 0
         perf = time.perf_counter_ns
+        _sum = np.add.reduce
+        _max = np.maximum.reduce
 
         def pose(qc: np.ndarray) -> np.ndarray:
             pin.forwardKinematics(model, data, qc)
@@ -262,79 +280,97 @@ class Simulator:
                 pin.SE3ToXYZQUAT(pin.updateFramePlacement(model, data, fid)).tolist()
             )
 
+        # q and v are rebound, never modified in place: a State (or a delayed measurement)
+        # keeps the arrays it was given without a copy
         for k in range(n + 1):
-            t = k * dt
-            now = k < n and k % self.control_every == 0
+            now = k < n and k % control_every == 0
             if now:
-                qm = q + nqs * rng.standard_normal(nq) if nqs else q.copy()
-                vm = v + nvs * rng.standard_normal(nv) if nvs else v.copy()
-                buf.append((qm, vm))
-                if len(buf) > self.delay + 1:
-                    buf.pop(0)
-                qm, vm = buf[0]
+                t = k * dt
+                if nqs:
+                    qm = q + nqs * rng.standard_normal(nq)
+                else:
+                    qm = q
+                if nvs:
+                    vm = v + nvs * rng.standard_normal(nv)
+                else:
+                    vm = v
+                if delay:
+                    buf.append((qm, vm))
+                    qm, vm = buf[0]
                 t0 = perf()
                 state = crobot.state(qm, vm)
                 cmd = ctrl(t, state)
                 ctrl_us = (perf() - t0) * 1e-3
-                ran = True
                 control_steps += 1
                 cmd = np.asarray(cmd, dtype=float)
-                if cmd.shape != (nv,) or not np.all(np.isfinite(cmd)):
-                    raise SimulationError(
-                        f"controller returned a non-finite or mis-shaped "
-                        f"torque at t={t:.6f} s: {cmd!r}"
-                    )
-                tau = np.minimum(np.maximum(cmd, -lim), lim)
-                sat = bool(np.any(tau != cmd))
+                if cmd.shape != (nv,):
+                    raise _bad_torque(t, cmd)
+                # one reduction: NaN/±inf anywhere makes it non-finite, finite > 0 = clipped
+                worst = _max(np.abs(cmd) - lim)
+                if worst <= 0.0:
+                    tau = cmd
+                    sat = False
+                elif math.isfinite(worst):
+                    tau = np.minimum(np.maximum(cmd, nlim), lim)
+                    sat = True
+                else:
+                    raise _bad_torque(t, cmd)
                 res = getattr(ctrl, "last_qp", None)
                 if res is not None and res.fallback:
                     fallback_count += 1
+                ref = getattr(ctrl, "last_ref", None)
+                if law is not None:
+                    lsw = getattr(law, "lambda_switches", 0)
+                if k % every == 0:
+                    L_cs[row] = True
+                    L_us[row] = ctrl_us
             if k % every == 0 or k == n:
-                x = pose(q)
-                if x_prev is not None and float(x[:4] @ x_prev[:4]) < 0.0:
-                    x = -x
-                x_prev = x
-                ref = getattr(ctrl, "last_ref", None) if now or traj is None else traj(t)
-                if ref is not None:
+                t = k * dt
+                if now and reuse_pose:
+                    L_x[row] = state.x
+                else:
+                    L_x[row] = pose(q)
+                if now and ref is not None:
+                    L_xr[row] = ref.x_d
+                elif traj is not None:
+                    L_xr[row] = traj(t).x_d
+                elif ref is not None:
                     L_xr[row] = ref.x_d
                 else:
-                    if x_ref0 is None:
-                        x_ref0 = x.copy()
-                    L_xr[row] = x_ref0
+                    L_noref[row] = True  # the initial pose, filled in after the loop
                 L_t[row] = t
                 L_q[row] = q
                 L_v[row] = v
                 L_tau[row] = tau
-                L_x[row] = x
-                res = getattr(ctrl, "last_qp", None)
                 if res is not None:
                     L_fb[row] = res.fallback
                     L_st[row] = res.status
                     L_it[row] = res.iterations
-                if ran:
-                    L_cs[row] = True
-                    L_us[row] = ctrl_us
-                    ran = False
                 L_sat[row] = sat
-                if law is not None:
-                    L_ls[row] = getattr(law, "lambda_switches", 0)
+                L_ls[row] = lsw
                 row += 1
-            if k == n:
-                break
+                if k == n:
+                    break
             a = pin.aba(model, data, q, v, tau)
-            v += dt * a
-            q = pin.integrate(model, q, v * dt)
-            if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
-                raise SimulationError(f"simulation left the finite numbers at t={t + dt:.6f} s")
+            v = v + dt * a
+            q = pin.integrate(model, q, dt * v)
+            if not math.isfinite(_sum(v)):  # then q = q + dt v stays finite too
+                raise SimulationError(
+                    f"simulation left the finite numbers at t={(k + 1) * dt:.6f} s"
+                )
 
-        pos_err, rot_err = _errors(L_x[:row], L_xr[:row])
+        L_x = L_x[:row]
+        _continuous_sign(L_x)
+        L_xr = L_xr[:row]
+        L_xr[L_noref[:row]] = L_x[0]  # rows logged before any reference: the initial pose
+        pos_err, rot_err = _errors(L_x, L_xr)
         return SimLog(
             L_t[:row],
             L_q[:row],
             L_v[:row],
             L_tau[:row],
-            L_x[:row],
-            L_xr[:row],
+            L_x,
+            L_xr,
             pos_err,
             rot_err,
             L_fb[:row],
@@ -347,6 +383,30 @@ class Simulator:
             fallback_count,
             control_steps,
         )
+
+
+def _same_kinematics(a: Robot, b: Robot) -> bool:
+    """Do two Robots have the same kinematics (one a :meth:`Robot.variant` of the other)?"""
+    return a is b or (
+        getattr(a, "_source", None) is getattr(b, "_source", None) and a.config == b.config
+    )
+
+
+def _bad_torque(t: float, cmd: np.ndarray) -> SimulationError:
+    return SimulationError(
+        f"controller returned a non-finite or mis-shaped torque at t={t:.6f} s: {cmd!r}"
+    )
+
+
+def _continuous_sign(x: np.ndarray) -> None:
+    """Flip rows of the (N, 8) pose log in place so consecutive real parts never point
+    against each other (``x`` and ``−x`` are the same pose): row i is flipped when
+    ``q_i · q'_{i−1} < 0`` with ``q'_{i−1}`` the already-corrected previous row."""
+    if len(x) < 2:
+        return
+    d = np.einsum("ij,ij->i", x[1:, :4], x[:-1, :4])
+    s = np.cumprod(np.where(d < 0.0, -1.0, 1.0))
+    x[1:] *= s[:, None]
 
 
 def _errors(x: np.ndarray, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -152,6 +152,26 @@ def test_every_row_pairs_the_state_with_the_reference_at_its_own_time(name, ever
     assert abs(log.pos_err[-1] - log.pos_err[-2]) < 0.25 * step_m
 
 
+@pytest.mark.parametrize(
+    "faults", [{}, {"noise_q": 1e-3}, {"delay": 1}, {"mass_error": 0.8, "payload": 0.5}]
+)
+def test_the_logged_pose_is_the_true_pose_of_the_logged_q(faults: dict) -> None:
+    """The log reuses the controller's State pose only when it is the plant's true pose
+    (exact, current measurement, same kinematics); noisy or delayed rows run FK."""
+    r = robot("panda")
+    meas = {k: faults.pop(k) for k in ("noise_q", "delay") if k in faults}
+    plant, ctrl_robot = fault_models(r, **faults)
+    x0 = r.ee_pose(r.q_home)
+    traj = make_trajectory("circle", x0, radius=0.05, period=1.0)
+    log = Simulator(plant, controller(r, traj, qp_robot=ctrl_robot), **meas).run(
+        r.q_home, None, 0.3
+    )
+    fk = np.array([r.ee_pose(q) for q in log.q])
+    fk *= np.sign(np.sum(fk[:, :4] * log.x[:, :4], axis=1))[:, None]
+    np.testing.assert_allclose(log.x, fk, rtol=0, atol=1e-15)
+    assert np.all(np.sum(log.x[1:, :4] * log.x[:-1, :4], axis=1) > 0)  # continuous sign
+
+
 def test_one_step_matches_aba_and_the_manifold_integrator() -> None:
     r = robot("panda")
     q0 = r.q_home + 0.1
