@@ -161,3 +161,23 @@ def test_cli_bad_input(argv, needle, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_write_outputs_of_the_arm_study(studies, tmp_path):
+    from dq_taskspace.compare import METRICS, representative_task, write_outputs
+
+    study, _ = studies
+    written, notes = write_outputs(study, tmp_path)
+    names = {p.name for p in written}
+    task = representative_task(study)
+    assert task in {t.index for t in study.tasks}
+    expected = {"compare.json", "runs.csv", "paired_swept_volume.png", f"paths_task{task}.png"}
+    expected |= {f"box_{k}.png" for k in METRICS}
+    assert expected <= names
+    assert "scene.html" in names, notes  # the three laws of one task side by side
+    html = (tmp_path / "scene.html").read_text()
+    assert len(html) > 10_000
+    js = json.loads((tmp_path / "compare.json").read_text())
+    assert js["reference_governor"] is False and js["mode"] == "arm"
+    with pytest.raises(ValueError, match="scene-task"):
+        write_outputs(study, tmp_path / "bad", scene_task=10_000)
