@@ -29,7 +29,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from dq_taskspace import dualquat as dq
-from dq_taskspace.cli import main
+from dq_taskspace.cli import SUBCOMMANDS, main
 from dq_taskspace.dualquat import DualQuaternion
 from dq_taskspace.errors import ConfigError, DQTaskspaceError, InvalidInput, InvalidPose
 from dq_taskspace.laws import LAWS, Reference, make_law
@@ -667,13 +667,12 @@ def test_bad_commands_give_one_line_and_exit_2(capsys, argv) -> None:
     assert out == "" and not err.startswith("pwned")
 
 
-@pytest.mark.parametrize("sub", ["track", "demo", "soak", "rigid", "paper"])
+@pytest.mark.parametrize("sub", sorted(SUBCOMMANDS))
 def test_every_subcommand_has_help(capsys, sub) -> None:
-    from dq_taskspace.cli import SUBCOMMANDS, _available
+    from dq_taskspace.cli import _available
 
     if sub not in _available():
         pytest.skip(f"{sub} not available")
-    assert sub in SUBCOMMANDS
     code, out, err = _main([sub, "--help"], capsys)
     assert code == 0 and "usage" in out and not err
 
