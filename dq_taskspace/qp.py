@@ -14,6 +14,13 @@ Cost (all terms in the EE frame / joint space, paper order ``[rot, trans]``)::
 with ``W = diag(task_weight)``, ``a*`` the law's desired body-twist derivative and
 ``q̈_post = k_p,post (q_home − q) − k_d,post v`` a joint PD toward the home posture.
 
+In the loop the cost is formed as one stacked least-squares problem ``½‖G q̈ + r‖²`` with
+``G = [√W J; √w_τ M; √w_post I]`` and ``r = [√W (J̇q̇ − a*); √w_τ h; −√w_post q̈_post]``:
+``P = GᵀG`` and ``p = Gᵀr`` are two matrix products, and one more product of a constant
+matrix with ``[q; v; 1]`` gives the posture residual and every term of the acceleration bounds
+below (the hot path is ~30 small numpy calls; weights, gains and limits are fixed at
+construction).
+
 Constraints (``A = [M; I]``)::
 
     −τ_max − h ≤ M q̈ ≤ τ_max − h                     (hard torque limits)
@@ -301,17 +308,10 @@ class TorqueQP:
         self.solve_count = 0
 
         # constant per-robot arrays (bounds packed as [upper side; lower side mirrored])
-        self._w_col = self.task_weight[:, None].copy()
         self._tau_lim = robot.tau_limit.copy()
         self._q_home = robot.q_home.copy()
-        m = self.position_margin
-        self._lim2 = np.concatenate((robot.q_upper - m, -(robot.q_lower + m)))
-        self._vlim2 = np.concatenate((robot.v_limit, robot.v_limit))
-        self._amax2 = np.concatenate((robot.accel_limit, robot.accel_limit))
-        self._two_ab2 = 2.0 * cfg.braking_fraction * self._amax2
-        self._inv_dt = 1.0 / self.dt
+        self._inv_dt = k = 1.0 / self.dt
         self._damp = cfg.fallback_damping
-        self._diag = np.arange(n) * (n + 1)
         # CSC order of the upper triangle of P: column j holds rows 0..j
         cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
         rows = np.concatenate([np.arange(j + 1) for j in range(n)])
@@ -322,16 +322,52 @@ class TorqueQP:
         self._At[:, n:] = np.eye(n)
         self._Ax = self._At.reshape(-1)  # view: OSQP's Ax
         self._K = np.zeros((3 * n, 3 * n))
-        self._b2 = np.empty(2 * n)
-        self._vv2 = np.empty(2 * n)
-        self._d2 = np.empty(2 * n)
-        self._e2 = np.empty(2 * n)
-        self._namax2 = -self._amax2
-        self._nbrake2 = -self.max_braking * self._amax2
+        # --- the cost as a stacked least-squares problem  ½‖G q̈ + r‖²  (module docstring):
+        # G = [√W J; √w_τ M; √w_post I], r = [√W (J̇q̇ − a*); √w_τ h; −√w_post q̈_post], so
+        # P = GᵀG and p = Gᵀr come from two products; the posture rows of G change only with
+        # posture_scale.
+        self._sw = np.sqrt(self.task_weight)
+        self._sw_col = self._sw[:, None].copy()
+        self._unit_w = bool(np.all(self.task_weight == 1.0))  # skip multiplying by √W
+        self._swt = math.sqrt(self.w_tau)
+        self._G = np.zeros((6 + 2 * n, n))
+        self._Gf = self._G.reshape(-1)  # view
+        # --- one product S [q; v; 1] gives the posture residual and the bound terms:
+        # rows   0..n    r_post = √w_post (k_p (q − q_home) + k_d v)   (= −√w_post q̈_post)
+        #        n..3n   B' = k² (lim₂ − s q)                  (distance to the limit / dt²)
+        #       3n..5n   C' = 2 a_b k² (lim₂ − s (q + dt v))   (braking-distance term)
+        #       5n..7n   V' = k s v
+        # with s = [+1; −1] (upper side; lower side mirrored), lim₂ = [q_max − m; −(q_min + m)]
+        # (infinite limits clipped at 1e6 rad: the same bounds, and finite terms) and k = 1/dt
+        # (the bounds in units of rad/s², module docstring). The posture rows of S and G
+        # change only with posture_scale.
+        m = self.position_margin
+        lim2 = np.concatenate((robot.q_upper - m, -(robot.q_lower + m)))
+        lim2 = np.clip(lim2, -1e6, 1e6)
+        two_ab2 = 2.0 * cfg.braking_fraction * np.concatenate((robot.accel_limit,) * 2)
+        I = np.eye(n)
+        SI = np.vstack((I, -I))  # s as a (2n, n) map
+        Z = np.zeros((2 * n, n))
+        S = np.zeros((7 * n, 2 * n + 1))
+        S[n : 3 * n] = np.hstack((-(k * k) * SI, Z, (k * k) * lim2[:, None]))
+        cq = two_ab2[:, None] * (k * k)
+        S[3 * n : 5 * n] = np.hstack((-cq * SI, -cq * self.dt * SI, cq * lim2[:, None]))
+        S[5 * n :] = np.hstack((Z, k * SI, np.zeros((2 * n, 1))))
+        self._S = S
+        self._wp = math.nan  # w_post · posture_scale the posture rows of S and G hold
+        self._qv1 = np.zeros(2 * n + 1)
+        self._qv1[-1] = 1.0
+        # work vector: [r (6 + 2n); B' (2n); C' (2n); V' (2n)]
+        self._W = np.zeros(6 + 8 * n)
+        self._r = self._W[: 6 + 2 * n]
+        self._vlimk2 = k * np.concatenate((robot.v_limit, robot.v_limit))
+        self._amax = robot.accel_limit.copy()
+        self._nbrake2 = -self.max_braking * np.concatenate((robot.accel_limit,) * 2)
         self._ntau_lim = -self._tau_lim
         self._act_tol = -1e-6 * self._tau_lim
         self._l = np.empty(2 * n)
         self._u = np.empty(2 * n)
+        self._nlo = np.empty(n)
         self._prob = None
         self._ext = None
         if solver == "osqp":
@@ -390,68 +426,92 @@ class TorqueQP:
             self._ext = ext
 
     # ---------------------------------------------------------------- problem data
-    def _posture_accel(self, state: State) -> np.ndarray:
-        return self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v
-
-    def _accel_bounds(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Joint acceleration bounds keeping position and velocity limits (module docstring).
-
-        Returns a (2nv,) buffer ``[q̈_hi; −q̈_lo]`` (overwritten by the next call)."""
+    def _set_posture(self, wp: float) -> None:
+        """Posture rows of S and G for the weight ``wp`` = w_post · posture_scale."""
         n = self.n
-        b, vv, d = self._b2, self._vv2, self._d2
-        b[:n] = q
-        np.negative(q, out=b[n:])
-        np.subtract(self._lim2, b, out=b)  # distance to the limit, >= 0 inside
-        vv[:n] = v
-        np.negative(v, out=vv[n:])
-        np.multiply(vv, self.dt, out=d)
-        np.subtract(b, d, out=d)
-        np.maximum(d, 0.0, out=d)
-        d *= self._two_ab2
-        np.sqrt(d, out=d)  # braking-distance velocity ceiling
-        np.minimum(d, self._vlim2, out=d)
-        np.maximum(b, 0.0, out=b)
-        b *= self._inv_dt  # no step past the limit
-        np.minimum(d, b, out=d)
-        d -= vv
-        d *= self._inv_dt  # raw bounds [q̈_hi; −q̈_lo]: reach the ceiling in one period
-        e = self._e2
-        np.minimum(d, self._amax2, out=e)  # never accelerate harder than accel_limit ...
-        if _min(e[:n] + e[n:]) < 0.0:
+        swp = math.sqrt(wp)
+        S = self._S
+        S[:n] = 0.0
+        S[:n, :n] = swp * self.posture_kp * np.eye(n)
+        S[:n, n : 2 * n] = swp * self.posture_kd * np.eye(n)
+        S[:n, -1] = -swp * self.posture_kp * self._q_home
+        self._G[6 + n :] = swp * np.eye(n)
+        self._wp = wp
+
+    def _data(
+        self, state: State, accel_des: np.ndarray, posture_scale: float
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """P (full, symmetric), p, and whether every input was finite; leaves the bound
+        terms in the work vector (see ``__init__``). Hot path: 1-D contiguous numpy calls."""
+        n = self.n
+        G, W = self._G, self._W
+        wp = self.w_posture * posture_scale
+        if wp != self._wp:
+            self._set_posture(wp)
+        qv1 = self._qv1
+        qv1[:n] = state.q
+        qv1[n : 2 * n] = state.v
+        np.matmul(self._S, qv1, out=W[6 + n :])  # r_post, B', C', V'
+        np.subtract(state.Jdot_qdot, accel_des, out=W[:6])
+        np.multiply(state.h, self._swt, out=W[6 : 6 + n])
+        np.multiply(state.M, self._swt, out=G[6 : 6 + n])
+        if self._unit_w:
+            G[:6] = state.J
+        else:
+            W[:6] *= self._sw
+            np.multiply(state.J, self._sw_col, out=G[:6])
+        # squares, not sums: ±inf entries must not produce inf − inf warnings; √0 · ±inf and
+        # NaN stay NaN, so every input (J, M, h, J̇q̇, a*, q, v) is covered, and a finite
+        # ‖G‖² + ‖r‖² bounds every entry of P and p
+        r = self._r
+        ok = math.isfinite(self._Gf @ self._Gf + W @ W)
+        return G.T @ G, G.T @ r, ok
+
+    def _accel_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint acceleration bounds keeping position and velocity limits (module docstring),
+        from the terms :meth:`_data` left in the work vector: ``(q̈_hi, −q̈_lo)``, written into
+        ``u[n:]`` and a buffer (overwritten by the next call).
+
+        In units of 1/dt: ``min(√C', k v_max, max(B', 0)) − V'`` is the raw bound (reach the
+        ceiling in one period), then capped by accel_limit."""
+        n = self.n
+        W = self._W
+        bc = W[6 + 2 * n : 6 + 6 * n]
+        np.maximum(bc, 0.0, out=bc)
+        d = bc[2 * n :]
+        np.sqrt(d, out=d)  # braking-distance velocity ceiling (× k)
+        np.minimum(d, self._vlimk2, out=d)
+        np.minimum(d, bc[: 2 * n], out=d)  # no step past the limit
+        d -= W[6 + 6 * n :]  # raw bounds [q̈_hi; −q̈_lo]: reach the ceiling in one period
+        hi, nlo = self._u[n:], self._nlo
+        np.minimum(d[:n], self._amax, out=hi)  # never accelerate harder than accel_limit ...
+        np.minimum(d[n:], self._amax, out=nlo)
+        if _min(hi + nlo) < 0.0:
             # ... but braking demands beyond accel_limit stay: with v above the ceiling the
             # clipped interval would be empty (or force too weak a braking); use the raw
             # interval on those joints, bounded only by the torque limits
-            bad = e[:n] + e[n:] < 0.0
+            bad = hi + nlo < 0.0
             cap = -self._nbrake2[:n][bad]
-            hi = np.clip(d[:n][bad], -cap, cap)
+            h_ = np.clip(d[:n][bad], -cap, cap)
             # keep the interval at least 0.1·accel_limit wide: OSQP converges badly on
             # an equality-like box row (measured: max_iter on a problem DAQP solves)
-            e[n:][bad] = np.maximum(np.clip(d[n:][bad], -cap, cap), 0.025 * cap - hi)
-            e[:n][bad] = hi
-        return e
+            nlo[bad] = np.maximum(np.clip(d[n:][bad], -cap, cap), 0.025 * cap - h_)
+            hi[bad] = h_
+        return hi, nlo
 
     def problem(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPProblem:
         """The dense problem of this step (for cross-checks and tests; not the hot path)."""
-        n = self.n
-        M, h = state.M, state.h
-        JW = self._w_col * state.J
-        P = JW.T @ state.J + self.w_tau * (M @ M)
-        wp = self.w_posture * posture_scale
-        P.flat[self._diag] += wp
-        p = (
-            JW.T @ (state.Jdot_qdot - accel_des)
-            - wp * self._posture_accel(state)
-            + self.w_tau * (M @ h)
-        )
-        d = self._accel_bounds(state.q, state.v)
+        P, p, _ = self._data(state, np.asarray(accel_des, dtype=float), posture_scale)
+        hi, nlo = self._accel_bounds()
+        h = state.h
         return QPProblem(
             0.5 * (P + P.T),
             p,
-            M.copy(),
+            state.M.copy(),
             -self._tau_lim - h,
             self._tau_lim - h,
-            -d[n:],
-            d[:n].copy(),
+            -nlo,
+            hi.copy(),
         )
 
     # ---------------------------------------------------------------- solve
@@ -463,30 +523,19 @@ class TorqueQP:
         self.solve_count += 1
         if self.solver != "osqp":
             return self._solve_qpsolvers(state, accel_des, posture_scale)
-        M, h, J = state.M, state.h, state.J
         n = self.n
         # --- data: P (full, symmetric), p, A = [M; I], l, u
-        JW = self._w_col * J
-        P = JW.T @ J
-        if self.w_tau:
-            P += self.w_tau * (M @ M)
-            p = JW.T @ (state.Jdot_qdot - accel_des) + self.w_tau * (M @ h)
-        else:
-            p = JW.T @ (state.Jdot_qdot - accel_des)
-        wp = self.w_posture * posture_scale
-        P.flat[self._diag] += wp
-        p -= wp * (self.posture_kp * (self._q_home - state.q) - self.posture_kd * state.v)
-        Px = P.take(self._triu_flat)
-        # squares, not sums: ±inf entries must not produce inf − inf warnings
-        if not math.isfinite(Px @ Px + p @ p):
+        P, p, ok = self._data(state, accel_des, posture_scale)
+        if not ok:
             return self._fallback(state, "nonfinite_input", 0, 0.0)
-        self._At[:, :n] = M  # row j of Aᵀ (= CSC column j of A) holds M[j, :] (M symmetric)
-        d = self._accel_bounds(state.q, state.v)
+        Px = P.take(self._triu_flat)
+        self._At[:, :n] = state.M  # row j of Aᵀ (= CSC column j of A) holds M[j, :]
+        h = state.h
         l_, u_ = self._l, self._u
+        _, nlo = self._accel_bounds()  # fills u[n:]
+        np.negative(nlo, out=l_[n:])
         np.subtract(self._ntau_lim, h, out=l_[:n])
         np.subtract(self._tau_lim, h, out=u_[:n])
-        np.negative(d[n:], out=l_[n:])
-        u_[n:] = d[:n]
         # --- update + solve
         t0 = time.perf_counter()
         ext = self._ext
@@ -503,6 +552,28 @@ class TorqueQP:
             res = self._prob.solve(raise_error=False)
             status_val, iters, x, y = res.info.status_val, res.info.iter, res.x, res.y
         if status_val == 1:  # OSQP_SOLVED
+            if y @ y <= 1e-24:  # no active constraint: x = −P⁻¹ p if feasible (_refine's
+                # fast path, with _finish's torque check fused; else the general path)
+                _, xr, info = _dposv(P, -p)
+                if info == 0:
+                    tau = state.M @ xr
+                    tau += h
+                    excess = np.abs(tau)
+                    excess -= self._tau_lim
+                    if (
+                        _max(excess) <= 0.0
+                        and _max(xr - u_[n:]) <= _FEAS_TOL
+                        and _min(xr + self._nlo) >= -_FEAS_TOL
+                    ):
+                        return QPResult(
+                            tau,
+                            xr,
+                            "solved",
+                            int(iters),
+                            time.perf_counter() - t0,
+                            False,
+                            excess >= self._act_tol,
+                        )
             x = self._refine(P, p, l_, u_, np.array(x), y)
             return self._finish(state, x, "solved", iters, time.perf_counter() - t0)
         if status_val in (2, 7):  # solved_inaccurate / max_iter_reached: KKT-verify instead

@@ -14,10 +14,10 @@ Frames and conventions (DESIGN.md §3):
   ``getFrameAcceleration(LOCAL)``, not the classical acceleration), so the body-twist
   derivative is ``J q̈ + Jdot_qdot``.
 
-One ``pin.computeAllTerms`` plus ``pin.updateFramePlacements`` per state: ``computeAllTerms``
-runs the forward kinematics with ``(q, v, a = 0)``, so ``data.a`` already holds the joint
-accelerations at ``q̈ = 0`` and ``J̇q̇`` comes without a second ``forwardKinematics``
-(``tests/test_robot.py`` checks this against ``forwardKinematics(q, v, 0)``).
+One ``pin.computeAllTerms`` plus ``pin.updateFramePlacement`` (the EE frame only) per state:
+``computeAllTerms`` runs the forward kinematics with ``(q, v, a = 0)``, so ``data.a`` already
+holds the joint accelerations at ``q̈ = 0`` and ``J̇q̇`` comes without a second
+``forwardKinematics`` (``tests/test_robot.py`` checks this against ``forwardKinematics(q, v, 0)``).
 
 Robot descriptions live in ``<repo>/robots/*.toml``, found from this file's location (never
 the working directory). Every key is checked: unknown keys, missing keys and wrong types raise
@@ -621,9 +621,14 @@ class Robot:
         expected; use :meth:`check_qv` first for untrusted input)."""
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeAllTerms(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        x = dq_from_xyzquat_list(pin.SE3ToXYZQUAT(data.oMf[fid]).tolist())
-        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[_SWAP]
+        # only the EE frame's placement (the frame Jacobian and the LOCAL frame velocity and
+        # acceleration need no other frame)
+        T = pin.updateFramePlacement(model, data, fid)
+        x = dq_from_xyzquat_list(pin.SE3ToXYZQUAT(T).tolist())
+        # rows [v; ω] -> [ω; v]: swapping the two 3-row blocks copies (half the cost of
+        # fancy-indexing the rows)
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL).reshape(2, 3, -1)[::-1]
+        J = J.reshape(6, -1)
         twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector[_SWAP]
         jdqd = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector[_SWAP]
         M = data.M.copy()
