@@ -99,20 +99,22 @@ class TaskSpaceController:
         self.steps = 0
         self.governed_steps = 0
         self._g = 0.0  # low-pass filtered "governor active" flag in [0, 1]
-        self._x_prev: np.ndarray | None = None
+        self._x_prev: np.ndarray | None = None  # real part (4,) of the last step's pose
         self.law.reset()
         self.qp.reset()
 
     def __call__(self, t: float, state: State) -> np.ndarray:
         x = state.x
         xp = self._x_prev
-        if xp is not None and (x[0] * xp[0] + x[1] * xp[1] + x[2] * xp[2] + x[3] * xp[3] < 0.0):
+        if xp is not None and x[:4] @ xp < 0.0:
             x = -x
-        self._x_prev = x
+        self._x_prev = x[:4]
         ref = self.trajectory(t)
         used = ref
         lo = self.last_law
-        if lo is not None and self._governing(lo):
+        if lo is not None and (
+            lo.position_error_m > self._trigger_p or lo.orientation_error_rad > self._trigger_r
+        ):  # cheap trigger (see max_position_error)
             used = self._govern(x, ref)
         g = self._g
         flag = 1.0 if used is not ref else 0.0
@@ -132,12 +134,27 @@ class TaskSpaceController:
         self.steps += 1
         return res.tau
 
-    def _governing(self, lo) -> bool:
-        """Is the last step's error close to the saturation thresholds (cheap trigger)?"""
-        ep, er = self.max_position_error, self.max_rotation_error
-        return (ep is not None and lo.position_error_m > 0.9 * ep) or (
-            er is not None and lo.orientation_error_rad > 0.9 * er
-        )
+    # the governor's cheap trigger: the last step's error above 0.9 × a threshold (kept as
+    # plain floats, inf when the threshold is None, for the hot path)
+    @property
+    def max_position_error(self) -> float | None:
+        """Reference-governor position threshold [m] (None: off)."""
+        return self._max_position_error
+
+    @max_position_error.setter
+    def max_position_error(self, value: float | None) -> None:
+        self._max_position_error = value
+        self._trigger_p = math.inf if value is None else 0.9 * value
+
+    @property
+    def max_rotation_error(self) -> float | None:
+        """Reference-governor rotation threshold [rad] (None: off)."""
+        return self._max_rotation_error
+
+    @max_rotation_error.setter
+    def max_rotation_error(self, value: float | None) -> None:
+        self._max_rotation_error = value
+        self._trigger_r = math.inf if value is None else 0.9 * value
 
     def _govern(self, x: np.ndarray, ref):
         """Reference governor: a reference no farther than the thresholds from the arm.
