@@ -164,7 +164,8 @@ class QPResult(NamedTuple):
     iterations: int
     """Solver iterations (0 when the solver did not run)."""
     solve_time_s: float
-    """Wall time of update + solve [s] (for qpsolvers backends: the whole solve_qp call)."""
+    """Wall time of OSQP's update + solve [s], without building the data and without the
+    refinement (for qpsolvers backends: the whole solve_qp call)."""
     fallback: bool
     """True when the safe torque (gravity compensation + damping) was returned."""
     active_torque_limits: np.ndarray
@@ -551,6 +552,7 @@ class TorqueQP:
             self._prob.update(Px=Px, q=p, l=l_, u=u_, Ax=self._Ax)
             res = self._prob.solve(raise_error=False)
             status_val, iters, x, y = res.info.status_val, res.info.iter, res.x, res.y
+        dt_s = time.perf_counter() - t0  # OSQP update + solve (refinement not included)
         if status_val == 1:  # OSQP_SOLVED
             if y @ y <= 1e-24:  # no active constraint: x = −P⁻¹ p if feasible (_refine's
                 # fast path, with _finish's torque check fused; else the general path)
@@ -570,20 +572,18 @@ class TorqueQP:
                             xr,
                             "solved",
                             int(iters),
-                            time.perf_counter() - t0,
+                            dt_s,
                             False,
                             excess >= self._act_tol,
                         )
             x = self._refine(P, p, l_, u_, np.array(x), y)
-            return self._finish(state, x, "solved", iters, time.perf_counter() - t0)
+            return self._finish(state, x, "solved", iters, dt_s)
         if status_val in (2, 7):  # solved_inaccurate / max_iter_reached: KKT-verify instead
             x0 = np.array(x)
             xr = self._refine(P, p, l_, u_, x0, y)
             if xr is not x0:  # _refine returns its input unless the KKT conditions hold
-                return self._finish(state, xr, "solved_refined", iters, time.perf_counter() - t0)
-        return self._fallback(
-            state, _OSQP_STATUS.get(status_val, str(status_val)), iters, time.perf_counter() - t0
-        )
+                return self._finish(state, xr, "solved_refined", iters, dt_s)
+        return self._fallback(state, _OSQP_STATUS.get(status_val, str(status_val)), iters, dt_s)
 
     def _refine(
         self,

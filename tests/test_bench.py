@@ -32,9 +32,13 @@ def test_bench_json_has_every_field():
     for key in FIELDS:
         assert key in data, key
     assert set(data["law_us"]) == {"dq", "se3", "geodesic"}
-    for key in ("state_us", "qp_us", "step_us", "naive_qpsolvers_osqp_us", "pinocchio_floor_us"):
+    for key in ("state_us", "qp_us", "osqp_update_solve_us", "step_us",
+                "naive_qpsolvers_osqp_us", "pinocchio_floor_us"):  # fmt: skip
         assert set(data[key]) >= {"median", "p99"}
         assert data[key]["median"] > 0 and math.isfinite(data[key]["p99"])
+    assert data["sim_realtime_factor"] > 0 and data["swept_volume_s"] > 0
+    assert data["qp_fallbacks"] == 0 and data["naive_steps"] == 5
+    assert data["speedup_native_qp_vs_qpsolvers"] > 0
     # the child process ran with single-threaded BLAS
     assert data["blas_threads"] == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     assert "whole control step" in proc.stderr  # the table goes to stderr when JSON is stdout

@@ -329,27 +329,33 @@ def test_the_controller_keeps_the_pose_sign_continuous() -> None:
     assert np.all(signs > 0)
 
 
-def test_bench_script_runs_and_reports_every_figure() -> None:
-    """Smoke test of scripts/bench_step.py's run_bench (figures only; timings not asserted)."""
+def test_bench_script_runs_and_reports_every_figure(tmp_path, capsys) -> None:
+    """Smoke test of scripts/bench_step.py, the wrapper over dq_taskspace.bench.run_bench
+    (figures only; timings not asserted)."""
     import importlib.util
+    import json
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "scripts" / "bench_step.py"
     spec = importlib.util.spec_from_file_location("bench_step", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    res = mod.run_bench("ur5", steps=60, warmup=5, qpsolvers_steps=10)
-    for key in (
-        "state",
-        "law_and_reference",
-        "qp",
-        "osqp_update_solve",
-        "step",
-        "qpsolvers_osqp_per_call",
-    ):
-        assert res[key]["median_us"] > 0 and res[key]["p99_us"] >= res[key]["median_us"]
-    assert res["qp_fallbacks"] == 0 and res["qpsolvers_steps"] == 10
+    out = tmp_path / "bench.json"
+    argv = ["--robot", "ur5", "--steps", "60", "--warmup", "5", "--qpsolvers-steps", "10"]
+    assert mod.main([*argv, "--json", str(out)]) == 0
+    table = capsys.readouterr().out
+    for label, _ in mod.ROWS:
+        assert label in table
+    assert "native TorqueQP.solve vs qpsolvers per call" in table
+    res = json.loads(out.read_text())
+    for _, key in mod.ROWS:
+        assert res[key]["median"] > 0 and res[key]["p99"] >= res[key]["median"]
+    assert res["osqp_update_solve_us"]["median"] < res["qp_us"]["median"]
+    assert res["qp_fallbacks"] == 0 and res["naive_steps"] == 10
     assert res["qpsolvers_max_rel_diff_task_accel"] < 1e-2
+    assert res["sim_realtime_factor"] is None  # skipped without --sim-duration
+    assert mod.main(["--robot", "ur5", "--steps", "0"]) == 2
+    assert "steps" in capsys.readouterr().err
     with pytest.raises(InvalidInput, match="steps"):
         mod.run_bench("ur5", steps=0)
 
