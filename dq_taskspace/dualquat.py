@@ -405,7 +405,7 @@ def dq_exp_screw(xi: ArrayLike) -> Array:
     constant body twist ``x(t + h) = x(t) ∘ dq_exp_screw(h ω̂)``.
     """
     xi = np.asarray(xi, dtype=float)
-    if xi.ndim == 1:  # one twist: plain floats (the rigid-body integrator's hot path)
+    if xi.ndim == 1 and float(xi @ xi) < 1e300:  # one twist: plain floats (faster)
         return np.array(_exp_screw_1(*xi.tolist()))
     w = xi[..., :3]
     v = xi[..., 3:]
@@ -623,6 +623,13 @@ class DualQuaternion:
         obj._c = _frozen(np.asarray(coeffs, dtype=float))
         return obj
 
+    @classmethod
+    def _finite(cls, coeffs: Array, op: str, given: Any) -> DualQuaternion:
+        """Wrap a computed result, refusing one that overflowed."""
+        if not np.all(np.isfinite(coeffs)):
+            raise InvalidPose(f"{op}: {given!r} is too large (the result overflows)", value=given)
+        return cls._trusted(coeffs)
+
     # --- construction -------------------------------------------------------------------
     @classmethod
     def identity(cls, shape: tuple[int, ...] = ()) -> DualQuaternion:
@@ -662,12 +669,12 @@ class DualQuaternion:
     @classmethod
     def exp(cls, v: ArrayLike) -> DualQuaternion:
         """Inverse of :meth:`log` (paper eq. 14): ``v = [½φn, ½p]`` (6,) or (..., 6)."""
-        return cls._trusted(dq_exp(_as_array(v, 6, "exp")))
+        return cls._finite(dq_exp(_as_array(v, 6, "exp")), "exp", v)
 
     @classmethod
     def exp_screw(cls, xi: ArrayLike) -> DualQuaternion:
         """Group exponential of a twist × time ``[ω, v]`` (see :func:`dq_exp_screw`)."""
-        return cls._trusted(dq_exp_screw(_as_array(xi, 6, "exp_screw")))
+        return cls._finite(dq_exp_screw(_as_array(xi, 6, "exp_screw")), "exp_screw", xi)
 
     # --- access -------------------------------------------------------------------------
     @property
