@@ -15,6 +15,9 @@ sees the states it sees in use:
   call (sparse conversion and OSQP set-up every call), with ``speedup_native_qp_vs_qpsolvers``
   (qpsolvers per call / ``qp_us``) and ``qpsolvers_max_rel_diff_task_accel`` (how far the
   per-call solution's task acceleration ``J q̈`` is from the native one, every 50th call);
+* ``step_unconstrained_first_us``: the whole step with ``TorqueQP(unconstrained_first=True)``
+  (OSQP skipped when the closed form is feasible; not the default), with its ratio to the
+  floor and the share of steps it skipped OSQP on;
 * ``pinocchio_floor_us``: ``computeAllTerms`` + ``updateFramePlacements`` + frame Jacobian +
   frame acceleration alone (what Pinocchio itself costs);
 * ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz;
@@ -102,6 +105,7 @@ def run_bench(
     laws = {name: make_law(name, kp, kd) for name in ("dq", "se3", "geodesic")}
     qp = TorqueQP(robot)
     qp_piece = TorqueQP(robot)  # the QP timed alone: its own warm-start sequence
+    qp_first = TorqueQP(robot, unconstrained_first=True)  # the option that skips OSQP
 
     # a closed-loop run of the dq law gives the (q, v) samples every piece is timed on
     total = warmup + steps
@@ -118,12 +122,14 @@ def run_bench(
     n_step = np.empty(total, dtype=np.int64)
     n_floor = np.empty(total, dtype=np.int64)
     n_osqp = np.empty(total, dtype=np.int64)
+    n_first = np.empty(total, dtype=np.int64)
     iters = np.empty(total, dtype=np.int64)
     fallbacks = 0
     model, fid = robot.model, robot.frame_id
     fdata = model.createData()
     qp.reset()
     qp_piece.reset()
+    qp_first.reset()
     for law in laws.values():
         law.reset()
     dq_law = laws["dq"]
@@ -159,6 +165,12 @@ def run_bench(
         n_osqp[i] = round(res.solve_time_s * 1e9)
         iters[i] = res.iterations
         fallbacks += int(i >= warmup and res.fallback)
+        # the whole step with TorqueQP(unconstrained_first=True)
+        a = perf()
+        st = robot.state(q, v)
+        out = dq_law.compute(st.x, st.twist, traj(t))
+        qp_first.solve(st, out.accel)
+        n_first[i] = perf() - a
 
     # the same QP through qpsolvers, per call
     import qpsolvers
@@ -218,6 +230,10 @@ def run_bench(
         "naive_steps": int(naive.size),
         "speedup_native_qp_vs_qpsolvers": naive_s["median"] / qp_s["median"],
         "qpsolvers_max_rel_diff_task_accel": agree_task,
+        "step_unconstrained_first_us": _stats(n_first[sl]),
+        "unconstrained_first_skipped": qp_first.skipped_count / max(1, qp_first.solve_count),
+        "ratio_step_unconstrained_first_over_floor": float(np.median(n_first[sl]) / 1e3)
+        / floor["median"],
         "pinocchio_floor_us": floor,
         "ratio_naive_over_step": naive_s["median"] / step["median"],
         "ratio_step_over_floor": step["median"] / floor["median"],
@@ -261,6 +277,9 @@ def bench_table(out: dict[str, Any]) -> str:
         ("naive / step", f"{out['ratio_naive_over_step']:.1f}x"),
         ("naive / native QP", f"{out['speedup_native_qp_vs_qpsolvers']:.1f}x"),
         ("step / floor", f"{out['ratio_step_over_floor']:.2f}x"),
+        ("step, unconstrained_first QP", ms(out["step_unconstrained_first_us"])
+         + f"  ({out['ratio_step_unconstrained_first_over_floor']:.2f}x floor, OSQP skipped "
+           f"on {100 * out['unconstrained_first_skipped']:.0f} % of steps)"),
     ]  # fmt: skip
     if out["sim_realtime_factor"] is not None:
         rows += [

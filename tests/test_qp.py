@@ -305,3 +305,44 @@ def test_a_braking_demand_beyond_accel_limit_is_not_clipped() -> None:
 def test_malformed_settings_are_invalid_input(kwargs: dict) -> None:
     with pytest.raises(InvalidInput):
         TorqueQP(robot("panda"), **kwargs)
+
+
+@pytest.mark.parametrize("angle", [0.0, 3.0])
+def test_unconstrained_first_gives_the_same_torques(angle: float) -> None:
+    """Skipping OSQP when −P⁻¹p is feasible changes nothing but the work done: a circle
+    (no limit active) and a task that drives joint 7 into its limit (bounds active for a
+    while, OSQP re-entered warm-started) give the same torques as the default path."""
+    from dq_taskspace.controller import TaskSpaceController
+    from dq_taskspace.dualquat import dq_from_rt, dq_mul
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.simulation import Simulator
+    from dq_taskspace.trajectory import make_trajectory
+
+    r = robot("panda")
+    x0 = r.ee_pose(r.q_home)
+    if angle:
+        rz = np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])
+        traj = make_trajectory("pose", x0, target=dq_mul(x0, dq_from_rt(rz, np.zeros(3))))
+    else:
+        traj = make_trajectory("circle", x0, radius=0.05, period=1.0)
+    logs, qps = [], []
+    for first in (False, True):
+        qp = TorqueQP(r, unconstrained_first=first)
+        c = TaskSpaceController(r, make_law("dq", r.config.kp, r.config.kd), traj, qp)
+        logs.append(Simulator(r, c).run(r.q_home, None, 1.5))
+        qps.append(qp)
+    a, b = logs
+    np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-6 * np.abs(a.tau).max())
+    np.testing.assert_array_equal(b.qp_fallback, a.qp_fallback)
+    assert qps[0].skipped_count == 0 and qps[1].skipped_count > 0
+    skipped = b.qp_iterations == 0
+    if angle:  # the limit was active: OSQP ran on those steps
+        assert qps[1].skipped_count < qps[1].solve_count
+        assert (~skipped).sum() > 10
+    else:
+        assert qps[1].skipped_count == qps[1].solve_count
+
+
+def test_unconstrained_first_must_be_a_bool() -> None:
+    with pytest.raises(InvalidInput, match="unconstrained_first"):
+        TorqueQP(robot("z1"), unconstrained_first="yes")
