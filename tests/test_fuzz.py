@@ -816,14 +816,9 @@ def test_regression_tiny_period_gives_finite_reference() -> None:
         pytest.param(lambda: DualQuaternion.exp_screw([1e308] * 6), id="exp_screw"),
     ],
 )
-@_xfail(
-    "dualquat.py (lead): exp/exp_screw of a finite but huge 6-vector ([1e308]*6: its norm "
-    "overflows to inf) returns a DualQuaternion of NaN (exp) or raises a bare ValueError "
-    "'math domain error' from math.cos(inf) in _exp_screw_1 (exp_screw). Fix: in the class "
-    "methods reject a vector whose norm is not finite (np.isfinite(np.linalg.norm(a, "
-    "axis=-1))) with InvalidPose, and check the result is finite"
-)
 def test_regression_exp_of_huge_vectors(call) -> None:
+    """Found by the fuzz: exp gave NaN coefficients and exp_screw a bare 'math domain error'
+    for [1e308]*6; fixed by the lead in a46861e (InvalidPose)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
