@@ -416,7 +416,7 @@ def _convergence(t, pos, rot) -> dict[str, Any]:
 def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
     from .controller import TaskSpaceController
     from .laws import make_law
-    from .metrics import summarize_run
+    from .metrics import summarize_log
     from .qp import TorqueQP
     from .simulation import Simulator
     from .trajectory import make_trajectory
@@ -445,17 +445,7 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
     sim = Simulator(robot, ctrl, dt=job.dt, control_period=job.dt)
     q0 = np.array(robot.q_home, dtype=float)
     log = sim.run(q0, np.zeros(robot.nv), job.duration)
-    m = summarize_run(
-        t=log.t,
-        x=log.x,
-        x_ref=log.x_ref,
-        tau=log.tau,
-        tau_limit=robot.tau_limit,
-        qp_fallback=log.qp_fallback,
-        step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
-        lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
-        qp_failures=log.fallback_count,
-    )
+    m = summarize_log(log, robot.tau_limit)
     solve = solve_s[np.isfinite(solve_s)]
     rec = RunRecord(
         task=task.index,

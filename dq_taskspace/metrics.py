@@ -26,6 +26,7 @@ __all__ = [
     "pose_errors",
     "screw_deviation",
     "straight_line_deviation",
+    "summarize_log",
     "summarize_run",
     "time_to_converge",
 ]
@@ -191,4 +192,20 @@ def summarize_run(
         control_step_us=timing,
         path_length_m=path_length(x),
         lambda_switches=int(lambda_switches),
+    )
+
+
+def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
+    """:func:`summarize_run` of a :class:`~dq_taskspace.simulation.SimLog` (the plant's torque
+    limits ``tau_limit`` (nv,) N·m)."""
+    return summarize_run(
+        t=log.t,
+        x=log.x,
+        x_ref=log.x_ref,
+        tau=log.tau,
+        tau_limit=tau_limit,
+        qp_fallback=log.qp_fallback,
+        step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
+        lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
+        qp_failures=log.fallback_count,
     )

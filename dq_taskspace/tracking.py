@@ -23,7 +23,7 @@ import numpy as np
 from .dualquat import dq_from_pose7
 from .errors import InvalidInput
 from .laws import make_law
-from .metrics import TrackMetrics, summarize_run
+from .metrics import TrackMetrics, summarize_log
 from .robot import Robot, load_robot
 from .simulation import SimLog, Simulator, fault_models
 from .trajectory import KINDS, Trajectory, make_trajectory
@@ -329,17 +329,7 @@ def run_track(
         log_every=spec.log_every,
     )
     log = sim.run(q0, v0, spec.duration)
-    metrics = summarize_run(
-        t=log.t,
-        x=log.x,
-        x_ref=log.x_ref,
-        tau=log.tau,
-        tau_limit=plant.tau_limit,
-        qp_fallback=log.qp_fallback,
-        step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
-        lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
-        qp_failures=log.fallback_count,
-    )
+    metrics = summarize_log(log, plant.tau_limit)
     sv = None
     if swept:
         from .swept_volume import geometry_from_robot, swept_volume
