@@ -36,7 +36,7 @@ bench: $(VENV)/.installed
 	$(BIN)/dq-taskspace bench
 
 paper: $(VENV)/.installed
-	$(BIN)/dq-taskspace paper --out docs
+	$(BIN)/dq-taskspace paper --out docs/paper --md docs/paper.md
 
 compare: $(VENV)/.installed
 	$(BIN)/python scripts/compare_laws.py

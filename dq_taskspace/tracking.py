@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .dualquat import dq_from_pose7
+from .dualquat import dq_from_pose7, dq_translation
 from .errors import InvalidInput
 from .laws import make_law
 from .metrics import TrackMetrics, summarize_log
@@ -191,10 +191,13 @@ def _validate(spec: TrackSpec) -> None:
 
 
 def _check_q0(robot: Robot, q0: Any) -> np.ndarray:
-    q = np.asarray(q0, dtype=float).reshape(-1)
+    try:
+        q = np.asarray(q0, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"q0: {q0!r} is not a list of numbers", name="q0", value=q0) from None
     if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
         raise InvalidInput(
-            f"q0: expected {robot.nq} finite joint positions for {robot.name}, got {list(q0)!r}",
+            f"q0: expected {robot.nq} finite joint positions for {robot.name}, got {q.tolist()!r}",
             name="q0",
             value=q0,
         )
@@ -217,13 +220,51 @@ def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
     bad = g > plant.tau_limit
     if np.any(bad):
         j = int(np.flatnonzero(bad)[0])
+        name = "payload" if spec.payload > 0 and spec.torque_scale == 1.0 else "torque_scale"
         raise InvalidInput(
-            f"torque_scale: {spec.torque_scale:g} leaves joint {j + 1} a limit of "
-            f"{plant.tau_limit[j]:.3g} N·m, below the {g[j]:.3g} N·m gravity needs at q0 "
-            f"(payload {spec.payload:g} kg): the arm cannot be held",
-            name="torque_scale",
-            value=spec.torque_scale,
+            f"{name}: with torque_scale {spec.torque_scale:g} and payload {spec.payload:g} kg, "
+            f"joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
+            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
+            name=name,
+            value=getattr(spec, name),
         )
+
+
+def _check_reference(robot: Robot, traj: Trajectory, spec: TrackSpec) -> str | None:
+    """Sample the reference over the run: a non-finite sample is an error (a parameter too
+    large or too small for floating point); positions beyond the arm's reach give a warning."""
+    ts = np.linspace(0.0, spec.duration, 201)
+    with np.errstate(all="ignore"):
+        x, tw, dtw = traj.sample(ts)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(tw)) and np.all(np.isfinite(dtw))):
+        raise InvalidInput(
+            f"trajectory: the {spec.trajectory!r} reference is not finite over the run "
+            f"(radius {spec.radius!r}, period {spec.period!r}, velocity {spec.velocity!r}, "
+            f"ramp {spec.ramp!r})",
+            name="trajectory",
+            value=spec.trajectory,
+        )
+    if spec.trajectory == "pose":
+        return None  # the target itself is checked by _check_workspace
+    origin = np.asarray(robot.model.jointPlacements[1].translation)
+    with np.errstate(all="ignore"):
+        d = np.linalg.norm(dq_translation(x) - origin, axis=1)
+    if not np.all(np.isfinite(d)):
+        raise InvalidInput(
+            f"trajectory: the {spec.trajectory!r} reference leaves the floating-point range "
+            f"(radius {spec.radius!r}, velocity {spec.velocity!r})",
+            name="trajectory",
+            value=spec.trajectory,
+        )
+    r = reach_radius(robot)
+    k = int(np.argmax(d))
+    if d[k] > r:
+        return (
+            f"the {spec.trajectory} reference goes {d[k]:.3f} m from the arm's base at "
+            f"t = {ts[k]:.2f} s, beyond its reach of {r:.3f} m: it cannot be tracked there; "
+            "the controller stays stable and lags"
+        )
+    return None
 
 
 def reach_radius(robot: Robot) -> float:
@@ -308,6 +349,10 @@ def run_track(
         ramp=spec.ramp,
         velocity=spec.velocity,
     )
+    msg = _check_reference(base, traj, spec)
+    if msg:
+        warnings.warn(msg, WorkspaceWarning, stacklevel=2)
+        notes.append(msg)
     kp = base.config.kp if spec.kp is None else spec.kp
     kd = base.config.kd if spec.kd is None else spec.kd
     law = make_law(spec.law, kp, kd, **spec.extra)
@@ -385,11 +430,11 @@ def summary_table(result: TrackResult) -> str:
         ("robot / law / trajectory", f"{result.robot.name} / {s.law} / {s.trajectory}"),
         ("simulated", f"{s.duration:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
         ("position error max / rms / final",
-         f"{pe.max * 1e3:.3f} / {pe.rms * 1e3:.3f} / {pe.final * 1e3:.4f} mm"),
-        ("  after the transient (last half), max", f"{pe.steady_max * 1e3:.4f} mm"),
+         f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),
+        ("  after the transient (last half), max", f"{pe.steady_max * 1e3:.4g} mm"),
         ("orientation error max / rms / final",
-         f"{oe.max:.4f} / {oe.rms:.4f} / {oe.final:.6f} rad"),
-        ("  after the transient (last half), max", f"{oe.steady_max:.6f} rad"),
+         f"{oe.max:.4g} / {oe.rms:.4g} / {oe.final:.4g} rad"),
+        ("  after the transient (last half), max", f"{oe.steady_max:.4g} rad"),
         ("max |τ|/limit", f"{m.torque_ratio_max:.3f}"),
         ("torque-limit violations", f"{m.torque_limit_violations}"),
         ("QP failures (fallbacks)", f"{m.qp_failures}"),

@@ -557,7 +557,13 @@ class MeshcatServer:
             left = deadline - time.monotonic()
             if left <= 0 or self.process.poll() is not None:
                 self.close()
-                raise RuntimeError(f"the Meshcat server did not start on {host!r}")
+                raise InvalidInput(
+                    f"--host/--port: the Meshcat server did not start on {host!r}"
+                    + (f" port {port}" if port is not None else "")
+                    + " (address not on this machine, or port in use)",
+                    name="host",
+                    value=host,
+                )
             ready, _, _ = select.select([fd], [], [], min(left, 0.5))
             if ready:
                 buf += os.read(fd, 4096)

@@ -79,13 +79,11 @@ def positive(flag: str, *, allow_zero: bool = False):
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag}: {text!r} is not a number") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
         ok = value >= 0.0 if allow_zero else value > 0.0
         if not math.isfinite(value) or not ok:
             kind = "non-negative" if allow_zero else "positive"
-            raise argparse.ArgumentTypeError(
-                f"{flag}: must be a finite {kind} number, got {text!r}"
-            )
+            raise argparse.ArgumentTypeError(f"must be a finite {kind} number, got {text!r}")
         return value
 
     return convert

@@ -14,7 +14,8 @@ import os
 import sys
 from typing import Any
 
-from ._common import add_json_flag, parse_gain, positive, write_json
+from ..errors import InvalidInput
+from ._common import add_json_flag, check_writable, parse_gain, positive, write_json
 
 __all__ = ["add_parser", "run"]
 
@@ -99,6 +100,10 @@ def run(args: argparse.Namespace) -> int:
 
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")
+    if args.seed < 0:
+        raise InvalidInput(f"--seed: must be >= 0, got {args.seed}", name="--seed",
+                           value=args.seed)  # fmt: skip
+    check_writable(out_dir=args.out, json_path=args.json)
     study = run_study(
         args.robot,
         args.tasks,

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput
-from ._common import add_json_flag, write_json
+from ._common import add_json_flag, check_writable, write_json
 
 __all__ = ["add_parser", "reproduce", "run"]
 
@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     md = Path(args.md) if args.md else out / "paper.md"
     _check_outputs(out, md)
+    check_writable(json_path=args.json)
     data = reproduce(out, md_path=md, quick=bool(args.quick), log=sys.stderr)
     write_json(data, args.json)
     if args.json != "-":

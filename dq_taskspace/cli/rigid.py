@@ -109,6 +109,10 @@ def summarize(result, law_name: str) -> dict:
     }
 
 
+#: Largest number of integration steps a ``rigid`` run may take (the traces are in memory).
+MAX_STEPS = 20_000_000
+
+
 def run(args: argparse.Namespace) -> int:
     from ..laws import make_law
     from ..rigid_body import paper_fig1_start, paper_line_reference, simulate
@@ -116,6 +120,14 @@ def run(args: argparse.Namespace) -> int:
     if args.dt > args.duration:
         raise InvalidInput(
             f"--dt {args.dt} is larger than --duration {args.duration}", name="--dt", value=args.dt
+        )
+    steps = args.duration / args.dt
+    if steps > MAX_STEPS:
+        raise InvalidInput(
+            f"--duration {args.duration:g} s at --dt {args.dt:g} s needs {steps:.3g} steps, "
+            f"more than {MAX_STEPS:,} (the traces are kept in memory)",
+            name="--duration",
+            value=args.duration,
         )
     kp = parse_gain(args.kp, flag="--kp")
     kd = parse_gain(args.kd, flag="--kd")

@@ -124,6 +124,12 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         help="kg at the end effector, unknown to the controller",
     )
     g.add_argument("--delay", type=int, default=0, help="measurement delay, control steps")
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="stream to a live Meshcat (127.0.0.1) while simulating; the server "
+        "closes when the run ends (replay: dq-taskspace view --run DIR)",
+    )
     g.add_argument("--torque-scale", type=positive("--torque-scale"), default=1.0,
                    help="scale of the torque limits, (0, 1]")  # fmt: skip
 
@@ -136,8 +142,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "(law -> torque QP -> Pinocchio forward dynamics) and print its figures.",
     )
     add_track_flags(p)
-    p.add_argument("--view", action="store_true",
-                   help="stream to a live Meshcat (127.0.0.1) while simulating")  # fmt: skip
     p.set_defaults(func=run)
     return p
 
@@ -150,6 +154,13 @@ def spec_from_args(args: argparse.Namespace):
     if args.delay < 0:
         raise InvalidInput(f"--delay: must be >= 0 control steps, got {args.delay}",
                            name="--delay", value=args.delay)  # fmt: skip
+    target = None if args.target is None else parse_pose(args.target, flag="--target")
+    if target is not None and args.trajectory != "pose":
+        raise InvalidInput(
+            f"--target: only used with --trajectory pose (got --trajectory {args.trajectory})",
+            name="--target",
+            value=args.target,
+        )
     if args.torque_scale > 1.0:
         raise InvalidInput(
             f"--torque-scale: must be in (0, 1] (limits are only ever reduced), "
@@ -161,17 +172,17 @@ def spec_from_args(args: argparse.Namespace):
         robot=args.robot,
         law=args.law,
         trajectory=args.trajectory,
-        target=None if args.target is None else tuple(parse_pose(args.target, flag="--target")),
+        target=None if target is None else tuple(float(v) for v in target),
         radius=args.radius,
         period=args.period,
         tilt=args.tilt,
         ramp=args.ramp,
-        velocity=tuple(parse_floats(args.velocity, flag="--velocity", count=3)),
+        velocity=tuple(float(v) for v in parse_floats(args.velocity, flag="--velocity", count=3)),
         duration=args.duration,
         dt=args.dt,
-        kp=None if args.kp is None else tuple(parse_gain(args.kp, flag="--kp")),
-        kd=None if args.kd is None else tuple(parse_gain(args.kd, flag="--kd")),
-        q0=None if args.q0 is None else tuple(parse_floats(args.q0, flag="--q0")),
+        kp=None if args.kp is None else tuple(parse_gain(args.kp, flag="--kp").tolist()),
+        kd=None if args.kd is None else tuple(parse_gain(args.kd, flag="--kd").tolist()),
+        q0=None if args.q0 is None else tuple(parse_floats(args.q0, flag="--q0").tolist()),
         solver=args.solver,
         seed=args.seed,
         noise_q=args.noise_q,

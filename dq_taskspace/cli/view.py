@@ -130,14 +130,15 @@ def run(args: argparse.Namespace) -> int:
     if args.html:
         path = viz.write_scene_html(args.html, robot, runs, fps=args.fps)
         report["html"] = str(path)
-        print(f"wrote {path}")
+        print(f"wrote {path}", file=sys.stderr if args.json == "-" else sys.stdout)
         write_json(report, args.json)
         return 0
     with viz.MeshcatServer(args.host, args.port) as server:
         vis = server.visualizer()
         viz.build_scene(vis, robot, runs, fps=args.fps)
         report.update(url=server.web_url, port=server.port)
-        print(f"Meshcat scene: {server.web_url}", flush=True)
+        print(f"Meshcat scene: {server.web_url}", flush=True,
+              file=sys.stderr if args.json == "-" else sys.stdout)  # fmt: skip
         write_json(report, args.json)
         if args.open:
             webbrowser.open(server.web_url, new=2)
