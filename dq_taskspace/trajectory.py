@@ -103,6 +103,23 @@ def _nonnegative(value: Any, name: str) -> float:
     return v
 
 
+#: Shortest admissible ramp or period [s]: below it the reference's derivatives are not
+#: representable (a ramp of 1e-309 s divides by ramp² = 0).
+MIN_TIME = 1e-6
+
+
+def _ramp_time(value: Any) -> float:
+    """A ramp time: 0 (a step) or at least :data:`MIN_TIME` seconds."""
+    r = _nonnegative(value, "ramp")
+    if 0.0 < r < MIN_TIME:
+        raise InvalidInput(
+            f"ramp: {value!r} s is neither 0 (a step) nor at least {MIN_TIME:g} s",
+            name="ramp",
+            value=value,
+        )
+    return r
+
+
 def _vector3(value: Any, name: str) -> tuple[float, float, float]:
     try:
         a = np.array(value, dtype=float)
@@ -332,7 +349,7 @@ class PoseTarget(Trajectory):
     def __init__(self, x_start: ArrayLike, x_target: ArrayLike, ramp: float = 1.0) -> None:
         self._xs = _unit_pose(x_start, "x_start")
         self._xt = _unit_pose(x_target, "target")
-        self._ramp = _nonnegative(ramp, "ramp")
+        self._ramp = _ramp_time(ramp)
         xi = dq.dq_log_screw(dq.dq_error(self._xs, self._xt))
         self._xi = tuple(xi.tolist())
         self._xs_t = tuple(self._xs.tolist())
@@ -393,7 +410,7 @@ class Line(Trajectory):
     def __init__(self, x0: ArrayLike, velocity: ArrayLike, ramp: float = 0.0) -> None:
         self._x0 = _unit_pose(x0, "x0")
         self._u = _vector3(velocity, "velocity")
-        self._ramp = _nonnegative(ramp, "ramp")
+        self._ramp = _ramp_time(ramp)
         self._q = tuple(self._x0[:4].tolist())
         self._t0 = tuple(dq.dq_translation(self._x0).tolist())
         self._ub = _rot_t(self._q, self._u)
@@ -454,12 +471,18 @@ class _Planar(Trajectory):
         self._x0 = _unit_pose(x0, "x0")
         self._r = _positive(radius, "radius")
         self._period = _positive(period, "period")
+        if self._period < MIN_TIME:
+            raise InvalidInput(
+                f"period: {period!r} s is below {MIN_TIME:g} s (not a physical period)",
+                name="period",
+                value=period,
+            )
         self._tilt = _number(tilt, "tilt")
         if abs(self._tilt) > math.pi:
             raise InvalidInput(
                 f"tilt: must be in [-π, π] rad, got {tilt!r}", name="tilt", value=tilt
             )
-        if plane not in PLANES:
+        if not isinstance(plane, str) or plane not in PLANES:
             raise InvalidInput(
                 f"plane: expected one of {', '.join(PLANES)}, got {plane!r}",
                 name="plane",
@@ -467,7 +490,7 @@ class _Planar(Trajectory):
             )
         self._plane = plane
         self._e1, self._e2 = PLANES[plane]
-        self._ramp = _nonnegative(ramp, "ramp")
+        self._ramp = _ramp_time(ramp)
         self._w0 = 2.0 * math.pi / self._period
         self._q = tuple(self._x0[:4].tolist())
         self._t0 = tuple(dq.dq_translation(self._x0).tolist())

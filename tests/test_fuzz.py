@@ -773,31 +773,16 @@ def test_regression_normalized_never_returns_nan() -> None:
     assert np.all(np.isfinite(c))
 
 
-@_xfail(
-    "laws/__init__.py (laws owner): make_law(['dq'], 1, 1) raises TypeError (unhashable "
-    "list in _CLASSES.get). Fix: cls = _CLASSES.get(name) if isinstance(name, str) else None"
-)
 def test_regression_make_law_unhashable_name() -> None:
     with pytest.raises(InvalidInput, match="law"):
         make_law(["dq"], 1.0, 1.0)
 
 
-@_xfail(
-    "trajectory.py (laws owner): make_trajectory('circle', x0, plane=['xy']) raises "
-    "TypeError (unhashable list in 'plane not in PLANES'). Fix: "
-    "if not isinstance(plane, str) or plane not in PLANES: raise InvalidInput"
-)
 def test_regression_trajectory_unhashable_plane() -> None:
     with pytest.raises(InvalidInput, match="plane"):
         make_trajectory("circle", [1.0, 0, 0, 0, 0, 0, 0, 0], plane=["xy"])
 
 
-@_xfail(
-    "trajectory.py (laws owner): a period of 1e-300 s is accepted and the reference is NaN "
-    "(the phase 2πt/period overflows); from the CLI '--period 1e-300' reaches the law as NaN "
-    "(the QP then falls back every step). Fix: in _Planar.__init__ reject a period below a "
-    "physical floor (e.g. < 1e-3 s) or a non-finite phase rate 2π/period, naming 'period'"
-)
 def test_regression_tiny_period_gives_finite_reference() -> None:
     try:
         traj = make_trajectory("circle", [1.0, 0, 0, 0, 0, 0, 0, 0], period=1e-300)
@@ -845,12 +830,6 @@ def test_subnormal_ramp_moving_kinds(kind) -> None:
     _subnormal_ramp_reference(kind)
 
 
-@_xfail(
-    "trajectory.py (laws owner): a subnormal ramp (2.2e-309 s) is accepted; at t = 5e-324 "
-    "PoseTarget.__call__ divides by ramp*ramp == 0.0 (ZeroDivisionError), found by the fuzz. "
-    "Fix: in PoseTarget.__init__ accept ramp == 0 or ramp >= a floor (e.g. 1e-6 s), raising "
-    "InvalidInput naming ramp"
-)
 def test_regression_subnormal_ramp_pose() -> None:
     _subnormal_ramp_reference("pose")
 

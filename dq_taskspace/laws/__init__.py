@@ -53,7 +53,7 @@ def make_law(name: str, kp: ArrayLike, kd: ArrayLike, **opts: Any) -> Law:
     ``opts`` go to the law's constructor (``dq``: ``delta``, ``sign``); an option the law does
     not take, or an unknown name, raises :class:`~dq_taskspace.errors.InvalidInput`.
     """
-    cls = _CLASSES.get(name)
+    cls = _CLASSES.get(name) if isinstance(name, str) else None
     if cls is None:
         raise InvalidInput(
             f"law: unknown law {name!r}; expected one of {', '.join(LAWS)}",
