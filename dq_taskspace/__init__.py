@@ -1,7 +1,16 @@
 """dq-taskspace: dual-quaternion task-space torque control for robot arms.
 
 Conventions (DESIGN.md §3) are stated in :mod:`dq_taskspace.dualquat` and the README.
+
+The public names below are re-exported here. The dual-quaternion algebra and the errors load
+with the package; the rest (Pinocchio, OSQP, Meshcat behind them) load on first use, so that
+``import dq_taskspace`` stays light.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 from .dualquat import DualQuaternion
 from .errors import (
@@ -15,13 +24,68 @@ from .errors import (
 
 __version__ = "0.1.0"
 
+#: Lazily re-exported name -> defining module.
+_LAZY = {
+    "Box": "swept_volume",
+    "Law": "laws",
+    "LawOutput": "laws",
+    "QPResult": "qp",
+    "Reference": "laws",
+    "Robot": "robot",
+    "SimLog": "simulation",
+    "Simulator": "simulation",
+    "State": "robot",
+    "TaskSpaceController": "controller",
+    "TorqueQP": "qp",
+    "TrackResult": "tracking",
+    "TrackSpec": "tracking",
+    "Trajectory": "trajectory",
+    "load_robot": "robot",
+    "make_law": "laws",
+    "make_trajectory": "trajectory",
+    "run_track": "tracking",
+    "swept_volume": "swept_volume",
+}
+
 __all__ = [
+    "Box",
     "ConfigError",
     "DQTaskspaceError",
     "DualQuaternion",
     "InvalidInput",
     "InvalidPose",
+    "Law",
+    "LawOutput",
     "QPFailure",
+    "QPResult",
+    "Reference",
+    "Robot",
+    "SimLog",
     "SimulationError",
+    "Simulator",
+    "State",
+    "TaskSpaceController",
+    "TorqueQP",
+    "TrackResult",
+    "TrackSpec",
+    "Trajectory",
     "__version__",
+    "load_robot",
+    "make_law",
+    "make_trajectory",
+    "run_track",
+    "swept_volume",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dq_taskspace' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
