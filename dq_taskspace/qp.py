@@ -97,6 +97,7 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
+from ._checks import nonnegative, positive
 from .errors import InvalidInput
 from .robot import Robot, State
 
@@ -213,22 +214,6 @@ def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarra
     return w
 
 
-def _nonneg(value: Any, name: str, *, positive: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name} must be a number, got {value!r}", name=name, value=value
-        ) from None
-    if not math.isfinite(v) or v < 0 or (positive and v == 0):
-        raise InvalidInput(
-            f"{name} must be {'> 0' if positive else '>= 0'} and finite, got {value!r}",
-            name=name,
-            value=value,
-        )
-    return v
-
-
 class TorqueQP:
     """Task-space torque QP of one robot (see the module docstring for the math).
 
@@ -287,19 +272,17 @@ class TorqueQP:
             "task_weight",
             allow_zero=True,
         )
-        self.w_posture = _nonneg(
-            cfg.w_posture if w_posture is None else w_posture, "w_posture", positive=True
-        )
-        self.w_tau = _nonneg(cfg.w_tau if w_tau is None else w_tau, "w_tau")
-        self.posture_kp = _nonneg(
+        self.w_posture = positive(cfg.w_posture if w_posture is None else w_posture, "w_posture")
+        self.w_tau = nonnegative(cfg.w_tau if w_tau is None else w_tau, "w_tau")
+        self.posture_kp = nonnegative(
             cfg.posture_kp if posture_kp is None else posture_kp, "posture_kp"
         )
-        self.posture_kd = _nonneg(
+        self.posture_kd = nonnegative(
             cfg.posture_kd if posture_kd is None else posture_kd, "posture_kd"
         )
-        self.dt = _nonneg(dt, "dt", positive=True)
-        self.position_margin = _nonneg(position_margin, "position_margin")
-        self.max_braking = _nonneg(max_braking, "max_braking", positive=True)
+        self.dt = positive(dt, "dt")
+        self.position_margin = nonnegative(position_margin, "position_margin")
+        self.max_braking = positive(max_braking, "max_braking")
         if self.max_braking < 1.0:
             raise InvalidInput(
                 f"max_braking must be >= 1, got {max_braking!r}",

@@ -44,6 +44,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ._checks import nonnegative, positive
 from .errors import InvalidInput, SimulationError
 from .robot import Robot, dq_from_xyzquat_list
 
@@ -107,30 +108,6 @@ def fault_models(
     return plant, ctrl
 
 
-def _positive(value: Any, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name} must be a number, got {value!r}", name=name, value=value
-        ) from None
-    if not math.isfinite(v) or v <= 0:
-        raise InvalidInput(f"{name} must be > 0 and finite, got {value!r}", name=name, value=value)
-    return v
-
-
-def _nonneg(value: Any, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name} must be a number, got {value!r}", name=name, value=value
-        ) from None
-    if not math.isfinite(v) or v < 0:
-        raise InvalidInput(f"{name} must be >= 0 and finite, got {value!r}", name=name, value=value)
-    return v
-
-
 class Simulator:
     """Closed-loop simulation of ``robot`` (the plant) under ``controller``.
 
@@ -163,8 +140,8 @@ class Simulator:
     ) -> None:
         self.robot = robot
         self.controller = controller
-        self.dt = _positive(dt, "dt")
-        self.control_period = _positive(control_period, "control_period")
+        self.dt = positive(dt, "dt")
+        self.control_period = positive(control_period, "control_period")
         ratio = self.control_period / self.dt
         k = round(ratio) if math.isfinite(ratio) and ratio < 1e9 else 0
         if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
@@ -174,8 +151,8 @@ class Simulator:
                 value=control_period,
             )
         self.control_every = k
-        self.noise_q = _nonneg(noise_q, "noise_q")
-        self.noise_v = _nonneg(noise_v, "noise_v")
+        self.noise_q = nonnegative(noise_q, "noise_q")
+        self.noise_v = nonnegative(noise_v, "noise_v")
         if isinstance(delay, bool) or not isinstance(delay, int | np.integer) or delay < 0:
             raise InvalidInput(
                 f"delay must be an integer >= 0 (control steps), got {delay!r}",
@@ -212,7 +189,7 @@ class Simulator:
         q, v = robot.check_qv(q0, v0)
         q = q.copy()
         v = v.copy()
-        duration = _positive(duration, "duration")
+        duration = positive(duration, "duration")
         dt = self.dt
         n = round(duration / dt)
         if n < 1:

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import dualquat as dq
+from ._checks import finite_number, nonnegative, positive
 from .errors import InvalidInput, InvalidPose
 from .laws.base import Reference
 
@@ -75,34 +76,6 @@ _UNIT_TOL = 1e-6
 # --------------------------------------------------------------------------------------------
 
 
-def _number(value: Any, name: str) -> float:
-    if isinstance(value, bool):
-        raise InvalidInput(f"{name}: expected a number, got {value!r}", name=name, value=value)
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name}: expected a number, got {value!r}", name=name, value=value
-        ) from None
-    if not math.isfinite(v):
-        raise InvalidInput(f"{name}: must be finite, got {value!r}", name=name, value=value)
-    return v
-
-
-def _positive(value: Any, name: str) -> float:
-    v = _number(value, name)
-    if v <= 0.0:
-        raise InvalidInput(f"{name}: must be > 0, got {value!r}", name=name, value=value)
-    return v
-
-
-def _nonnegative(value: Any, name: str) -> float:
-    v = _number(value, name)
-    if v < 0.0:
-        raise InvalidInput(f"{name}: must be >= 0, got {value!r}", name=name, value=value)
-    return v
-
-
 #: Shortest admissible ramp or period [s]: below it the reference's derivatives are not
 #: representable (a ramp of 1e-309 s divides by ramp² = 0).
 MIN_TIME = 1e-6
@@ -110,7 +83,7 @@ MIN_TIME = 1e-6
 
 def _ramp_time(value: Any) -> float:
     """A ramp time: 0 (a step) or at least :data:`MIN_TIME` seconds."""
-    r = _nonnegative(value, "ramp")
+    r = nonnegative(value, "ramp")
     if 0.0 < r < MIN_TIME:
         raise InvalidInput(
             f"ramp: {value!r} s is neither 0 (a step) nor at least {MIN_TIME:g} s",
@@ -469,15 +442,15 @@ class _Planar(Trajectory):
         ramp: float = 0.0,
     ) -> None:
         self._x0 = _unit_pose(x0, "x0")
-        self._r = _positive(radius, "radius")
-        self._period = _positive(period, "period")
+        self._r = positive(radius, "radius")
+        self._period = positive(period, "period")
         if self._period < MIN_TIME:
             raise InvalidInput(
                 f"period: {period!r} s is below {MIN_TIME:g} s (not a physical period)",
                 name="period",
                 value=period,
             )
-        self._tilt = _number(tilt, "tilt")
+        self._tilt = finite_number(tilt, "tilt")
         if abs(self._tilt) > math.pi:
             raise InvalidInput(
                 f"tilt: must be in [-π, π] rad, got {tilt!r}", name="tilt", value=tilt
