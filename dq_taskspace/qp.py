@@ -75,9 +75,12 @@ After the solve, τ is clipped to the limits (removing the solver's residual vio
 so that ``τ = M q̈ + h`` holds exactly and ``pin.aba`` reproduces q̈. A failed solve (an
 infeasible one, or an inaccurate one whose refinement does not verify), a non-finite input or
 solution, or a limit violation above that threshold yields the safe torque
-``τ = clip(g(q) − c · diag(M) · v)`` (gravity compensation plus joint damping
-``c = fallback_damping`` [1/s]); it is counted in :attr:`TorqueQP.fallback_count`. No
-non-finite torque is ever returned (last resort: zeros). After a fallback the warm start is
+``τ = clip(h(q, v) − c M v)`` (computed-torque damping, ``c = fallback_damping`` [1/s]: within
+the limits it gives ``q̈ = −c v``, every joint slowing down, none pushed past its velocity
+limit; an earlier ``g(q) − c·diag(M)·v`` ignored the Coriolis terms and the coupling of M and
+could speed a joint up); it is counted in :attr:`TorqueQP.fallback_count`. No non-finite
+torque is ever returned (if h or M is not finite: gravity compensation alone, last resort:
+zeros). After a fallback the warm start is
 reset to zero.
 
 Other solvers (``daqp``, ``quadprog``, ``proxqp``, and ``osqp`` per call) are reached through
@@ -689,11 +692,14 @@ class TorqueQP:
         return QPResult(tau, qdd, status, int(iters), dt_s, False, excess >= self._act_tol)
 
     def _fallback(self, state: State, reason: str, iters: int, dt_s: float) -> QPResult:
-        """Safe torque: gravity compensation plus joint damping, clipped to the limits."""
+        """Safe torque ``clip(h − c M v)``: computed-torque damping (q̈ = −c v when within the
+        limits), clipped to the limits."""
         self.fallback_count += 1
         lim = self._tau_lim
         with np.errstate(all="ignore"):
-            tau = self.robot.gravity(state.q) - self._damp * np.diag(state.M) * state.v
+            tau = state.h - self._damp * (state.M @ state.v)
+            if not np.all(np.isfinite(tau)):
+                tau = self.robot.gravity(state.q)
             tau = np.clip(tau, -lim, lim)
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(self.n)

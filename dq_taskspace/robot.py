@@ -99,7 +99,7 @@ class QPConfig:
             acceleration bounds (braking uses ``braking_fraction`` of it).
         braking_fraction: share of ``accel_limit`` assumed available to brake before a
             position limit (0, 1].
-        fallback_damping: joint damping of the safe torque ``g(q) − c·diag(M)·v`` [1/s].
+        fallback_damping: damping of the safe torque ``h − c M v`` (q̈ = −c v) [1/s].
     """
 
     task_weight: tuple[float, ...] = (1.0,) * 6

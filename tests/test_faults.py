@@ -209,16 +209,6 @@ def test_torque_limits_below_gravity_are_refused_up_front(panda) -> None:
         run_track(TrackSpec(**{**CIRCLE, "torque_scale": 0.05}), robot=panda, swept=False)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="qp.py (robot owner): the safe torque g(q) - c*diag(M)*v compensates gravity only "
-    "and damps through the diagonal of M, so from a state with a joint at its velocity limit it "
-    "pushes a joint past v_max (measured: 191 of 2871 random states in which a braking torque "
-    "within the limits exists, by up to 7.6 % in one 1 ms step; the 10-minute soak of e8e1fbe "
-    "exceeded v_max by 5.6 % in a target with a fallback). Fix: in TorqueQP._fallback use "
-    "computed-torque damping tau = clip(h(q, v) - M (c v)) (state.h, state.M), which gives "
-    "qdd = -c v, |v| shrinking, whenever it is within the torque limits",
-)
 def test_safe_torque_does_not_push_past_the_velocity_limit(panda) -> None:
     """States with one joint at its velocity limit (others up to half of theirs) in which the
     braking torque h - M·10·v is within the torque limits: the fallback's model prediction

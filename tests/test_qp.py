@@ -205,7 +205,7 @@ def test_non_finite_input_gives_the_safe_torque(bad: float) -> None:
     res = qp.solve(s, a)
     assert res.fallback and res.status.startswith("fallback:")
     assert np.all(np.isfinite(res.tau)) and np.all(np.abs(res.tau) <= r.tau_limit)
-    expected = np.clip(r.gravity(s.q) - 10.0 * np.diag(s.M) * s.v, -r.tau_limit, r.tau_limit)
+    expected = np.clip(s.h - 10.0 * (s.M @ s.v), -r.tau_limit, r.tau_limit)
     np.testing.assert_allclose(res.tau, expected)
     assert qp.fallback_count == 1
     # the next good step solves normally again
