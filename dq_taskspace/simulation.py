@@ -121,7 +121,9 @@ class Simulator:
         delay: measurement delay in control steps (int >= 0).
         seed: noise seed.
         log_every: log one row every this many simulation steps.
-        max_steps: refuse runs longer than this many simulation steps (memory guard).
+        max_steps: refuse runs whose log would hold more than this many rows (memory guard:
+            a row takes about 0.5 kB, so the default 10⁷ rows, 10⁴ s at 1 kHz, is ~5 GB;
+            ``log_every`` > 1 allows longer runs).
     """
 
     def __init__(
@@ -136,7 +138,7 @@ class Simulator:
         delay: int = 0,
         seed: int = 0,
         log_every: int = 1,
-        max_steps: int = 50_000_000,
+        max_steps: int = 10_000_000,
     ) -> None:
         self.robot = robot
         self.controller = controller
@@ -196,14 +198,15 @@ class Simulator:
             raise InvalidInput(
                 f"duration {duration!r} is shorter than dt {dt!r}", name="duration", value=duration
             )
-        if n > self.max_steps:
+        every = self.log_every
+        rows = n // every + 1 + (1 if n % every else 0)
+        if rows > self.max_steps:
             raise InvalidInput(
-                f"duration {duration!r} needs {n} steps > max_steps {self.max_steps}",
+                f"duration {duration!r} needs {rows} log rows > max_steps {self.max_steps} "
+                f"(memory guard; log every k-th step, log_every / --log-every, to run longer)",
                 name="duration",
                 value=duration,
             )
-        every = self.log_every
-        rows = n // every + 1 + (1 if n % every else 0)
         nq, nv = robot.nq, robot.nv
         L_t = np.zeros(rows)
         L_q = np.zeros((rows, nq))

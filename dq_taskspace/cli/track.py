@@ -83,6 +83,13 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
     p.add_argument(
+        "--log-every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="log one row every K simulation steps (default 1; for long runs)",
+    )
+    p.add_argument(
         "--out",
         default=out,
         metavar="DIR",
@@ -192,6 +199,7 @@ def spec_from_args(args: argparse.Namespace):
         delay=args.delay,
         torque_scale=args.torque_scale,
         governor=not args.no_governor,
+        log_every=args.log_every,
     )
 
 
