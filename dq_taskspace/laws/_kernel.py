@@ -12,7 +12,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["as_floats", "error_terms", "rotation_log"]
+import numpy as np
+
+from .base import LawOutput
+
+__all__ = ["as_floats", "error_terms", "law_output", "rotation_log"]
 
 
 def as_floats(a: Any) -> list[float]:
@@ -120,3 +124,22 @@ def rotation_log(qw: float, qx: float, qy: float, qz: float) -> tuple[float, flo
     else:
         f = 2.0 * math.atan2(s, qw) / s
     return f * qx, f * qy, f * qz
+
+
+def law_output(
+    accel: tuple[float, ...],
+    p0: float,
+    p1: float,
+    p2: float,
+    qw: float,
+    qx: float,
+    qy: float,
+    qz: float,
+) -> LawOutput:
+    """The :class:`LawOutput` of every law: ``accel`` (6 floats) with the error report of
+    ``ê = q_e + ε ½ q_e ∘ p_e``: ``|p_e| = |t − t_d|`` (m) and the angle of ``q_e`` (rad)."""
+    return LawOutput(
+        np.array(accel),
+        math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
+        2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
+    )

@@ -25,12 +25,9 @@ holds only with this body-frame translation.
 
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
-import numpy as np
-
-from ._kernel import error_terms, rotation_log
+from ._kernel import error_terms, law_output, rotation_log
 from .base import Array, Law, LawOutput, Reference
 
 __all__ = ["DecoupledLaw"]
@@ -59,7 +56,7 @@ class DecoupledLaw(Law):
         a0 = -k0 * th0 - d0 * e0
         a1 = -k1 * th1 - d1 * e1
         a2 = -k2 * th2 - d2 * e2
-        accel = np.array(
+        return law_output(
             (
                 u0 + a0,
                 u1 + a1,
@@ -67,10 +64,6 @@ class DecoupledLaw(Law):
                 u3 - k3 * p0 - d3 * s0 + (a1 * p2 - a2 * p1) + (e1 * s2 - e2 * s1),
                 u4 - k4 * p1 - d4 * s1 + (a2 * p0 - a0 * p2) + (e2 * s0 - e0 * s2),
                 u5 - k5 * p2 - d5 * s2 + (a0 * p1 - a1 * p0) + (e0 * s1 - e1 * s0),
-            )
-        )
-        return LawOutput(
-            accel,
-            math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
-            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
-        )
+            ),
+            p0, p1, p2, qw, qx, qy, qz,
+        )  # fmt: skip

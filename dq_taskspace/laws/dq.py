@@ -39,11 +39,10 @@ from __future__ import annotations
 import math
 from typing import ClassVar, Literal
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
-from ._kernel import error_terms, rotation_log
+from ._kernel import error_terms, law_output, rotation_log
 from .base import Array, Law, LawOutput, Reference
 
 __all__ = ["DEFAULT_DELTA", "DQLaw"]
@@ -133,7 +132,7 @@ class DQLaw(Law):
         if self._paper_sign and lam < 0:
             k0, k1, k2, k3, k4, k5 = -k0, -k1, -k2, -k3, -k4, -k5
         d0, d1, d2, d3, d4, d5 = self._kd
-        accel = np.array(
+        return law_output(
             (
                 u0 - k0 * r0 - d0 * e0,
                 u1 - k1 * r1 - d1 * e1,
@@ -141,10 +140,6 @@ class DQLaw(Law):
                 u3 - k3 * p0 - d3 * f0,
                 u4 - k4 * p1 - d4 * f1,
                 u5 - k5 * p2 - d5 * f2,
-            )
-        )
-        return LawOutput(
-            accel,
-            math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
-            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
-        )
+            ),
+            p0, p1, p2, qw, qx, qy, qz,
+        )  # fmt: skip

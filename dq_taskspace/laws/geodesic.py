@@ -23,13 +23,11 @@ gains), with the same convergence rate (``|t − t_d| = |p_e|``).
 
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from ._kernel import as_floats, error_terms, rotation_log
+from ._kernel import as_floats, error_terms, law_output, rotation_log
 from .base import Array, Law, LawOutput, Reference
 
 __all__ = ["GeodesicLaw"]
@@ -90,7 +88,7 @@ class GeodesicLaw(Law):
             b0 = s00 * n0 + s10 * n1 + s20 * n2
             b1 = s01 * n0 + s11 * n1 + s21 * n2
             b2 = s02 * n0 + s12 * n1 + s22 * n2
-        accel = np.array(
+        return law_output(
             (
                 u0 - k0 * th0 - d0 * e0,
                 u1 - k1 * th1 - d1 * e1,
@@ -98,10 +96,6 @@ class GeodesicLaw(Law):
                 a0 - b0 - (w1 * v2 - w2 * v1),
                 a1 - b1 - (w2 * v0 - w0 * v2),
                 a2 - b2 - (w0 * v1 - w1 * v0),
-            )
-        )
-        return LawOutput(
-            accel,
-            math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
-            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
-        )
+            ),
+            p0, p1, p2, qw, qx, qy, qz,
+        )  # fmt: skip

@@ -17,9 +17,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-import numpy as np
-
-from ._kernel import error_terms, rotation_log
+from ._kernel import error_terms, law_output, rotation_log
 from .base import Array, Law, LawOutput, Reference
 
 __all__ = ["SE3Law"]
@@ -76,7 +74,7 @@ class SE3Law(Law):
         )  # fmt: skip
         k0, k1, k2, k3, k4, k5 = self._kp
         d0, d1, d2, d3, d4, d5 = self._kd
-        accel = np.array(
+        return law_output(
             (
                 u0 - k0 * g0 - d0 * e0,
                 u1 - k1 * g1 - d1 * e1,
@@ -84,10 +82,6 @@ class SE3Law(Law):
                 u3 - k3 * h0 - d3 * f0,
                 u4 - k4 * h1 - d4 * f1,
                 u5 - k5 * h2 - d5 * f2,
-            )
-        )
-        return LawOutput(
-            accel,
-            math.sqrt(p0 * p0 + p1 * p1 + p2 * p2),
-            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)),
-        )
+            ),
+            p0, p1, p2, qw, qx, qy, qz,
+        )  # fmt: skip
