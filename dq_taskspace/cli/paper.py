@@ -42,7 +42,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "paper",
         help="reproduce the paper's simulations (Fig. 1-3) and check its claims",
-        description=__doc__.split("\n\n")[0],
+        description=__doc__.split("\n\n")[0].replace("``", ""),
     )
     p.add_argument("--out", required=True, help="directory for the PNGs and paper.json")
     p.add_argument("--md", default=None, help="markdown report to write (default DIR/paper.md)")

@@ -41,7 +41,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "rigid",
         help="simulate the paper's free rigid body under a law",
-        description=__doc__.split("\n\n")[0],
+        description=__doc__.split("\n\n")[0].replace("``", ""),
     )
     p.add_argument("--law", choices=LAWS, default="dq", help="control law (default dq)")
     p.add_argument(
