@@ -21,6 +21,7 @@ from ..errors import InvalidInput, InvalidPose
 __all__ = [
     "add_json_flag",
     "check_writable",
+    "integer",
     "parse_floats",
     "parse_gain",
     "parse_pose",
@@ -111,6 +112,21 @@ def check_writable(*, out_dir: str | None = None, json_path: str | None = None) 
         if parent.exists() and not parent.is_dir():
             raise InvalidInput(f"--json: {str(parent)!r} is not a directory", name="--json",
                                value=json_path)  # fmt: skip
+
+
+def integer(minimum: int):
+    """An argparse ``type=`` for an integer >= ``minimum`` (argparse names the flag)."""
+
+    def convert(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text!r}")
+        return v
+
+    return convert
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:

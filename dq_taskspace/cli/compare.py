@@ -14,23 +14,16 @@ import os
 import sys
 from typing import Any
 
-from ..errors import InvalidInput
-from ._common import add_json_flag, check_writable, parse_gain, positive, write_json
+from ._common import (
+    add_json_flag,
+    check_writable,
+    integer,
+    parse_gain,
+    positive,
+    write_json,
+)
 
 __all__ = ["add_parser", "run"]
-
-
-def _count(flag: str):
-    def convert(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag}: {text!r} is not an integer") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{flag}: must be >= 1, got {text!r}")
-        return v
-
-    return convert
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -46,12 +39,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
     p.add_argument(
-        "--tasks", type=_count("--tasks"), default=50, help="number of reachable tasks (default 50)"
+        "--tasks", type=integer(1), default=50, help="number of reachable tasks (default 50)"
     )
-    p.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
+    p.add_argument("--seed", type=integer(0), default=0, help="study seed (default 0)")
     p.add_argument(
         "--workers",
-        type=_count("--workers"),
+        type=integer(1),
         default=None,
         help=f"worker processes (default: all cores, {os.cpu_count()} here)",
     )
@@ -100,9 +93,6 @@ def run(args: argparse.Namespace) -> int:
 
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")
-    if args.seed < 0:
-        raise InvalidInput(f"--seed: must be >= 0, got {args.seed}", name="--seed",
-                           value=args.seed)  # fmt: skip
     check_writable(out_dir=args.out, json_path=args.json)
     study = run_study(
         args.robot,

@@ -11,19 +11,9 @@ import argparse
 import sys
 from typing import Any
 
-from ._common import add_json_flag, positive, write_json
+from ._common import add_json_flag, integer, positive, write_json
 
 __all__ = ["add_parser", "run"]
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed: {text!r} is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"--seed: must be >= 0, got {text!r}")
-    return v
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -41,7 +31,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                    help="simulated time, minutes (fractions allowed; default 10)")  # fmt: skip
     p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
     p.add_argument("--law", default="dq", choices=ARM_LAWS, help="task-space law (default dq)")
-    p.add_argument("--seed", type=_seed, default=0, help="seed of the target sequence")
+    p.add_argument("--seed", type=integer(0), default=0, help="seed of the target sequence")
     p.add_argument("--hold", type=positive("--hold"), default=3.0,
                    help="time per target, s (default 3)")  # fmt: skip
     p.add_argument("--ramp", type=positive("--ramp", allow_zero=True), default=1.5,
