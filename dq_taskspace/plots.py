@@ -18,6 +18,16 @@ from .dualquat import dq_translation
 __all__ = ["plot_errors", "plot_path", "plot_torques"]
 
 
+def _save(fig: Figure, path: str | Path, title: str) -> Path:
+    """Title (if any), tight layout, write the PNG; return its path."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path
+
+
 def plot_errors(
     path: str | Path, t: ArrayLike, pos_err: ArrayLike, rot_err: ArrayLike, title: str = ""
 ) -> Path:
@@ -37,12 +47,7 @@ def plot_errors(
     axes[1].legend(loc="upper right")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    return path
+    return _save(fig, path, title)
 
 
 def plot_torques(
@@ -69,12 +74,7 @@ def plot_torques(
         ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    return path
+    return _save(fig, path, title)
 
 
 def plot_path(path: str | Path, x: ArrayLike, x_ref: ArrayLike, title: str = "") -> Path:
@@ -99,7 +99,4 @@ def plot_path(path: str | Path, x: ArrayLike, x_ref: ArrayLike, title: str = "")
     ax.legend(loc="upper left")
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    return path
+    return _save(fig, path, "")
