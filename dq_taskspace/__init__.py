@@ -1,6 +1,6 @@
 """dq-taskspace: dual-quaternion task-space torque control for robot arms.
 
-Conventions (DESIGN.md §3) are stated in :mod:`dq_taskspace.dualquat` and the README.
+Conventions (DESIGN.md §3) are stated in :mod:`dq_taskspace.geometry.dualquat` and the README.
 
 The public names below are re-exported here. The dual-quaternion algebra and the errors load
 with the package; the rest (Pinocchio, OSQP, Meshcat behind them) load on first use, so that
@@ -12,8 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from .dualquat import DualQuaternion
-from .errors import (
+from dq_taskspace.errors import (
     ConfigError,
     DQTaskspaceError,
     InvalidInput,
@@ -21,30 +20,31 @@ from .errors import (
     QPFailure,
     SimulationError,
 )
+from dq_taskspace.geometry.dualquat import DualQuaternion
 
 __version__ = "0.1.0"
 
 #: Lazily re-exported name -> defining module.
 _LAZY = {
-    "Box": "swept_volume",
+    "Box": "analysis.sweep",
     "Law": "laws",
     "LawOutput": "laws",
-    "QPResult": "qp",
+    "QPResult": "qp.torque_qp",
     "Reference": "laws",
-    "Robot": "robot",
-    "SimLog": "simulation",
-    "Simulator": "simulation",
-    "State": "robot",
-    "TaskSpaceController": "controller",
-    "TorqueQP": "qp",
-    "TrackResult": "tracking",
-    "TrackSpec": "tracking",
-    "Trajectory": "trajectory",
-    "load_robot": "robot",
+    "Robot": "robot.model",
+    "SimLog": "sim.arm",
+    "Simulator": "sim.arm",
+    "State": "robot.model",
+    "TaskSpaceController": "control.controller",
+    "TorqueQP": "qp.torque_qp",
+    "TrackResult": "jobs.track",
+    "TrackSpec": "jobs.track",
+    "Trajectory": "reference.trajectory",
+    "load_robot": "robot.model",
     "make_law": "laws",
-    "make_trajectory": "trajectory",
-    "run_track": "tracking",
-    "swept_volume": "swept_volume",
+    "make_trajectory": "reference.trajectory",
+    "run_track": "jobs.track",
+    "swept_volume": "analysis.sweep",
 }
 
 __all__ = [

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import InvalidInput
+from dq_taskspace.errors import InvalidInput
 
 __all__ = ["finite_number", "nonnegative", "positive"]
 

@@ -1,6 +1,6 @@
 """Control-step benchmark (issue 3): State, QP, OSQP update+solve, whole step, qpsolvers per call.
 
-A thin wrapper over :func:`dq_taskspace.bench.run_bench` (the benchmark of ``dq-taskspace
+A thin wrapper over :func:`dq_taskspace.jobs.bench.run_bench` (the benchmark of ``dq-taskspace
 bench``, issue 7): the same closed-loop circle run on the chosen robot, the same timings; this
 script prints the issue-3 subset (median and p99 in µs of the ``State``, ``TorqueQP.solve``,
 its OSQP ``update`` + ``solve`` part, the whole control step and
@@ -26,8 +26,8 @@ import json
 import sys
 from typing import Any
 
-from dq_taskspace.bench import run_bench
 from dq_taskspace.errors import DQTaskspaceError
+from dq_taskspace.jobs.bench import run_bench
 
 __all__ = ["main", "run_bench", "summary"]
 

@@ -3,7 +3,7 @@ on the Panda (torque QP, limits) and on the paper's free rigid body (the laws al
 
     .venv/bin/python scripts/compare_laws.py [--tasks 50] [--duration 3] [--seed 0] [--workers N]
 
-Runs :func:`dq_taskspace.compare.run_study` on the arm, then on the free rigid body with the
+Runs :func:`dq_taskspace.jobs.compare.run_study` on the arm, then on the free rigid body with the
 same task indices (the same start and target poses), and writes the Markdown report, the
 figures (``docs/comparison/*.png``) and the JSON / CSV of every run (``docs/comparison/``).
 Every sentence about the paper's swept-volume claim is generated from the numbers.
@@ -48,7 +48,7 @@ def _med(study, law: str, key: str = "line_deviation_m") -> str:
 
 def law_table(study) -> list[str]:
     """Markdown table: one row per metric, one column per law (median; max for τ ratio)."""
-    from dq_taskspace.compare import METRICS
+    from dq_taskspace.jobs.compare import METRICS
 
     s = study.summary()
     laws = study.laws
@@ -80,7 +80,7 @@ def law_table(study) -> list[str]:
 
 def paired_table(study) -> list[str]:
     """Markdown table of the paired per-task differences."""
-    from dq_taskspace.compare import METRICS, PAIRED_METRICS
+    from dq_taskspace.jobs.compare import METRICS, PAIRED_METRICS
 
     out = [
         "| pair | metric | tasks | first less | second less | median diff | median rel. diff "
@@ -209,7 +209,7 @@ def overall(results: dict[str, str], rel: dict[str, float | None]) -> str:
 
 
 def figures(study, prefix: str, outdir: Path) -> dict[str, str]:
-    from dq_taskspace.compare import box_plot, paired_plot, path_plot, representative_task
+    from dq_taskspace.jobs.compare import box_plot, paired_plot, path_plot, representative_task
 
     names = {}
     keys = (
@@ -241,7 +241,7 @@ def figures(study, prefix: str, outdir: Path) -> dict[str, str]:
 def write_report(arm, rigid, soft, figs: dict, cmd: str, wall: dict, path: Path) -> None:
     import numpy as np
 
-    import dq_taskspace.compare as C
+    import dq_taskspace.jobs.compare as C
 
     studies = [arm, rigid, soft]
     which = "the same" if len(soft.tasks) == len(arm.tasks) else "the first"
@@ -460,7 +460,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from dq_taskspace.cli._common import write_json
-    from dq_taskspace.compare import run_study, summary_table, write_csv
+    from dq_taskspace.jobs.compare import run_study, summary_table, write_csv
 
     docs = Path(args.docs)
     figdir = docs / "comparison"

@@ -18,7 +18,7 @@ import re
 import sys
 from collections.abc import Sequence
 
-from ..errors import DQTaskspaceError
+from dq_taskspace.errors import DQTaskspaceError
 
 __all__ = ["main"]
 

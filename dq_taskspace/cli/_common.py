@@ -8,15 +8,13 @@ stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import sys
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput, InvalidPose
+from dq_taskspace.errors import InvalidInput, InvalidPose
+from dq_taskspace.report.jsonio import write_json
 
 __all__ = [
     "add_json_flag",
@@ -133,32 +131,3 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--json", metavar="PATH", default=None, help="write the figures as JSON ('-' for stdout)"
     )
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
-def write_json(data: dict[str, Any], path: str | None) -> None:
-    """Write ``data`` as JSON to ``path`` (``-`` is stdout); numpy values become plain numbers
-    and non-finite floats become ``null``."""
-    if path is None:
-        return
-    text = json.dumps(_jsonable(data), indent=2, allow_nan=False)
-    if path == "-":
-        sys.stdout.write(text + "\n")
-        sys.stdout.flush()
-    else:
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text + "\n")

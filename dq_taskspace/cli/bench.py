@@ -1,5 +1,5 @@
 """``dq-taskspace bench``: timings of the control step and its parts (see
-:mod:`dq_taskspace.bench`).
+:mod:`dq_taskspace.jobs.bench`).
 
 BLAS and OpenMP are made single-threaded *before numpy is imported*: when
 ``OPENBLAS_NUM_THREADS`` or ``OMP_NUM_THREADS`` is not ``1`` the command runs itself again in
@@ -14,7 +14,7 @@ import subprocess
 import sys
 from typing import Any
 
-from ._common import add_json_flag, positive
+from dq_taskspace.cli._common import add_json_flag, positive
 
 __all__ = ["add_parser", "run"]
 
@@ -42,7 +42,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import InvalidInput
+    from dq_taskspace.errors import InvalidInput
 
     for name in ("steps", "warmup", "naive_steps"):
         v = getattr(args, name)
@@ -59,8 +59,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(proc.stderr)
         return proc.returncode
 
-    from ..bench import bench_table, run_bench
-    from ._common import write_json
+    from dq_taskspace.cli._common import write_json
+    from dq_taskspace.jobs.bench import bench_table, run_bench
 
     out = run_bench(
         args.robot,

@@ -1,10 +1,10 @@
 """``dq-taskspace compare``: the dq, se3 and geodesic laws on the same sampled regulation tasks.
 
 Prints a summary table (on stderr when ``--json -`` takes stdout), writes the JSON of
-:meth:`dq_taskspace.compare.StudyResult.to_json` with ``--json``, and with ``--out DIR`` the
+:meth:`dq_taskspace.jobs.compare.StudyResult.to_json` with ``--json``, and with ``--out DIR`` the
 JSON, ``runs.csv``, box plots per metric, the paired swept-volume plot, the TCP paths of one
 task and its Meshcat ``scene.html`` (the three laws side by side). See
-:mod:`dq_taskspace.compare` for the tasks, the runs and the figures.
+:mod:`dq_taskspace.jobs.compare` for the tasks, the runs and the figures.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import os
 import sys
 from typing import Any
 
-from ._common import (
+from dq_taskspace.cli._common import (
     add_json_flag,
     check_writable,
     integer,
@@ -89,7 +89,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..compare import run_study, summary_table, write_outputs
+    from dq_taskspace.jobs.compare import run_study, summary_table, write_outputs
 
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")

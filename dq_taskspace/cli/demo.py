@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .track import add_track_flags, execute
+from dq_taskspace.cli.track import add_track_flags, execute
 
 __all__ = ["add_parser", "run"]
 

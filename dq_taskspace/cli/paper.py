@@ -3,7 +3,7 @@
 Writes ``fig1_regulation.png``, ``fig1_printed_sign.png``, ``fig2_tracking.png``,
 ``fig3_se2_paths.png``, ``fig3_swept.png``, ``paper.json`` (the numbers behind them) into DIR and
 the report ``--md`` (default ``DIR/paper.md``) with the figures embedded, every claim of the
-paper beside what this reproduction finds. All simulations use :mod:`dq_taskspace.rigid_body`
+paper beside what this reproduction finds. All simulations use :mod:`dq_taskspace.sim.rigid_body`
 (geometric Crouch–Grossman integrator) and the laws of :mod:`dq_taskspace.laws` (the code the
 arm uses). ``--quick`` shortens runs and coarsens the raster (for tests; numbers differ).
 """
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
-from ._common import add_json_flag, check_writable, write_json
+from dq_taskspace.cli._common import add_json_flag, check_writable, write_json
+from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "reproduce", "run"]
 
@@ -116,9 +116,9 @@ def _local_extrema(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def study_fig1(s: dict[str, Any]) -> dict[str, Any]:
     """Regulation (35) from the paper's (projected) start: corrected sign and printed sign."""
-    from .. import dualquat as dq
-    from .. import rigid_body as rb
-    from ..laws import make_law
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim import rigid_body as rb
 
     printed, x0, qdot = rb.paper_fig1_start()
     p_printed = np.asarray(dq.quat_mul(dq.quat_conj(printed[:4]), printed[4:]), dtype=float) * 2
@@ -195,9 +195,9 @@ def study_fig1(s: dict[str, Any]) -> dict[str, Any]:
 
 def study_fig2(s: dict[str, Any]) -> dict[str, Any]:
     """Tracking (41) of the line q̂_dl(t) from (1,0,0,0) + ε(0,−2,0,0) at rest."""
-    from .. import dualquat as dq
-    from .. import rigid_body as rb
-    from ..laws import make_law
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim import rigid_body as rb
 
     ref = rb.paper_line_reference()
     x0 = np.array([1.0, 0, 0, 0, 0, -2.0, 0, 0])
@@ -269,8 +269,8 @@ def _max_deviation(c: np.ndarray) -> float:
 
 def study_fig3(s: dict[str, Any]) -> dict[str, Any]:
     """SE(2) regulation from (±1, 0), (0, ±1) at heading π/2: dq vs decoupled (and others)."""
-    from .. import rigid_body as rb
-    from ..laws import make_law
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim import rigid_body as rb
 
     laws = ("dq", "decoupled", *s["extra_laws"])
     runs: dict[str, list[dict[str, Any]]] = {}
@@ -348,7 +348,7 @@ def study_fig3(s: dict[str, Any]) -> dict[str, Any]:
 
 def _spin_reference(wz: float):
     """Reference spinning about z at wz rad/s, at the origin (a Reference per time)."""
-    from ..laws import Reference
+    from dq_taskspace.laws import Reference
 
     twist = np.array([0.0, 0.0, wz, 0.0, 0.0, 0.0])
     zero = np.zeros(6)
@@ -362,9 +362,9 @@ def _spin_reference(wz: float):
 
 def study_lambda(s: dict[str, Any]) -> dict[str, Any]:
     """Tracking a fast spin from rest: λ fixed once (eq. 28) vs the hysteresis switch."""
-    from .. import dualquat as dq
-    from .. import rigid_body as rb
-    from ..laws import make_law
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim import rigid_body as rb
 
     wz = 8.0
     out: dict[str, Any] = {"omega_d_rad_s": wz, "kp": KP_FIG1, "kd": KD_FIG1}
@@ -392,9 +392,9 @@ def study_lambda(s: dict[str, Any]) -> dict[str, Any]:
 
 def study_small_kp(s: dict[str, Any]) -> dict[str, Any]:
     """No lower bound on k_p? Small k_p, start 170° away with a twist pushing past 180°."""
-    from .. import dualquat as dq
-    from .. import rigid_body as rb
-    from ..laws import make_law
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim import rigid_body as rb
 
     axis = np.array([1.0, 2.0, 2.0]) / 3.0
     ang0 = math.radians(170.0)
@@ -435,9 +435,9 @@ def study_small_kp(s: dict[str, Any]) -> dict[str, Any]:
 
 def study_random(s: dict[str, Any]) -> dict[str, Any]:
     """Regulation by dq (35, corrected sign) from random poses and twists (seeded)."""
-    from .. import dualquat as dq
-    from .. import rigid_body as rb
-    from ..laws import make_law
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim import rigid_body as rb
 
     rng = np.random.default_rng(2008)
     finals, eqs, signs0 = [], [], []
@@ -466,7 +466,7 @@ def study_random(s: dict[str, Any]) -> dict[str, Any]:
 
 def study_kinematic() -> dict[str, Any]:
     """W of eq. (27) under the kinematic law (26): measured decay rate vs the printed one."""
-    from .. import rigid_body as rb
+    from dq_taskspace.sim import rigid_body as rb
 
     kp = 1.5
     x0 = rb.paper_fig1_start()[1]
@@ -498,7 +498,7 @@ def _plt():
 
 
 def fig1(d: dict[str, Any], path: Path) -> None:
-    from .. import dualquat as dq
+    from dq_taskspace.geometry import dualquat as dq
 
     plt = _plt()
     res = d["_res"]
@@ -533,7 +533,7 @@ def fig1(d: dict[str, Any], path: Path) -> None:
 
 
 def fig1_printed(d: dict[str, Any], path: Path) -> None:
-    from .. import dualquat as dq
+    from dq_taskspace.geometry import dualquat as dq
 
     plt = _plt()
     good, bad, resc = d["_res"], d["printed_sign"]["_res"], d["printed_sign_hysteresis"]["_res"]
@@ -554,7 +554,7 @@ def fig1_printed(d: dict[str, Any], path: Path) -> None:
 
 
 def fig2(d: dict[str, Any], path: Path) -> None:
-    from .. import dualquat as dq
+    from dq_taskspace.geometry import dualquat as dq
 
     plt = _plt()
     res = d["_res"]
@@ -778,7 +778,7 @@ def _report(d: dict[str, Any], rel: str) -> str:
         "Model: the free rigid body of eq. (22) with the body-twist derivative as input (the ",
         "arm's convention; f of eq. 24 cancels), integrated on the group by an order-2 ",
         "Crouch–Grossman scheme (products of `x ∘ exp(½hω̂)` only, no renormalisation; ‖x‖ = 1 ",
-        "and q·q° = 0 hold to 1e-12 over 10⁵ steps, `tests/test_rigid_body.py`). Laws from ",
+        "and q·q° = 0 hold to 1e-12 over 10⁵ steps, `tests/unit/test_rigid_body.py`). Laws from ",
         "`dq_taskspace.laws`, the code the arm uses: `dq` = eq. (41)/(35) with the corrected ",
         "sign and a λ hysteresis δ = 0.2; `decoupled` = the paper's Fig. 3 conventional law ",
         "(drops ω × p, PD on the body-frame p); `geodesic` = double geodesic (SO(3) rotation, ",

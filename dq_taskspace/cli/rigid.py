@@ -3,7 +3,7 @@
 Regulates to ``--target`` (8 numbers, default Ô) or tracks ``--reference line`` (the paper's
 q̂_dl(t), a line at 0.2 m/s per axis along (1,1,1) with constant rotation), from ``--x0`` with
 body twist ``--twist0``, integrated by the geometric Crouch–Grossman step of
-:mod:`dq_taskspace.rigid_body`.
+:mod:`dq_taskspace.sim.rigid_body`.
 
 Defaults: ``--x0`` is the paper's Fig. 1 start projected onto the unit dual quaternions
 (regulation) or its Fig. 2 start (1,0,0,0) + ε(0,−2,0,0) (``--reference line``);
@@ -23,8 +23,8 @@ import sys
 
 import numpy as np
 
-from ..errors import InvalidInput
-from ._common import add_json_flag, parse_floats, parse_gain, positive, write_json
+from dq_taskspace.cli._common import add_json_flag, parse_floats, parse_gain, positive, write_json
+from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "run"]
 
@@ -36,7 +36,7 @@ _FIG2_START = "1,0,0,0,0,-2,0,0"
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    from ..laws import LAWS
+    from dq_taskspace.laws import LAWS
 
     p = subparsers.add_parser(
         "rigid",
@@ -68,7 +68,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _parse_dq(text: str, flag: str) -> np.ndarray:
-    from ..rigid_body import project_unit
+    from dq_taskspace.sim.rigid_body import project_unit
 
     raw = parse_floats(text, flag=flag, count=8)
     unit, dist = project_unit(raw, name=flag)
@@ -81,8 +81,8 @@ def _parse_dq(text: str, flag: str) -> np.ndarray:
 
 
 def summarize(result, law_name: str) -> dict:
-    """The JSON figures of a :class:`~dq_taskspace.rigid_body.RigidBodyResult`."""
-    from ..rigid_body import path_length, rotation_turned
+    """The JSON figures of a :class:`~dq_taskspace.sim.rigid_body.RigidBodyResult`."""
+    from dq_taskspace.sim.rigid_body import path_length, rotation_turned
 
     final_norm = float(result.log_error_norm[-1])
     converged = final_norm < CONVERGED_TOL
@@ -114,8 +114,8 @@ MAX_STEPS = 20_000_000
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..laws import make_law
-    from ..rigid_body import paper_fig1_start, paper_line_reference, simulate
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.sim.rigid_body import paper_fig1_start, paper_line_reference, simulate
 
     if args.dt > args.duration:
         raise InvalidInput(

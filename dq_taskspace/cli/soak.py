@@ -1,7 +1,7 @@
 """``dq-taskspace soak``: random reachable targets one after another for M simulated minutes.
 
 Checks after every target: finite state, torque, joint position and velocity limits, steady
-memory (RSS); see :mod:`dq_taskspace.soak`. Prints the counts (on stderr when ``--json -``
+memory (RSS); see :mod:`dq_taskspace.jobs.soak`. Prints the counts (on stderr when ``--json -``
 takes stdout); exit status 0 when every check passed, 1 on any failure, 2 on bad input.
 """
 
@@ -11,13 +11,13 @@ import argparse
 import sys
 from typing import Any
 
-from ._common import add_json_flag, integer, positive, write_json
+from dq_taskspace.cli._common import add_json_flag, integer, positive, write_json
 
 __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from ..tracking import ARM_LAWS
+    from dq_taskspace.jobs.track import ARM_LAWS
 
     p = sub.add_parser(
         "soak",
@@ -68,7 +68,7 @@ def _summary(res: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..soak import SoakSpec, run_soak, soak_json
+    from dq_taskspace.jobs.soak import SoakSpec, run_soak, soak_json
 
     spec = SoakSpec(
         minutes=args.minutes,

@@ -1,7 +1,7 @@
 """``dq-taskspace track``: simulate the arm tracking a task-space reference in closed loop.
 
 Prints a short summary table (on stderr when ``--json -`` takes stdout), writes the JSON of
-:func:`dq_taskspace.tracking.track_json` with ``--json``, and plots, ``run.npz`` and the
+:func:`dq_taskspace.jobs.track.track_json` with ``--json``, and plots, ``run.npz`` and the
 Meshcat ``scene.html`` into ``--out``.
 """
 
@@ -12,7 +12,7 @@ import sys
 import warnings
 from typing import Any
 
-from ._common import (
+from dq_taskspace.cli._common import (
     add_json_flag,
     check_writable,
     parse_floats,
@@ -28,8 +28,8 @@ __all__ = ["add_parser", "add_track_flags", "run", "spec_from_args"]
 def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
                     out: str | None = None) -> None:  # fmt: skip
     """The flags shared by ``track`` and ``demo``."""
-    from ..tracking import ARM_LAWS
-    from ..trajectory import KINDS
+    from dq_taskspace.jobs.track import ARM_LAWS
+    from dq_taskspace.reference.trajectory import KINDS
 
     p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
     p.add_argument("--law", default="dq", choices=ARM_LAWS, help="task-space law (default dq)")
@@ -154,9 +154,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def spec_from_args(args: argparse.Namespace):
-    """A :class:`~dq_taskspace.tracking.TrackSpec` from parsed flags (validates them)."""
-    from ..errors import InvalidInput
-    from ..tracking import TrackSpec
+    """A :class:`~dq_taskspace.jobs.track.TrackSpec` from parsed flags (validates them)."""
+    from dq_taskspace.errors import InvalidInput
+    from dq_taskspace.jobs.track import TrackSpec
 
     if args.delay < 0:
         raise InvalidInput(f"--delay: must be >= 0 control steps, got {args.delay}",
@@ -205,16 +205,22 @@ def spec_from_args(args: argparse.Namespace):
 
 def execute(args: argparse.Namespace) -> int:
     """Run, print, write: shared by ``track`` and ``demo``."""
-    from ..tracking import WorkspaceWarning, run_track, summary_table, track_json, write_outputs
+    from dq_taskspace.jobs.track import (
+        WorkspaceWarning,
+        run_track,
+        summary_table,
+        track_json,
+        write_outputs,
+    )
 
     spec = spec_from_args(args)
     check_writable(out_dir=args.out, json_path=args.json)
-    from ..robot import load_robot
+    from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
     viewer = None
     if getattr(args, "view", False):
-        from ..viz import LiveView
+        from dq_taskspace.viz.meshcat import LiveView
 
         viewer = LiveView(robot)
         sys.stderr.write(f"Meshcat (live, 127.0.0.1): {viewer.url}\n")

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
-from ._common import add_json_flag, positive, write_json
+from dq_taskspace.cli._common import add_json_flag, positive, write_json
+from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "load_runs", "run"]
 
@@ -107,8 +107,8 @@ def load_runs(paths: list[str]) -> list[tuple[str | None, dict[str, Any]]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import viz
-    from ..robot import load_robot
+    from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.viz import meshcat as viz
 
     if args.port is not None and not (0 < args.port < 65536):
         raise InvalidInput(f"--port: {args.port} is not a TCP port", name="--port")
@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(names.pop() if names else args.robot)
     runs = [r for _, r in loaded]
     if args.swept:
-        from ..swept_volume import geometry_from_robot, swept_volume
+        from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
         geometry = geometry_from_robot(robot)
         for r in runs:

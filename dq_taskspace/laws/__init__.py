@@ -15,12 +15,12 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidInput
-from .base import Law, LawOutput, Reference, validate_gain
-from .decoupled import DecoupledLaw
-from .dq import DEFAULT_DELTA, DQLaw
-from .geodesic import GeodesicLaw
-from .se3 import SE3Law
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.laws.base import Law, LawOutput, Reference, validate_gain
+from dq_taskspace.laws.decoupled import DecoupledLaw
+from dq_taskspace.laws.dq import DEFAULT_DELTA, DQLaw
+from dq_taskspace.laws.geodesic import GeodesicLaw
+from dq_taskspace.laws.se3 import SE3Law
 
 __all__ = [
     "DEFAULT_DELTA",

@@ -2,8 +2,8 @@
 
 A numpy call on a 3- to 8-vector costs about a microsecond, more than the arithmetic it does;
 these functions unpack the inputs once (``ndarray.tolist``) and do the dual-quaternion algebra
-on Python floats. They are checked against the batched :mod:`dq_taskspace.dualquat` in
-``tests/test_laws.py``. Conventions: DESIGN.md §3 (quaternions ``[w, x, y, z]``, dual part
+on Python floats. They are checked against the batched :mod:`dq_taskspace.geometry.dualquat` in
+``tests/unit/test_laws.py``. Conventions: DESIGN.md §3 (quaternions ``[w, x, y, z]``, dual part
 ``q° = ½ q ∘ p`` with p in the body frame, dual vectors ``[angular, linear]``).
 """
 
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import LawOutput
+from dq_taskspace.laws.base import LawOutput
 
 __all__ = ["as_floats", "error_terms", "law_output", "rotation_log"]
 

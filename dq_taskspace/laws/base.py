@@ -20,7 +20,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InvalidInput
+from dq_taskspace.errors import InvalidInput
 
 __all__ = ["Law", "LawOutput", "Reference", "validate_gain"]
 

@@ -26,12 +26,12 @@ when the error hovers near ``q_e,w = 0`` (δ = 0 is the plain sign rule and chat
 ``delta=1`` never flips (λ fixed from the first call, the paper's eq. 28). Each flip is counted
 in :attr:`lambda_switches`. On the active sheet ``λ q_e,w ≥ −δ > −1``, where ``log`` is
 continuous. λ refers to the representation: the caller keeps the sign of ``x`` continuous along
-a run (``x`` and ``−x`` are the same pose; :class:`~dq_taskspace.controller.TaskSpaceController`
+a run (``x`` and ``−x`` are the same pose; :class:`~dq_taskspace.TaskSpaceController`
 does), otherwise a sign jump of the input reads as a jump of the error and may flip λ.
 
 The printed eq. 34 (the translation dynamics under the regulation law) has ``k_p r × p``; the
 dual part of eq. 30 with ``ω̇ = −2k_p r − k_d ω`` gives ``p̈ = −k_p p − k_d ṗ + 2 k_p r × p −
-ω × ṗ`` (r = log q): the factor 2 is missing (tests/test_laws.py checks it).
+ω × ṗ`` (r = log q): the factor 2 is missing (tests/unit/test_laws.py checks it).
 """
 
 from __future__ import annotations
@@ -41,9 +41,9 @@ from typing import ClassVar, Literal
 
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidInput
-from ._kernel import error_terms, law_output, rotation_log
-from .base import Array, Law, LawOutput, Reference
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.laws._kernel import error_terms, law_output, rotation_log
+from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["DEFAULT_DELTA", "DQLaw"]
 

@@ -27,8 +27,8 @@ from typing import ClassVar
 
 from numpy.typing import ArrayLike
 
-from ._kernel import as_floats, error_terms, law_output, rotation_log
-from .base import Array, Law, LawOutput, Reference
+from dq_taskspace.laws._kernel import as_floats, error_terms, law_output, rotation_log
+from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["GeodesicLaw"]
 

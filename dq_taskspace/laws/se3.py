@@ -5,7 +5,7 @@ The dq law of :mod:`.dq` with the SE(3) logarithm of the error in place of ``2 l
     ω̂̇* = U_tr − K_p ∘ log6(T_d⁻¹ T) − K_d ∘ ω̂_e
 
 ``log6(T_d⁻¹ T) = [θ, ρ]`` (paper order; ``pin.log6`` with its halves swapped,
-:func:`dq_taskspace.dualquat.dq_log_screw`): θ the rotation vector of ``R_e = R_dᵀ R`` with
+:func:`dq_taskspace.geometry.dualquat.dq_log_screw`): θ the rotation vector of ``R_e = R_dᵀ R`` with
 angle in [0, π] (so the law switches sheets at a half turn, no hysteresis), and
 ``ρ = V(θ)⁻¹ t_e`` the twist coordinates of the error, which couple rotation and translation
 (``t_e = R_e p_e`` is the error's translation in the reference frame). ``U_tr`` and ``ω̂_e`` are
@@ -17,8 +17,8 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from ._kernel import error_terms, law_output, rotation_log
-from .base import Array, Law, LawOutput, Reference
+from dq_taskspace.laws._kernel import error_terms, law_output, rotation_log
+from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["SE3Law"]
 

@@ -1,0 +1,1 @@
+"""Analysis of runs: tracking metrics and the end effector's swept volume."""

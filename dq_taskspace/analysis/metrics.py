@@ -1,0 +1,211 @@
+"""Figures of a closed-loop run: pose errors, path length, torque saturation, timings.
+
+All functions take plain arrays (so they serve the arm, the rigid body and the comparison
+study alike) and return small typed records. Units are SI: m, rad, s, N·m; timings in µs.
+
+* Position error: ``|t − t_d|`` with t the base-frame translation (m).
+* Orientation error: the angle in [0, π] of ``q_d* q`` (rad), double-cover aware.
+* Torque ratio: ``|τ_i| / τ_limit_i``; a violation is ``|τ_i| > τ_limit_i (1 + 1e-9)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dq_taskspace.geometry.dualquat import dq_error, dq_translation, rotation_angle
+
+__all__ = [
+    "ErrorStats",
+    "TrackMetrics",
+    "error_stats",
+    "path_length",
+    "pose_errors",
+    "screw_deviation",
+    "straight_line_deviation",
+    "summarize_log",
+    "summarize_run",
+    "time_to_converge",
+]
+
+#: Relative slack on the torque limits when counting violations.
+VIOLATION_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    """Statistics of an error signal over a run."""
+
+    max: float
+    """Largest value over the run."""
+    rms: float
+    """Root mean square over the run."""
+    final: float
+    """Value at the last sample."""
+    steady_max: float
+    """Largest value over the last half of the run (after the transient)."""
+
+
+@dataclass(frozen=True)
+class TrackMetrics:
+    """The figures of one tracking run (the JSON of ``dq-taskspace track``)."""
+
+    steps: int
+    """Number of logged control steps."""
+    position_error_m: ErrorStats
+    orientation_error_rad: ErrorStats
+    torque_ratio_max: float
+    """max over time and joints of |τ_i| / τ_limit_i."""
+    torque_limit_violations: int
+    """Count of (step, joint) pairs with |τ_i| > τ_limit_i (1 + 1e-9)."""
+    torque_saturated_s: float
+    """Time (s) during which at least one joint is within 0.1 % of its torque limit."""
+    qp_failures: int
+    """Control steps whose QP failed and fell back to the safe torque."""
+    control_step_us: dict[str, float]
+    """``{"median", "p99"}`` of the measured control-step time (µs)."""
+    path_length_m: float
+    """Length of the executed end-effector path (m)."""
+    lambda_switches: int
+    """Number of λ flips of the dq law's hysteresis switch (0 for the other laws)."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def pose_errors(x: ArrayLike, x_ref: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Position error (m, base frame) and orientation error (rad, in [0, π]) per sample.
+
+    x, x_ref: (N, 8) unit dual quaternions. Returns two (N,) arrays.
+    """
+    x = np.asarray(x, dtype=float)
+    x_ref = np.asarray(x_ref, dtype=float)
+    pos = np.linalg.norm(dq_translation(x) - dq_translation(x_ref), axis=-1)
+    rot = rotation_angle(dq_error(x_ref, x)[..., :4])
+    return pos, rot
+
+
+def error_stats(e: ArrayLike) -> ErrorStats:
+    """Max, RMS, final and after-transient max of a (N,) error signal."""
+    e = np.asarray(e, dtype=float)
+    if e.size == 0:
+        return ErrorStats(float("nan"), float("nan"), float("nan"), float("nan"))
+    half = e[e.size // 2 :]
+    return ErrorStats(
+        max=float(e.max()),
+        rms=float(np.sqrt(np.mean(e * e))),
+        final=float(e[-1]),
+        steady_max=float(half.max()),
+    )
+
+
+def path_length(x: ArrayLike) -> float:
+    """Length (m) of the polyline through the base-frame translations of (N, 8) poses."""
+    t = dq_translation(np.asarray(x, dtype=float))
+    if len(t) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(t, axis=0), axis=1).sum())
+
+
+def straight_line_deviation(x: ArrayLike) -> float:
+    """Largest distance (m) of the executed positions from the segment start → end."""
+    t = dq_translation(np.asarray(x, dtype=float))
+    a, b = t[0], t[-1]
+    ab = b - a
+    L2 = float(ab @ ab)
+    s = np.clip(((t - a) @ ab) / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(t))
+    return float(np.linalg.norm(t - (a + s[:, None] * ab), axis=1).max())
+
+
+def screw_deviation(x: ArrayLike, x_start: ArrayLike, x_goal: ArrayLike, n: int = 400) -> float:
+    """Largest distance (m) of the executed positions from the ScLERP screw path start → goal.
+
+    The screw path is sampled at ``n`` points; each executed position is compared with its
+    nearest sample.
+    """
+    from dq_taskspace.geometry.dualquat import sclerp
+
+    t = dq_translation(np.asarray(x, dtype=float))
+    s = np.linspace(0.0, 1.0, n)
+    x0 = np.broadcast_to(np.asarray(x_start, float), (n, 8))
+    x1 = np.broadcast_to(np.asarray(x_goal, float), (n, 8))
+    path = dq_translation(sclerp(x0, x1, s))
+    d = np.linalg.norm(t[:, None, :] - path[None, :, :], axis=-1).min(axis=1)
+    return float(d.max())
+
+
+def time_to_converge(
+    t: ArrayLike, pos_err: ArrayLike, rot_err: ArrayLike, pos_tol: float, rot_tol: float
+) -> float | None:
+    """First time after which both errors stay below their tolerances; None if never."""
+    t = np.asarray(t, dtype=float)
+    bad = (np.asarray(pos_err) >= pos_tol) | (np.asarray(rot_err) >= rot_tol)
+    if bad[-1]:
+        return None
+    idx = np.flatnonzero(bad)
+    return float(t[0]) if idx.size == 0 else float(t[idx[-1] + 1])
+
+
+def summarize_run(
+    *,
+    t: ArrayLike,
+    x: ArrayLike,
+    x_ref: ArrayLike,
+    tau: ArrayLike,
+    tau_limit: ArrayLike,
+    qp_fallback: ArrayLike,
+    step_ns: ArrayLike,
+    lambda_switches: int,
+    qp_failures: int | None = None,
+) -> TrackMetrics:
+    """The :class:`TrackMetrics` of a run from its logs.
+
+    t (N,) s; x, x_ref (N, 8); tau (N, nv) N·m; tau_limit (nv,) N·m; qp_fallback (N,) bool;
+    step_ns (N,) measured control-step durations in ns (zeros where no control step ran are
+    ignored); qp_failures, when given, replaces the count of ``qp_fallback`` rows (a logged row
+    may span several control steps).
+    """
+    t = np.asarray(t, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    lim = np.asarray(tau_limit, dtype=float)
+    pos, rot = pose_errors(x, x_ref)
+    ratio = np.abs(tau) / lim
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    step = np.asarray(step_ns, dtype=float)
+    step = step[step > 0] / 1e3
+    timing = (
+        {"median": float(np.median(step)), "p99": float(np.percentile(step, 99))}
+        if step.size
+        else {"median": float("nan"), "p99": float("nan")}
+    )
+    return TrackMetrics(
+        steps=int(t.size),
+        position_error_m=error_stats(pos),
+        orientation_error_rad=error_stats(rot),
+        torque_ratio_max=float(ratio.max()) if ratio.size else 0.0,
+        torque_limit_violations=int(np.count_nonzero(ratio > 1.0 + VIOLATION_RTOL)),
+        torque_saturated_s=float(np.count_nonzero((ratio > 0.999).any(axis=1)) * dt),
+        qp_failures=int(np.count_nonzero(qp_fallback)) if qp_failures is None else int(qp_failures),
+        control_step_us=timing,
+        path_length_m=path_length(x),
+        lambda_switches=int(lambda_switches),
+    )
+
+
+def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
+    """:func:`summarize_run` of a :class:`~dq_taskspace.sim.arm.SimLog` (the plant's torque
+    limits ``tau_limit`` (nv,) N·m)."""
+    return summarize_run(
+        t=log.t,
+        x=log.x,
+        x_ref=log.x_ref,
+        tau=log.tau,
+        tau_limit=tau_limit,
+        qp_fallback=log.qp_fallback,
+        step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
+        lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
+        qp_failures=log.fallback_count,
+    )

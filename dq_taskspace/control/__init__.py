@@ -1,0 +1,1 @@
+"""Controllers: State + Reference -> Law -> torque QP -> τ, once per control period."""

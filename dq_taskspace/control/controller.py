@@ -1,0 +1,217 @@
+"""Task-space controller: reference (trajectory) + law + torque QP -> joint torques.
+
+One control step at time ``t`` from a measured :class:`~dq_taskspace.robot.model.State`::
+
+    ref = trajectory(t)                       # x_d, ω̂_d, Ω̂_d
+    law = law.compute(x, ω̂, ref)              # desired body-twist derivative ω̂̇* (EE frame)
+    qp  = TorqueQP.solve(state, law.accel)    # τ, q̈ under torque and joint limits
+
+The EE pose ``x`` of the State has ``q_w >= 0``; the controller keeps the sign continuous
+along the run (``x`` and ``−x`` are the same pose) by flipping it whenever its real part turns
+against the previous step's, so a law with memory (the dq law's λ hysteresis) never sees a
+jump of the representation that the arm did not make.
+
+:class:`GravityCompensation` is the trivial controller ``τ = g(q)`` (clipped), used to check
+the simulator and as a reference for the safe torque.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.qp.torque_qp import QPResult, TorqueQP
+from dq_taskspace.robot.model import Robot, State
+
+__all__ = ["GravityCompensation", "TaskSpaceController"]
+
+
+class TaskSpaceController:
+    """``__call__(t, state) -> τ`` (nv,) [N·m], always finite and within the torque limits.
+
+    Attributes:
+        robot: the controller's model (the QP's robot).
+        law: a :class:`~dq_taskspace.laws.base.Law`.
+        trajectory: a :class:`~dq_taskspace.reference.trajectory.Trajectory` (``trajectory(t)`` ->
+            Reference).
+        qp: the :class:`TorqueQP`.
+        last_law: LawOutput of the last step (None before the first).
+        last_qp: QPResult of the last step.
+        last_ref: Reference of the last step.
+        steps: number of control steps since construction / :meth:`reset`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        law,
+        trajectory,
+        qp: TorqueQP | None = None,
+        *,
+        max_position_error: float | None = 0.1,
+        max_rotation_error: float | None = 0.5,
+        governed_posture_scale: float = 100.0,
+        governor_time_constant: float = 0.1,
+    ) -> None:
+        if not callable(getattr(law, "compute", None)) or not callable(getattr(law, "reset", None)):
+            raise InvalidInput(f"law must be a Law (compute, reset), got {law!r}", name="law")
+        if not callable(trajectory):
+            raise InvalidInput(
+                f"trajectory must be callable t -> Reference, got {trajectory!r}",
+                name="trajectory",
+            )
+        if qp is not None and not isinstance(qp, TorqueQP):
+            raise InvalidInput(f"qp must be a TorqueQP, got {qp!r}", name="qp")
+        for nm, val in (
+            ("max_position_error", max_position_error),
+            ("max_rotation_error", max_rotation_error),
+        ):
+            if val is not None and not (
+                isinstance(val, int | float) and math.isfinite(val) and val > 0
+            ):
+                raise InvalidInput(f"{nm} must be > 0 (or None), got {val!r}", name=nm, value=val)
+        for nm, val, lo in (
+            ("governed_posture_scale", governed_posture_scale, 1.0),
+            ("governor_time_constant", governor_time_constant, 0.0),
+        ):
+            if not (isinstance(val, int | float) and math.isfinite(val) and val >= lo):
+                raise InvalidInput(f"{nm} must be >= {lo}, got {val!r}", name=nm, value=val)
+        self.governed_posture_scale = float(governed_posture_scale)
+        self.governor_time_constant = float(governor_time_constant)
+        self.max_position_error = max_position_error
+        self.max_rotation_error = max_rotation_error
+        self.robot = robot
+        self.law = law
+        self.trajectory = trajectory
+        self.qp = qp if qp is not None else TorqueQP(robot)
+        if self.qp.robot.nv != robot.nv or self.qp.robot.name != robot.name:
+            raise InvalidInput(f"qp is for {self.qp.robot!r}, controller for {robot!r}", name="qp")
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the sign memory, the law's state and the QP's warm start."""
+        self.last_law = None
+        self.last_qp: QPResult | None = None
+        self.last_ref = None
+        self.last_governed_ref = None
+        self.steps = 0
+        self.governed_steps = 0
+        self._g = 0.0  # low-pass filtered "governor active" flag in [0, 1]
+        self._x_prev: np.ndarray | None = None  # real part (4,) of the last step's pose
+        self.law.reset()
+        self.qp.reset()
+
+    def __call__(self, t: float, state: State) -> np.ndarray:
+        x = state.x
+        xp = self._x_prev
+        if xp is not None and x[:4] @ xp < 0.0:
+            x = -x
+        self._x_prev = x[:4]
+        ref = self.trajectory(t)
+        used = ref
+        lo = self.last_law
+        if lo is not None and (
+            lo.position_error_m > self._trigger_p or lo.orientation_error_rad > self._trigger_r
+        ):  # cheap trigger (see max_position_error)
+            used = self._govern(x, ref)
+        g = self._g
+        flag = 1.0 if used is not ref else 0.0
+        if g or flag:  # first-order filter: the posture weight changes smoothly
+            tc = self.governor_time_constant
+            g += (flag - g) * (1.0 if tc == 0.0 else min(1.0, self.qp.dt / tc))
+            self._g = g = 0.0 if g < 1e-6 else g
+        out = self.law.compute(x, state.twist, used)
+        if g:
+            res = self.qp.solve(state, out.accel, 1.0 + (self.governed_posture_scale - 1.0) * g)
+        else:
+            res = self.qp.solve(state, out.accel)
+        self.last_ref = ref
+        self.last_governed_ref = used if used is not ref else None
+        self.last_law = out
+        self.last_qp = res
+        self.steps += 1
+        return res.tau
+
+    # the governor's cheap trigger: the last step's error above 0.9 × a threshold (kept as
+    # plain floats, inf when the threshold is None, for the hot path)
+    @property
+    def max_position_error(self) -> float | None:
+        """Reference-governor position threshold [m] (None: off)."""
+        return self._max_position_error
+
+    @max_position_error.setter
+    def max_position_error(self, value: float | None) -> None:
+        self._max_position_error = value
+        self._trigger_p = math.inf if value is None else 0.9 * value
+
+    @property
+    def max_rotation_error(self) -> float | None:
+        """Reference-governor rotation threshold [rad] (None: off)."""
+        return self._max_rotation_error
+
+    @max_rotation_error.setter
+    def max_rotation_error(self, value: float | None) -> None:
+        self._max_rotation_error = value
+        self._trigger_r = math.inf if value is None else 0.9 * value
+
+    def _govern(self, x: np.ndarray, ref):
+        """Reference governor: a reference no farther than the thresholds from the arm.
+
+        ``x_g = sclerp(x, x_d, s)`` (the screw path from the current pose toward the
+        reference) with ``s = min(1, e_max / |t − t_d|, r_max / angle(q_d* q))``, and zero
+        feed-forward twist and derivative while saturated. Far or unreachable targets then ask
+        for at most ``kp · e_max`` of task acceleration instead of pulling the arm through a
+        singular configuration at full stiffness; the law sees ``x_g`` and the log keeps the
+        true reference. While it saturates, the QP's posture weight is raised smoothly by
+        ``governed_posture_scale`` (first-order filter, ``governor_time_constant``): near the
+        reach boundary the arm is singular and the weak default regularisation would let it
+        wander in self-motion; accuracy does not matter while the target is out of reach."""
+        from dq_taskspace.geometry.dualquat import (
+            dq_conj,
+            dq_translation,
+            quat_mul,
+            rotation_angle,
+            sclerp,
+        )
+
+        xd = ref.x_d
+        et = float(np.linalg.norm(dq_translation(x) - dq_translation(xd)))
+        er = float(rotation_angle(quat_mul(dq_conj(xd)[:4], x[:4])))
+        s = 1.0
+        if self.max_position_error is not None and et > self.max_position_error:
+            s = min(s, self.max_position_error / et)
+        if self.max_rotation_error is not None and er > self.max_rotation_error:
+            s = min(s, self.max_rotation_error / er)
+        if s >= 1.0:
+            return ref
+        self.governed_steps += 1
+        # shortest way: interpolate toward the x_d representative on x's hemisphere
+        if float(np.dot(x[:4], xd[:4])) < 0.0:
+            xd = -xd
+        xg = sclerp(x, xd, s)
+        z = np.zeros(6)
+        return type(ref)(np.asarray(xg, dtype=float), z, z.copy())
+
+    @property
+    def fallback_count(self) -> int:
+        """QP fallbacks (safe torque used) since the last reset."""
+        return self.qp.fallback_count
+
+
+class GravityCompensation:
+    """``τ = clip(g(q))``: holds the arm still in a perfect-model simulation."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._lim = robot.tau_limit.copy()
+        self.last_law = None
+        self.last_qp = None
+        self.last_ref = None
+
+    def reset(self) -> None:
+        """Nothing to forget."""
+
+    def __call__(self, t: float, state: State) -> np.ndarray:
+        return np.clip(self.robot.gravity(state.q), -self._lim, self._lim)

@@ -1,0 +1,1 @@
+"""Geometry: quaternion and unit-dual-quaternion algebra (conventions in :mod:`.dualquat`)."""

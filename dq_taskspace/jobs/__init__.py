@@ -1,0 +1,1 @@
+"""Jobs: Spec -> Result functions that the CLI, the scripts and users call (track, compare, ...)."""

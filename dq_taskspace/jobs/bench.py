@@ -1,0 +1,295 @@
+"""Performance benchmark of the control step on one robot (the job of ``dq-taskspace bench``).
+
+Measured in one run, along a real closed-loop trajectory (the default circle), so every piece
+sees the states it sees in use:
+
+* ``state_us``: :meth:`Robot.state` (computeAllTerms, frame placement, Jacobian, J̇q̇);
+* ``law_us``: each law's ``compute`` on those states;
+* ``qp_us``: :meth:`TorqueQP.solve` (problem data, update + warm-started OSQP solve,
+  refinement, checks), on its own TorqueQP so that its warm start follows the run and is not
+  the solution of the same problem the whole step has just solved;
+* ``osqp_update_solve_us``: the OSQP ``update`` + ``solve`` part of those solves alone
+  (``QPResult.solve_time_s``), with ``qp_iterations_median`` and ``qp_fallbacks``;
+* ``step_us``: the whole control step (State + reference + law + QP), timed as one block;
+* ``naive_qpsolvers_osqp_us``: the same QP by ``qpsolvers.solve_qp(..., solver="osqp")`` per
+  call (sparse conversion and OSQP set-up every call), with ``speedup_native_qp_vs_qpsolvers``
+  (qpsolvers per call / ``qp_us``) and ``qpsolvers_max_rel_diff_task_accel`` (how far the
+  per-call solution's task acceleration ``J q̈`` is from the native one, every 50th call);
+* ``step_unconstrained_first_us``: the whole step with ``TorqueQP(unconstrained_first=True)``
+  (OSQP skipped when the closed form is feasible; not the default), with its ratio to the
+  floor and the share of steps it skipped OSQP on;
+* ``pinocchio_floor_us``: ``computeAllTerms`` + ``updateFramePlacements`` + frame Jacobian +
+  frame acceleration alone (what Pinocchio itself costs);
+* ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz;
+* ``swept_volume_s``: the swept volume of the end effector along that run (5 mm voxels).
+
+Timings are wall-clock ``time.perf_counter_ns`` medians and 99th percentiles after a warm-up.
+BLAS and OpenMP must be single-threaded before numpy is imported: ``dq-taskspace bench``
+re-executes itself with ``OPENBLAS_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1`` when they are not
+set (see :mod:`dq_taskspace.cli.bench`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+
+from dq_taskspace.errors import InvalidInput
+
+__all__ = ["TARGETS", "run_bench"]
+
+#: Targets on the 2-core development machine (issue 7).
+TARGETS = {
+    "step_us.median": ("<=", 100.0),
+    "ratio_naive_over_step": (">=", 10.0),
+    "ratio_step_over_floor": ("<=", 6.0),
+    "sim_realtime_factor": (">=", 10.0),
+    "swept_volume_s": ("<=", 1.0),
+}
+
+
+def _stats(ns: np.ndarray) -> dict[str, float]:
+    us = np.asarray(ns, dtype=float) / 1e3
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
+
+
+def run_bench(
+    robot_name: str = "panda",
+    *,
+    steps: int = 5000,
+    warmup: int = 500,
+    naive_steps: int = 1000,
+    sim_duration: float = 10.0,
+) -> dict[str, Any]:
+    """Run the benchmark on ``robot_name`` (any robot of ``robots/`` or a TOML path) and return
+    its figures (the JSON of ``dq-taskspace bench``). ``sim_duration = 0`` skips the real-time
+    factor and swept-volume runs (their fields are then None)."""
+    for name, val, lo in (
+        ("steps", steps, 1),
+        ("warmup", warmup, 0),
+        ("naive_steps", naive_steps, 1),
+    ):
+        if isinstance(val, bool) or not isinstance(val, int) or val < lo:
+            raise InvalidInput(
+                f"{name} must be an integer >= {lo}, got {val!r}", name=name, value=val
+            )
+    if not (
+        isinstance(sim_duration, int | float) and math.isfinite(sim_duration) and sim_duration >= 0
+    ):
+        raise InvalidInput(
+            f"sim_duration must be >= 0 s, got {sim_duration!r}",
+            name="sim_duration",
+            value=sim_duration,
+        )
+    import pinocchio as pin
+
+    from dq_taskspace.control.controller import TaskSpaceController
+    from dq_taskspace.jobs.track import TrackSpec, run_track
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.qp.torque_qp import TorqueQP
+    from dq_taskspace.reference.trajectory import make_trajectory
+    from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.sim.arm import Simulator
+
+    robot = load_robot(robot_name)
+    q0 = robot.q_home.copy()
+    v0 = np.zeros(robot.nv)
+    x0 = robot.state(q0, v0).x
+    traj = make_trajectory("circle", x0)
+    kp, kd = robot.config.kp, robot.config.kd
+    laws = {name: make_law(name, kp, kd) for name in ("dq", "se3", "geodesic")}
+    qp = TorqueQP(robot)
+    qp_piece = TorqueQP(robot)  # the QP timed alone: its own warm-start sequence
+    qp_first = TorqueQP(robot, unconstrained_first=True)  # the option that skips OSQP
+
+    # a closed-loop run of the dq law gives the (q, v) samples every piece is timed on
+    total = warmup + steps
+    ctrl = TaskSpaceController(robot, make_law("dq", kp, kd), traj, qp)
+    sim = Simulator(robot, ctrl)
+    log = sim.run(q0, v0, total * sim.dt)
+    qs, vs = log.q[:total], log.v[:total]
+    ts = log.t[:total]
+
+    perf = time.perf_counter_ns
+    n_state = np.empty(total, dtype=np.int64)
+    n_law = {k: np.empty(total, dtype=np.int64) for k in laws}
+    n_qp = np.empty(total, dtype=np.int64)
+    n_step = np.empty(total, dtype=np.int64)
+    n_floor = np.empty(total, dtype=np.int64)
+    n_osqp = np.empty(total, dtype=np.int64)
+    n_first = np.empty(total, dtype=np.int64)
+    iters = np.empty(total, dtype=np.int64)
+    fallbacks = 0
+    model, fid = robot.model, robot.frame_id
+    fdata = model.createData()
+    qp.reset()
+    qp_piece.reset()
+    qp_first.reset()
+    for law in laws.values():
+        law.reset()
+    dq_law = laws["dq"]
+    for i in range(total):
+        q, v, t = qs[i], vs[i], float(ts[i])
+        a = perf()
+        pin.computeAllTerms(model, fdata, q, v)
+        pin.updateFramePlacements(model, fdata)
+        pin.getFrameJacobian(model, fdata, fid, pin.LOCAL)
+        pin.getFrameAcceleration(model, fdata, fid, pin.LOCAL)
+        b = perf()
+        n_floor[i] = b - a
+        # the whole step, as the controller runs it
+        a = perf()
+        st = robot.state(q, v)
+        ref = traj(t)
+        out = dq_law.compute(st.x, st.twist, ref)
+        qp.solve(st, out.accel)
+        b = perf()
+        n_step[i] = b - a
+        # the pieces
+        a = perf()
+        st = robot.state(q, v)
+        b = perf()
+        n_state[i] = b - a
+        for name, law in laws.items():
+            a = perf()
+            law.compute(st.x, st.twist, ref)
+            n_law[name][i] = perf() - a
+        a = perf()
+        res = qp_piece.solve(st, out.accel)
+        n_qp[i] = perf() - a
+        n_osqp[i] = round(res.solve_time_s * 1e9)
+        iters[i] = res.iterations
+        fallbacks += int(i >= warmup and res.fallback)
+        # the whole step with TorqueQP(unconstrained_first=True)
+        a = perf()
+        st = robot.state(q, v)
+        out = dq_law.compute(st.x, st.twist, traj(t))
+        qp_first.solve(st, out.accel)
+        n_first[i] = perf() - a
+
+    # the same QP through qpsolvers, per call
+    import qpsolvers
+
+    naive = np.empty(min(naive_steps, steps), dtype=np.int64)
+    agree_task = 0.0
+    check = TorqueQP(robot)  # reference solutions for the agreement check (untimed)
+    for k in range(naive.size):
+        i = warmup + k * max(1, steps // naive.size)
+        st = robot.state(qs[i], vs[i])
+        out = dq_law.compute(st.x, st.twist, traj(float(ts[i])))
+        pr = qp.problem(st, out.accel)
+        G = np.vstack((pr.M, -pr.M))
+        h = np.concatenate((pr.tau_hi, -pr.tau_lo))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a = perf()
+            xq = qpsolvers.solve_qp(pr.P, pr.p, G, h, lb=pr.qdd_lo, ub=pr.qdd_hi, solver="osqp",
+                                    eps_abs=1e-6, eps_rel=1e-6)  # fmt: skip
+            naive[k] = perf() - a
+        if xq is not None and k % 50 == 0:
+            ja, jb = st.J @ xq, st.J @ check.solve(st, out.accel).qdd
+            agree_task = max(agree_task, float(np.abs(ja - jb).max() / (1 + np.abs(jb).max())))
+
+    # real-time factor and swept volume of a full run (sim_duration 0: skipped, None)
+    rtf = sv_s = sv_m3 = None
+    if sim_duration > 0:
+        t0 = time.perf_counter()
+        res = run_track(
+            TrackSpec(robot=robot_name, duration=sim_duration), robot=robot, swept=False
+        )
+        rtf = sim_duration / (time.perf_counter() - t0)
+        from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
+
+        geom = geometry_from_robot(robot)
+        t0 = time.perf_counter()
+        sv_m3 = swept_volume(geom, res.log.x).volume_m3
+        sv_s = time.perf_counter() - t0
+
+    sl = slice(warmup, total)
+    step = _stats(n_step[sl])
+    floor = _stats(n_floor[sl])
+    naive_s = _stats(naive)
+    qp_s = _stats(n_qp[sl])
+    out: dict[str, Any] = {
+        "robot": robot.name,
+        "steps": steps,
+        "warmup": warmup,
+        "state_us": _stats(n_state[sl]),
+        "law_us": {k: _stats(v[sl]) for k, v in n_law.items()},
+        "qp_us": qp_s,
+        "osqp_update_solve_us": _stats(n_osqp[sl]),
+        "qp_iterations_median": float(np.median(iters[sl])),
+        "qp_fallbacks": fallbacks,
+        "step_us": step,
+        "naive_qpsolvers_osqp_us": naive_s,
+        "naive_steps": int(naive.size),
+        "speedup_native_qp_vs_qpsolvers": naive_s["median"] / qp_s["median"],
+        "qpsolvers_max_rel_diff_task_accel": agree_task,
+        "step_unconstrained_first_us": _stats(n_first[sl]),
+        "unconstrained_first_skipped": qp_first.skipped_count / max(1, qp_first.solve_count),
+        "ratio_step_unconstrained_first_over_floor": float(np.median(n_first[sl]) / 1e3)
+        / floor["median"],
+        "pinocchio_floor_us": floor,
+        "ratio_naive_over_step": naive_s["median"] / step["median"],
+        "ratio_step_over_floor": step["median"] / floor["median"],
+        "sim_realtime_factor": rtf,
+        "sim_duration_s": sim_duration,
+        "swept_volume_s": sv_s,
+        "swept_volume_m3": sv_m3,
+        "blas_threads": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS",
+                                                          "OMP_NUM_THREADS")},
+    }  # fmt: skip
+    out["targets"] = {
+        key: {"target": f"{op} {val:g}", "met": _met(out, key, op, val)}
+        for key, (op, val) in TARGETS.items()
+    }
+    return out
+
+
+def _met(out: dict[str, Any], key: str, op: str, val: float) -> bool:
+    v: Any = out
+    for part in key.split("."):
+        v = v[part]
+    if v is None:  # not measured
+        return False
+    return bool(v <= val) if op == "<=" else bool(v >= val)
+
+
+def bench_table(out: dict[str, Any]) -> str:
+    """A human-readable table of :func:`run_bench`'s figures."""
+
+    def ms(d: dict[str, float]) -> str:
+        return f"{d['median']:9.1f} µs median  {d['p99']:9.1f} µs p99"
+
+    rows = [
+        ("State (Pinocchio bridge)", ms(out["state_us"])),
+        *[(f"law {k}", ms(v)) for k, v in out["law_us"].items()],
+        ("QP (native OSQP)", ms(out["qp_us"])),
+        ("  of which OSQP update+solve", ms(out["osqp_update_solve_us"])),
+        ("whole control step", ms(out["step_us"])),
+        ("qpsolvers.solve_qp osqp/call", ms(out["naive_qpsolvers_osqp_us"])),
+        ("Pinocchio floor", ms(out["pinocchio_floor_us"])),
+        ("naive / step", f"{out['ratio_naive_over_step']:.1f}x"),
+        ("naive / native QP", f"{out['speedup_native_qp_vs_qpsolvers']:.1f}x"),
+        ("step / floor", f"{out['ratio_step_over_floor']:.2f}x"),
+        ("step, unconstrained_first QP", ms(out["step_unconstrained_first_us"])
+         + f"  ({out['ratio_step_unconstrained_first_over_floor']:.2f}x floor, OSQP skipped "
+           f"on {100 * out['unconstrained_first_skipped']:.0f} % of steps)"),
+    ]  # fmt: skip
+    if out["sim_realtime_factor"] is not None:
+        rows += [
+            ("simulation real-time factor", f"{out['sim_realtime_factor']:.1f}x "
+                                            f"({out['sim_duration_s']:g} s at 1 kHz)"),
+            ("swept volume of that run", f"{out['swept_volume_s']:.3f} s"),
+        ]  # fmt: skip
+    w = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{w}}  {v}" for k, v in rows]
+    lines.append("targets: " + ", ".join(
+        f"{k} {t['target']}: {'met' if t['met'] else 'MISSED'}" for k, t in out["targets"].items()
+    ))  # fmt: skip
+    return "\n".join(lines)

@@ -1,0 +1,381 @@
+"""Soak test: random reachable targets one after another, checked after each (issue 8).
+
+``run_soak(SoakSpec(minutes=M))`` drives the arm in closed loop (the same law -> torque QP ->
+Pinocchio ABA loop as ``track``) through a sequence of random pose targets for ``M`` minutes
+of **simulated** time. Each target is the end-effector pose ``T_base_ee = FK(q_t)`` of a random
+joint configuration ``q_t`` drawn uniformly inside the joint limits shrunk by ``margin`` rad,
+so it is kinematically reachable; targets whose origin lies below ``min_height`` or within
+``min_radius`` of the base z axis (under the table, inside the arm's own base) are redrawn.
+Each target is approached along the shortest screw (ScLERP, minimum-jerk timing over ``ramp``
+seconds) from the pose where the previous one left the arm, and held until ``hold`` seconds
+have passed; the state (q, v) carries over from one target to the next.
+
+After every target the log of every simulation step is checked:
+
+* **finite**: q, v, τ and the end-effector pose are finite (a non-finite state also aborts
+  the simulator with :class:`~dq_taskspace.errors.SimulationError`, counted as a NaN failure);
+* **torque limits**: ``|τ_i| <= τ_max,i (1 + 1e-9)`` (the metrics' rule);
+* **joint limits**: ``q_lo - 1e-6 <= q <= q_hi + 1e-6`` rad and ``|v_i| <= v_max,i (1 + 1e-6)``;
+* **memory steady**: the process's resident set size (RSS, ``/proc/self/statm``; the peak RSS
+  of ``getrusage`` where there is no ``/proc``) after each target must stay within
+  ``memory_limit_mb`` of its value after the first ``warmup_targets`` targets (the warm-up
+  fills the allocator's pools and the solvers' workspaces). A leak of a few kB per control
+  step would break this within a minute of simulated time; the logs of one target (a few MB)
+  are freed before the next one.
+
+QP fallbacks (safe torque) and targets not reached within ``reach_tol_m`` / ``reach_tol_rad``
+by the end of their hold are counted and reported but are not failures: a random target may
+lie where the torque or joint limits do not let the arm settle in time. Any failure makes
+:attr:`SoakResult.passed` false (``dq-taskspace soak`` exits 1).
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from dq_taskspace.errors import InvalidInput, SimulationError
+
+__all__ = ["SoakResult", "SoakSpec", "TargetRecord", "rss_mb", "run_soak", "soak_json"]
+
+#: Relative slack on the torque limits (as in :mod:`dq_taskspace.analysis.metrics`).
+TORQUE_RTOL = 1e-9
+#: Slack on the joint position limits [rad].
+Q_TOL = 1e-6
+#: Relative slack on the joint velocity limits.
+V_RTOL = 1e-6
+
+
+def rss_mb() -> float:
+    """Current resident set size of this process [MB] (peak RSS where /proc is missing)."""
+    statm = Path("/proc/self/statm")
+    try:
+        pages = int(statm.read_text().split()[1])
+        return pages * resource.getpagesize() / 2**20
+    except (OSError, ValueError, IndexError):  # pragma: no cover - non-Linux
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+@dataclass(frozen=True)
+class SoakSpec:
+    """A soak run (the flags of ``dq-taskspace soak``)."""
+
+    minutes: float = 10.0
+    """Simulated time [min], > 0 (fractions allowed)."""
+    robot: str = "panda"
+    """Robot name (``robots/<name>.toml``) or TOML path."""
+    law: str = "dq"
+    """``dq`` | ``se3`` | ``geodesic``."""
+    seed: int = 0
+    """Seed of the target sequence."""
+    hold: float = 3.0
+    """Time per target [s] (ramp + settling)."""
+    ramp: float = 1.5
+    """Minimum-jerk approach time of each target [s], < hold."""
+    dt: float = 1e-3
+    """Simulation step = control period [s]."""
+    margin: float = 0.2
+    """Joint-limit margin of the random configurations [rad]."""
+    min_height: float = 0.15
+    """Lowest admissible target height above the base [m]."""
+    min_radius: float = 0.25
+    """Smallest admissible target distance from the base z axis [m]."""
+    memory_limit_mb: float = 64.0
+    """Largest admissible RSS growth after the warm-up [MB]."""
+    warmup_targets: int = 2
+    """Targets run before the RSS baseline is taken."""
+    reach_tol_m: float = 0.005
+    """A target counts as reached when the final position error is below this [m] ..."""
+    reach_tol_rad: float = 0.05
+    """... and the final orientation error below this [rad]."""
+
+
+class TargetRecord(NamedTuple):
+    """The outcome of one target."""
+
+    index: int
+    """0-based index in the sequence."""
+    target: tuple[float, ...]
+    """(7,) ``[x, y, z, qw, qx, qy, qz]`` base frame [m, -]."""
+    duration_s: float
+    """Simulated time spent on this target [s]."""
+    final_position_error_m: float
+    """``|t − t_d|`` at the end of the hold [m]."""
+    final_orientation_error_rad: float
+    """Rotation angle of ``q_d* q`` at the end of the hold [rad]."""
+    reached: bool
+    """Both final errors within the spec's tolerances."""
+    max_speed_ratio: float
+    """``max_t,i |v_i| / v_max,i`` over the target."""
+    final_speed: float
+    """``max_i |v_i|`` at the end of the hold [rad/s] (small: the arm came to rest)."""
+    max_torque_ratio: float
+    """``max_t,i |τ_i| / τ_max,i`` over the target."""
+    qp_fallbacks: int
+    """Control steps that used the safe torque."""
+    rss_mb: float
+    """Resident set size after the target [MB]."""
+    failures: tuple[str, ...]
+    """What failed on this target (empty when all checks passed)."""
+
+
+@dataclass(frozen=True)
+class SoakResult:
+    """Counts of a soak run; :attr:`passed` is false on any failure."""
+
+    spec: SoakSpec
+    robot: str
+    targets: int
+    """Targets run."""
+    reached: int
+    """Targets reached within the tolerances by the end of their hold."""
+    simulated_s: float
+    steps: int
+    """Simulation steps (= control steps)."""
+    nan_count: int
+    """Targets with a non-finite state, torque or pose."""
+    torque_limit_violations: int
+    """(step, joint) pairs with ``|τ| > τ_max (1 + 1e-9)``."""
+    position_limit_violations: int
+    """(step, joint) pairs outside ``[q_lo, q_hi]`` by more than 1e-6 rad."""
+    velocity_limit_violations: int
+    """(step, joint) pairs with ``|v| > v_max (1 + 1e-6)``."""
+    qp_fallbacks: int
+    max_speed_ratio: float
+    max_final_speed: float
+    """Largest ``max_i |v_i|`` at the end of a hold [rad/s]."""
+    max_torque_ratio: float
+    worst_final_position_error_m: float
+    rss_baseline_mb: float
+    """RSS after the warm-up targets [MB]."""
+    rss_final_mb: float
+    rss_max_growth_mb: float
+    """Largest RSS rise above the baseline seen after any target [MB]."""
+    memory_failures: int
+    """Targets after which the RSS growth exceeded the limit."""
+    failures: tuple[str, ...]
+    records: tuple[TargetRecord, ...]
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+
+def _validate(spec: SoakSpec) -> None:
+    from dq_taskspace.jobs.track import ARM_LAWS
+
+    def pos(name: str, allow_zero: bool = False) -> float:
+        v = getattr(spec, name)
+        ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        if not ok or v < 0 or (v == 0 and not allow_zero):
+            kind = ">= 0" if allow_zero else "> 0"
+            raise InvalidInput(f"{name}: must be a finite number {kind}, got {v!r}",
+                               name=name, value=v)  # fmt: skip
+        return float(v)
+
+    for name in ("minutes", "hold", "dt", "memory_limit_mb", "reach_tol_m", "reach_tol_rad"):
+        pos(name)
+    for name in ("ramp", "margin", "min_height", "min_radius"):
+        pos(name, allow_zero=True)
+    if spec.ramp >= spec.hold:
+        raise InvalidInput(f"ramp ({spec.ramp!r} s) must be shorter than hold ({spec.hold!r} s)",
+                           name="ramp", value=spec.ramp)  # fmt: skip
+    if spec.dt > spec.hold:
+        raise InvalidInput(f"dt ({spec.dt!r} s) is longer than hold ({spec.hold!r} s)",
+                           name="dt", value=spec.dt)  # fmt: skip
+    if spec.law not in ARM_LAWS:
+        raise InvalidInput(f"law: unknown law {spec.law!r}; expected one of {', '.join(ARM_LAWS)}",
+                           name="law", value=spec.law)  # fmt: skip
+    for name in ("seed", "warmup_targets"):
+        v = getattr(spec, name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise InvalidInput(f"{name}: must be an integer >= 0, got {v!r}", name=name, value=v)
+
+
+def _sample_target(robot: Any, rng: np.random.Generator, spec: SoakSpec) -> np.ndarray:
+    """(8,) FK of a random configuration, redrawn until it is above the table and clear of
+    the base (at most 200 draws; then the home pose)."""
+    from dq_taskspace.geometry.dualquat import dq_translation
+
+    for _ in range(200):
+        q = robot.random_configuration(rng, margin=spec.margin)
+        x = robot.ee_pose(q)
+        t = dq_translation(x)
+        if t[2] >= spec.min_height and math.hypot(t[0], t[1]) >= spec.min_radius:
+            return x
+    return robot.ee_pose(robot.q_home)  # pragma: no cover - only for odd robots
+
+
+def run_soak(
+    spec: SoakSpec, *, progress: Callable[[TargetRecord], None] | None = None
+) -> SoakResult:
+    """Run the soak of ``spec``; ``progress`` is called with each target's record."""
+    _validate(spec)
+    from dq_taskspace.control.controller import TaskSpaceController
+    from dq_taskspace.geometry.dualquat import dq_to_xyzquat
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.qp.torque_qp import TorqueQP
+    from dq_taskspace.reference.trajectory import PoseTarget
+    from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.sim.arm import Simulator
+
+    robot = load_robot(spec.robot)
+    law = make_law(spec.law, robot.config.kp, robot.config.kd)
+    qp = TorqueQP(robot, dt=spec.dt)
+    rng = np.random.default_rng(spec.seed)
+    lim = robot.tau_limit
+    vlim = robot.v_limit
+    qlo, qhi = robot.q_lower, robot.q_upper
+
+    total = spec.minutes * 60.0
+    q = robot.q_home.copy()
+    v = np.zeros(robot.nv)
+    elapsed = 0.0
+    steps = 0
+    records: list[TargetRecord] = []
+    failures: list[str] = []
+    nan_count = tau_viol = q_viol = v_viol = fallbacks = mem_fail = 0
+    speed_max = torque_max = 0.0
+    worst_pe = 0.0
+    baseline = rss_mb()
+    growth_max = 0.0
+    index = 0
+    while total - elapsed > 0.5 * spec.dt:
+        seg = min(spec.hold, total - elapsed)
+        x_target = _sample_target(robot, rng, spec)
+        xyzq = dq_to_xyzquat(x_target)
+        target7 = (*xyzq[:3].tolist(), float(xyzq[6]), *xyzq[3:6].tolist())
+        traj = PoseTarget(robot.ee_pose(q), x_target, min(spec.ramp, 0.5 * seg))
+        ctrl = TaskSpaceController(robot, law, traj, qp)
+        sim = Simulator(robot, ctrl, dt=spec.dt, control_period=spec.dt)
+        fails: list[str] = []
+        try:
+            log = sim.run(q, v, seg)
+        except SimulationError as e:
+            nan_count += 1
+            fails.append(f"target {index}: {e}")
+            log = None
+        lost = log is None
+        if log is not None:
+            arrays = (log.q, log.v, log.tau, log.x)
+            if not all(np.all(np.isfinite(a)) for a in arrays):
+                nan_count += 1
+                fails.append(f"target {index}: non-finite state, torque or pose")
+            n_tau = int(np.count_nonzero(np.abs(log.tau) > lim * (1.0 + TORQUE_RTOL)))
+            n_q = int(np.count_nonzero((log.q < qlo - Q_TOL) | (log.q > qhi + Q_TOL)))
+            n_v = int(np.count_nonzero(np.abs(log.v) > vlim * (1.0 + V_RTOL)))
+            for n, what in ((n_tau, "torque"), (n_q, "joint position"), (n_v, "joint velocity")):
+                if n:
+                    fails.append(f"target {index}: {n} {what}-limit violations")
+            tau_viol += n_tau
+            q_viol += n_q
+            v_viol += n_v
+            fallbacks += log.fallback_count
+            steps += log.control_steps
+            sr = float(np.max(np.abs(log.v) / vlim))
+            vf = float(np.max(np.abs(log.v[-1])))
+            tr = float(np.max(np.abs(log.tau) / lim))
+            pe, re = float(log.pos_err[-1]), float(log.rot_err[-1])
+            q, v = log.q[-1].copy(), log.v[-1].copy()
+            fb = log.fallback_count
+            log = arrays = None  # free the logs before the memory check
+        else:
+            sr = tr = pe = re = vf = math.nan
+            fb = 0
+        elapsed += seg
+        rss = rss_mb()
+        if index + 1 == spec.warmup_targets:
+            baseline = rss
+        elif index + 1 > spec.warmup_targets:
+            growth = rss - baseline
+            growth_max = max(growth_max, growth)
+            if growth > spec.memory_limit_mb:
+                mem_fail += 1
+                fails.append(
+                    f"target {index}: RSS grew {growth:.1f} MB above the {baseline:.1f} MB "
+                    f"baseline (limit {spec.memory_limit_mb:g} MB)"
+                )
+        reached = pe <= spec.reach_tol_m and re <= spec.reach_tol_rad
+        rec = TargetRecord(index, target7, seg, pe, re, bool(reached), sr, vf, tr, fb, rss,
+                           tuple(fails))  # fmt: skip
+        records.append(rec)
+        failures.extend(fails)
+        speed_max = max(speed_max, sr) if math.isfinite(sr) else speed_max
+        torque_max = max(torque_max, tr) if math.isfinite(tr) else torque_max
+        worst_pe = max(worst_pe, pe) if math.isfinite(pe) else worst_pe
+        if progress is not None:
+            progress(rec)
+        index += 1
+        if lost:  # the state is gone: stop here
+            break
+    return SoakResult(
+        spec=spec,
+        robot=robot.name,
+        targets=len(records),
+        reached=sum(r.reached for r in records),
+        simulated_s=elapsed,
+        steps=steps,
+        nan_count=nan_count,
+        torque_limit_violations=tau_viol,
+        position_limit_violations=q_viol,
+        velocity_limit_violations=v_viol,
+        qp_fallbacks=fallbacks,
+        max_speed_ratio=speed_max,
+        max_final_speed=max(
+            (r.final_speed for r in records if math.isfinite(r.final_speed)), default=0.0
+        ),
+        max_torque_ratio=torque_max,
+        worst_final_position_error_m=worst_pe,
+        rss_baseline_mb=baseline,
+        rss_final_mb=records[-1].rss_mb if records else baseline,
+        rss_max_growth_mb=growth_max,
+        memory_failures=mem_fail,
+        failures=tuple(failures),
+        records=tuple(records),
+    )
+
+
+def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
+    """The JSON of ``dq-taskspace soak`` (SI units; ``targets`` adds one row per target)."""
+    s = result.spec
+    out: dict[str, Any] = {
+        "passed": result.passed,
+        "robot": result.robot,
+        "law": s.law,
+        "seed": s.seed,
+        "minutes": s.minutes,
+        "hold_s": s.hold,
+        "dt_s": s.dt,
+        "targets": result.targets,
+        "reached": result.reached,
+        "simulated_s": result.simulated_s,
+        "steps": result.steps,
+        "nan_count": result.nan_count,
+        "torque_limit_violations": result.torque_limit_violations,
+        "position_limit_violations": result.position_limit_violations,
+        "velocity_limit_violations": result.velocity_limit_violations,
+        "qp_fallbacks": result.qp_fallbacks,
+        "max_speed_ratio": result.max_speed_ratio,
+        "max_final_speed_rad_s": result.max_final_speed,
+        "max_torque_ratio": result.max_torque_ratio,
+        "worst_final_position_error_m": result.worst_final_position_error_m,
+        "memory": {
+            "criterion": f"RSS growth after {s.warmup_targets} warm-up targets "
+            f"<= {s.memory_limit_mb:g} MB",
+            "rss_baseline_mb": result.rss_baseline_mb,
+            "rss_final_mb": result.rss_final_mb,
+            "rss_max_growth_mb": result.rss_max_growth_mb,
+            "failures": result.memory_failures,
+        },
+        "failures": list(result.failures),
+    }
+    if targets:
+        out["per_target"] = [r._asdict() for r in result.records]
+    out["spec"] = asdict(s)
+    return out

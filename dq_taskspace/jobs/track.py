@@ -1,0 +1,507 @@
+"""A scripted task-space tracking run on an arm: the job behind ``track``, ``demo`` and ``compare``.
+
+``run_track(TrackSpec(...))`` builds the robot (``robots/<name>.toml``), the reference
+(:mod:`dq_taskspace.reference.trajectory`, starting at the arm's initial end-effector pose), the law
+(:mod:`dq_taskspace.laws`), the torque QP and the simulator, runs the closed loop and returns
+the logs and the figures. ``write_outputs`` writes ``metrics.json``, the PNG plots, ``run.npz``
+and the Meshcat ``scene.html`` into a directory.
+
+Frames: poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); ``TrackSpec.target`` is
+``[x, y, z, qw, qx, qy, qz]`` in the base frame (the command line's form).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dq_taskspace.analysis.metrics import TrackMetrics, summarize_log
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.geometry.dualquat import dq_from_pose7, dq_translation
+from dq_taskspace.laws import make_law
+from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
+from dq_taskspace.robot.model import Robot, load_robot
+from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
+
+__all__ = [
+    "TrackResult",
+    "TrackSpec",
+    "WorkspaceWarning",
+    "run_track",
+    "track_json",
+    "write_outputs",
+]
+
+ARM_LAWS = ("dq", "se3", "geodesic")
+
+
+class WorkspaceWarning(UserWarning):
+    """A target lies outside the arm's reach; the controller stays stable but cannot get there."""
+
+
+@dataclass(frozen=True)
+class TrackSpec:
+    """Everything that defines a tracking run (the flags of ``dq-taskspace track``)."""
+
+    robot: str = "panda"
+    """Robot name (``robots/<name>.toml``) or a path to a TOML file."""
+    law: str = "dq"
+    """``dq`` | ``se3`` | ``geodesic``."""
+    trajectory: str = "circle"
+    """``pose`` | ``line`` | ``circle`` | ``figure8``."""
+    target: tuple[float, ...] | None = None
+    """(7,) ``[x, y, z, qw, qx, qy, qz]`` base frame, for ``pose`` [m, -]."""
+    radius: float = 0.1
+    """Circle / figure-eight radius [m]."""
+    period: float = 5.0
+    """Circle / figure-eight period [s]."""
+    tilt: float = 0.3
+    """Amplitude of the orientation oscillation along circle / figure-eight [rad]."""
+    ramp: float = 1.0
+    """Ramp-in time of the reference [s] (0 = step)."""
+    velocity: tuple[float, float, float] = (0.02, 0.0, 0.0)
+    """Base-frame velocity of ``line`` [m/s]."""
+    duration: float = 10.0
+    """Simulated time [s]."""
+    dt: float = 1e-3
+    """Simulation step and control period [s]."""
+    kp: tuple[float, ...] | None = None
+    """(6,) proportional gains, paper order [rot, trans]; None = the robot's defaults."""
+    kd: tuple[float, ...] | None = None
+    """(6,) derivative gains; None = the robot's defaults."""
+    q0: tuple[float, ...] | None = None
+    """(nq,) initial joint positions [rad]; None = the robot's home."""
+    solver: str = "osqp"
+    """QP solver (``osqp`` native, or a qpsolvers backend)."""
+    seed: int = 0
+    """Seed of the measurement noise."""
+    noise_q: float = 0.0
+    """Measurement noise std on q [rad]."""
+    noise_v: float = 0.0
+    """Measurement noise std on v [rad/s]."""
+    mass_error: float = 1.0
+    """Controller-side scale of the link masses (1 = exact model)."""
+    payload: float = 0.0
+    """Point mass at the end effector the controller does not know [kg]."""
+    delay: int = 0
+    """Measurement delay in control steps."""
+    torque_scale: float = 1.0
+    """Scale of the torque limits, (0, 1]."""
+    log_every: int = 1
+    """Log one row every this many simulation steps."""
+    governor: bool = True
+    """Keep the controller's reference governor (a reference farther than 0.1 m / 0.5 rad from
+    the arm is replaced by the pose that far along the screw toward it; see
+    :class:`~dq_taskspace.TaskSpaceController`). Off: each law sees the raw error."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """The outcome of :func:`run_track`."""
+
+    spec: TrackSpec
+    robot: Robot
+    """The plant's robot."""
+    trajectory: Trajectory
+    log: SimLog
+    metrics: TrackMetrics
+    swept: Any = None
+    """The :class:`~dq_taskspace.analysis.sweep.SweptVolume` of the end effector (5 mm voxels),
+    or None when not computed."""
+    warnings: tuple[str, ...] = ()
+    """Warnings raised during the run (e.g. a target outside the workspace)."""
+
+    @property
+    def swept_volume_m3(self) -> float | None:
+        """Volume swept by the end-effector geometry [m³] (None when not computed)."""
+        return None if self.swept is None else float(self.swept.volume_m3)
+
+
+def _number(spec: TrackSpec, name: str, lo: float, hi: float = math.inf, *,
+            lo_open: bool = False) -> None:  # fmt: skip
+    v = getattr(spec, name)
+    ok = isinstance(v, int | float | np.floating | np.integer) and not isinstance(v, bool)
+    ok = ok and math.isfinite(float(v)) and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise InvalidInput(f"{name}: expected a finite number in {rng}, got {v!r}",
+                           name=name, value=v)  # fmt: skip
+
+
+def _integer(spec: TrackSpec, name: str, lo: int) -> None:
+    v = getattr(spec, name)
+    if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+        raise InvalidInput(f"{name}: expected an integer >= {lo}, got {v!r}", name=name, value=v)
+
+
+def _validate(spec: TrackSpec) -> None:
+    """Check every field before any model is loaded (InvalidInput naming the field)."""
+    if not isinstance(spec.law, str) or spec.law not in ARM_LAWS:
+        raise InvalidInput(
+            f"law: unknown law {spec.law!r}; expected one of {', '.join(ARM_LAWS)}",
+            name="law",
+            value=spec.law,
+        )
+    if not isinstance(spec.trajectory, str) or spec.trajectory not in KINDS:
+        raise InvalidInput(
+            f"trajectory: unknown kind {spec.trajectory!r}; expected one of {', '.join(KINDS)}",
+            name="trajectory",
+            value=spec.trajectory,
+        )
+    _number(spec, "duration", 0.0, lo_open=True)
+    _number(spec, "dt", 0.0, lo_open=True)
+    if spec.dt > spec.duration:
+        raise InvalidInput(
+            f"dt ({spec.dt!r} s) is longer than duration ({spec.duration!r} s)",
+            name="dt",
+            value=spec.dt,
+        )
+    _number(spec, "noise_q", 0.0)
+    _number(spec, "noise_v", 0.0)
+    _number(spec, "mass_error", 0.0, lo_open=True)
+    _number(spec, "payload", 0.0)
+    _number(spec, "torque_scale", 0.0, 1.0, lo_open=True)
+    _integer(spec, "delay", 0)
+    _integer(spec, "seed", 0)
+    _integer(spec, "log_every", 1)
+    if spec.trajectory == "pose" and spec.target is None:
+        raise InvalidInput("target: --trajectory pose needs --target x,y,z,qw,qx,qy,qz",
+                           name="target")  # fmt: skip
+    if spec.target is not None:
+        try:
+            t = np.asarray(spec.target, dtype=float)
+        except (TypeError, ValueError):
+            t = np.full(1, np.nan)
+        if t.shape != (7,) or not np.all(np.isfinite(t)):
+            raise InvalidInput(
+                f"target: expected 7 finite numbers x,y,z,qw,qx,qy,qz, got {spec.target!r}",
+                name="target",
+                value=spec.target,
+            )
+        if np.linalg.norm(t[3:]) < 1e-9:
+            raise InvalidInput(f"target: the quaternion of {spec.target!r} is zero",
+                               name="target", value=spec.target)  # fmt: skip
+
+
+def _check_q0(robot: Robot, q0: Any) -> np.ndarray:
+    try:
+        q = np.asarray(q0, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"q0: {q0!r} is not a list of numbers", name="q0", value=q0) from None
+    if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
+        raise InvalidInput(
+            f"q0: expected {robot.nq} finite joint positions for {robot.name}, got {q.tolist()!r}",
+            name="q0",
+            value=q0,
+        )
+    out = (q < robot.q_lower) | (q > robot.q_upper)
+    if np.any(out):
+        j = int(np.flatnonzero(out)[0])
+        raise InvalidInput(
+            f"q0: joint {j + 1} = {q[j]:g} rad is outside its limits "
+            f"[{robot.q_lower[j]:g}, {robot.q_upper[j]:g}]",
+            name="q0",
+            value=q0,
+        )
+    return q
+
+
+def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
+    """Refuse a run whose torque limits cannot even hold the arm against gravity at q0: no
+    controller (and no safe torque) could keep it from falling."""
+    g = np.abs(plant.gravity(q0))
+    bad = g > plant.tau_limit
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        name = "payload" if spec.payload > 0 and spec.torque_scale == 1.0 else "torque_scale"
+        raise InvalidInput(
+            f"{name}: with torque_scale {spec.torque_scale:g} and payload {spec.payload:g} kg, "
+            f"joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
+            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
+            name=name,
+            value=getattr(spec, name),
+        )
+
+
+def _check_reference(robot: Robot, traj: Trajectory, spec: TrackSpec) -> str | None:
+    """Sample the reference over the run: a non-finite sample is an error (a parameter too
+    large or too small for floating point); positions beyond the arm's reach give a warning."""
+    ts = np.linspace(0.0, spec.duration, 201)
+    with np.errstate(all="ignore"):
+        x, tw, dtw = traj.sample(ts)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(tw)) and np.all(np.isfinite(dtw))):
+        raise InvalidInput(
+            f"trajectory: the {spec.trajectory!r} reference is not finite over the run "
+            f"(radius {spec.radius!r}, period {spec.period!r}, velocity {spec.velocity!r}, "
+            f"ramp {spec.ramp!r})",
+            name="trajectory",
+            value=spec.trajectory,
+        )
+    if spec.trajectory == "pose":
+        return None  # the target itself is checked by _check_workspace
+    origin = np.asarray(robot.model.jointPlacements[1].translation)
+    with np.errstate(all="ignore"):
+        d = np.linalg.norm(dq_translation(x) - origin, axis=1)
+    if not np.all(np.isfinite(d)):
+        raise InvalidInput(
+            f"trajectory: the {spec.trajectory!r} reference leaves the floating-point range "
+            f"(radius {spec.radius!r}, velocity {spec.velocity!r})",
+            name="trajectory",
+            value=spec.trajectory,
+        )
+    r = reach_radius(robot)
+    k = int(np.argmax(d))
+    if d[k] > r:
+        return (
+            f"the {spec.trajectory} reference goes {d[k]:.3f} m from the arm's base at "
+            f"t = {ts[k]:.2f} s, beyond its reach of {r:.3f} m: it cannot be tracked there; "
+            "the controller stays stable and lags"
+        )
+    return None
+
+
+def reach_radius(robot: Robot) -> float:
+    """An upper bound of the end-effector's distance from the first joint axis origin [m]:
+    the sum of the lengths of the kinematic chain's links (joint placements) plus the
+    end-effector frame offset."""
+    model = robot.model
+    total = 0.0
+    for j in range(2, model.njoints):
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+    total += float(np.linalg.norm(model.frames[robot.frame_id].placement.translation))
+    return total
+
+
+def _check_workspace(robot: Robot, target7: np.ndarray) -> str | None:
+    origin = np.asarray(robot.model.jointPlacements[1].translation)
+    d = float(np.linalg.norm(target7[:3] - origin))
+    r = reach_radius(robot)
+    if d > r:
+        return (
+            f"target {target7[:3].tolist()} is {d:.3f} m from the arm's base, beyond its reach "
+            f"of {r:.3f} m: it cannot be reached; the controller stays stable and stops short"
+        )
+    return None
+
+
+class _Streaming:
+    """The controller, plus a call of ``viewer.callback(t, q)`` with the measured q at every
+    control step (the viewer decimates to its frame rate). Other attributes are the
+    controller's."""
+
+    def __init__(self, controller: Any, viewer: Any) -> None:
+        self._controller = controller
+        self._callback = viewer.callback
+
+    def __call__(self, t: float, state: Any) -> np.ndarray:
+        self._callback(t, state.q)
+        return self._controller(t, state)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._controller, name)
+
+
+def run_track(
+    spec: TrackSpec, *, robot: Robot | None = None, swept: bool = True, viewer: Any = None
+) -> TrackResult:
+    """Run ``spec`` in closed loop and compute its figures.
+
+    Args:
+        spec: the run.
+        robot: a robot to reuse (must be the one ``spec.robot`` names); loaded when None.
+        swept: compute the end effector's swept volume (5 mm voxels).
+        viewer: an object with ``callback(t, q)`` (a live Meshcat stream,
+            :class:`dq_taskspace.viz.meshcat.LiveView`), or None.
+    """
+    _validate(spec)
+    base = robot if robot is not None else load_robot(spec.robot)
+    plant, ctrl_robot = fault_models(
+        base, mass_error=spec.mass_error, payload=spec.payload, torque_scale=spec.torque_scale
+    )
+    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+    q0, v0 = base.check_qv(q0, np.zeros(base.nv))
+    _check_holdable(plant, q0, spec)
+    x0 = base.state(q0, v0).x
+    notes: list[str] = []
+    target = None
+    if spec.target is not None:
+        t7 = np.asarray(spec.target, dtype=float).copy()
+        t7[3:] /= np.linalg.norm(t7[3:])
+        target = dq_from_pose7(t7)
+        msg = _check_workspace(base, t7)
+        if msg:
+            warnings.warn(msg, WorkspaceWarning, stacklevel=2)
+            notes.append(msg)
+    traj = make_trajectory(
+        spec.trajectory,
+        x0,
+        target=target,
+        radius=spec.radius,
+        period=spec.period,
+        tilt=spec.tilt,
+        ramp=spec.ramp,
+        velocity=spec.velocity,
+    )
+    msg = _check_reference(base, traj, spec)
+    if msg:
+        warnings.warn(msg, WorkspaceWarning, stacklevel=2)
+        notes.append(msg)
+    kp = base.config.kp if spec.kp is None else spec.kp
+    kd = base.config.kd if spec.kd is None else spec.kd
+    law = make_law(spec.law, kp, kd, **spec.extra)
+    from dq_taskspace.control.controller import TaskSpaceController
+    from dq_taskspace.qp.torque_qp import TorqueQP
+
+    qp = TorqueQP(ctrl_robot, dt=spec.dt, solver=spec.solver)
+    off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
+    controller = TaskSpaceController(ctrl_robot, law, traj, qp, **off)
+    sim = Simulator(
+        plant,
+        controller if viewer is None else _Streaming(controller, viewer),
+        dt=spec.dt,
+        control_period=spec.dt,
+        noise_q=spec.noise_q,
+        noise_v=spec.noise_v,
+        delay=spec.delay,
+        seed=spec.seed,
+        log_every=spec.log_every,
+    )
+    log = sim.run(q0, v0, spec.duration)
+    metrics = summarize_log(log, plant.tau_limit)
+    sv = None
+    if swept:
+        from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
+
+        sv = swept_volume(geometry_from_robot(base), log.x)
+    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes))
+
+
+def track_json(result: TrackResult) -> dict[str, Any]:
+    """The JSON of ``dq-taskspace track`` (every field always present, SI units)."""
+    s = result.spec
+    m = result.metrics
+    pe, oe = m.position_error_m, m.orientation_error_rad
+    return {
+        "robot": result.robot.name,
+        "law": s.law,
+        "trajectory": s.trajectory,
+        "duration_s": s.duration,
+        "dt_s": s.dt,
+        "steps": m.steps,
+        "position_error_m": {"max": pe.max, "rms": pe.rms, "final": pe.final,
+                             "steady_max": pe.steady_max},
+        "orientation_error_rad": {"max": oe.max, "rms": oe.rms, "final": oe.final,
+                                  "steady_max": oe.steady_max},
+        "torque_ratio_max": m.torque_ratio_max,
+        "torque_limit_violations": m.torque_limit_violations,
+        "torque_saturated_s": m.torque_saturated_s,
+        "qp_failures": m.qp_failures,
+        "control_step_us": m.control_step_us,
+        "path_length_m": m.path_length_m,
+        "swept_volume_m3": result.swept_volume_m3,
+        "lambda_switches": m.lambda_switches,
+        "faults": {
+            "noise_q": s.noise_q,
+            "noise_v": s.noise_v,
+            "mass_error": s.mass_error,
+            "payload": s.payload,
+            "delay": s.delay,
+            "torque_scale": s.torque_scale,
+        },
+        "reference_governor": s.governor,
+        "warnings": list(result.warnings),
+    }  # fmt: skip
+
+
+def summary_table(result: TrackResult) -> str:
+    """A short human-readable table of a run's figures."""
+    m = result.metrics
+    s = result.spec
+    pe, oe = m.position_error_m, m.orientation_error_rad
+    sv = "n/a" if result.swept_volume_m3 is None else f"{result.swept_volume_m3 * 1e6:,.0f} cm³"
+    rows = [
+        ("robot / law / trajectory", f"{result.robot.name} / {s.law} / {s.trajectory}"),
+        ("simulated", f"{s.duration:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
+        ("position error max / rms / final",
+         f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),
+        ("  after the transient (last half), max", f"{pe.steady_max * 1e3:.4g} mm"),
+        ("orientation error max / rms / final",
+         f"{oe.max:.4g} / {oe.rms:.4g} / {oe.final:.4g} rad"),
+        ("  after the transient (last half), max", f"{oe.steady_max:.4g} rad"),
+        ("max |τ|/limit", f"{m.torque_ratio_max:.3f}"),
+        ("torque-limit violations", f"{m.torque_limit_violations}"),
+        ("QP failures (fallbacks)", f"{m.qp_failures}"),
+        ("control step median / p99", f"{m.control_step_us['median']:.1f} / "
+                                      f"{m.control_step_us['p99']:.1f} µs"),
+        ("path length", f"{m.path_length_m:.3f} m"),
+        ("swept volume (5 mm voxels)", sv),
+        ("λ switches", f"{m.lambda_switches}"),
+    ]  # fmt: skip
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
+
+
+def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
+                  scene: bool = True) -> list[Path]:  # fmt: skip
+    """Write ``metrics.json``, ``run.npz``, the PNG plots and ``scene.html`` into ``out``.
+
+    Returns the written paths. Files are written only under ``out``.
+    """
+
+    from dq_taskspace.report.jsonio import json_text, write_text_atomic
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = result.log
+    written = []
+    p = out / "metrics.json"
+    write_text_atomic(p, json_text(track_json(result)))
+    written.append(p)
+    p = out / "run.npz"
+    np.savez_compressed(
+        p, t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
+        pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
+        law=np.array(result.spec.law),
+    )  # fmt: skip
+    written.append(p)
+    if plots:
+        from dq_taskspace.viz.plots import plot_errors, plot_path, plot_torques
+
+        title = f"{result.robot.name}: {result.spec.law} law, {result.spec.trajectory}"
+        written.append(plot_errors(out / "errors.png", log.t, log.pos_err, log.rot_err, title))
+        written.append(
+            plot_torques(out / "torques.png", log.t, log.tau, result.robot.tau_limit, title)
+        )
+        written.append(plot_path(out / "path.png", log.x, log.x_ref, title))
+    if scene:
+        written.append(write_track_scene(result, out / "scene.html"))
+    return written
+
+
+def write_track_scene(result: TrackResult, path: Path) -> Path:
+    """The Meshcat scene of a run as a self-contained HTML file."""
+    from dq_taskspace.viz import meshcat as viz
+
+    return viz.write_scene_html(path, result.robot, [run_for_viz(result)])
+
+
+def run_for_viz(result: TrackResult, name: str | None = None) -> dict[str, Any]:
+    """A run as the dict :mod:`dq_taskspace.viz.meshcat` takes."""
+    log = result.log
+    run: dict[str, Any] = {
+        "name": name or result.spec.law,
+        "t": log.t,
+        "q": log.q,
+        "x": log.x,
+        "x_ref": log.x_ref,
+    }
+    if result.swept is not None:
+        run["swept_mesh"] = result.swept
+    return run

@@ -1,0 +1,1 @@
+"""Reports: JSON, tables and Markdown written from job results."""

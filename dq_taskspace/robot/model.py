@@ -1,0 +1,653 @@
+"""Robot bridge: ``robots/<name>.toml`` -> reduced Pinocchio model -> :class:`State` at (q, v).
+
+Frames and conventions (DESIGN.md §3):
+
+- The end-effector (EE) pose is the unit dual quaternion ``x = q + ε q°`` of ``T_base_ee``
+  (``data.oMf[frame]``), ``q° = ½ t ∘ q`` with ``t`` the base-frame translation, as the
+  8-vector ``[q_w, q_x, q_y, q_z, q°_w, q°_x, q°_y, q°_z]``. The sign is chosen with
+  ``q_w >= 0`` (the same hemisphere as ``dualquat.quat_from_matrix``); a controller that wants
+  a continuous sign along a trajectory flips it itself (see ``controller.py``).
+- Twists and Jacobian rows are in the paper's order ``[angular; linear]``; Pinocchio's
+  ``Motion.vector`` is ``[linear, angular]`` and is swapped here, at the robot boundary only.
+- The body twist is ``getFrameVelocity(..., LOCAL)``; ``J`` is the LOCAL frame Jacobian, so
+  ``twist = J v``. ``Jdot_qdot`` is the LOCAL spatial acceleration at ``q̈ = 0`` (Pinocchio's
+  ``getFrameAcceleration(LOCAL)``, not the classical acceleration), so the body-twist
+  derivative is ``J q̈ + Jdot_qdot``.
+
+One ``pin.computeAllTerms`` plus ``pin.updateFramePlacement`` (the EE frame only) per state:
+``computeAllTerms`` runs the forward kinematics with ``(q, v, a = 0)``, so ``data.a`` already
+holds the joint accelerations at ``q̈ = 0`` and ``J̇q̇`` comes without a second
+``forwardKinematics`` (``tests/unit/test_robot.py`` checks this against
+``forwardKinematics(q, v, 0)``).
+
+Robot descriptions live in ``<repo>/robots/*.toml``, found from this file's location (never
+the working directory). Every key is checked: unknown keys, missing keys and wrong types raise
+:class:`~dq_taskspace.errors.ConfigError` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from dq_taskspace.errors import ConfigError, InvalidInput
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dq_taskspace.geometry.dualquat import DualQuaternion
+
+__all__ = [
+    "ROBOTS_DIR",
+    "EEGeometry",
+    "QPConfig",
+    "Robot",
+    "RobotConfig",
+    "State",
+    "available_robots",
+    "dq_from_xyzquat_list",
+    "load_config",
+    "load_robot",
+]
+
+#: Directory holding one TOML per robot, located from the package, not the cwd.
+ROBOTS_DIR: Path = Path(__file__).resolve().parents[2] / "robots"
+
+# Paper order [angular; linear] from Pinocchio's [linear; angular].
+_SWAP = np.array([3, 4, 5, 0, 1, 2])
+
+
+# --------------------------------------------------------------------------------------------
+# Configuration
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EEGeometry:
+    """End-effector geometry used for the swept volume.
+
+    Either ``collision`` (names of collision geometries of the loaded model, all rigidly
+    attached to the EE frame's joint) or ``box`` (size [m], axis-aligned in the EE frame,
+    centred at ``box_offset`` [m] in the EE frame), or both.
+    """
+
+    collision: tuple[str, ...] = ()
+    box: tuple[float, float, float] | None = None
+    box_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class QPConfig:
+    """Default torque-QP settings of a robot (see ``qp.TorqueQP``).
+
+    Attributes:
+        task_weight: (6,) weights of the squared body-twist-derivative error, paper order
+            ``[rot, trans]``; cost term ``½ Σ w_i e_i²``.
+        w_posture: weight of ``½ ‖q̈ − q̈_post‖²`` (s⁴ per rad² scale, dimensionless here).
+        w_tau: weight of ``½ ‖τ‖²`` [1/(N·m)² relative to the task term].
+        posture_kp: joint PD stiffness toward home [1/s²] for ``q̈_post``.
+        posture_kd: joint PD damping [1/s] for ``q̈_post``.
+        accel_limit: (nv,) joint acceleration bound [rad/s²] used for the limit-keeping
+            acceleration bounds (braking uses ``braking_fraction`` of it).
+        braking_fraction: share of ``accel_limit`` assumed available to brake before a
+            position limit (0, 1].
+        fallback_damping: damping of the safe torque ``h − c M v`` (q̈ = −c v) [1/s].
+    """
+
+    task_weight: tuple[float, ...] = (1.0,) * 6
+    w_posture: float = 1e-5
+    w_tau: float = 1e-7
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
+    accel_limit: tuple[float, ...] = ()
+    braking_fraction: float = 0.5
+    fallback_damping: float = 10.0
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """One robot description, parsed from ``robots/<name>.toml``.
+
+    Attributes:
+        name: robot name (the TOML's ``name``).
+        loader: ``example_robot_data.load`` name.
+        ee_frame: end-effector frame name in the model.
+        lock_joints: joints removed from the model (fixed at ``lock_positions``).
+        lock_positions: positions [rad or m] of the locked joints.
+        home: (nv,) home posture of the reduced model [rad].
+        torque_limit_scale: factor applied to the model's effort limits (0, 1].
+        ee_geometry: end-effector geometry for the swept volume.
+        kp, kd: (6,) default law gains, paper order ``[rot, trans]`` [1/s², 1/s].
+        qp: default torque-QP settings.
+        description: free text.
+        path: the TOML file.
+    """
+
+    name: str
+    loader: str
+    ee_frame: str
+    home: tuple[float, ...]
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    lock_joints: tuple[str, ...] = ()
+    lock_positions: tuple[float, ...] = ()
+    torque_limit_scale: float = 1.0
+    ee_geometry: EEGeometry = field(default_factory=EEGeometry)
+    qp: QPConfig = field(default_factory=QPConfig)
+    description: str = ""
+    path: Path | None = None
+
+
+_TOP_KEYS = {
+    "name",
+    "loader",
+    "ee_frame",
+    "home",
+    "lock_joints",
+    "lock_positions",
+    "torque_limit_scale",
+    "description",
+    "ee_geometry",
+    "gains",
+    "qp",
+}
+_REQUIRED_TOP = ("name", "loader", "ee_frame", "home", "gains")
+_GEOM_KEYS = {"collision", "box", "box_offset"}
+_GAIN_KEYS = {"kp", "kd"}
+_QP_KEYS = {
+    "task_weight",
+    "w_posture",
+    "w_tau",
+    "posture_kp",
+    "posture_kd",
+    "accel_limit",
+    "braking_fraction",
+    "fallback_damping",
+}
+
+
+def _err(path: Path, key: str, msg: str, value: Any = None) -> ConfigError:
+    return ConfigError(f"{path}: key {key!r}: {msg}", path=path, key=key, value=value)
+
+
+def _check_keys(path: Path, table: dict, allowed: set[str], prefix: str) -> None:
+    for k in table:
+        if k not in allowed:
+            name = f"{prefix}{k}"
+            raise _err(path, name, f"unknown key (allowed: {', '.join(sorted(allowed))})", k)
+
+
+def _str(path: Path, key: str, v: Any) -> str:
+    if not isinstance(v, str) or not v:
+        raise _err(path, key, f"expected a non-empty string, got {v!r}", v)
+    return v
+
+
+def _num(path: Path, key: str, v: Any, *, lo: float | None = None, lo_open: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise _err(path, key, f"expected a finite number, got {v!r}", v)
+    try:
+        fv = float(v)  # a TOML integer may be too large for a float
+    except OverflowError:
+        fv = math.inf
+    if not math.isfinite(fv):
+        shown = v if isinstance(v, float) else f"an integer of {len(str(v))} digits"
+        raise _err(path, key, f"expected a finite number, got {shown}", v)
+    v = fv
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise _err(path, key, f"must be {'>' if lo_open else '>='} {lo}, got {v!r}", v)
+    return v
+
+
+def _nums(
+    path: Path, key: str, v: Any, n: int | None = None, *, positive: bool = False
+) -> tuple[float, ...]:
+    if isinstance(v, int | float) and not isinstance(v, bool) and n is not None:
+        v = [v] * n  # a scalar means all equal
+    if not isinstance(v, list):
+        raise _err(path, key, f"expected a list of numbers, got {v!r}", v)
+    out = tuple(_num(path, key, e, lo=0.0 if positive else None) for e in v)
+    if n is not None and len(out) != n:
+        raise _err(path, key, f"expected {n} numbers, got {len(out)}", v)
+    return out
+
+
+def _strs(path: Path, key: str, v: Any) -> tuple[str, ...]:
+    if not isinstance(v, list):
+        raise _err(path, key, f"expected a list of strings, got {v!r}", v)
+    return tuple(_str(path, key, e) for e in v)
+
+
+def load_config(path: str | Path) -> RobotConfig:
+    """Parse and validate one robot TOML (no model is loaded; sizes are checked later)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such robot file", path=path) from None
+    except (OSError, ValueError) as e:  # ValueError: undecodable bytes, NUL byte in the path
+        raise ConfigError(f"{str(path)!r}: cannot read: {e}", path=path) from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: malformed TOML: {e}", path=path) from None
+    except RecursionError:  # tomllib recurses on nested arrays/tables
+        raise ConfigError(f"{path}: malformed TOML: nested too deeply", path=path) from None
+    _check_keys(path, raw, _TOP_KEYS, "")
+    for k in _REQUIRED_TOP:
+        if k not in raw:
+            raise _err(path, k, "missing required key")
+
+    gains = raw["gains"]
+    if not isinstance(gains, dict):
+        raise _err(path, "gains", "expected a table", gains)
+    _check_keys(path, gains, _GAIN_KEYS, "gains.")
+    for k in ("kp", "kd"):
+        if k not in gains:
+            raise _err(path, f"gains.{k}", "missing required key")
+
+    geom_raw = raw.get("ee_geometry", {})
+    if not isinstance(geom_raw, dict):
+        raise _err(path, "ee_geometry", "expected a table", geom_raw)
+    _check_keys(path, geom_raw, _GEOM_KEYS, "ee_geometry.")
+    box = geom_raw.get("box")
+    geom = EEGeometry(
+        collision=_strs(path, "ee_geometry.collision", geom_raw.get("collision", [])),
+        box=None if box is None else _nums(path, "ee_geometry.box", box, 3, positive=True),
+        box_offset=_nums(path, "ee_geometry.box_offset", geom_raw.get("box_offset", [0.0] * 3), 3),
+    )
+    if not geom.collision and geom.box is None:
+        raise _err(path, "ee_geometry", "give 'collision' names or a 'box' size")
+
+    qp_raw = raw.get("qp", {})
+    if not isinstance(qp_raw, dict):
+        raise _err(path, "qp", "expected a table", qp_raw)
+    _check_keys(path, qp_raw, _QP_KEYS, "qp.")
+    d = QPConfig()
+    qp = QPConfig(
+        task_weight=_nums(
+            path, "qp.task_weight", qp_raw.get("task_weight", list(d.task_weight)), 6
+        ),
+        w_posture=_num(path, "qp.w_posture", qp_raw.get("w_posture", d.w_posture), lo=0.0),
+        w_tau=_num(path, "qp.w_tau", qp_raw.get("w_tau", d.w_tau), lo=0.0, lo_open=False),
+        posture_kp=_num(path, "qp.posture_kp", qp_raw.get("posture_kp", d.posture_kp), lo=0.0),
+        posture_kd=_num(path, "qp.posture_kd", qp_raw.get("posture_kd", d.posture_kd), lo=0.0),
+        accel_limit=_nums(path, "qp.accel_limit", qp_raw.get("accel_limit", []), positive=True),
+        braking_fraction=_num(
+            path, "qp.braking_fraction", qp_raw.get("braking_fraction", d.braking_fraction), lo=0.0
+        ),
+        fallback_damping=_num(
+            path,
+            "qp.fallback_damping",
+            qp_raw.get("fallback_damping", d.fallback_damping),
+            lo=0.0,
+            lo_open=False,
+        ),
+    )
+    if any(w < 0 for w in qp.task_weight) or not any(w > 0 for w in qp.task_weight):
+        raise _err(path, "qp.task_weight", "weights must be >= 0, not all zero", qp.task_weight)
+    if qp.braking_fraction > 1.0:
+        raise _err(path, "qp.braking_fraction", "must be <= 1", qp.braking_fraction)
+
+    lock = _strs(path, "lock_joints", raw.get("lock_joints", []))
+    lock_pos = _nums(path, "lock_positions", raw.get("lock_positions", [0.0] * len(lock)))
+    if len(lock_pos) != len(lock):
+        raise _err(path, "lock_positions", f"expected {len(lock)} numbers (one per lock_joints)")
+    scale = _num(path, "torque_limit_scale", raw.get("torque_limit_scale", 1.0), lo=0.0)
+    if scale > 1.0:
+        raise _err(path, "torque_limit_scale", "must be in (0, 1]", scale)
+    desc = raw.get("description", "")
+    if not isinstance(desc, str):
+        raise _err(path, "description", "expected a string", desc)
+    return RobotConfig(
+        name=_str(path, "name", raw["name"]),
+        loader=_str(path, "loader", raw["loader"]),
+        ee_frame=_str(path, "ee_frame", raw["ee_frame"]),
+        home=_nums(path, "home", raw["home"]),
+        kp=_nums(path, "gains.kp", gains["kp"], 6, positive=True),
+        kd=_nums(path, "gains.kd", gains["kd"], 6, positive=True),
+        lock_joints=lock,
+        lock_positions=lock_pos,
+        torque_limit_scale=scale,
+        ee_geometry=geom,
+        qp=qp,
+        description=desc,
+        path=path,
+    )
+
+
+def available_robots() -> list[str]:
+    """Names of the robots described in ``<repo>/robots/*.toml``, sorted."""
+    return sorted(p.stem for p in ROBOTS_DIR.glob("*.toml"))
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    s = str(name_or_path)
+    if s.endswith(".toml") or "/" in s or "\\" in s:
+        return Path(s)
+    p = ROBOTS_DIR / f"{s}.toml"
+    if not p.is_file():
+        known = ", ".join(available_robots()) or "none"
+        raise InvalidInput(f"unknown robot {s!r} (known: {known})", name="robot", value=s)
+    return p
+
+
+def load_robot(name_or_path: str | Path, **variant: Any) -> Robot:
+    """Load a robot by name (``robots/<name>.toml``) or by TOML path.
+
+    ``variant`` keywords (``mass_scale``, ``torque_scale``, ``payload``) are passed to
+    :meth:`Robot.variant`; unknown robots raise :class:`InvalidInput` naming them.
+    """
+    robot = Robot(load_config(_resolve(name_or_path)))
+    return robot.variant(**variant) if variant else robot
+
+
+# --------------------------------------------------------------------------------------------
+# State and Robot
+# --------------------------------------------------------------------------------------------
+
+
+def dq_from_xyzquat_list(xq: list[float]) -> np.ndarray:
+    """(8,) unit dual quaternion from Pinocchio's ``[tx, ty, tz, qx, qy, qz, qw]`` (a list of
+    floats, base-frame translation), with ``q_w >= 0``: ``q° = ½ t ∘ q`` (plain-float, hot
+    path)."""
+    tx, ty, tz, qx, qy, qz, qw = xq
+    if qw < 0.0:
+        qx, qy, qz, qw = -qx, -qy, -qz, -qw
+    # t ∘ q with t = (0, t):  [−t·v, w t + t × v]
+    return np.array(
+        [
+            qw,
+            qx,
+            qy,
+            qz,
+            -0.5 * (tx * qx + ty * qy + tz * qz),
+            0.5 * (qw * tx + ty * qz - tz * qy),
+            0.5 * (qw * ty + tz * qx - tx * qz),
+            0.5 * (qw * tz + tx * qy - ty * qx),
+        ]
+    )
+
+
+class State(NamedTuple):
+    """Kinematic and dynamic state of the arm at ``(q, v)`` (all arrays owned by the State)."""
+
+    q: np.ndarray
+    """(nq,) joint positions [rad]."""
+    v: np.ndarray
+    """(nv,) joint velocities [rad/s]."""
+    x: np.ndarray
+    """(8,) EE pose ``T_base_ee`` as unit dual-quaternion coefficients, ``q_w >= 0``."""
+    twist: np.ndarray
+    """(6,) EE body twist ``[ω, v]`` in the EE frame (LOCAL) [rad/s, m/s]."""
+    J: np.ndarray
+    """(6, nv) LOCAL frame Jacobian, rows ``[ω; v]``: ``twist = J v``."""
+    Jdot_qdot: np.ndarray
+    """(6,) LOCAL spatial acceleration at ``q̈ = 0`` ``[rad/s², m/s²]``."""
+    M: np.ndarray
+    """(nv, nv) joint-space mass matrix [kg·m²], symmetric."""
+    h: np.ndarray
+    """(nv,) nonlinear effects ``C(q, v) v + g(q)`` [N·m]."""
+
+    @property
+    def pose(self) -> DualQuaternion:
+        """The EE pose as a :class:`~dq_taskspace.geometry.dualquat.DualQuaternion`."""
+        from dq_taskspace.geometry.dualquat import DualQuaternion
+
+        return DualQuaternion(self.x)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+class Robot:
+    """A reduced Pinocchio arm model with its EE frame, limits and defaults.
+
+    Attributes:
+        config: the parsed :class:`RobotConfig`.
+        model: the reduced ``pin.Model`` (locked joints removed). Do not modify.
+        visual_model, collision_model: reduced ``pin.GeometryModel`` s.
+        nq, nv: sizes. frame_id: EE frame index in ``model``.
+        q_home (nq,), tau_limit (nv,) [N·m] (model effort limit × torque scale),
+        v_limit (nv,) [rad/s], q_lower, q_upper (nq,) [rad], accel_limit (nv,) [rad/s²]:
+        read-only arrays.
+        mass_scale, payload: the plant variation this Robot was built with (1.0, 0.0 nominal).
+    """
+
+    def __init__(
+        self,
+        config: RobotConfig,
+        *,
+        mass_scale: float = 1.0,
+        torque_scale: float = 1.0,
+        payload: float = 0.0,
+        _source: tuple[pin.Model, pin.GeometryModel, pin.GeometryModel] | None = None,
+    ) -> None:
+        path = config.path or Path(config.name)
+        if _source is None:  # (full model, visual, collision) as loaded; never modified
+            import example_robot_data as erd
+
+            try:
+                wrapper = erd.load(config.loader)
+            except Exception as e:  # example-robot-data raises plain exceptions
+                raise _err(
+                    path, "loader", f"example_robot_data cannot load it: {e}", config.loader
+                ) from None
+            _source = (wrapper.model, wrapper.visual_model, wrapper.collision_model)
+        self._source = _source
+        full = _source[0]
+        lock_ids = []
+        q_ref = pin.neutral(full)
+        for name, pos in zip(config.lock_joints, config.lock_positions, strict=True):
+            if not full.existJointName(name):
+                raise _err(path, "lock_joints", f"no joint {name!r} in the model", name)
+            jid = full.getJointId(name)
+            if full.joints[jid].nq != 1:
+                raise _err(path, "lock_joints", f"joint {name!r} is not 1-dof", name)
+            lock_ids.append(jid)
+            q_ref[full.joints[jid].idx_q] = pos
+        geoms = [_source[1], _source[2]]
+        if lock_ids:
+            model, (visual, collision) = pin.buildReducedModel(full, geoms, lock_ids, q_ref)
+        else:
+            model, visual, collision = full.copy(), geoms[0].copy(), geoms[1].copy()
+        if model.nq != model.nv:
+            raise _err(
+                path, "loader", f"only arms with nq == nv are supported (nq={model.nq})", model.nq
+            )
+        if not model.existFrame(config.ee_frame):
+            raise _err(path, "ee_frame", f"no frame {config.ee_frame!r} in the model")
+        try:
+            fid = model.getFrameId(config.ee_frame, pin.BODY)
+        except Exception:
+            fid = model.getFrameId(config.ee_frame)
+        if fid >= model.nframes:
+            fid = model.getFrameId(config.ee_frame)
+        n = model.nv
+        if len(config.home) != n:
+            raise _err(
+                path,
+                "home",
+                f"expected {n} numbers (reduced model nv), got {len(config.home)}",
+                config.home,
+            )
+        acc = config.qp.accel_limit or (10.0,) * n
+        if len(acc) != n:
+            raise _err(path, "qp.accel_limit", f"expected {n} numbers, got {len(acc)}", acc)
+        for name in config.ee_geometry.collision:
+            if not collision.existGeometryName(name):
+                raise _err(path, "ee_geometry.collision", f"no collision geometry {name!r}", name)
+            g = collision.geometryObjects[collision.getGeometryId(name)]
+            if g.parentJoint != model.frames[fid].parentJoint:
+                raise _err(
+                    path,
+                    "ee_geometry.collision",
+                    f"{name!r} is not attached to the EE frame's joint",
+                    name,
+                )
+
+        for key, val in (("mass_scale", mass_scale), ("torque_scale", torque_scale)):
+            if not (isinstance(val, int | float) and math.isfinite(val) and val > 0):
+                raise InvalidInput(
+                    f"{key} must be a positive finite number, got {val!r}", name=key, value=val
+                )
+        if not (isinstance(payload, int | float) and math.isfinite(payload) and payload >= 0):
+            raise InvalidInput(
+                f"payload must be >= 0 kg, got {payload!r}", name="payload", value=payload
+            )
+        if torque_scale > 1.0:
+            raise InvalidInput(
+                f"torque_scale must be in (0, 1], got {torque_scale!r}",
+                name="torque_scale",
+                value=torque_scale,
+            )
+        if mass_scale != 1.0:
+            for i in range(1, model.njoints):
+                I = model.inertias[i]
+                model.inertias[i] = pin.Inertia(
+                    I.mass * mass_scale, I.lever.copy(), I.inertia * mass_scale
+                )
+        if payload > 0.0:
+            f = model.frames[fid]
+            # a small solid sphere of radius 3 cm at the EE frame origin
+            Ip = pin.Inertia(payload, np.zeros(3), np.eye(3) * 0.4 * payload * 0.03**2)
+            model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + f.placement.act(Ip)
+
+        self.config = config
+        self.model = model
+        self.visual_model = visual
+        self.collision_model = collision
+        self.data = model.createData()
+        self.nq = model.nq
+        self.nv = n
+        self.frame_id = fid
+        self.mass_scale = float(mass_scale)
+        self.torque_scale = float(torque_scale)
+        self.payload = float(payload)
+        self.q_home = _readonly(config.home)
+        self.tau_limit = _readonly(model.effortLimit * config.torque_limit_scale * torque_scale)
+        self.v_limit = _readonly(model.velocityLimit)
+        self.q_lower = _readonly(model.lowerPositionLimit)
+        self.q_upper = _readonly(model.upperPositionLimit)
+        self.accel_limit = _readonly(acc)
+        if np.any(self.q_home < self.q_lower) or np.any(self.q_home > self.q_upper):
+            raise _err(path, "home", "home posture outside the joint limits", config.home)
+        if not np.all(self.tau_limit > 0) or not np.all(self.v_limit > 0):
+            raise _err(path, "loader", "model has non-positive torque or velocity limits")
+        # Does computeAllTerms fill the whole mass matrix? (Pinocchio documents the upper
+        # triangle only; check once and symmetrise in the hot path only if needed.)
+        pin.computeAllTerms(model, self.data, self.q_home, np.zeros(n))
+        self._symmetrize = not np.array_equal(self.data.M, self.data.M.T)
+        self._gdata = model.createData()
+
+    @property
+    def name(self) -> str:
+        return self.config.name
+
+    @property
+    def ee_geometry(self) -> EEGeometry:
+        """The EE geometry description of the TOML."""
+        return self.config.ee_geometry
+
+    def ee_geometry_objects(self) -> list[tuple[str, pin.GeometryObject, pin.SE3]]:
+        """EE collision geometries with their constant placement ``T_ee_geom`` in the EE frame."""
+        out = []
+        f = self.model.frames[self.frame_id]
+        for name in self.config.ee_geometry.collision:
+            g = self.collision_model.geometryObjects[self.collision_model.getGeometryId(name)]
+            # both are placed relative to the same parent joint
+            out.append((name, g, f.placement.inverse() * g.placement))
+        return out
+
+    def variant(
+        self, *, mass_scale: float = 1.0, torque_scale: float = 1.0, payload: float = 0.0
+    ) -> Robot:
+        """A new Robot from the same config, with masses/inertias scaled by ``mass_scale``,
+        torque limits scaled by ``torque_scale`` (0, 1], and a point-like ``payload`` [kg] at
+        the EE frame. Used for fault injection (model error on the controller side, payload on
+        the plant side)."""
+        return Robot(
+            self.config,
+            mass_scale=self.mass_scale * mass_scale,
+            torque_scale=self.torque_scale * torque_scale,
+            payload=self.payload + payload,
+            _source=self._source,  # reuse the loaded URDF (no second parse)
+        )
+
+    def random_configuration(self, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
+        """A uniform random configuration inside the joint limits (shrunk by ``margin`` rad;
+        infinite or > 2π ranges are clamped to ±π around 0)."""
+        lo = np.maximum(self.q_lower, -np.pi) + margin
+        hi = np.minimum(self.q_upper, np.pi) - margin
+        return rng.uniform(lo, hi)
+
+    def check_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Validate and convert (q, v) (public entry points; not used in the hot path)."""
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"q must be {self.nq} numbers, got {q!r}", name="q", value=q
+            ) from None
+        try:
+            v = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"v must be {self.nv} numbers, got {v!r}", name="v", value=v
+            ) from None
+        if q.shape != (self.nq,):
+            raise InvalidInput(f"q must have shape ({self.nq},), got {q.shape}", name="q", value=q)
+        if v.shape != (self.nv,):
+            raise InvalidInput(f"v must have shape ({self.nv},), got {v.shape}", name="v", value=v)
+        if not np.all(np.isfinite(q)):
+            raise InvalidInput(f"q must be finite, got {q!r}", name="q", value=q)
+        if not np.all(np.isfinite(v)):
+            raise InvalidInput(f"v must be finite, got {v!r}", name="v", value=v)
+        return q, v
+
+    def state(self, q: np.ndarray, v: np.ndarray) -> State:
+        """The :class:`State` at ``(q, v)`` (hot path: float arrays of the right shape
+        expected; use :meth:`check_qv` first for untrusted input)."""
+        model, data, fid = self.model, self.data, self.frame_id
+        pin.computeAllTerms(model, data, q, v)
+        # only the EE frame's placement (the frame Jacobian and the LOCAL frame velocity and
+        # acceleration need no other frame)
+        T = pin.updateFramePlacement(model, data, fid)
+        x = dq_from_xyzquat_list(pin.SE3ToXYZQUAT(T).tolist())
+        # rows [v; ω] -> [ω; v]: swapping the two 3-row blocks copies (half the cost of
+        # fancy-indexing the rows)
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL).reshape(2, 3, -1)[::-1]
+        J = J.reshape(6, -1)
+        twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector[_SWAP]
+        jdqd = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector[_SWAP]
+        M = data.M.copy()
+        if self._symmetrize:
+            M = np.triu(M) + np.triu(M, 1).T
+        return State(q, v, x, twist, J, jdqd, M, data.nle.copy())
+
+    def ee_pose(self, q: np.ndarray) -> np.ndarray:
+        """(8,) EE pose at ``q`` (kinematics only; own data, not the hot path)."""
+        m, d = self.model, self._gdata
+        pin.forwardKinematics(m, d, q)
+        return dq_from_xyzquat_list(
+            pin.SE3ToXYZQUAT(pin.updateFramePlacement(m, d, self.frame_id)).tolist()
+        )
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity torque ``g(q)`` [N·m] (uses its own data; not the hot path)."""
+        return pin.computeGeneralizedGravity(self.model, self._gdata, q).copy()
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nv={self.nv}, ee_frame={self.config.ee_frame!r})"

@@ -1,0 +1,1 @@
+"""Simulators: the arm under Pinocchio forward dynamics, and the paper's free rigid body."""

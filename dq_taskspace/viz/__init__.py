@@ -1,0 +1,1 @@
+"""Visualisation: Meshcat scenes (live and static HTML) and matplotlib figures."""

@@ -1,0 +1,740 @@
+"""Meshcat scenes of tracking runs: a static self-contained ``scene.html`` and a live server.
+
+Scene tree (every node can be toggled in Meshcat's control panel)::
+
+    /meshcat/runs/<name>/robot          the arm (pinocchio.visualize.MeshcatVisualizer)
+    /meshcat/runs/<name>/path           executed EE path (line, the run's colour)
+    /meshcat/runs/<name>/reference      reference EE path (thin grey line)
+    /meshcat/runs/<name>/ee             EE frame triad (animated)
+    /meshcat/runs/<name>/swept_volume   swept-volume surface (translucent, the run's colour)
+    /meshcat/runs/<name>/target         target frame (triad at the last reference pose)
+
+One run shows the robot with example-robot-data's visual meshes; with several runs (one per
+law) each robot is drawn with its collision meshes in the run's colour, translucent, so the
+scene stays small and the laws can be told apart. Playback is one Meshcat animation of every
+run at ``fps`` (Meshcat's "Animations" panel: play, pause, scrub).
+
+Outputs:
+
+* :func:`write_scene_html` — a single HTML file with the Meshcat viewer and the scene inlined;
+  it opens from disk with no server (the commands are decoded synchronously, in order).
+* :class:`MeshcatServer` — a Meshcat server subprocess whose web and ZeroMQ sockets are bound
+  to ``host`` (127.0.0.1 by default; meshcat-python's own server listens on every interface
+  for HTTP). :class:`LiveView` streams a simulation to it, decimated to ``fps``.
+
+Poses are unit dual quaternions (DESIGN.md §3), ``T_base_ee``; lengths in metres.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import io
+import math
+import os
+import select
+import subprocess
+import sys
+import threading
+import time
+import weakref
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dq_taskspace.errors import InvalidInput
+
+__all__ = [
+    "LAW_COLORS",
+    "LiveView",
+    "LiveViewer",
+    "MeshcatServer",
+    "RecordingWindow",
+    "build_scene",
+    "recording_visualizer",
+    "scene_html",
+    "set_camera",
+    "write_scene_html",
+]
+
+#: one colour per law (RGB 0..1); other names cycle through EXTRA_COLORS
+LAW_COLORS: dict[str, tuple[float, float, float]] = {
+    "dq": (0.12, 0.47, 0.71),
+    "se3": (1.0, 0.5, 0.05),
+    "geodesic": (0.17, 0.63, 0.17),
+    "decoupled": (0.84, 0.15, 0.16),
+}
+_EXTRA_COLORS = [(0.58, 0.40, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5)]
+
+
+def _color_of(name: str, index: int, given: Any = None) -> tuple[float, float, float]:
+    if given is not None:
+        c = tuple(float(v) for v in given)[:3]
+        if len(c) != 3 or not all(0.0 <= v <= 1.0 for v in c):
+            raise InvalidInput(f"run {name!r}: color must be 3 numbers in [0, 1], got {given!r}")
+        return c  # type: ignore[return-value]
+    key = str(name).split("-")[0].split("_")[0].lower()
+    return LAW_COLORS.get(key, _EXTRA_COLORS[index % len(_EXTRA_COLORS)])
+
+
+def _hex(c: Sequence[float]) -> int:
+    return int(c[0] * 255) * 65536 + int(c[1] * 255) * 256 + int(c[2] * 255)
+
+
+# --------------------------------------------------------------------------------------------
+# In-memory Meshcat "window": the scene tree without a server, for static HTML
+# --------------------------------------------------------------------------------------------
+
+
+class RecordingWindow:
+    """Stands in for ``meshcat.visualizer.ViewerWindow``: keeps the scene tree the way the
+    Meshcat server does (last object, transform and animation per path; properties appended)
+    and renders it as a self-contained HTML page. Use :func:`recording_visualizer`."""
+
+    def __init__(self) -> None:
+        import warnings
+
+        with warnings.catch_warnings():  # meshcat.servers imports a deprecated pyzmq module
+            warnings.simplefilter("ignore", DeprecationWarning)
+            from meshcat.servers.tree import SceneTree
+
+        self._tree = SceneTree()
+        self._new_tree = SceneTree
+        self.web_url = None
+        self.zmq_url = None
+
+    def send(self, command: Any) -> None:
+        import umsgpack
+        from meshcat.servers.tree import find_node
+
+        data = command.lower()
+        kind = data["type"]
+        path = [p for p in data["path"].split("/") if p]
+        blob = umsgpack.packb(data)
+        if kind == "delete":
+            if path:
+                parent = find_node(self._tree, path[:-1])
+                parent.pop(path[-1], None)
+            else:
+                self._tree = self._new_tree()
+            return
+        node = find_node(self._tree, path)
+        if kind == "set_object":
+            node.object = blob
+            node.properties = []
+        elif kind == "set_transform":
+            node.transform = blob
+        elif kind == "set_property":
+            node.properties.append(blob)
+        elif kind == "set_animation":
+            node.animation = blob
+
+    def commands(self) -> list[bytes]:
+        """The msgpack commands that rebuild the scene, in tree order."""
+        from meshcat.servers.tree import walk
+
+        out: list[bytes] = []
+        for node in walk(self._tree):
+            if node.object is not None:
+                out.append(node.object)
+            out.extend(node.properties)
+            if node.transform is not None:
+                out.append(node.transform)
+        for node in walk(self._tree):  # animations last: they refer to the objects above
+            if node.animation is not None:
+                out.append(node.animation)
+        return out
+
+    def static_html(self, title: str = "dq-taskspace") -> str:
+        return scene_html(self.commands(), title=title)
+
+    # the ViewerWindow methods a Visualizer may call
+    def open(self) -> RecordingWindow:
+        return self
+
+    def wait(self) -> str:
+        return "ok"
+
+    def get_scene(self) -> str:
+        return self.static_html()
+
+
+def recording_visualizer() -> Any:
+    """A ``meshcat.Visualizer`` that records into a :class:`RecordingWindow` (no server)."""
+    import meshcat
+
+    return meshcat.Visualizer(window=RecordingWindow())
+
+
+def _viewer_js() -> str:
+    import meshcat
+
+    path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    return path.read_text(encoding="utf-8")
+
+
+def scene_html(commands: Sequence[bytes], *, title: str = "dq-taskspace") -> str:
+    """A standalone HTML page: Meshcat's viewer script inlined, then the scene commands
+    (msgpack, base64) applied synchronously in order. Opens from disk, no network."""
+    blobs = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in commands)
+    js = _viewer_js().replace("</script", "<\\/script")
+    safe_title = "".join(ch for ch in title if ch.isalnum() or ch in " -_.,:()") or "scene"
+    return f"""<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{safe_title}</title>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+</style></head>
+<body>
+<div id="meshcat-pane"></div>
+<script>{js}</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var dqCommands = [
+{blobs}
+];
+function dqDecode(b64) {{
+  var s = atob(b64), a = new Uint8Array(s.length);
+  for (var i = 0; i < s.length; i++) a[i] = s.charCodeAt(i);
+  return a;
+}}
+for (var i = 0; i < dqCommands.length; i++) {{
+  viewer.handle_command_bytearray(dqDecode(dqCommands[i]));
+}}
+dqCommands = null;
+document.title = "{safe_title}";
+</script>
+</body>
+</html>
+"""
+
+
+# --------------------------------------------------------------------------------------------
+# Scene content
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Run:
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    x: np.ndarray | None
+    x_ref: np.ndarray | None
+    swept: tuple[np.ndarray, np.ndarray] | None
+    color: tuple[float, float, float]
+    target: np.ndarray | None
+
+
+def _as_runs(runs: Sequence[dict[str, Any]], nq: int) -> list[_Run]:
+    out = []
+    seen = set()
+    for i, r in enumerate(runs):
+        if not isinstance(r, dict):
+            raise InvalidInput(f"runs[{i}]: expected a dict, got {type(r).__name__}")
+        name = str(r.get("name", f"run{i}"))
+        clean = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name) or f"run{i}"
+        if clean in seen:
+            clean = f"{clean}_{i}"
+        seen.add(clean)
+        q = np.asarray(r.get("q"), dtype=float)
+        if q.ndim != 2 or q.shape[1] != nq or len(q) == 0 or not np.all(np.isfinite(q)):
+            raise InvalidInput(
+                f"run {name!r}: q must be a finite (N, {nq}) array, got shape {q.shape}",
+                name="q",
+            )
+        n = len(q)
+        t = r.get("t")
+        t = np.arange(n) * 1e-3 if t is None else np.asarray(t, dtype=float).reshape(-1)
+        if t.shape != (n,) or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+            raise InvalidInput(
+                f"run {name!r}: t must be {n} non-decreasing times, got shape {t.shape}",
+                name="t",
+            )
+        xs = {}
+        for key in ("x", "x_ref"):
+            v = r.get(key)
+            if v is None:
+                xs[key] = None
+                continue
+            v = np.asarray(v, dtype=float)
+            if v.ndim != 2 or v.shape[1] != 8 or not np.all(np.isfinite(v)):
+                raise InvalidInput(
+                    f"run {name!r}: {key} must be a finite (N, 8) array, got shape {v.shape}",
+                    name=key,
+                )
+            xs[key] = v
+        swept = r.get("swept_mesh")
+        if swept is not None:
+            if hasattr(swept, "mesh"):
+                swept = swept.mesh()
+            sv, sf = (np.asarray(a) for a in swept)
+            if sv.ndim != 2 or sv.shape[1] != 3 or sf.ndim != 2 or sf.shape[1] != 3:
+                raise InvalidInput(
+                    f"run {name!r}: swept_mesh must be (vertices (V,3), faces (F,3))",
+                    name="swept_mesh",
+                )
+            swept = (sv, sf) if len(sf) else None
+        target = r.get("target")
+        if target is None and xs["x_ref"] is not None:
+            target = xs["x_ref"][-1]
+        out.append(
+            _Run(
+                clean,
+                t,
+                q,
+                xs["x"],
+                xs["x_ref"],
+                swept,
+                _color_of(name, i, r.get("color")),
+                None if target is None else np.asarray(target, dtype=float).reshape(8),
+            )
+        )
+    return out
+
+
+def _robot_parts(robot: Any) -> tuple[Any, Any, Any, int | None]:
+    """(model, visual_model, collision_model, ee frame id) from a dq_taskspace Robot, an
+    example-robot-data RobotWrapper, or a (model, visual_model[, collision_model]) tuple."""
+    if isinstance(robot, tuple):
+        model, visual = robot[0], robot[1]
+        collision = robot[2] if len(robot) > 2 else None
+        return model, visual, collision, None
+    model = getattr(robot, "model", None)
+    visual = getattr(robot, "visual_model", None)
+    if model is None or visual is None:
+        raise InvalidInput(
+            f"robot: expected a Robot (with .model and .visual_model), got {type(robot).__name__}",
+            name="robot",
+        )
+    return model, visual, getattr(robot, "collision_model", None), getattr(robot, "frame_id", None)
+
+
+def _ee_points(run: _Run, model: Any, frame_id: int | None) -> np.ndarray | None:
+    from dq_taskspace.geometry.dualquat import dq_translation
+
+    if run.x is not None:
+        return dq_translation(run.x)
+    if frame_id is None:
+        return None
+    import pinocchio as pin
+
+    data = model.createData()
+    out = np.empty((len(run.q), 3))
+    for i, q in enumerate(run.q):
+        pin.framesForwardKinematics(model, data, q)
+        out[i] = data.oMf[frame_id].translation
+    return out
+
+
+def _line(points: np.ndarray, color: Sequence[float], linewidth: float = 2.0) -> Any:
+    import meshcat.geometry as g
+
+    pts = np.asarray(points, dtype=np.float32)
+    if len(pts) > 20000:  # a line in the browser does not need 1 kHz
+        pts = pts[np.linspace(0, len(pts) - 1, 20000).astype(int)]
+    return g.Line(
+        g.PointsGeometry(pts.T), g.LineBasicMaterial(color=_hex(color), linewidth=linewidth)
+    )
+
+
+def _frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+    """Indices of the samples nearest to the frame times 0, 1/fps, ... (playback at real
+    time)."""
+    t0, t1 = float(t[0]), float(t[-1])
+    n = max(math.floor((t1 - t0) * fps + 1e-9) + 1, 1)
+    ft = t0 + np.arange(n) / fps
+    idx = np.searchsorted(t, ft, side="left")
+    return np.clip(idx, 0, len(t) - 1)
+
+
+def set_camera(
+    vis: Any,
+    target: Sequence[float] = (0.3, 0.0, 0.35),
+    position: Sequence[float] = (1.3, 0.95, 0.85),
+) -> None:
+    """Point Meshcat's default camera from ``position`` at ``target`` (base frame, z up) [m].
+
+    Meshcat orbits about the origin of ``/Cameras/default`` and stores the camera position in
+    three.js's y-up frame under ``rotated/<object>``: (x, y, z)_base -> (x, z, -y)."""
+    import meshcat.transformations as tf
+
+    t = np.asarray(target, dtype=float)
+    d = np.asarray(position, dtype=float) - t
+    vis["/Cameras/default"].set_transform(tf.translation_matrix(t))
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [float(d[0]), float(d[2]), float(-d[1])]
+    )
+
+
+def build_scene(
+    vis: Any,
+    robot: Any,
+    runs: Sequence[dict[str, Any]],
+    *,
+    fps: float = 30.0,
+    animate: bool = True,
+    background: str = "white",
+) -> None:
+    """Fill a ``meshcat.Visualizer`` (live or :func:`recording_visualizer`) with the robot and
+    the runs (tree in the module doc) and set one playback animation.
+
+    Args:
+        vis: meshcat.Visualizer.
+        robot: dq_taskspace Robot, example-robot-data RobotWrapper, or (model, visual_model
+            [, collision_model]).
+        runs: dicts with ``name`` (str; the law's name picks its colour), ``q`` (N, nq) [rad],
+            optional ``t`` (N,) [s] (default 1 kHz), ``x`` (N, 8) executed EE poses, ``x_ref``
+            (N, 8) reference poses, ``swept_mesh`` ((V,3) vertices, (F,3) faces) or a
+            SweptVolume, ``color`` (3 floats), ``target`` (8,) pose (default: last x_ref).
+            An empty list shows the robot at its home posture (or neutral).
+        fps: animation frame rate (frames are the samples nearest to k / fps).
+    """
+    import meshcat.animation as anim
+    import meshcat.geometry as g
+    import pinocchio as pin
+    from pinocchio.visualize import MeshcatVisualizer
+
+    from dq_taskspace.geometry.dualquat import dq_to_matrix
+
+    fps = float(fps)
+    if not (math.isfinite(fps) and 1.0 <= fps <= 240.0):
+        raise InvalidInput(f"fps: must be in [1, 240], got {fps!r}", name="fps", value=fps)
+    model, visual, collision, frame_id = _robot_parts(robot)
+    rs = _as_runs(runs, model.nq)
+    if background == "white":
+        vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
+    vis["/Grid"].set_property("visible", True)
+    set_camera(vis)
+    if not rs:
+        q_home = getattr(robot, "q_home", None)
+        q0 = np.asarray(q_home if q_home is not None else pin.neutral(model), dtype=float)
+        rs = _as_runs([{"name": "robot", "q": q0[None], "t": [0.0]}], model.nq)
+        animate = False
+    single = len(rs) == 1
+    animation = anim.Animation(default_framerate=fps)
+    any_frames = False
+    for run in rs:
+        root = f"runs/{run.name}"
+        if single or collision is None:
+            viz = MeshcatVisualizer(model, None, visual)
+            viz.initViewer(viewer=vis)
+            viz.loadViewerModel(rootNodeName=f"{root}/robot")
+        else:
+            viz = MeshcatVisualizer(model, None, collision)
+            viz.initViewer(viewer=vis)
+            viz.loadViewerModel(rootNodeName=f"{root}/robot", visual_color=[*run.color, 0.55])
+        viz.display(run.q[0])
+        pts = _ee_points(run, model, frame_id)
+        if pts is not None and len(pts) > 1:
+            vis[f"{root}/path"].set_object(_line(pts, run.color, 3.0))
+        if run.x_ref is not None and len(run.x_ref) > 1:
+            from dq_taskspace.geometry.dualquat import dq_translation
+
+            vis[f"{root}/reference"].set_object(_line(dq_translation(run.x_ref), (0.35,) * 3))
+        if run.target is not None:
+            vis[f"{root}/target"].set_object(g.triad(0.08))
+            vis[f"{root}/target"].set_transform(dq_to_matrix(run.target))
+        if run.x is not None:
+            vis[f"{root}/ee"].set_object(g.triad(0.05))
+            vis[f"{root}/ee"].set_transform(dq_to_matrix(run.x[0]))
+        if run.swept is not None:
+            v, f = run.swept
+            vis[f"{root}/swept_volume"].set_object(
+                g.TriangularMeshGeometry(v, f),
+                g.MeshLambertMaterial(
+                    color=_hex(run.color), opacity=0.3, transparent=True, depthWrite=False
+                ),
+            )
+        if not animate or len(run.q) < 2:
+            continue
+        idx = _frame_indices(run.t, fps)
+        if len(idx) < 2:
+            continue
+        any_frames = True
+        gm, gd = viz.visual_model, viz.visual_data
+        names = [f"{root}/robot/visuals/{o.name}" for o in gm.geometryObjects]
+        data = viz.data
+        for k, i in enumerate(idx):
+            pin.forwardKinematics(model, data, run.q[i])
+            pin.updateGeometryPlacements(model, data, gm, gd)
+            with animation.at_frame(vis, k) as frame:
+                for j, name in enumerate(names):
+                    frame[name].set_transform(gd.oMg[j].homogeneous)
+                if run.x is not None:
+                    frame[f"{root}/ee"].set_transform(dq_to_matrix(run.x[i]))
+    if any_frames:
+        vis.set_animation(animation, play=True, repetitions=1)
+
+
+def write_scene_html(
+    path: str | os.PathLike[str],
+    robot: Any,
+    runs: Sequence[dict[str, Any]] = (),
+    *,
+    fps: float = 30.0,
+    title: str = "dq-taskspace",
+) -> Path:
+    """Write a self-contained ``scene.html`` (no server needed; see :func:`build_scene` for
+    ``robot`` and ``runs``). Returns the path written."""
+    vis = recording_visualizer()
+    with contextlib.redirect_stdout(io.StringIO()):
+        build_scene(vis, robot, runs, fps=fps)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(vis.window.static_html(title=title), encoding="utf-8")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Live server bound to one host
+# --------------------------------------------------------------------------------------------
+
+_SERVER_CODE = "from dq_taskspace.viz.meshcat import _serve; _serve()"
+
+
+def _serve(argv: Sequence[str] | None = None) -> None:
+    """Body of the server subprocess: meshcat's ZMQ/websocket bridge with its HTTP socket bound
+    to --host (meshcat-python binds ZeroMQ to host but HTTP to every interface)."""
+    import argparse
+
+    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=None)
+    a = p.parse_args(argv)
+
+    class _Bridge(ZMQWebSocketBridge):
+        def make_app(self):  # type: ignore[no-untyped-def]
+            app = super().make_app()
+            listen = app.listen
+            host = self.host
+
+            def bound(port, address=None, **kw):  # type: ignore[no-untyped-def]
+                return listen(port, address=host, **kw)
+
+            app.listen = bound
+            return app
+
+    bridge = _Bridge(host=a.host, port=a.port)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    with contextlib.suppress(KeyboardInterrupt):
+        bridge.run()
+
+
+class MeshcatServer:
+    """A Meshcat server subprocess bound to ``host`` (default 127.0.0.1, also for ZeroMQ).
+
+    Attributes: ``web_url`` (open it in a browser), ``zmq_url``, ``host``, ``port`` (HTTP),
+    ``process``. Use as a context manager or call :meth:`close`; the process is also killed
+    when the object is collected or the interpreter exits.
+    """
+
+    def __init__(self, host: str = "127.0.0.1", port: int | None = None, timeout: float = 20.0):
+        if not host or any(c.isspace() for c in host):
+            raise InvalidInput(f"--host: {host!r} is not a host name or address", name="host")
+        if port is not None and not (0 < int(port) < 65536):
+            raise InvalidInput(f"--port: {port!r} is not a TCP port", name="port", value=port)
+        args = [sys.executable, "-u", "-c", _SERVER_CODE, "--host", host]
+        if port is not None:
+            args += ["--port", str(int(port))]
+        self.host = host
+        self.process = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, start_new_session=True
+        )
+        self._finalizer = weakref.finalize(self, _kill, self.process)
+        lines: dict[str, str] = {}
+        deadline = time.monotonic() + timeout
+        assert self.process.stdout is not None
+        fd = self.process.stdout.fileno()
+        buf = b""
+        while "web_url" not in lines:
+            left = deadline - time.monotonic()
+            if left <= 0 or self.process.poll() is not None:
+                self.close()
+                raise InvalidInput(
+                    f"--host/--port: the Meshcat server did not start on {host!r}"
+                    + (f" port {port}" if port is not None else "")
+                    + " (address not on this machine, or port in use)",
+                    name="host",
+                    value=host,
+                )
+            ready, _, _ = select.select([fd], [], [], min(left, 0.5))
+            if ready:
+                buf += os.read(fd, 4096)
+                *done, buf = buf.split(b"\n")
+                for line in done:
+                    text = line.decode("utf-8", "replace").strip()
+                    if "=" in text:
+                        k, v = text.split("=", 1)
+                        lines[k] = v
+        # keep reading the server's stdout so that it never blocks on a full pipe
+        threading.Thread(target=_drain, args=(self.process.stdout,), daemon=True).start()
+        self.zmq_url = lines["zmq_url"]
+        self.web_url = lines["web_url"]
+        self.port = int(self.web_url.rsplit(":", 1)[1].split("/")[0])
+
+    def visualizer(self) -> Any:
+        """A new ``meshcat.Visualizer`` connected to this server."""
+        import meshcat
+
+        with contextlib.redirect_stdout(io.StringIO()):
+            return meshcat.Visualizer(zmq_url=self.zmq_url)
+
+    def close(self) -> None:
+        self._finalizer()
+
+    def __enter__(self) -> MeshcatServer:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _drain(stream: Any) -> None:
+    with contextlib.suppress(Exception):
+        while os.read(stream.fileno(), 65536):
+            pass
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class LiveView:
+    """Stream a simulation to a live Meshcat, decimated to ``fps`` frames per second of
+    simulated time, for ``track --view``.
+
+    Usage::
+
+        view = LiveView(robot, x_ref=ref_poses)       # starts a server on 127.0.0.1
+        print(view.url)
+        for each step: view.update(t, q, x)           # cheap when no frame is due
+        view.close()
+
+    ``update`` costs one float comparison when no frame is due; a frame costs one
+    ``display(q)`` (one ZeroMQ round trip per link, ~1-3 ms). The executed path is redrawn every
+    ``path_every`` frames. Pass ``server=`` to reuse a :class:`MeshcatServer`.
+    """
+
+    def __init__(
+        self,
+        robot: Any,
+        *,
+        x_ref: Any = None,
+        fps: float = 30.0,
+        server: MeshcatServer | None = None,
+        host: str = "127.0.0.1",
+        port: int | None = None,
+        name: str = "live",  # a law name picks the law's colour for the path
+        path_every: int = 10,
+    ) -> None:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        fps = float(fps)
+        if not (math.isfinite(fps) and 1.0 <= fps <= 240.0):
+            raise InvalidInput(f"fps: must be in [1, 240], got {fps!r}", name="fps", value=fps)
+        self._own = server is None
+        self.server = server if server is not None else MeshcatServer(host, port)
+        self.vis = self.server.visualizer()
+        model, visual, _, self._frame_id = _robot_parts(robot)
+        self._period = 1.0 / fps
+        self._next = -math.inf
+        self._root = f"runs/{name}"
+        self._color = _color_of(name, 0)
+        self._points: list[np.ndarray] = []
+        self._path_every = max(1, int(path_every))
+        self._frames = 0
+        self.viz = MeshcatVisualizer(model, None, visual)
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.viz.initViewer(viewer=self.vis)
+            self.viz.loadViewerModel(rootNodeName=f"{self._root}/robot")
+        if x_ref is not None:
+            from dq_taskspace.geometry.dualquat import dq_to_matrix, dq_translation
+
+            xr = np.asarray(x_ref, dtype=float).reshape(-1, 8)
+            if len(xr) > 1:
+                self.vis[f"{self._root}/reference"].set_object(
+                    _line(dq_translation(xr), (0.35,) * 3)
+                )
+            import meshcat.geometry as g
+
+            self.vis[f"{self._root}/target"].set_object(g.triad(0.08))
+            self.vis[f"{self._root}/target"].set_transform(dq_to_matrix(xr[-1]))
+        q_home = getattr(robot, "q_home", None)
+        if q_home is not None:
+            self.viz.display(np.asarray(q_home, dtype=float))
+
+    @classmethod
+    def for_robot(cls, robot: Any, **kwargs: Any) -> LiveView:
+        """A live view of ``robot`` on a new server (kwargs as for the constructor)."""
+        return cls(robot, **kwargs)
+
+    @property
+    def url(self) -> str:
+        return self.server.web_url
+
+    def callback(self, t: float, q: Any) -> None:
+        """``callback(t, q)`` for the simulator: :meth:`update` with the EE path taken from
+        the forward kinematics of the frames that are shown."""
+        self.update(t, q)
+
+    @property
+    def frames(self) -> int:
+        """Frames sent so far."""
+        return self._frames
+
+    def update(self, t: float, q: Any, x: Any = None) -> bool:
+        """Show configuration q at simulated time t [s] if a frame is due; x (8,) the EE pose
+        for the path (default: from the forward kinematics). Returns whether a frame was
+        sent."""
+        if t < self._next:
+            return False
+        self._next = t + self._period if self._next == -math.inf else self._next + self._period
+        if self._next <= t:  # fell behind (a long pause): resynchronise
+            self._next = t + self._period
+        self.viz.display(np.asarray(q, dtype=float))
+        self._frames += 1
+        point = None
+        if x is not None:
+            from dq_taskspace.geometry.dualquat import dq_translation
+
+            point = dq_translation(np.asarray(x, dtype=float))
+        elif self._frame_id is not None:
+            import pinocchio as pin
+
+            pin.updateFramePlacement(self.viz.model, self.viz.data, self._frame_id)
+            point = np.array(self.viz.data.oMf[self._frame_id].translation)
+        if point is not None:
+            self._points.append(point)
+            if len(self._points) > 1 and self._frames % self._path_every == 0:
+                self.vis[f"{self._root}/path"].set_object(
+                    _line(np.array(self._points), self._color, 3.0)
+                )
+        return True
+
+    def close(self) -> None:
+        """Stop the server if this view started it."""
+        if self._own:
+            self.server.close()
+
+    def __enter__(self) -> LiveView:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+#: the name ``track --view`` uses
+LiveViewer = LiveView

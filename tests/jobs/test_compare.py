@@ -1,0 +1,183 @@
+"""The comparison study (issue 7): determinism across workers, the task sampling bounds and
+reachability, the JSON contract and the command line.
+
+The arm study here is short (3 tasks, 1.5 s per run: the Panda at the TOML gains converges in
+about 1 s) and is run twice, once in this process and once on two worker processes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from dq_taskspace.cli import main
+from dq_taskspace.jobs.compare import (
+    LAWS,
+    POS_TOL,
+    ROT_TOL,
+    TIMING_FIELDS,
+    SamplingBounds,
+    run_study,
+    sign_test_p,
+)
+from dq_taskspace.robot.model import load_robot
+
+N_TASKS = 3
+DURATION = 1.5
+SEED = 7
+
+
+def _without_timings(study) -> list[dict]:
+    return [{k: v for k, v in r.as_dict().items() if k not in TIMING_FIELDS} for r in study.runs]
+
+
+@pytest.fixture(scope="module")
+def studies():
+    serial = run_study("panda", N_TASKS, seed=SEED, duration=DURATION, workers=1, progress=False)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        parallel = run_study(
+            "panda", N_TASKS, seed=SEED, duration=DURATION, executor=pool, progress=False
+        )
+    return serial, parallel
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+def test_same_numbers_with_one_and_two_workers(studies):
+    serial, parallel = studies
+    assert [t.index for t in serial.tasks] == [t.index for t in parallel.tasks]
+    assert [t.index for t in serial.rejected] == [t.index for t in parallel.rejected]
+    for a, b in zip(serial.tasks, parallel.tasks, strict=True):
+        np.testing.assert_array_equal(a.q_target, b.q_target)
+    # every figure but the wall-clock timings is bit-identical
+    assert _without_timings(serial) == _without_timings(parallel)
+    assert len(serial.runs) == N_TASKS * len(LAWS)
+    sj, pj = serial.to_json(), parallel.to_json()
+    for law in LAWS:
+        for key in ("success_rate", "swept_volume_m3", "path_length_m", "time_to_converge_s"):
+            assert sj["laws"][law][key] == pj["laws"][law][key]
+
+
+def test_tasks_respect_the_bounds_and_are_reachable(studies, panda):
+    study, _ = studies
+    b = SamplingBounds()
+    model, data = panda.model, panda.model.createData()
+    fid = panda.frame_id
+
+    def placement(q):
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[fid].copy()
+
+    home = placement(panda.q_home)
+    for task in study.tasks + study.rejected:
+        q = task.q_target
+        assert np.all(q >= panda.q_lower) and np.all(q <= panda.q_upper)
+        # recompute with Pinocchio's SE3 (independent of the dual-quaternion code)
+        T = placement(q)
+        d = float(np.linalg.norm(T.translation - home.translation))
+        angle = float(np.linalg.norm(pin.log3(home.rotation.T @ T.rotation)))
+        assert b.translation_m[0] <= d <= b.translation_m[1]
+        assert math.radians(b.rotation_deg[0]) <= angle <= math.radians(b.rotation_deg[1])
+        assert T.translation[2] >= b.z_min
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+        assert np.linalg.svd(J, compute_uv=False)[-1] >= b.sigma_min
+        np.testing.assert_allclose(task.translation_m, d, atol=1e-9)
+        np.testing.assert_allclose(task.rotation_rad, angle, atol=1e-7)
+    for task in study.tasks:
+        runs = [study.run(task.index, law) for law in LAWS]
+        ok = [r for r in runs if r.success]
+        assert ok, f"task {task.index}: no law converged"
+        for r in ok:
+            assert r.final_position_error_m < POS_TOL and r.final_orientation_error_rad < ROT_TOL
+            assert 0.0 <= r.time_to_converge_s <= DURATION
+
+
+def test_json_contract(studies):
+    study, _ = studies
+    js = json.loads(json.dumps(study.to_json()))
+    assert js["robot"] == "panda" and js["tasks"] == N_TASKS and js["seed"] == SEED
+    assert set(js["laws"]) == set(LAWS)
+    for law in LAWS:
+        s = js["laws"][law]
+        assert 0.0 < s["success_rate"] <= 1.0
+        assert s["swept_volume_m3"]["median"] > 0 and s["swept_volume_m3"]["mean"] > 0
+        assert s["path_length_m"]["median"] >= 0.05 * 0.99  # at least the straight distance
+        assert s["torque_ratio_max"]["max"] <= 1.0 + 1e-9  # the QP keeps the torque limits
+        assert "median" in s["time_to_converge_s"]
+    assert len(js["runs"]) == N_TASKS * len(LAWS)
+    assert "dq_vs_geodesic" in js["paired"]
+
+
+@pytest.mark.parametrize(
+    ("less", "more", "p"),
+    [(0, 0, None), (3, 3, 1.0), (0, 5, 2 / 32), (1, 9, 2 * 11 / 1024), (10, 0, 2 / 1024)],
+)
+def test_sign_test(less, more, p):
+    got = sign_test_p(less, more)
+    assert got == p if p is None else got == pytest.approx(p, rel=1e-12)
+
+
+def test_cli_rigid_writes_outputs(tmp_path, capsys):
+    out = tmp_path / "rigid"
+    rc = main(["compare", "--rigid", "--tasks", "2", "--duration", "2.5", "--workers", "1",
+               "--no-progress", "--out", str(out), "--json", "-"])  # fmt: skip
+    assert rc == 0
+    cap = capsys.readouterr()
+    js = json.loads(cap.out)  # stdout is the JSON only; the table went to stderr
+    assert js["mode"] == "rigid_body" and js["tasks"] == 2
+    assert "success rate" in cap.err
+    # the free rigid body at these gains converges on every task, for every law
+    for law in LAWS:
+        assert js["laws"][law]["success_rate"] == 1.0
+        assert js["laws"][law]["torque_ratio_max"]["max"] is None
+    for name in ("compare.json", "runs.csv", "box_swept_volume_m3.png", "paired_swept_volume.png"):
+        assert (out / name).stat().st_size > 0
+    rows = (out / "runs.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * len(LAWS)
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--tasks", "0"], "--tasks"),
+        (["--workers", "x"], "--workers"),
+        (["--duration", "-1"], "--duration"),
+        (["--kp", "1,2"], "--kp"),
+        (["--kd", "-3"], "--kd"),
+    ],
+)
+def test_cli_bad_input(argv, needle, capsys):
+    with pytest.raises(SystemExit) as e:
+        rc = main(["compare", *argv])
+        raise SystemExit(rc)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_write_outputs_of_the_arm_study(studies, tmp_path):
+    from dq_taskspace.jobs.compare import METRICS, representative_task, write_outputs
+
+    study, _ = studies
+    written, notes = write_outputs(study, tmp_path)
+    names = {p.name for p in written}
+    task = representative_task(study)
+    assert task in {t.index for t in study.tasks}
+    expected = {"compare.json", "runs.csv", "paired_swept_volume.png", f"paths_task{task}.png"}
+    expected |= {f"box_{k}.png" for k in METRICS}
+    assert expected <= names
+    assert "scene.html" in names, notes  # the three laws of one task side by side
+    html = (tmp_path / "scene.html").read_text()
+    assert len(html) > 10_000
+    js = json.loads((tmp_path / "compare.json").read_text())
+    assert js["reference_governor"] is False and js["mode"] == "arm"
+    with pytest.raises(ValueError, match="scene-task"):
+        write_outputs(study, tmp_path / "bad", scene_task=10_000)

@@ -1,0 +1,226 @@
+"""A real browser: headless Chromium (Debian's ``chromium``) opens the generated scene.html
+from disk, renders it with WebGL (SwiftShader, no GPU) and takes a screenshot.
+
+When ``DQ_REQUIRE_BROWSER=1`` (set by .ci/run) a missing Chromium is a failure, not a skip.
+
+Checks: the robot's pixels differ from the same scene with the runs hidden (so the scene is
+rendered, not just the background), the page loaded with a canvas, and the console shows no
+JavaScript error (uncaught exception, console.error, unhandled rejection) and no WebGL error.
+The console is read from Chromium's ``--enable-logging=stderr``; since it prints every console
+level as INFO, the test copy of the page gets a 10-line prelude that tags errors.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--enable-logging=stderr",
+    "--v=0",
+    "--window-size=800,600",
+    "--virtual-time-budget=10000",
+]
+
+PRELUDE = """<script>
+(function () {
+  var tag = function (kind, msg) { console.log("DQ-" + kind + ": " + msg); };
+  var err = console.error.bind(console);
+  console.error = function () {
+    tag("ERROR", Array.prototype.join.call(arguments, " "));
+    err.apply(null, arguments);
+  };
+  window.addEventListener("error", function (e) { tag("ERROR", "uncaught " + e.message); });
+  window.addEventListener("unhandledrejection", function (e) {
+    tag("ERROR", "rejection " + e.reason);
+  });
+  window.addEventListener("load", function () {
+    var c = document.querySelector("canvas");
+    var gl = c && (c.getContext("webgl2") || c.getContext("webgl"));
+    tag("LOADED", "canvas=" + (c ? 1 : 0) + " webgl=" + (gl ? 1 : 0));
+  });
+})();
+</script>
+"""
+
+
+def chromium() -> str:
+    for name in ("chromium", "chromium-browser"):
+        path = shutil.which(name)
+        if path:
+            return path
+    msg = "Debian's chromium is not installed (apt-get install chromium)"
+    if os.environ.get("DQ_REQUIRE_BROWSER") == "1":
+        pytest.fail(msg + " and DQ_REQUIRE_BROWSER=1")
+    pytest.skip(msg)
+
+
+def instrumented_copy(src: Path, dst: Path) -> Path:
+    html = src.read_text(encoding="utf-8")
+    head = html.index("<head>") + len("<head>")
+    dst.write_text(html[:head] + PRELUDE + html[head:], encoding="utf-8")
+    return dst
+
+
+def screenshot(html: Path, png: Path) -> str:
+    """Run headless Chromium on file://html, return its console lines (stderr CONSOLE)."""
+    exe = chromium()
+    for attempt in (1, 2):  # on a loaded 2-core machine headless Chromium now and then stalls
+        with tempfile.TemporaryDirectory() as profile:
+            try:
+                proc = subprocess.run(
+                    [
+                        exe,
+                        *CHROMIUM_FLAGS,
+                        f"--user-data-dir={profile}",
+                        f"--screenshot={png}",
+                        html.resolve().as_uri(),
+                    ],
+                    capture_output=True,
+                    text=True,
+                    timeout=120,
+                )
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == 2:
+                    raise
+    assert png.exists(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    return "\n".join(line for line in proc.stderr.splitlines() if "CONSOLE" in line)
+
+
+def console_errors(console: str) -> list[str]:
+    bad = []
+    for line in console.splitlines():
+        msg = line.split("]", 1)[-1]
+        if "DQ-ERROR" in msg or "Uncaught" in msg:
+            bad.append(msg)
+        elif re.search(r"webgl", msg, re.I) and re.search(r"error|lost|fail", msg, re.I):
+            # Chromium's "GL Driver Message (OpenGL, Performance, ...)" notices are not errors
+            if "Performance" not in msg:
+                bad.append(msg)
+    return bad
+
+
+def load_png(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB"), dtype=np.int16)
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    """scene.html of a short Panda run (robot, paths, target, swept volume) and the same scene
+    with the runs layer hidden."""
+    import pinocchio as pin
+
+    from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
+    from dq_taskspace.geometry.dualquat import dq_from_se3
+    from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.viz.meshcat import build_scene, recording_visualizer, write_scene_html
+
+    robot = load_robot("panda")
+    t = np.arange(0.0, 1.0, 1e-3)
+    q = robot.q_home + 0.4 * np.sin(np.pi * t)[:, None] * np.array([1, 0.3, 0, 0.3, 0, 0.3, 0])
+    data = robot.model.createData()
+    x = []
+    for qi in q:
+        pin.framesForwardKinematics(robot.model, data, qi)
+        x.append(dq_from_se3(data.oMf[robot.frame_id]))
+    x = np.array(x)
+    sv = swept_volume(geometry_from_robot(robot), x[::10])
+    runs = [{"name": "dq", "t": t, "q": q, "x": x, "x_ref": x, "swept_mesh": sv.mesh()}]
+    d = tmp_path_factory.mktemp("scene")
+    scene = write_scene_html(d / "scene.html", robot, runs)
+    vis = recording_visualizer()
+    build_scene(vis, robot, runs)
+    vis["runs"].set_property("visible", False)
+    hidden = d / "hidden.html"
+    hidden.write_text(vis.window.static_html(), encoding="utf-8")
+    return scene, hidden
+
+
+def test_scene_html_renders_in_headless_chromium(scenes, tmp_path):
+    scene, hidden = scenes
+    console = screenshot(instrumented_copy(scene, tmp_path / "scene.html"), tmp_path / "a.png")
+    assert console_errors(console) == [], console
+    assert "DQ-LOADED: canvas=1 webgl=1" in console, console
+    empty_console = screenshot(
+        instrumented_copy(hidden, tmp_path / "hidden.html"), tmp_path / "b.png"
+    )
+    assert console_errors(empty_console) == [], empty_console
+    a, b = load_png(tmp_path / "a.png"), load_png(tmp_path / "b.png")
+    assert a.shape == b.shape == (600, 800, 3)
+    differ = np.any(np.abs(a - b) > 40, axis=-1)
+    # the robot, its path and the swept volume cover well over 0.5 % of the 800x600 view;
+    # with the runs hidden only the background and grid remain
+    assert differ.mean() > 0.005, f"only {differ.mean():.4%} of the pixels show the scene"
+    assert np.ptp(a.reshape(-1, 3), axis=0).max() > 60  # not a blank page
+
+
+def test_console_check_catches_errors(tmp_path):
+    """The console filter is not vacuous: a page with a JS error and console.error fails it."""
+    page = tmp_path / "bad.html"
+    page.write_text(
+        "<html><head></head><body><script>console.error('boom'); null.f();</script></body></html>"
+    )
+    console = screenshot(instrumented_copy(page, tmp_path / "bad2.html"), tmp_path / "bad.png")
+    errors = console_errors(console)
+    assert any("boom" in e for e in errors) and any("Uncaught" in e for e in errors), console
+
+
+def test_live_server_scene_reaches_a_real_browser(tmp_path):
+    """Headless Chromium opens the live server's URL (127.0.0.1) and the scene streamed over
+    its websocket shows up: two robots in their law colours (small collision meshes, so they
+    arrive before the screenshot) against the same server with the runs layer hidden."""
+    from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.viz.meshcat import MeshcatServer, build_scene
+
+    robot = load_robot("panda")
+    home = robot.q_home[None]
+    runs = [{"name": "dq", "q": home}, {"name": "se3", "q": home + 0.3}]
+    shots = []
+    for hide in (False, True):
+        with MeshcatServer() as server:
+            assert server.web_url.startswith("http://127.0.0.1:")
+            vis = server.visualizer()
+            build_scene(vis, robot, runs)
+            if hide:
+                vis["runs"].set_property("visible", False)
+            png = tmp_path / f"live{int(hide)}.png"
+            console = screenshot_url(server.web_url, png)
+            assert console_errors(console) == [], console
+            shots.append(load_png(png))
+    differ = np.any(np.abs(shots[0] - shots[1]) > 40, axis=-1)
+    assert differ.mean() > 0.003, f"only {differ.mean():.4%} of the pixels show the robots"
+
+
+def screenshot_url(url: str, png: Path) -> str:
+    exe = chromium()
+    with tempfile.TemporaryDirectory() as profile:
+        proc = subprocess.run(
+            [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--screenshot={png}", url],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert png.exists(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    return "\n".join(line for line in proc.stderr.splitlines() if "CONSOLE" in line)
