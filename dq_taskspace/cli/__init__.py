@@ -86,13 +86,21 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``dq-taskspace`` console script."""
+    """Entry point of the ``dq-taskspace`` console script.
+
+    Exit status: 0 done, 1 the run's own checks failed (see each subcommand), 2 bad input or an
+    output that cannot be written, 130 Ctrl-C, 128 + N stopped by signal N (SIGTERM 143, SIGHUP
+    129). SIGTERM and SIGHUP unwind like Ctrl-C: servers and worker processes are stopped, and
+    no partial output is left (:mod:`dq_taskspace._process`)."""
+    from dq_taskspace._process import Terminated, terminate_on_signals
+
     parser = build_parser()
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     args.argv = argv  # for subcommands that re-run themselves (bench)
     try:
-        return int(args.func(args) or 0)
+        with terminate_on_signals():  # a signal unwinds through the except clauses below
+            return int(args.func(args) or 0)
     except DQTaskspaceError as exc:
         sys.stderr.write(f"dq-taskspace {args.command}: error: {exc}\n")
         return 2
@@ -101,6 +109,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"dq-taskspace {args.command}: error: cannot write{where}: "
                          f"{exc.strerror or exc}\n")  # fmt: skip
         return 2
+    except Terminated as exc:
+        sys.stderr.write(f"dq-taskspace {args.command}: terminated ({exc})\n")
+        return 128 + exc.signum
     except KeyboardInterrupt:
         sys.stderr.write("dq-taskspace: interrupted\n")
         return 130

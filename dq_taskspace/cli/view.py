@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from dq_taskspace._process import Terminated
 from dq_taskspace.cli._common import add_json_flag, positive, write_json
 from dq_taskspace.errors import InvalidInput
 
@@ -151,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
                 if server.process.poll() is not None:
                     sys.stderr.write("dq-taskspace view: the Meshcat server exited\n")
                     return 1
+        except Terminated:
+            raise  # SIGTERM / SIGHUP: exit status 128 + N (the with block stops the server)
         except KeyboardInterrupt:
-            pass
+            pass  # Ctrl-C is the documented way to stop serving
     return 0

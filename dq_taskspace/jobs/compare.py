@@ -64,6 +64,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from dq_taskspace._process import shutdown_pool, worker_init
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import (
     dq_rotation,
@@ -689,11 +690,15 @@ def run_study(
 
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
     own = executor is None and n_workers > 1
-    pool = ProcessPoolExecutor(max_workers=n_workers) if own else executor
+    # own workers die with this process (even SIGKILLed) and are terminated, not waited for,
+    # when an exception or a signal (Ctrl-C, SIGTERM) unwinds the study
+    pool = (ProcessPoolExecutor(max_workers=n_workers, initializer=worker_init,
+                                initargs=(os.getpid(),)) if own else executor)  # fmt: skip
     bar = tqdm(total=n_tasks, desc="compare" + (" --rigid" if rigid else ""), unit="task",
                file=sys.stderr, disable=not progress)  # fmt: skip
     results: dict[int, tuple[list, list]] = {}
     jobs: dict[int, _Job] = {}
+    finished = False
     try:
         if task_indices is not None:
             batch = [job(i) for i in task_indices]
@@ -724,10 +729,11 @@ def run_study(
                     bar.refresh()
                 jobs.update((j.task.index, j) for j in batch)
                 results.update(_execute(batch, pool, bar, n_workers))
+        finished = True
     finally:
         bar.close()
         if own:
-            pool.shutdown(wait=True, cancel_futures=True)
+            shutdown_pool(pool, abort=not finished)
     last = max(chosen)
     rejected = tuple(
         jobs[i].task for i in sorted(results)

@@ -506,7 +506,14 @@ def _serve(argv: Sequence[str] | None = None) -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=None)
+    p.add_argument("--parent", type=int, default=None)
     a = p.parse_args(argv)
+    if a.parent is not None:  # never outlive the run that started this server, even SIGKILLed
+        from dq_taskspace._process import watch_parent
+
+        if os.getppid() != a.parent:
+            return
+        watch_parent(a.parent)
 
     class _Bridge(ZMQWebSocketBridge):
         def make_app(self):  # type: ignore[no-untyped-def]
@@ -532,7 +539,9 @@ class MeshcatServer:
 
     Attributes: ``web_url`` (open it in a browser), ``zmq_url``, ``host``, ``port`` (HTTP),
     ``process``. Use as a context manager or call :meth:`close`; the process is also killed
-    when the object is collected or the interpreter exits.
+    when the object is collected or the interpreter exits, and it exits by itself within
+    0.5 s once this process is gone, however it ended (SIGKILL included): it watches its
+    parent pid.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int | None = None, timeout: float = 20.0):
@@ -540,7 +549,8 @@ class MeshcatServer:
             raise InvalidInput(f"--host: {host!r} is not a host name or address", name="host")
         if port is not None and not (0 < int(port) < 65536):
             raise InvalidInput(f"--port: {port!r} is not a TCP port", name="port", value=port)
-        args = [sys.executable, "-u", "-c", _SERVER_CODE, "--host", host]
+        args = [sys.executable, "-u", "-c", _SERVER_CODE, "--host", host,
+                "--parent", str(os.getpid())]  # fmt: skip
         if port is not None:
             args += ["--port", str(int(port))]
         self.host = host
