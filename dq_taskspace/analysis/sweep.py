@@ -527,13 +527,6 @@ def body_samples(geometry: Any, voxel: float) -> tuple[Array, Array]:
     return np.concatenate(pts), np.concatenate(depth)
 
 
-def geometry_vertices(geometry: Any) -> Array:
-    """EE-frame points whose hull bounds the geometry (box corners, mesh vertices...)."""
-    return np.concatenate(
-        [dq_transform_points(p._x, p._local_vertices()) for p in _parts(geometry)]
-    )
-
-
 def geometry_from_model(
     model: Any, collision_model: Any, frame_id: int, geometry_names: Sequence[str]
 ) -> Compound:

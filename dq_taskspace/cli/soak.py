@@ -17,7 +17,7 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from dq_taskspace.jobs.track import ARM_LAWS
+    from dq_taskspace.laws import ARM_LAWS
 
     p = sub.add_parser(
         "soak",
@@ -47,7 +47,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def _summary(res: Any) -> str:
     rows = [
-        ("robot / law", f"{res.robot} / {res.spec.law}"),
+        ("robot / law", f"{res.robot} / {res.spec.law_name}"),
         ("simulated", f"{res.simulated_s:g} s ({res.steps} steps), {res.targets} targets"),
         ("targets reached (5 mm, 0.05 rad)", f"{res.reached} / {res.targets}"),
         ("NaN / non-finite", f"{res.nan_count}"),

@@ -28,7 +28,7 @@ __all__ = ["add_parser", "add_track_flags", "run", "spec_from_args"]
 def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
                     out: str | None = None) -> None:  # fmt: skip
     """The flags shared by ``track`` and ``demo``."""
-    from dq_taskspace.jobs.track import ARM_LAWS
+    from dq_taskspace.laws import ARM_LAWS
     from dq_taskspace.reference.trajectory import KINDS
 
     p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")

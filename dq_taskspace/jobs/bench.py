@@ -90,7 +90,7 @@ def run_bench(
 
     from dq_taskspace.control.controller import TaskSpaceController
     from dq_taskspace.jobs.track import TrackSpec, run_track
-    from dq_taskspace.laws import make_law
+    from dq_taskspace.laws import ARM_LAWS, make_law
     from dq_taskspace.qp.torque_qp import TorqueQP
     from dq_taskspace.reference.trajectory import make_trajectory
     from dq_taskspace.robot.model import load_robot
@@ -102,7 +102,7 @@ def run_bench(
     x0 = robot.state(q0, v0).x
     traj = make_trajectory("circle", x0)
     kp, kd = robot.config.kp, robot.config.kd
-    laws = {name: make_law(name, kp, kd) for name in ("dq", "se3", "geodesic")}
+    laws = {name: make_law(name, kp, kd) for name in ARM_LAWS}
     qp = TorqueQP(robot)
     qp_piece = TorqueQP(robot)  # the QP timed alone: its own warm-start sequence
     qp_first = TorqueQP(robot, unconstrained_first=True)  # the option that skips OSQP

@@ -54,6 +54,7 @@ Parallelism
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import sys
@@ -73,6 +74,7 @@ from dq_taskspace.geometry.dualquat import (
     quat_mul,
     rotation_angle,
 )
+from dq_taskspace.laws.registry import ARM_LAWS as _ARM_LAWS
 
 __all__ = [
     "LAWS",
@@ -89,7 +91,7 @@ __all__ = [
 ]
 
 #: The laws compared (the three arm laws).
-LAWS: tuple[str, ...] = ("dq", "se3", "geodesic")
+LAWS: tuple[str, ...] = _ARM_LAWS
 
 #: Success tolerances: position [m], orientation [rad].
 POS_TOL = 1e-3
@@ -255,12 +257,12 @@ class StudyResult(NamedTuple):
         }
 
     def paired(self) -> dict[str, Any]:
-        """Paired per-task differences (:func:`paired_differences`) of dq against the others."""
-        out: dict[str, Any] = {}
-        for a, b in (("dq", "geodesic"), ("dq", "se3"), ("se3", "geodesic")):
-            if a in self.laws and b in self.laws:
-                out[f"{a}_vs_{b}"] = paired_differences(self, a, b)
-        return out
+        """Paired per-task differences (:func:`paired_differences`) of every pair of the
+        study's laws, in the study's law order."""
+        return {
+            f"{a}_vs_{b}": paired_differences(self, a, b)
+            for a, b in itertools.combinations(self.laws, 2)
+        }
 
     def to_json(self) -> dict[str, Any]:
         """The JSON of ``dq-taskspace compare`` (issue 7 contract + extras)."""

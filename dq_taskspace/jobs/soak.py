@@ -41,6 +41,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from dq_taskspace.errors import InvalidInput, SimulationError
+from dq_taskspace.laws import ARM_LAWS, Law, law_class
 
 __all__ = ["SoakResult", "SoakSpec", "TargetRecord", "rss_mb", "run_soak", "soak_json"]
 
@@ -70,8 +71,8 @@ class SoakSpec:
     """Simulated time [min], > 0 (fractions allowed)."""
     robot: str = "panda"
     """Robot name (``robots/<name>.toml``) or TOML path."""
-    law: str = "dq"
-    """``dq`` | ``se3`` | ``geodesic``."""
+    law: str | type[Law] = "dq"
+    """A name of :data:`~dq_taskspace.laws.ARM_LAWS` or a :class:`~dq_taskspace.Law` subclass."""
     seed: int = 0
     """Seed of the target sequence."""
     hold: float = 3.0
@@ -94,6 +95,11 @@ class SoakSpec:
     """A target counts as reached when the final position error is below this [m] ..."""
     reach_tol_rad: float = 0.05
     """... and the final orientation error below this [rad]."""
+
+    @property
+    def law_name(self) -> str:
+        """The law's registry name (``law`` itself, or a subclass's ``name``)."""
+        return law_class(self.law).name
 
 
 class TargetRecord(NamedTuple):
@@ -168,7 +174,6 @@ class SoakResult:
 
 
 def _validate(spec: SoakSpec) -> None:
-    from dq_taskspace.jobs.track import ARM_LAWS
 
     def pos(name: str, allow_zero: bool = False) -> float:
         v = getattr(spec, name)
@@ -189,9 +194,7 @@ def _validate(spec: SoakSpec) -> None:
     if spec.dt > spec.hold:
         raise InvalidInput(f"dt ({spec.dt!r} s) is longer than hold ({spec.hold!r} s)",
                            name="dt", value=spec.dt)  # fmt: skip
-    if spec.law not in ARM_LAWS:
-        raise InvalidInput(f"law: unknown law {spec.law!r}; expected one of {', '.join(ARM_LAWS)}",
-                           name="law", value=spec.law)  # fmt: skip
+    law_class(spec.law, choices=ARM_LAWS)
     for name in ("seed", "warmup_targets"):
         v = getattr(spec, name)
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
@@ -347,7 +350,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
     out: dict[str, Any] = {
         "passed": result.passed,
         "robot": result.robot,
-        "law": s.law,
+        "law": s.law_name,
         "seed": s.seed,
         "minutes": s.minutes,
         "hold_s": s.hold,

@@ -23,7 +23,7 @@ import numpy as np
 from dq_taskspace.analysis.metrics import TrackMetrics, summarize_log
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import dq_from_pose7, dq_translation
-from dq_taskspace.laws import make_law
+from dq_taskspace.laws import ARM_LAWS, Law, law_class, make_law
 from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
@@ -37,8 +37,6 @@ __all__ = [
     "write_outputs",
 ]
 
-ARM_LAWS = ("dq", "se3", "geodesic")
-
 
 class WorkspaceWarning(UserWarning):
     """A target lies outside the arm's reach; the controller stays stable but cannot get there."""
@@ -50,8 +48,9 @@ class TrackSpec:
 
     robot: str = "panda"
     """Robot name (``robots/<name>.toml``) or a path to a TOML file."""
-    law: str = "dq"
-    """``dq`` | ``se3`` | ``geodesic``."""
+    law: str | type[Law] = "dq"
+    """A name of :data:`~dq_taskspace.laws.ARM_LAWS` (``dq`` | ``se3`` | ``geodesic``) or a
+    :class:`~dq_taskspace.Law` subclass."""
     trajectory: str = "circle"
     """``pose`` | ``line`` | ``circle`` | ``figure8``."""
     target: tuple[float, ...] | None = None
@@ -101,6 +100,11 @@ class TrackSpec:
     extra: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
 
+    @property
+    def law_name(self) -> str:
+        """The law's registry name (``law`` itself, or a subclass's ``name``)."""
+        return law_class(self.law).name
+
 
 @dataclass(frozen=True)
 class TrackResult:
@@ -143,12 +147,7 @@ def _integer(spec: TrackSpec, name: str, lo: int) -> None:
 
 def _validate(spec: TrackSpec) -> None:
     """Check every field before any model is loaded (InvalidInput naming the field)."""
-    if not isinstance(spec.law, str) or spec.law not in ARM_LAWS:
-        raise InvalidInput(
-            f"law: unknown law {spec.law!r}; expected one of {', '.join(ARM_LAWS)}",
-            name="law",
-            value=spec.law,
-        )
+    law_class(spec.law, choices=ARM_LAWS)
     if not isinstance(spec.trajectory, str) or spec.trajectory not in KINDS:
         raise InvalidInput(
             f"trajectory: unknown kind {spec.trajectory!r}; expected one of {', '.join(KINDS)}",
@@ -390,7 +389,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
     pe, oe = m.position_error_m, m.orientation_error_rad
     return {
         "robot": result.robot.name,
-        "law": s.law,
+        "law": s.law_name,
         "trajectory": s.trajectory,
         "duration_s": s.duration,
         "dt_s": s.dt,
@@ -427,7 +426,7 @@ def summary_table(result: TrackResult) -> str:
     pe, oe = m.position_error_m, m.orientation_error_rad
     sv = "n/a" if result.swept_volume_m3 is None else f"{result.swept_volume_m3 * 1e6:,.0f} cm³"
     rows = [
-        ("robot / law / trajectory", f"{result.robot.name} / {s.law} / {s.trajectory}"),
+        ("robot / law / trajectory", f"{result.robot.name} / {s.law_name} / {s.trajectory}"),
         ("simulated", f"{s.duration:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
         ("position error max / rms / final",
          f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),
@@ -468,13 +467,13 @@ def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
     np.savez_compressed(
         p, t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
         pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
-        law=np.array(result.spec.law),
+        law=np.array(result.spec.law_name),
     )  # fmt: skip
     written.append(p)
     if plots:
         from dq_taskspace.viz.plots import plot_errors, plot_path, plot_torques
 
-        title = f"{result.robot.name}: {result.spec.law} law, {result.spec.trajectory}"
+        title = f"{result.robot.name}: {result.spec.law_name} law, {result.spec.trajectory}"
         written.append(plot_errors(out / "errors.png", log.t, log.pos_err, log.rot_err, title))
         written.append(
             plot_torques(out / "torques.png", log.t, log.tau, result.robot.tau_limit, title)
@@ -496,7 +495,7 @@ def run_for_viz(result: TrackResult, name: str | None = None) -> dict[str, Any]:
     """A run as the dict :mod:`dq_taskspace.viz.meshcat` takes."""
     log = result.log
     run: dict[str, Any] = {
-        "name": name or result.spec.law,
+        "name": name or result.spec.law_name,
         "t": log.t,
         "q": log.q,
         "x": log.x,

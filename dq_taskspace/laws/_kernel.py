@@ -14,17 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from dq_taskspace.geometry._fast import as_floats
 from dq_taskspace.laws.base import LawOutput
 
-__all__ = ["as_floats", "error_terms", "law_output", "rotation_log"]
-
-
-def as_floats(a: Any) -> list[float]:
-    """A numpy array (or any sequence of numbers) as a list of Python floats."""
-    try:
-        return a.tolist()
-    except AttributeError:
-        return [float(v) for v in a]
+__all__ = ["error_terms", "law_output"]
 
 
 def error_terms(x: Any, tw: Any, xd: Any, twd: Any, dtwd: Any) -> tuple[float, ...]:
@@ -112,18 +105,6 @@ def error_terms(x: Any, tw: Any, xd: Any, twd: Any, dtwd: Any) -> tuple[float, .
         Ww0, Ww1, Ww2,
         r00, r01, r02, r10, r11, r12, r20, r21, r22,
     )  # fmt: skip
-
-
-def rotation_log(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """``φ n`` = 2 log q with φ = 2 atan2(|q_v|, q_w) ∈ [0, 2π) (no sign flip: the caller
-    chooses the sheet by the sign it gives q).  Finite for ``q_w > −1``."""
-    s = math.sqrt(qx * qx + qy * qy + qz * qz)
-    if s < 1e-9:
-        # atan2(s, w)/s -> 1/w for s -> 0 (w ≈ ±1 there)
-        f = 2.0 / qw if qw > 0.0 else 0.0  # log(−O) = 0 (paper §2.4)
-    else:
-        f = 2.0 * math.atan2(s, qw) / s
-    return f * qx, f * qy, f * qz
 
 
 def law_output(

@@ -13,7 +13,6 @@ Gains ``K_p``, ``K_d`` are 6-vectors in the paper's order ``(k1, k2, k3 | k4, k5
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from typing import ClassVar, NamedTuple
 
@@ -120,8 +119,3 @@ class Law(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(kp={list(self._kp)}, kd={list(self._kd)})"
-
-
-def _rotation_angle(w: float, vx: float, vy: float, vz: float) -> float:
-    """Angle in [0, π] of the rotation of a (unit) quaternion, double-cover aware."""
-    return 2.0 * math.atan2(math.sqrt(vx * vx + vy * vy + vz * vz), abs(w))

@@ -27,7 +27,8 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from dq_taskspace.laws._kernel import error_terms, law_output, rotation_log
+from dq_taskspace.geometry._fast import rotation_log
+from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["DecoupledLaw"]

@@ -42,7 +42,8 @@ from typing import ClassVar, Literal
 from numpy.typing import ArrayLike
 
 from dq_taskspace.errors import InvalidInput
-from dq_taskspace.laws._kernel import error_terms, law_output, rotation_log
+from dq_taskspace.geometry._fast import rotation_log
+from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["DEFAULT_DELTA", "DQLaw"]

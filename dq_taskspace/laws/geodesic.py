@@ -27,7 +27,8 @@ from typing import ClassVar
 
 from numpy.typing import ArrayLike
 
-from dq_taskspace.laws._kernel import as_floats, error_terms, law_output, rotation_log
+from dq_taskspace.geometry._fast import as_floats, rotation_log
+from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["GeodesicLaw"]

@@ -17,7 +17,8 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from dq_taskspace.laws._kernel import error_terms, law_output, rotation_log
+from dq_taskspace.geometry._fast import rotation_log
+from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
 
 __all__ = ["SE3Law"]

@@ -41,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from dq_taskspace._checks import finite_number, nonnegative, positive
 from dq_taskspace.errors import InvalidInput, InvalidPose
 from dq_taskspace.geometry import dualquat as dq
+from dq_taskspace.geometry._fast import cross, dq_mul, exp_screw, pose8, qmul, rot_t
 from dq_taskspace.laws.base import Reference
 
 __all__ = [
@@ -199,87 +200,6 @@ def _warp_np(ts: Array, ramp: float) -> tuple[Array, Array, Array]:
     return g, s, ds / ramp
 
 
-# --------------------------------------------------------------------------------------------
-# plain-float helpers (hot path)
-# --------------------------------------------------------------------------------------------
-
-
-def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
-    a0, a1, a2, a3 = a
-    b0, b1, b2, b3 = b
-    return (
-        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
-    )
-
-
-def _pose8(q: tuple[float, ...], t: tuple[float, ...]) -> tuple[float, ...]:
-    """``q + ε ½ t ∘ q`` as 8 floats."""
-    q0, q1, q2, q3 = q
-    t0, t1, t2 = t
-    return (
-        q0, q1, q2, q3,
-        -0.5 * (t0 * q1 + t1 * q2 + t2 * q3),
-        0.5 * (t0 * q0 + t1 * q3 - t2 * q2),
-        0.5 * (t1 * q0 + t2 * q1 - t0 * q3),
-        0.5 * (t2 * q0 + t0 * q2 - t1 * q1),
-    )  # fmt: skip
-
-
-def _rot_t(q: tuple[float, ...], u: tuple[float, ...]) -> tuple[float, float, float]:
-    """``Rᵀ u`` for the rotation R of unit quaternion q (= q* u q)."""
-    w, x, y, z = q
-    u0, u1, u2 = u
-    # q* u q = u + 2 w (u × v) + 2 v × (v × u)... written as u − 2w(v × u) + 2 v × (v × u)
-    c0 = y * u2 - z * u1
-    c1 = z * u0 - x * u2
-    c2 = x * u1 - y * u0
-    return (
-        u0 - 2.0 * (w * c0 - (y * c2 - z * c1)),
-        u1 - 2.0 * (w * c1 - (z * c0 - x * c2)),
-        u2 - 2.0 * (w * c2 - (x * c1 - y * c0)),
-    )
-
-
-def _cross(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float]:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _exp_screw(xi: tuple[float, ...]) -> tuple[float, ...]:
-    """Plain-float :func:`dualquat.dq_exp_screw`: ``exp(½ ξ̂)`` for ξ = [ω, v].
-
-    Dual angle θ̂ = θ + ε ω·v/θ: real part ``(cos θ/2, s ω)``, dual part
-    ``(−½ k s, s v + k (c/2 − s)/θ² ω)`` with ``s = sin(θ/2)/θ``, ``c = cos(θ/2)``, ``k = ω·v``.
-    """
-    w0, w1, w2, v0, v1, v2 = xi
-    th2 = w0 * w0 + w1 * w1 + w2 * w2
-    k = w0 * v0 + w1 * v1 + w2 * v2
-    if th2 < 1e-8:
-        c = 1.0 - th2 / 8.0
-        s = 0.5 - th2 / 48.0
-        f = -1.0 / 24.0 + th2 / 960.0
-    else:
-        th = math.sqrt(th2)
-        c = math.cos(0.5 * th)
-        s = math.sin(0.5 * th) / th
-        f = (0.5 * c - s) / th2
-    return (
-        c, s * w0, s * w1, s * w2,
-        -0.5 * k * s, s * v0 + k * f * w0, s * v1 + k * f * w1, s * v2 + k * f * w2,
-    )  # fmt: skip
-
-
-def _dq_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
-    ra, da = a[:4], a[4:]
-    rb, db = b[:4], b[4:]
-    r = _qmul(ra, rb)
-    d1 = _qmul(ra, db)
-    d2 = _qmul(da, rb)
-    return (*r, d1[0] + d2[0], d1[1] + d2[1], d1[2] + d2[2], d1[3] + d2[3])
-
-
 def _ref(x8: tuple[float, ...], tw: tuple[float, ...], dtw: tuple[float, ...]) -> Reference:
     return Reference(np.array(x8), np.array(tw), np.array(dtw))
 
@@ -327,7 +247,7 @@ class PoseTarget(Trajectory):
         self._xi = tuple(xi.tolist())
         self._xs_t = tuple(self._xs.tolist())
         self._xt_t = tuple(self._xt.tolist())
-        self._xend_t = _dq_mul(self._xs_t, _exp_screw(self._xi))  # ±x_t, the end of the screw
+        self._xend_t = dq_mul(self._xs_t, exp_screw(self._xi))  # ±x_t, the end of the screw
 
     @property
     def x0(self) -> Array:
@@ -356,7 +276,7 @@ class PoseTarget(Trajectory):
         ds = 30.0 * u2 * (1.0 - u) ** 2 / ramp
         dds = 60.0 * u * (1.0 + u * (-3.0 + 2.0 * u)) / (ramp * ramp)
         xi = self._xi
-        x8 = _dq_mul(self._xs_t, _exp_screw(tuple(s * c for c in xi)))
+        x8 = dq_mul(self._xs_t, exp_screw(tuple(s * c for c in xi)))
         return _ref(x8, tuple(ds * c for c in xi), tuple(dds * c for c in xi))
 
     def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
@@ -386,7 +306,7 @@ class Line(Trajectory):
         self._ramp = _ramp_time(ramp)
         self._q = tuple(self._x0[:4].tolist())
         self._t0 = tuple(dq.dq_translation(self._x0).tolist())
-        self._ub = _rot_t(self._q, self._u)
+        self._ub = rot_t(self._q, self._u)
 
     @property
     def x0(self) -> Array:
@@ -400,7 +320,7 @@ class Line(Trajectory):
     def __call__(self, t: float) -> Reference:
         g, gd, gdd = _warp(t, self._ramp)
         t0, u, ub = self._t0, self._u, self._ub
-        x8 = _pose8(self._q, (t0[0] + u[0] * g, t0[1] + u[1] * g, t0[2] + u[2] * g))
+        x8 = pose8(self._q, (t0[0] + u[0] * g, t0[1] + u[1] * g, t0[2] + u[2] * g))
         return _ref(
             x8,
             (0.0, 0.0, 0.0, ub[0] * gd, ub[1] * gd, ub[2] * gd),
@@ -527,15 +447,15 @@ class _Planar(Trajectory):
         ca, sa = math.cos(0.5 * al), math.sin(0.5 * al)
         cb, sb = math.cos(0.5 * be), math.sin(0.5 * be)
         # rot_x(α) ∘ rot_z(β) = (ca cb, sa cb, −sa sb, ca sb)
-        qd = _qmul(self._q, (ca * cb, sa * cb, -sa * sb, ca * sb))
+        qd = qmul(self._q, (ca * cb, sa * cb, -sa * sb, ca * sb))
         cB, sB = math.cos(be), math.sin(be)
         om = (ald * cB, -ald * sB, bed)
         dom = (aldd * cB - ald * bed * sB, -aldd * sB - ald * bed * cB, bedd)
-        v = _rot_t(qd, vel)
-        ra = _rot_t(qd, acc)
-        wv = _cross(om, v)
+        v = rot_t(qd, vel)
+        ra = rot_t(qd, acc)
+        wv = cross(om, v)
         return _ref(
-            _pose8(qd, pos),
+            pose8(qd, pos),
             (*om, *v),
             (*dom, ra[0] - wv[0], ra[1] - wv[1], ra[2] - wv[2]),
         )

@@ -37,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from dq_taskspace.errors import ConfigError, InvalidInput
+from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -54,7 +55,6 @@ __all__ = [
     "RobotConfig",
     "State",
     "available_robots",
-    "dq_from_xyzquat_list",
     "load_config",
     "load_robot",
 ]
@@ -354,28 +354,6 @@ def load_robot(name_or_path: str | Path, **variant: Any) -> Robot:
 # --------------------------------------------------------------------------------------------
 # State and Robot
 # --------------------------------------------------------------------------------------------
-
-
-def dq_from_xyzquat_list(xq: list[float]) -> np.ndarray:
-    """(8,) unit dual quaternion from Pinocchio's ``[tx, ty, tz, qx, qy, qz, qw]`` (a list of
-    floats, base-frame translation), with ``q_w >= 0``: ``q° = ½ t ∘ q`` (plain-float, hot
-    path)."""
-    tx, ty, tz, qx, qy, qz, qw = xq
-    if qw < 0.0:
-        qx, qy, qz, qw = -qx, -qy, -qz, -qw
-    # t ∘ q with t = (0, t):  [−t·v, w t + t × v]
-    return np.array(
-        [
-            qw,
-            qx,
-            qy,
-            qz,
-            -0.5 * (tx * qx + ty * qy + tz * qz),
-            0.5 * (qw * tx + ty * qz - tz * qy),
-            0.5 * (qw * ty + tz * qx - tx * qz),
-            0.5 * (qw * tz + tx * qy - ty * qx),
-        ]
-    )
 
 
 class State(NamedTuple):

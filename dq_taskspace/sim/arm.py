@@ -46,7 +46,8 @@ import pinocchio as pin
 
 from dq_taskspace._checks import nonnegative, positive
 from dq_taskspace.errors import InvalidInput, SimulationError
-from dq_taskspace.robot.model import Robot, dq_from_xyzquat_list
+from dq_taskspace.geometry._fast import dq_from_xyzquat_list
+from dq_taskspace.robot.model import Robot
 
 __all__ = ["SimLog", "Simulator", "fault_models"]
 

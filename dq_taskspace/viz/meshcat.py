@@ -38,14 +38,16 @@ import sys
 import threading
 import time
 import weakref
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from dq_taskspace.errors import InvalidInput
+from dq_taskspace.laws.registry import LAW_REGISTRY, law_color
 
 __all__ = [
     "LAW_COLORS",
@@ -60,14 +62,10 @@ __all__ = [
     "write_scene_html",
 ]
 
-#: one colour per law (RGB 0..1); other names cycle through EXTRA_COLORS
-LAW_COLORS: dict[str, tuple[float, float, float]] = {
-    "dq": (0.12, 0.47, 0.71),
-    "se3": (1.0, 0.5, 0.05),
-    "geodesic": (0.17, 0.63, 0.17),
-    "decoupled": (0.84, 0.15, 0.16),
-}
-_EXTRA_COLORS = [(0.58, 0.40, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5)]
+#: one colour per registered law (RGB 0..1), from the law registry; read-only
+LAW_COLORS: Mapping[str, tuple[float, float, float]] = MappingProxyType(
+    {name: entry.color for name, entry in LAW_REGISTRY.items()}
+)
 
 
 def _color_of(name: str, index: int, given: Any = None) -> tuple[float, float, float]:
@@ -76,8 +74,7 @@ def _color_of(name: str, index: int, given: Any = None) -> tuple[float, float, f
         if len(c) != 3 or not all(0.0 <= v <= 1.0 for v in c):
             raise InvalidInput(f"run {name!r}: color must be 3 numbers in [0, 1], got {given!r}")
         return c  # type: ignore[return-value]
-    key = str(name).split("-")[0].split("_")[0].lower()
-    return LAW_COLORS.get(key, _EXTRA_COLORS[index % len(_EXTRA_COLORS)])
+    return law_color(name, index)
 
 
 def _hex(c: Sequence[float]) -> int:

@@ -13,6 +13,7 @@ import pytest
 
 from dq_taskspace.cli import main
 from dq_taskspace.jobs.track import ARM_LAWS, TrackSpec, run_track, track_json
+from dq_taskspace.laws import SE3Law
 from dq_taskspace.robot.model import load_robot
 
 
@@ -128,3 +129,24 @@ def test_bad_input_through_the_console_script():
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "got 5" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+class _ScaledSE3(SE3Law):
+    """A user's own law: not registered, passed as a class."""
+
+    name = "scaled_se3"
+
+
+def test_a_law_class_runs_without_registration():
+    spec = TrackSpec(law=_ScaledSE3, duration=0.3)
+    res = run_track(spec)
+    out = track_json(res)
+    assert out["law"] == "scaled_se3"
+    assert math.isfinite(out["position_error_m"]["final"])
+
+
+def test_an_unknown_law_name_names_the_choices():
+    from dq_taskspace.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match="unknown law 'nope'; expected one of dq, se3, geodesic"):
+        run_track(TrackSpec(law="nope"))

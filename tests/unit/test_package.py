@@ -22,3 +22,47 @@ def test_import_is_light():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_public_names_are_not_shadowed_by_submodules():
+    """Regression: ``from dq_taskspace import Box, swept_volume`` gave the *module* once
+    ``Box`` had loaded it. In a fresh interpreter, load every submodule of the package first,
+    then every public name must still be the object it names, never a module."""
+    code = (
+        "import importlib, pkgutil, types, dq_taskspace\n"
+        "for m in pkgutil.walk_packages(dq_taskspace.__path__, 'dq_taskspace.'):\n"
+        "    if '.cli' not in m.name and not m.name.endswith('__main__'):\n"
+        "        importlib.import_module(m.name)\n"
+        "from dq_taskspace import Box, swept_volume\n"
+        "assert callable(swept_volume) and not isinstance(swept_volume, types.ModuleType)\n"
+        "bad = [n for n in dq_taskspace.__all__\n"
+        "       if isinstance(getattr(dq_taskspace, n), types.ModuleType)]\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == ""
+
+
+def test_no_public_name_is_a_submodule_name():
+    """No top-level public name collides with a subpackage or module of the package."""
+    import pkgutil
+
+    modules = {m.name for m in pkgutil.iter_modules(dq_taskspace.__path__)}
+    assert not modules & set(dq_taskspace.__all__)
+
+
+def test_law_registry_drives_the_choices():
+    """One registry: the arm laws offered by ``track``/``soak``, the colours and the study's
+    default laws all come from :mod:`dq_taskspace.laws.registry`."""
+    from dq_taskspace.jobs import compare
+    from dq_taskspace.laws import ARM_LAWS, LAW_REGISTRY, LAWS, law_class
+    from dq_taskspace.viz.meshcat import LAW_COLORS
+
+    assert LAWS == tuple(LAW_REGISTRY)
+    assert set(ARM_LAWS) <= set(LAWS)
+    assert compare.LAWS == ARM_LAWS
+    assert dict(LAW_COLORS) == {n: e.color for n, e in LAW_REGISTRY.items()}
+    for name, entry in LAW_REGISTRY.items():
+        assert entry.cls.name == name
+        assert law_class(name) is entry.cls
