@@ -66,3 +66,29 @@ def test_law_registry_drives_the_choices():
     for name, entry in LAW_REGISTRY.items():
         assert entry.cls.name == name
         assert law_class(name) is entry.cls
+
+
+def test_no_module_outside_the_cli_imports_the_cli():
+    """The CLI sits on top: jobs, reports and the stages below never import ``dq_taskspace.cli``
+    (a static check of every module's import statements)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(dq_taskspace.__file__).parent
+    bad = []
+    for path in root.rglob("*.py"):
+        rel = path.relative_to(root)
+        if rel.parts[0] in ("cli", "__main__.py"):  # python -m dq_taskspace runs the CLI
+            continue
+        package = ["dq_taskspace", *rel.parts[:-1]]
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = package[: len(package) - node.level + 1] if node.level else []
+                names = [".".join([*base, node.module] if node.module else base)]
+                if node.module is None:  # from . import a, b
+                    names = [".".join([*base, a.name]) for a in node.names]
+            bad += [f"{rel}: {n}" for n in names if n.split(".")[:2] == ["dq_taskspace", "cli"]]
+    assert not bad, bad
