@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from dq_taskspace.errors import InvalidInput
+from dq_taskspace.laws.base import Law
 from dq_taskspace.qp.torque_qp import QPResult, TorqueQP
 from dq_taskspace.robot.model import Robot, State
 
@@ -30,6 +31,8 @@ __all__ = ["GravityCompensation", "TaskSpaceController"]
 
 class TaskSpaceController:
     """``__call__(t, state) -> τ`` (nv,) [N·m], always finite and within the torque limits.
+
+    Implements the :class:`~dq_taskspace.control.base.Controller` protocol.
 
     Attributes:
         robot: the controller's model (the QP's robot).
@@ -55,8 +58,8 @@ class TaskSpaceController:
         governed_posture_scale: float = 100.0,
         governor_time_constant: float = 0.1,
     ) -> None:
-        if not callable(getattr(law, "compute", None)) or not callable(getattr(law, "reset", None)):
-            raise InvalidInput(f"law must be a Law (compute, reset), got {law!r}", name="law")
+        if not isinstance(law, Law):
+            raise InvalidInput(f"law must be a Law, got {law!r}", name="law")
         if not callable(trajectory):
             raise InvalidInput(
                 f"trajectory must be callable t -> Reference, got {trajectory!r}",
@@ -134,6 +137,15 @@ class TaskSpaceController:
         self.steps += 1
         return res.tau
 
+    def reference(self, t: float):
+        """The (ungoverned) reference ``trajectory(t)`` at time ``t`` [s]."""
+        return self.trajectory(t)
+
+    @property
+    def lambda_switches(self) -> int:
+        """Cumulative λ switches of the law since the last reset (0 for laws without λ)."""
+        return self.law.lambda_switches
+
     # the governor's cheap trigger: the last step's error above 0.9 × a threshold (kept as
     # plain floats, inf when the threshold is None, for the hot path)
     @property
@@ -201,17 +213,27 @@ class TaskSpaceController:
 
 
 class GravityCompensation:
-    """``τ = clip(g(q))``: holds the arm still in a perfect-model simulation."""
+    """``τ = clip(g(q))``: holds the arm still in a perfect-model simulation.
+
+    Implements the :class:`~dq_taskspace.control.base.Controller` protocol (no QP, no
+    reference, no law: :attr:`last_qp` and :attr:`last_ref` stay None)."""
+
+    lambda_switches = 0
+    """No law, no λ."""
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self._lim = robot.tau_limit.copy()
         self.last_law = None
-        self.last_qp = None
+        self.last_qp: QPResult | None = None
         self.last_ref = None
 
     def reset(self) -> None:
         """Nothing to forget."""
+
+    def reference(self, t: float) -> None:
+        """No reference."""
+        return None
 
     def __call__(self, t: float, state: State) -> np.ndarray:
         return np.clip(self.robot.gravity(state.q), -self._lim, self._lim)

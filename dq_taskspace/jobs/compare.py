@@ -428,28 +428,13 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
     traj = make_trajectory("pose", task.x_start, target=task.x_target, ramp=0.0)
     law = make_law(law_name, job.kp, job.kd)
     qp = TorqueQP(robot, dt=job.dt)
-    n_steps = round(job.duration / job.dt)
-    solve_s = np.full(n_steps + 1, np.nan)
-
-    class _Timed(TaskSpaceController):
-        """Records each step's QP solve time."""
-
-        k = 0
-
-        def __call__(self, t: float, state):  # type: ignore[override]
-            tau = super().__call__(t, state)
-            if self.k < solve_s.size:
-                solve_s[self.k] = self.last_qp.solve_time_s
-            self.k += 1
-            return tau
-
     gov = {} if job.governor else {"max_position_error": None, "max_rotation_error": None}
-    ctrl = _Timed(robot, law, traj, qp, **gov)
+    ctrl = TaskSpaceController(robot, law, traj, qp, **gov)
     sim = Simulator(robot, ctrl, dt=job.dt, control_period=job.dt)
     q0 = np.array(robot.q_home, dtype=float)
     log = sim.run(q0, np.zeros(robot.nv), job.duration)
     m = summarize_log(log, robot.tau_limit)
-    solve = solve_s[np.isfinite(solve_s)]
+    solve = log.qp_solve_us[np.isfinite(log.qp_solve_us)]
     rec = RunRecord(
         task=task.index,
         law=law_name,
@@ -457,7 +442,7 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
         **_geometry_figures(log.x, task, geometry),
         torque_ratio_max=m.torque_ratio_max,
         torque_saturated_s=m.torque_saturated_s,
-        qp_solve_us=float(np.median(solve)) * 1e6 if solve.size else None,
+        qp_solve_us=float(np.median(solve)) if solve.size else None,
         control_step_us=m.control_step_us["median"],
         qp_failures=m.qp_failures,
         lambda_switches=m.lambda_switches,

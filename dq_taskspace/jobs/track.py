@@ -290,23 +290,6 @@ def _check_workspace(robot: Robot, target7: np.ndarray) -> str | None:
     return None
 
 
-class _Streaming:
-    """The controller, plus a call of ``viewer.callback(t, q)`` with the measured q at every
-    control step (the viewer decimates to its frame rate). Other attributes are the
-    controller's."""
-
-    def __init__(self, controller: Any, viewer: Any) -> None:
-        self._controller = controller
-        self._callback = viewer.callback
-
-    def __call__(self, t: float, state: Any) -> np.ndarray:
-        self._callback(t, state.q)
-        return self._controller(t, state)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._controller, name)
-
-
 def run_track(
     spec: TrackSpec, *, robot: Robot | None = None, swept: bool = True, viewer: Any = None
 ) -> TrackResult:
@@ -363,7 +346,7 @@ def run_track(
     controller = TaskSpaceController(ctrl_robot, law, traj, qp, **off)
     sim = Simulator(
         plant,
-        controller if viewer is None else _Streaming(controller, viewer),
+        controller,
         dt=spec.dt,
         control_period=spec.dt,
         noise_q=spec.noise_q,
@@ -371,6 +354,7 @@ def run_track(
         delay=spec.delay,
         seed=spec.seed,
         log_every=spec.log_every,
+        on_control_step=None if viewer is None else viewer.callback,
     )
     log = sim.run(q0, v0, spec.duration)
     metrics = summarize_log(log, plant.tau_limit)

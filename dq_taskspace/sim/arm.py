@@ -23,7 +23,9 @@ Faults (issue 8), all off by default:
 
 Logs go to preallocated arrays (:class:`SimLog`), one row every ``log_every`` simulation steps
 plus the final state. The wall time of each control step (State + controller) is measured with
-``time.perf_counter_ns``.
+``time.perf_counter_ns``; the QP's own solve time, status and iterations come from the
+controller's :attr:`~dq_taskspace.control.base.Controller.last_qp`. The simulator asks nothing
+of the controller beyond the :class:`~dq_taskspace.control.base.Controller` protocol.
 
 Per-step cost outside the controller is kept small (it bounds the real-time factor): the
 logged pose of a control row is the controller's State pose when the measurement is exact
@@ -39,12 +41,14 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from dq_taskspace._checks import nonnegative, positive
+from dq_taskspace.control.base import Controller
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 from dq_taskspace.robot.model import Robot
@@ -68,7 +72,7 @@ class SimLog(NamedTuple):
     x_ref: np.ndarray
     """(N, 8) reference pose at ``t[i]``: the control step's reference on rows where one ran;
     on the other rows (the final row at ``t_n``, rows between control steps) the controller's
-    ``trajectory(t[i])`` when it has one, else the last control step's reference (the initial
+    ``reference(t[i])`` when it gives one, else the last control step's reference (the initial
     pose before the first)."""
     pos_err: np.ndarray
     """(N,) ``|t − t_ref|`` [m], true pose vs reference."""
@@ -86,6 +90,10 @@ class SimLog(NamedTuple):
     control_us: np.ndarray
     """(N,) wall time of the control step at this row [µs] (State + controller), NaN where no
     control step ran."""
+    qp_solve_us: np.ndarray
+    """(N,) wall time of the QP solver's update + solve in the control step at this row [µs]
+    (:attr:`QPResult.solve_time_s <dq_taskspace.qp.torque_qp.QPResult.solve_time_s>`), NaN
+    where no control step ran or the step solved no QP."""
     lambda_switches: np.ndarray
     """(N,) int, cumulative λ switches of the law (0 for laws without λ)."""
     saturated: np.ndarray
@@ -114,8 +122,8 @@ class Simulator:
 
     Args:
         robot: the plant (true model: ABA, torque saturation).
-        controller: ``controller(t, state) -> τ``; ``controller.robot`` (if present) computes
-            the State from the measurement, else the plant's robot does.
+        controller: a :class:`~dq_taskspace.control.base.Controller`; its ``robot`` computes
+            the State from the measurement (same nq, nv as the plant).
         dt: simulation step [s].
         control_period: controller period [s], an integer multiple of ``dt``.
         noise_q, noise_v: measurement noise standard deviations [rad, rad/s].
@@ -125,12 +133,15 @@ class Simulator:
         max_steps: refuse runs whose log would hold more than this many rows (memory guard:
             a row takes about 0.5 kB, so the default 10⁷ rows, 10⁴ s at 1 kHz, is ~5 GB;
             ``log_every`` > 1 allows longer runs).
+        on_control_step: ``f(t, q)`` called before each control step with its time [s] and
+            the measured joint positions [rad] (a live viewer's hook; outside the step's
+            timing), or None.
     """
 
     def __init__(
         self,
         robot: Robot,
-        controller,
+        controller: Controller,
         *,
         dt: float = 1e-3,
         control_period: float = 1e-3,
@@ -140,7 +151,14 @@ class Simulator:
         seed: int = 0,
         log_every: int = 1,
         max_steps: int = 10_000_000,
+        on_control_step: Callable[[float, np.ndarray], None] | None = None,
     ) -> None:
+        if not isinstance(controller, Controller):
+            raise InvalidInput(
+                f"controller must implement the Controller protocol (robot, last_qp, last_ref, "
+                f"lambda_switches, reference, reset, __call__), got {controller!r}",
+                name="controller",
+            )
         self.robot = robot
         self.controller = controller
         self.dt = positive(dt, "dt")
@@ -176,8 +194,14 @@ class Simulator:
                     f"{nm} must be an integer >= {lo}, got {val!r}", name=nm, value=val
                 )
         self.max_steps = int(max_steps)
+        if on_control_step is not None and not callable(on_control_step):
+            raise InvalidInput(
+                f"on_control_step must be callable f(t, q) or None, got {on_control_step!r}",
+                name="on_control_step",
+            )
+        self.on_control_step = on_control_step
         self.seed = int(seed)
-        self.ctrl_robot: Robot = getattr(controller, "robot", None) or robot
+        self.ctrl_robot: Robot = controller.robot
         if self.ctrl_robot.nq != robot.nq or self.ctrl_robot.nv != robot.nv:
             raise InvalidInput(
                 f"controller robot {self.ctrl_robot!r} does not match plant {robot!r}",
@@ -220,6 +244,7 @@ class Simulator:
         L_it = np.zeros(rows, dtype=np.int64)
         L_cs = np.zeros(rows, dtype=bool)
         L_us = np.full(rows, np.nan)
+        L_qpus = np.full(rows, np.nan)
         L_ls = np.zeros(rows, dtype=np.int64)
         L_sat = np.zeros(rows, dtype=bool)
         L_noref = np.zeros(rows, dtype=bool)
@@ -231,10 +256,7 @@ class Simulator:
         nlim = -lim
         ctrl = self.controller
         crobot = self.ctrl_robot
-        law = getattr(ctrl, "law", None)
-        traj = getattr(ctrl, "trajectory", None)
-        if not callable(traj):
-            traj = None
+        hook = self.on_control_step
         rng = np.random.default_rng(self.seed)
         nqs, nvs = self.noise_q, self.noise_v
         delay = self.delay
@@ -278,6 +300,8 @@ class Simulator:
                 if delay:
                     buf.append((qm, vm))
                     qm, vm = buf[0]
+                if hook is not None:
+                    hook(t, qm)
                 t0 = perf()
                 state = crobot.state(qm, vm)
                 cmd = ctrl(t, state)
@@ -296,27 +320,29 @@ class Simulator:
                     sat = True
                 else:
                     raise _bad_torque(t, cmd)
-                res = getattr(ctrl, "last_qp", None)
+                res = ctrl.last_qp
                 if res is not None and res.fallback:
                     fallback_count += 1
-                ref = getattr(ctrl, "last_ref", None)
-                if law is not None:
-                    lsw = getattr(law, "lambda_switches", 0)
+                ref = ctrl.last_ref
+                lsw = ctrl.lambda_switches
                 if k % every == 0:
                     L_cs[row] = True
                     L_us[row] = ctrl_us
+                    if res is not None:
+                        L_qpus[row] = res.solve_time_s * 1e6
             if k % every == 0 or k == n:
                 t = k * dt
                 if now and reuse_pose:
                     L_x[row] = state.x
                 else:
                     L_x[row] = pose(q)
-                if now and ref is not None:
-                    L_xr[row] = ref.x_d
-                elif traj is not None:
-                    L_xr[row] = traj(t).x_d
-                elif ref is not None:
-                    L_xr[row] = ref.x_d
+                r_row = ref if now else None
+                if r_row is None:
+                    r_row = ctrl.reference(t)
+                if r_row is None:
+                    r_row = ref
+                if r_row is not None:
+                    L_xr[row] = r_row.x_d
                 else:
                     L_noref[row] = True  # the initial pose, filled in after the loop
                 L_t[row] = t
@@ -359,6 +385,7 @@ class Simulator:
             L_it[:row],
             L_cs[:row],
             L_us[:row],
+            L_qpus[:row],
             L_ls[:row],
             L_sat[:row],
             fallback_count,

@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from dq_taskspace import InvalidInput, SimulationError
+from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import GravityCompensation, TaskSpaceController
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.laws import make_law
@@ -60,10 +61,7 @@ def test_gravity_compensation_holds_the_arm_still(name: str) -> None:
 def test_without_compensation_the_arm_falls() -> None:
     """The drift test can fail: zero torque moves the EE by centimetres in 0.5 s."""
 
-    class Zero:
-        def __init__(self, r):
-            self.robot = r
-
+    class Zero(GravityCompensation):  # the Controller protocol's read-outs: none
         def __call__(self, t, state):
             return np.zeros(self.robot.nv)
 
@@ -131,6 +129,24 @@ def test_control_period_holds_the_torque_between_control_steps() -> None:
     for k in range(1000):
         np.testing.assert_array_equal(log.tau[k], log.tau[k - k % 4])
     assert np.isnan(log.control_us[1]) and np.isfinite(log.control_us[0])
+    # the QP's own solve time is logged on the control rows only, inside the step's time
+    qp_rows = np.isfinite(log.qp_solve_us)
+    np.testing.assert_array_equal(qp_rows, log.control_step)
+    assert np.all(log.qp_solve_us[qp_rows] >= 0.0)
+    assert np.all(log.qp_solve_us[qp_rows] <= log.control_us[qp_rows])
+    assert np.all(log.qp_iterations[qp_rows] >= 1)
+
+
+def test_both_controllers_implement_the_protocol_and_others_are_refused() -> None:
+    r = robot("z1")
+    traj = make_trajectory("pose", r.ee_pose(r.q_home), target=r.ee_pose(r.q_home))
+    c = controller(r, traj)
+    g = GravityCompensation(r)
+    assert isinstance(c, Controller) and isinstance(g, Controller)
+    log = Simulator(r, g).run(r.q_home, None, 0.01)
+    assert np.all(np.isnan(log.qp_solve_us)) and set(log.qp_status) == {""}
+    with pytest.raises(InvalidInput, match="controller must implement the Controller protocol"):
+        Simulator(r, lambda t, state: np.zeros(r.nv))
 
 
 @pytest.mark.parametrize(("name", "every"), [("panda", 1), ("ur5", 4)])
@@ -291,10 +307,7 @@ def test_bad_run_arguments_are_named(args, match: str) -> None:
 
 
 def test_a_controller_returning_nan_stops_the_run_with_a_named_error() -> None:
-    class Bad:
-        def __init__(self, r):
-            self.robot = r
-
+    class Bad(GravityCompensation):
         def __call__(self, t, state):
             return np.full(self.robot.nv, np.nan)
 
