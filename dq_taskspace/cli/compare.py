@@ -4,7 +4,8 @@ Prints a summary table (on stderr when ``--json -`` takes stdout), writes the JS
 :meth:`dq_taskspace.jobs.compare.StudyResult.to_json` with ``--json``, and with ``--out DIR`` the
 JSON, ``runs.csv``, box plots per metric, the paired swept-volume plot, the TCP paths of one
 task and its Meshcat ``scene.html`` (the three laws side by side). See
-:mod:`dq_taskspace.jobs.compare` for the tasks, the runs and the figures.
+:mod:`dq_taskspace.jobs.compare` for the tasks and the runs, :mod:`dq_taskspace.report.comparison`
+for the outputs.
 """
 
 from __future__ import annotations
@@ -89,7 +90,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dq_taskspace.jobs.compare import run_study, summary_table, write_outputs
+    from dq_taskspace.jobs.compare import run_study
+    from dq_taskspace.report.comparison import summary_table, write_outputs
 
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")

@@ -4,21 +4,9 @@
 gains, the same torque QP and the same limits, and returns one :class:`RunRecord` per
 (task, law), a per-law summary and paired per-task differences.
 
-Tasks (:func:`sample_tasks`)
-    Start: the robot's home posture ``q_home`` at rest, EE pose ``x_0 = FK(q_home)``.
-    Target: ``x_d = FK(q)`` of a uniform random ``q`` inside the joint limits (shrunk by
-    0.05 rad, :meth:`Robot.random_configuration`), accepted when
-
-    * the rotation angle of ``q_0* q_d`` lies in [30°, 170°],
-    * ``|t_d − t_0|`` (base frame) lies in [0.05, 0.4] m,
-    * the target's TCP is at least 0.05 m above the base plane (z ≥ 0.05 m: the arm stands
-      on a table), and
-    * the target is away from singularities: the smallest singular value of the LOCAL
-      Jacobian ``J(q)`` (6 × nv, rows [ω; v], units rad/rad and m/rad mixed) is ≥ 0.05.
-
-    Task ``i`` draws from ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,)))``,
-    so it depends only on the study seed and its index (not on ``n``, the worker count or the
-    order of completion).
+Tasks
+    :mod:`dq_taskspace.reference.tasks` samples them (start at the home posture at rest, a
+    reachable target 30°–170° and 0.05–0.4 m away, task ``i`` seeded by ``(seed, i)``).
 
 Runs
     The reference is a **step** to the target (``PoseTarget`` with ramp 0): the law's own
@@ -45,6 +33,11 @@ Per run (:class:`RunRecord`)
     its torque limit; median QP solve time and control-step time (wall time: the only figures
     that are not reproducible, see :data:`TIMING_FIELDS`).
 
+Statistics and reports
+    :mod:`dq_taskspace.analysis.statistics` compares the laws pair by pair
+    (:meth:`StudyResult.paired`); :mod:`dq_taskspace.report.comparison` writes the tables,
+    the CSV and the Markdown report, :mod:`dq_taskspace.viz.compare_plots` the figures.
+
 Parallelism
     One job per task (its laws run in sequence in one process, so the robot model is loaded
     once per task) on any :class:`concurrent.futures.Executor` (default a
@@ -61,32 +54,41 @@ import sys
 from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, fields
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from dq_taskspace._process import shutdown_pool, worker_init
-from dq_taskspace.errors import InvalidInput
-from dq_taskspace.geometry.dualquat import (
-    dq_rotation,
-    dq_translation,
-    quat_conj,
-    quat_mul,
-    rotation_angle,
+from dq_taskspace.analysis.statistics import (
+    ALPHA,
+    BOOTSTRAP_RESAMPLES,
+    BOOTSTRAP_SEED,
+    EXACT_MAX_N,
+    PairedStat,
+    describe,
+    paired_stat,
+    with_holm,
 )
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.geometry.dualquat import quat_conj, quat_mul, rotation_angle
 from dq_taskspace.laws.registry import ARM_LAWS as _ARM_LAWS
+from dq_taskspace.reference.tasks import SamplingBounds, Task, _readonly, sample_task
 
 __all__ = [
     "LAWS",
     "METRICS",
+    "PAIRED_METRICS",
+    "POS_TOL",
+    "ROT_TOL",
+    "RUN_FIELDS",
     "TIMING_FIELDS",
+    "VOXEL",
     "RunRecord",
-    "SamplingBounds",
     "StudyResult",
-    "Task",
+    "Trace",
     "paired_differences",
     "run_study",
-    "sample_tasks",
     "summarize_law",
 ]
 
@@ -117,49 +119,6 @@ METRICS: dict[str, tuple[str, str, float]] = {
     "qp_solve_us": ("QP solve time (median per run)", "µs", 1.0),
     "control_step_us": ("control step time (median per run)", "µs", 1.0),
 }
-
-
-@dataclass(frozen=True)
-class SamplingBounds:
-    """Acceptance bounds of the sampled regulation tasks (module docstring)."""
-
-    rotation_deg: tuple[float, float] = (30.0, 170.0)
-    """Rotation angle of ``q_0* q_d`` [deg], inclusive."""
-    translation_m: tuple[float, float] = (0.05, 0.4)
-    """``|t_d − t_0|`` [m], inclusive."""
-    sigma_min: float = 0.05
-    """Smallest singular value of J at the target configuration must be ≥ this."""
-    z_min: float = 0.05
-    """Target TCP height above the base plane [m]."""
-    margin: float = 0.05
-    """Joint-limit margin of the random configurations [rad]."""
-    max_attempts: int = 100_000
-    """Draws per task before giving up (InvalidInput)."""
-
-
-class Task(NamedTuple):
-    """One regulation task: from ``x_start`` at rest to ``x_target`` (arrays read-only)."""
-
-    index: int
-    """Task index in the study (its seed is derived from the study seed and this)."""
-    q_target: np.ndarray
-    """(nq,) joint configuration whose FK is the target [rad]."""
-    x_start: np.ndarray
-    """(8,) start pose (FK of the home posture), unit dual quaternion."""
-    x_target: np.ndarray
-    """(8,) target pose, unit dual quaternion."""
-    rotation_rad: float
-    """Rotation angle from start to target [rad], in [0, π]."""
-    translation_m: float
-    """|t_target − t_start| [m], base frame."""
-    sigma_min: float
-    """Smallest singular value of J(q_target)."""
-    attempts: int
-    """Configurations drawn until this one was accepted."""
-
-    def target_pose7(self) -> list[float]:
-        """``[x, y, z, qw, qx, qy, qz]`` of the target (the command line's form)."""
-        return [*dq_translation(self.x_target).tolist(), *dq_rotation(self.x_target).tolist()]
 
 
 @dataclass(frozen=True)
@@ -220,7 +179,8 @@ class Trace(NamedTuple):
     """(K, 8) reference pose."""
 
 
-class StudyResult(NamedTuple):
+@dataclass(frozen=True, eq=False)
+class StudyResult:
     """The outcome of :func:`run_study`."""
 
     robot: str
@@ -256,13 +216,38 @@ class StudyResult(NamedTuple):
             for law in self.laws
         }
 
-    def paired(self) -> dict[str, Any]:
-        """Paired per-task differences (:func:`paired_differences`) of every pair of the
-        study's laws, in the study's law order."""
-        return {
-            f"{a}_vs_{b}": paired_differences(self, a, b)
+    @cached_property
+    def paired_stats(self) -> dict[str, dict[str, PairedStat]]:
+        """``{"<a>_vs_<b>": {metric: PairedStat}}`` for every pair of the study's laws (in the
+        study's law order) and every metric of :data:`PAIRED_METRICS`, the Holm correction
+        taken across all of them (:mod:`dq_taskspace.analysis.statistics`). Computed once."""
+        flat = {
+            (f"{a}_vs_{b}", key): st
             for a, b in itertools.combinations(self.laws, 2)
+            for key, st in paired_differences(self, a, b).items()
         }
+        out: dict[str, dict[str, PairedStat]] = {}
+        for (pair, key), st in with_holm(flat).items():
+            out.setdefault(pair, {})[key] = st
+        return out
+
+    def paired(self) -> dict[str, Any]:
+        """The JSON form of :attr:`paired_stats`, plus per pair ``tasks_both_succeed`` and
+        ``all_tasks`` (the swept-volume counts over every task, converged or not)."""
+        out: dict[str, Any] = {}
+        for pair, stats in self.paired_stats.items():
+            a, b = pair.split("_vs_")
+            entry: dict[str, Any] = {"tasks_both_succeed": next(iter(stats.values())).n}
+            entry.update((key, st.as_dict()) for key, st in stats.items())
+            sa = np.array([self.run(t.index, a).swept_volume_m3 for t in self.tasks])
+            sb = np.array([self.run(t.index, b).swept_volume_m3 for t in self.tasks])
+            entry["all_tasks"] = {
+                "n": len(self.tasks),
+                f"{a}_sweeps_less": int(np.sum(sa < sb)),
+                f"{b}_sweeps_less": int(np.sum(sb < sa)),
+            }
+            out[pair] = entry
+        return out
 
     def to_json(self) -> dict[str, Any]:
         """The JSON of ``dq-taskspace compare`` (issue 7 contract + extras)."""
@@ -282,6 +267,16 @@ class StudyResult(NamedTuple):
             "sampling": asdict(self.bounds),
             "laws": self.summary(),
             "paired": self.paired(),
+            "statistics": {
+                "paired_test": "Wilcoxon signed-rank on a − b, two-sided, zeros dropped "
+                f"(exact for <= {EXACT_MAX_N} untied differences, else normal approximation "
+                "with tie correction)",
+                "sign_test": "exact binomial, two-sided, ties dropped",
+                "ci95": f"paired bootstrap (tasks resampled), percentile, {BOOTSTRAP_RESAMPLES} "
+                f"resamples, numpy default_rng({BOOTSTRAP_SEED}), median of (a − b)/b",
+                "holm": "Holm step-down over every pair x metric of this study",
+                "measurable": f"holm_p < {ALPHA} and ci95 excludes 0",
+            },
             "rejected_candidates": [
                 {
                     "index": t.index,
@@ -305,63 +300,6 @@ class StudyResult(NamedTuple):
             ],
             "runs": [r.as_dict() for r in self.runs],
         }
-
-
-# --------------------------------------------------------------------------------------------
-# Sampling
-# --------------------------------------------------------------------------------------------
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
-def task_rng(seed: int, index: int) -> np.random.Generator:
-    """The generator of task ``index`` of a study seeded ``seed``."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
-
-
-def sample_task(robot, seed: int, index: int, bounds: SamplingBounds | None = None) -> Task:
-    """Task ``index`` of the study seeded ``seed`` on ``robot`` (module docstring)."""
-    b = bounds or SamplingBounds()
-    rng = task_rng(seed, index)
-    x0 = np.asarray(robot.ee_pose(robot.q_home), dtype=float)
-    t0, r0 = dq_translation(x0), x0[:4]
-    rot_lo, rot_hi = (math.radians(v) for v in b.rotation_deg)
-    tr_lo, tr_hi = b.translation_m
-    zeros = np.zeros(robot.nv)
-    for attempt in range(1, b.max_attempts + 1):
-        q = robot.random_configuration(rng, margin=b.margin)
-        x = np.asarray(robot.ee_pose(q), dtype=float)
-        t = dq_translation(x)
-        d = float(np.linalg.norm(t - t0))
-        if not (tr_lo <= d <= tr_hi) or t[2] < b.z_min:
-            continue
-        a = float(rotation_angle(quat_mul(quat_conj(r0), x[:4])))
-        if not (rot_lo <= a <= rot_hi):
-            continue
-        smin = float(np.linalg.svd(robot.state(q, zeros).J, compute_uv=False)[-1])
-        if smin < b.sigma_min:
-            continue
-        return Task(index, _readonly(q), _readonly(x0), _readonly(x), a, d, smin, attempt)
-    raise InvalidInput(
-        f"tasks: no configuration of {robot.name!r} met the sampling bounds {b} in "
-        f"{b.max_attempts} draws (task {index}, seed {seed})",
-        name="bounds",
-    )
-
-
-def sample_tasks(
-    robot, n: int, seed: int = 0, bounds: SamplingBounds | None = None
-) -> tuple[Task, ...]:
-    """Tasks 0 … n−1 of the study seeded ``seed`` (``robot``: a Robot or a robot name)."""
-    if isinstance(robot, str):
-        from dq_taskspace.robot.model import load_robot
-
-        robot = load_robot(robot)
-    return tuple(sample_task(robot, seed, i, bounds) for i in range(int(n)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -528,6 +466,54 @@ def _iter_chunk(jobs: Sequence[_Job]):
             recs.append(rec)
             traces.append(tr)
         yield job.task.index, recs, traces
+
+
+# --------------------------------------------------------------------------------------------
+# Summaries
+# --------------------------------------------------------------------------------------------
+
+
+def summarize_law(runs: Sequence[RunRecord], n_tasks: int) -> dict[str, Any]:
+    """One law's summary: ``success_rate`` and ``{n, median, mean, min, max, p90}`` per metric
+    of :data:`METRICS` (``time_to_converge_s`` over the successful runs only; every other
+    metric over all runs)."""
+    n_ok = sum(r.success for r in runs)
+    out: dict[str, Any] = {
+        "runs": len(runs),
+        "successes": n_ok,
+        "success_rate": n_ok / n_tasks if n_tasks else None,
+    }
+    for key in METRICS:
+        out[key] = describe([getattr(r, key) for r in runs])
+    out["qp_failures"] = sum(r.qp_failures or 0 for r in runs)
+    out["lambda_switches"] = sum(r.lambda_switches for r in runs)
+    return out
+
+
+#: Metrics compared pair-wise per task.
+PAIRED_METRICS = (
+    "swept_volume_m3",
+    "path_length_m",
+    "line_deviation_m",
+    "screw_deviation_m",
+    "rotation_path_rad",
+    "time_to_converge_s",
+)
+
+
+def paired_differences(study: StudyResult, a: str, b: str) -> dict[str, PairedStat]:
+    """Per-task comparisons ``a`` against ``b`` over the tasks where both laws succeed, one
+    :class:`~dq_taskspace.analysis.statistics.PairedStat` per metric of
+    :data:`PAIRED_METRICS` (without the Holm correction, which needs the whole study:
+    :meth:`StudyResult.paired_stats`)."""
+    both = [t.index for t in study.tasks if study.run(t.index, a).success
+            and study.run(t.index, b).success]  # fmt: skip
+    out: dict[str, PairedStat] = {}
+    for key in PAIRED_METRICS:
+        va = [getattr(study.run(i, a), key) for i in both]
+        vb = [getattr(study.run(i, b), key) for i in both]
+        out[key] = paired_stat(a, b, key, va, vb)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -749,345 +735,3 @@ def run_study(
         rejected=rejected,
         governor=bool(governor) and not rigid,
     )
-
-
-# --------------------------------------------------------------------------------------------
-# Summaries
-# --------------------------------------------------------------------------------------------
-
-
-def _stats(values: Sequence[float | None]) -> dict[str, Any]:
-    v = np.array([x for x in values if x is not None and math.isfinite(x)], dtype=float)
-    if v.size == 0:
-        return {"n": 0, "median": None, "mean": None, "min": None, "max": None, "p90": None}
-    return {
-        "n": int(v.size),
-        "median": float(np.median(v)),
-        "mean": float(v.mean()),
-        "min": float(v.min()),
-        "max": float(v.max()),
-        "p90": float(np.percentile(v, 90)),
-    }
-
-
-def summarize_law(runs: Sequence[RunRecord], n_tasks: int) -> dict[str, Any]:
-    """One law's summary: ``success_rate`` and ``{n, median, mean, min, max, p90}`` per metric
-    of :data:`METRICS` (``time_to_converge_s`` over the successful runs only; every other
-    metric over all runs)."""
-    n_ok = sum(r.success for r in runs)
-    out: dict[str, Any] = {
-        "runs": len(runs),
-        "successes": n_ok,
-        "success_rate": n_ok / n_tasks if n_tasks else None,
-    }
-    for key in METRICS:
-        out[key] = _stats([getattr(r, key) for r in runs])
-    out["qp_failures"] = sum(r.qp_failures or 0 for r in runs)
-    out["lambda_switches"] = sum(r.lambda_switches for r in runs)
-    return out
-
-
-def sign_test_p(n_less: int, n_greater: int) -> float | None:
-    """Two-sided exact sign test p-value (ties dropped): P(|K − n/2| ≥ |k − n/2|), K ~ B(n, ½)."""
-    n = n_less + n_greater
-    if n == 0:
-        return None
-    k = min(n_less, n_greater)
-    p = 2.0 * sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
-    return min(1.0, p)
-
-
-#: Metrics compared pair-wise per task.
-PAIRED_METRICS = (
-    "swept_volume_m3",
-    "path_length_m",
-    "line_deviation_m",
-    "screw_deviation_m",
-    "rotation_path_rad",
-    "time_to_converge_s",
-)
-
-
-def paired_differences(study: StudyResult, a: str, b: str) -> dict[str, Any]:
-    """Per-task differences ``a − b`` over the tasks where both laws succeed.
-
-    For each metric of :data:`PAIRED_METRICS`: ``n`` tasks, ``a_less`` (tasks where a < b),
-    ``b_less``, ``ties``, median difference, median relative difference ``(a − b)/b``, and the
-    two-sided exact sign-test p-value. ``all_tasks`` repeats the swept-volume count over every
-    task, converged or not.
-    """
-    both = [t.index for t in study.tasks if study.run(t.index, a).success
-            and study.run(t.index, b).success]  # fmt: skip
-    out: dict[str, Any] = {"tasks_both_succeed": len(both)}
-    for key in PAIRED_METRICS:
-        va = np.array([getattr(study.run(i, a), key) for i in both], dtype=float)
-        vb = np.array([getattr(study.run(i, b), key) for i in both], dtype=float)
-        d = va - vb
-        less, more = int(np.sum(d < 0)), int(np.sum(d > 0))
-        out[key] = {
-            "n": len(both),
-            f"{a}_less": less,
-            f"{b}_less": more,
-            "ties": len(both) - less - more,
-            "median_diff": float(np.median(d)) if d.size else None,
-            "median_rel_diff": float(np.median(d / vb)) if d.size and np.all(vb > 0) else None,
-            "sign_test_p": sign_test_p(less, more),
-        }
-    sa = np.array([study.run(t.index, a).swept_volume_m3 for t in study.tasks])
-    sb = np.array([study.run(t.index, b).swept_volume_m3 for t in study.tasks])
-    out["all_tasks"] = {
-        "n": len(study.tasks),
-        f"{a}_sweeps_less": int(np.sum(sa < sb)),
-        f"{b}_sweeps_less": int(np.sum(sb < sa)),
-    }
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# Table, files, plots, scene
-# --------------------------------------------------------------------------------------------
-
-
-def _fmt(v: float | None, scale: float = 1.0, digits: int = 3) -> str:
-    if v is None or not math.isfinite(v):
-        return "n/a"
-    x = v * scale
-    return f"{x:.{digits}g}" if abs(x) < 1e-3 or abs(x) >= 1e4 else f"{x:.{digits}f}"
-
-
-def summary_table(study: StudyResult) -> str:
-    """The human-readable summary: medians per law (max for the torque ratio) and the paired
-    swept-volume counts."""
-    summ = study.summary()
-    mode = "free rigid body" if study.rigid else study.robot
-    head = (
-        f"{mode}: {len(study.tasks)} tasks (seed {study.seed}; {len(study.rejected)} "
-        f"unreachable candidates replaced), step targets, {study.duration_s:g} s at "
-        f"dt = {study.dt_s * 1e3:g} ms, kp = {list(study.kp)}, kd = {list(study.kd)}"
-    )
-    rows: list[tuple[str, list[str]]] = [
-        ("success rate (1 mm, 0.01 rad)",
-         [f"{summ[law]['success_rate'] * 100:.0f} %" for law in study.laws]),
-    ]  # fmt: skip
-    for key, (label, unit, scale) in METRICS.items():
-        stat = "max" if key == "torque_ratio_max" else "median"
-        vals = [summ[law][key][stat] for law in study.laws]
-        if all(v is None for v in vals):
-            continue
-        digits = 2 if key in ("qp_solve_us", "control_step_us") else 3
-        rows.append((f"{label}, {stat} [{unit}]", [_fmt(v, scale, digits) for v in vals]))
-    rows.append(
-        (
-            "swept volume, mean [cm³]",
-            [_fmt(summ[law]["swept_volume_m3"]["mean"], 1e6) for law in study.laws],
-        )
-    )
-    w = max(len(k) for k, _ in rows)
-    lines = [head, f"{'':<{w}}  " + "  ".join(f"{law:>10}" for law in study.laws)]
-    lines += [f"{k:<{w}}  " + "  ".join(f"{v:>10}" for v in vals) for k, vals in rows]
-    for name, pair in study.paired().items():
-        a, b = name.split("_vs_")
-        sv = pair["swept_volume_m3"]
-        if sv["n"]:
-            lines.append(
-                f"paired swept volume {a} vs {b}: {a} less in {sv[f'{a}_less']}/{sv['n']} tasks "
-                f"(both converged), median {a}−{b} = {_fmt(sv['median_diff'], 1e6)} cm³ "
-                f"({_fmt(sv['median_rel_diff'], 100, 2)} %), sign test p = "
-                f"{_fmt(sv['sign_test_p'], 1, 2)}"
-            )  # fmt: skip
-    # qp_solve_us / control_step_us are wall-clock figures (not reproducible)
-    return "\n".join(lines)
-
-
-def write_csv(study: StudyResult, path) -> None:
-    """Every run, one row each (RUN_FIELDS + the task's rotation and translation)."""
-    import csv
-    from pathlib import Path
-
-    tasks = {t.index: t for t in study.tasks}
-    with Path(path).open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow([*RUN_FIELDS, "task_rotation_deg", "task_translation_m"])
-        for r in study.runs:
-            t = tasks[r.task]
-            row = ["" if v is None else v for v in (getattr(r, f) for f in RUN_FIELDS)]
-            w.writerow([*row, math.degrees(t.rotation_rad), t.translation_m])
-
-
-def representative_task(study: StudyResult, a: str = "dq", b: str = "geodesic") -> int:
-    """The task whose relative swept-volume difference ``(a − b)/b`` is nearest the median one
-    (over the tasks where both laws converge, else all tasks): a typical task, not a picked
-    one."""
-    if a not in study.laws or b not in study.laws:
-        return study.tasks[0].index
-    both = [t.index for t in study.tasks
-            if study.run(t.index, a).success and study.run(t.index, b).success]  # fmt: skip
-    idx = both or [t.index for t in study.tasks]
-    rel = np.array([
-        (study.run(i, a).swept_volume_m3 - study.run(i, b).swept_volume_m3)
-        / study.run(i, b).swept_volume_m3
-        for i in idx
-    ])  # fmt: skip
-    return idx[int(np.argmin(np.abs(rel - np.median(rel))))]
-
-
-def box_plot(study: StudyResult, key: str, path) -> Any:
-    """A box plot of metric ``key`` per law (PNG, matplotlib's Agg Figure API)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    label, unit, scale = METRICS[key]
-    data = []
-    for law in study.laws:
-        v = [getattr(r, key) for r in study.runs if r.law == law]
-        data.append(np.array([x * scale for x in v if x is not None], dtype=float))
-    fig = Figure(figsize=(5.0, 3.6), dpi=110)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    ax.boxplot(data, showfliers=False)
-    ax.set_xticks(range(1, len(study.laws) + 1), labels=list(study.laws))
-    for i, d in enumerate(data, start=1):
-        if d.size:
-            ax.plot(i + np.linspace(-0.12, 0.12, d.size), d, ".", alpha=0.5, ms=4)
-    ax.set_ylabel(f"{label} [{unit}]")
-    what = "free rigid body" if study.rigid else study.robot
-    sub = " (converged runs)" if key == "time_to_converge_s" else ""
-    ax.set_title(f"{what}, {len(study.tasks)} tasks{sub}", fontsize=9)
-    ax.grid(True, axis="y", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
-
-
-def paired_plot(study: StudyResult, path, a: str = "dq", b: str = "geodesic") -> Any:
-    """Per-task swept volume of ``a`` against ``b`` (left) and the histogram of the relative
-    difference (right), over the tasks where both converge."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    both = [t.index for t in study.tasks
-            if study.run(t.index, a).success and study.run(t.index, b).success]  # fmt: skip
-    va = np.array([study.run(i, a).swept_volume_m3 for i in both]) * 1e6
-    vb = np.array([study.run(i, b).swept_volume_m3 for i in both]) * 1e6
-    fig = Figure(figsize=(9.0, 3.8), dpi=110)
-    FigureCanvasAgg(fig)
-    ax1, ax2 = fig.subplots(1, 2)
-    if len(both):
-        lo, hi = min(va.min(), vb.min()), max(va.max(), vb.max())
-        ax1.plot([lo, hi], [lo, hi], "k--", lw=0.8, label="equal")
-        ax1.plot(vb, va, "o", ms=4, alpha=0.7)
-        rel = 100.0 * (va - vb) / vb
-        ax2.hist(rel, bins=max(5, min(30, len(rel) // 2)))
-        ax2.axvline(0.0, color="k", lw=0.8)
-        ax2.axvline(float(np.median(rel)), color="C3", lw=1.2, label="median")
-        ax2.legend(fontsize=8)
-    ax1.set_xlabel(f"{b} swept volume [cm³]")
-    ax1.set_ylabel(f"{a} swept volume [cm³]")
-    ax1.set_title(f"per task ({len(both)} tasks, both converged)", fontsize=9)
-    ax1.grid(True, alpha=0.3)
-    ax2.set_xlabel(f"({a} − {b}) / {b} [%]")
-    ax2.set_ylabel("tasks")
-    ax2.set_title(f"{a} sweeps less where < 0", fontsize=9)
-    ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
-
-
-def path_plot(study: StudyResult, task: int, path) -> Any:
-    """The TCP paths of every law on one task (three projections), with the straight line
-    and the ScLERP screw path."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from dq_taskspace.geometry.dualquat import sclerp
-
-    t = next(tk for tk in study.tasks if tk.index == task)
-    s = np.linspace(0.0, 1.0, 200)
-    screw = dq_translation(sclerp(np.broadcast_to(t.x_start, (200, 8)),
-                                  np.broadcast_to(t.x_target, (200, 8)), s))  # fmt: skip
-    p0, p1 = dq_translation(t.x_start), dq_translation(t.x_target)
-    fig = Figure(figsize=(10.0, 3.6), dpi=110)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, 3)
-    for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2)), strict=True):
-        ax.plot([p0[i], p1[i]], [p0[j], p1[j]], "k--", lw=0.8, label="straight line")
-        ax.plot(screw[:, i], screw[:, j], "k:", lw=1.0, label="screw (ScLERP)")
-        for law in study.laws:
-            pts = dq_translation(study.traces[(task, law)].x)
-            ax.plot(pts[:, i], pts[:, j], lw=1.2, label=law)
-        ax.plot(*p0[[i, j]], "ko", ms=4)
-        ax.plot(*p1[[i, j]], "k*", ms=8)
-        ax.set_xlabel("xyz"[i] + " [m]")
-        ax.set_ylabel("xyz"[j] + " [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle(f"task {task}: rotation {math.degrees(t.rotation_rad):.0f}°, "
-                 f"translation {t.translation_m:.3f} m", fontsize=9)  # fmt: skip
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
-
-
-def write_scene(study: StudyResult, task: int, path) -> Any:
-    """The Meshcat scene of one task with every law side by side (viz.write_scene_html)."""
-    from dq_taskspace.robot.model import load_robot
-    from dq_taskspace.viz import meshcat as viz
-
-    runs = []
-    for law in study.laws:
-        tr = study.traces[(task, law)]
-        runs.append({"name": law, "t": tr.t, "q": tr.q, "x": tr.x, "x_ref": tr.x_ref})
-    return viz.write_scene_html(path, load_robot(study.robot), runs)
-
-
-def write_outputs(
-    study: StudyResult, out, *, plots: bool = True, scene: bool = True,
-    scene_task: int | None = None,
-) -> tuple[list[Any], list[str]]:  # fmt: skip
-    """Write ``compare.json``, ``runs.csv``, the box plots (``box_<metric>.png``), the paired
-    swept-volume plot, the path plot and (arm only) ``scene.html`` of one task into ``out``.
-
-    Returns (written paths, notes). The scene needs :mod:`dq_taskspace.viz.meshcat`; without
-    it (or on the rigid body, which has no joint trajectory) it is skipped with a note.
-    """
-    from pathlib import Path
-
-    from dq_taskspace.report.jsonio import json_text, write_text_atomic
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[Any] = []
-    notes: list[str] = []
-    p = out / "compare.json"
-    write_text_atomic(p, json_text(study.to_json()))
-    written.append(p)
-    p = out / "runs.csv"
-    write_csv(study, p)
-    written.append(p)
-    task = representative_task(study) if scene_task is None else int(scene_task)
-    if task not in {t.index for t in study.tasks}:
-        raise InvalidInput(
-            f"scene-task: {task} is not one of the study's task indices "
-            f"{[t.index for t in study.tasks]}",
-            name="scene_task",
-            value=task,
-        )
-    if plots:
-        for key in METRICS:
-            if any(getattr(r, key) is not None for r in study.runs):
-                written.append(box_plot(study, key, out / f"box_{key}.png"))
-        if "dq" in study.laws and "geodesic" in study.laws:
-            written.append(paired_plot(study, out / "paired_swept_volume.png"))
-        written.append(path_plot(study, task, out / f"paths_task{task}.png"))
-    if scene:
-        if study.rigid:
-            notes.append("scene.html: skipped on the free rigid body (no joint trajectory)")
-        else:
-            try:
-                written.append(write_scene(study, task, out / "scene.html"))
-                notes.append(f"scene.html: task {task}, laws {', '.join(study.laws)}")
-            except (ImportError, AttributeError) as exc:
-                notes.append(f"scene.html: skipped, dq_taskspace.viz.meshcat not usable ({exc})")
-    return written, notes

@@ -15,16 +15,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from dq_taskspace.analysis.statistics import sign_test_p
 from dq_taskspace.cli import main
-from dq_taskspace.jobs.compare import (
-    LAWS,
-    POS_TOL,
-    ROT_TOL,
-    TIMING_FIELDS,
-    SamplingBounds,
-    run_study,
-    sign_test_p,
-)
+from dq_taskspace.jobs.compare import LAWS, POS_TOL, ROT_TOL, TIMING_FIELDS, run_study
+from dq_taskspace.reference.tasks import SamplingBounds
 from dq_taskspace.robot.model import load_robot
 
 N_TASKS = 3
@@ -164,7 +158,8 @@ def test_cli_bad_input(argv, needle, capsys):
 
 
 def test_write_outputs_of_the_arm_study(studies, tmp_path):
-    from dq_taskspace.jobs.compare import METRICS, representative_task, write_outputs
+    from dq_taskspace.jobs.compare import METRICS
+    from dq_taskspace.report.comparison import representative_task, write_outputs
 
     study, _ = studies
     written, notes = write_outputs(study, tmp_path)
@@ -181,3 +176,71 @@ def test_write_outputs_of_the_arm_study(studies, tmp_path):
     assert js["reference_governor"] is False and js["mode"] == "arm"
     with pytest.raises(ValueError, match="scene-task"):
         write_outputs(study, tmp_path / "bad", scene_task=10_000)
+
+
+def _holm(p: list[float]) -> list[float]:
+    """Holm's step-down adjustment, written out independently of the package."""
+    order = sorted(range(len(p)), key=lambda i: p[i])
+    out, run = [0.0] * len(p), 0.0
+    for k, i in enumerate(order):
+        run = max(run, min(1.0, (len(p) - k) * p[i]))
+        out[i] = run
+    return out
+
+
+def test_paired_statistics_recomputed_with_scipy_from_the_json_runs(studies):
+    """``paired.<a>_vs_<b>.<metric>`` holds wilcoxon_p, ci95, sign_test_p and holm_p; each is
+    recomputed here with scipy from the ``runs`` of the same JSON (tolerance 1e-12 on p, the
+    bootstrap with the same documented recipe)."""
+    from scipy import stats
+
+    from dq_taskspace.analysis import statistics as S
+    from dq_taskspace.jobs.compare import PAIRED_METRICS
+
+    js = json.loads(json.dumps(studies[0].to_json()))
+    runs = {(r["task"], r["law"]): r for r in js["runs"]}
+    tasks = [t["index"] for t in js["task_list"]]
+    flat = []
+    for name, pair in js["paired"].items():
+        a, b = name.split("_vs_")
+        both = [i for i in tasks if runs[i, a]["success"] and runs[i, b]["success"]]
+        for key in PAIRED_METRICS:
+            got = pair[key]
+            assert {"wilcoxon_p", "ci95", "sign_test_p", "holm_p"} <= set(got)
+            va = np.array([runs[i, a][key] for i in both], dtype=float)
+            vb = np.array([runs[i, b][key] for i in both], dtype=float)
+            d = va - vb
+            nz = d[d != 0]
+            assert got["n"] == len(both)
+            if nz.size == 0:
+                assert got["wilcoxon_p"] is None and got["sign_test_p"] is None
+                continue
+            exact = nz.size <= 50 and np.unique(np.abs(nz)).size == nz.size
+            w = stats.wilcoxon(nz, method="exact" if exact else "asymptotic").pvalue
+            assert got["wilcoxon_p"] == pytest.approx(w, rel=1e-12, abs=1e-15)
+            k = int(np.sum(nz < 0))
+            assert got["sign_test_p"] == pytest.approx(
+                stats.binomtest(k, nz.size, 0.5).pvalue, rel=1e-12
+            )
+            if not np.all(vb > 0):
+                assert got["ci95"] is None
+                continue
+            rel = d / vb
+            if np.all(rel == rel[0]):
+                ci = (rel[0], rel[0])
+            else:
+                res = stats.bootstrap(
+                    (rel,), np.median, n_resamples=S.BOOTSTRAP_RESAMPLES, method="percentile",
+                    rng=np.random.default_rng(S.BOOTSTRAP_SEED), batch=S.BOOTSTRAP_BATCH,
+                    vectorized=True, axis=-1,
+                )  # fmt: skip
+                ci = (res.confidence_interval.low, res.confidence_interval.high)
+            np.testing.assert_allclose(got["ci95"], ci, rtol=1e-12, atol=1e-15)
+            assert got["ci95"][0] <= got["median_rel_diff"] <= got["ci95"][1]
+            flat.append((got, w))
+    assert flat, "no comparison had a non-zero difference"
+    for (got, _), h in zip(flat, _holm([w for _, w in flat]), strict=True):
+        assert got["holm_p"] == pytest.approx(h, rel=1e-12)
+        assert got["measurable"] == (
+            h < 0.05 and (got["ci95"][0] > 0 or got["ci95"][1] < 0)
+        )
