@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -88,28 +88,17 @@ def positive(flag: str, *, allow_zero: bool = False):
     return convert
 
 
-def check_writable(*, out_dir: str | None = None, json_path: str | None = None) -> None:
-    """Fail before any work when ``--out`` cannot be a directory or ``--json`` cannot be
-    written (InvalidInput naming the flag), so a long run never ends in a traceback."""
-    if out_dir is not None:
-        p = Path(out_dir)
-        if p.exists() and not p.is_dir():
-            raise InvalidInput(f"--out: {out_dir!r} exists and is not a directory",
-                               name="--out", value=out_dir)  # fmt: skip
-        try:
-            p.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InvalidInput(f"--out: cannot create directory {out_dir!r} ({exc.strerror})",
-                               name="--out", value=out_dir) from None  # fmt: skip
-    if json_path is not None and json_path != "-":
-        p = Path(json_path)
-        if p.is_dir():
-            raise InvalidInput(f"--json: {json_path!r} is a directory", name="--json",
-                               value=json_path)  # fmt: skip
-        parent = p.parent
-        if parent.exists() and not parent.is_dir():
-            raise InvalidInput(f"--json: {str(parent)!r} is not a directory", name="--json",
-                               value=json_path)  # fmt: skip
+def check_writable(*, out_dir: str | None = None, json_path: str | None = None,
+                   names: Iterable[str] = (), **files: str | None) -> None:  # fmt: skip
+    """Fail before any work (InvalidInput naming the flag) when ``--out`` cannot be a
+    writable directory, one of ``names`` in it is a directory or another non-regular file, or
+    ``--json`` (or another single-file flag, ``md="docs/x.md"`` for ``--md``) cannot be
+    written there; so a long run never ends in "cannot write" (probe files, see
+    :func:`dq_taskspace.report.outputs.check_outputs`)."""
+    from dq_taskspace.report.outputs import check_outputs
+
+    flags = {"--json": json_path, **{f"--{k.replace('_', '-')}": v for k, v in files.items()}}
+    check_outputs(out_dir=out_dir, names=names, files=flags)
 
 
 def integer(minimum: int):

@@ -42,7 +42,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from dq_taskspace.cli._common import check_writable
     from dq_taskspace.errors import InvalidInput
+
+    check_writable(json_path=args.json)  # before minutes of timing
 
     for name in ("steps", "warmup", "naive_steps"):
         v = getattr(args, name)

@@ -90,12 +90,22 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dq_taskspace.jobs.compare import run_study
-    from dq_taskspace.report.comparison import summary_table, write_outputs
+    from dq_taskspace.errors import InvalidInput
+    from dq_taskspace.jobs.compare import candidate_cap, run_study
+    from dq_taskspace.report.comparison import output_names, summary_table, write_outputs
 
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")
-    check_writable(out_dir=args.out, json_path=args.json)
+    cap = candidate_cap(args.tasks)
+    if args.scene_task is not None and not 0 <= args.scene_task < cap:
+        raise InvalidInput(
+            f"--scene-task: {args.scene_task} can never be a task of a {args.tasks}-task study "
+            f"(task indices are the reachable candidates among 0..{cap - 1})",
+            name="--scene-task",
+            value=args.scene_task,
+        )
+    check_writable(out_dir=args.out, json_path=args.json,
+                   names=output_names())  # fmt: skip
     study = run_study(
         args.robot,
         args.tasks,

@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from dq_taskspace.cli._common import add_json_flag, check_writable, write_json
-from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "reproduce", "run"]
 
@@ -52,28 +51,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _check_outputs(out: Path, md: Path) -> None:
-    """Fail fast (InvalidInput naming the flag) when the outputs cannot be written."""
-    for flag, folder in (("--out", out), ("--md", md.parent)):
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InvalidInput(
-                f"{flag}: cannot create directory {str(folder)!r} ({exc.strerror or exc})",
-                name=flag,
-                value=str(folder),
-            ) from None
-        if not os.access(folder, os.W_OK):
-            raise InvalidInput(f"{flag}: directory {str(folder)!r} is not writable", name=flag)
-    if md.is_dir():
-        raise InvalidInput(f"--md: {str(md)!r} is a directory", name="--md", value=str(md))
-
-
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     md = Path(args.md) if args.md else out / "paper.md"
-    _check_outputs(out, md)
-    check_writable(json_path=args.json)
+    check_writable(out_dir=str(out), json_path=args.json, md=str(md))
     data = reproduce(out, md_path=md, quick=bool(args.quick), log=sys.stderr)
     write_json(data, args.json)
     if args.json != "-":

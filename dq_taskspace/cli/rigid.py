@@ -23,7 +23,14 @@ import sys
 
 import numpy as np
 
-from dq_taskspace.cli._common import add_json_flag, parse_floats, parse_gain, positive, write_json
+from dq_taskspace.cli._common import (
+    add_json_flag,
+    check_writable,
+    parse_floats,
+    parse_gain,
+    positive,
+    write_json,
+)
 from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "run"]
@@ -131,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
         )
     kp = parse_gain(args.kp, flag="--kp")
     kd = parse_gain(args.kd, flag="--kd")
+    check_writable(json_path=args.json)
     twist0 = parse_floats(args.twist0, flag="--twist0", count=6)
     if args.x0 is not None:
         x0 = _parse_dq(args.x0, "--x0")

@@ -11,7 +11,7 @@ import argparse
 import sys
 from typing import Any
 
-from dq_taskspace.cli._common import add_json_flag, integer, positive, write_json
+from dq_taskspace.cli._common import add_json_flag, check_writable, integer, positive, write_json
 
 __all__ = ["add_parser", "run"]
 
@@ -79,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         ramp=args.ramp,
         memory_limit_mb=args.memory_limit_mb,
     )
+    check_writable(json_path=args.json)
     text_out = sys.stderr if args.json == "-" else sys.stdout
 
     def progress(rec: Any) -> None:

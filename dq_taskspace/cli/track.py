@@ -206,6 +206,7 @@ def spec_from_args(args: argparse.Namespace):
 def execute(args: argparse.Namespace) -> int:
     """Run, print, write: shared by ``track`` and ``demo``."""
     from dq_taskspace.jobs.track import (
+        OUTPUT_NAMES,
         WorkspaceWarning,
         run_track,
         summary_table,
@@ -214,7 +215,7 @@ def execute(args: argparse.Namespace) -> int:
     )
 
     spec = spec_from_args(args)
-    check_writable(out_dir=args.out, json_path=args.json)
+    check_writable(out_dir=args.out, json_path=args.json, names=OUTPUT_NAMES)
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)

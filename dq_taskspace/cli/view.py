@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from dq_taskspace._process import Terminated
-from dq_taskspace.cli._common import add_json_flag, positive, write_json
+from dq_taskspace.cli._common import add_json_flag, check_writable, positive, write_json
 from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "load_runs", "run"]
@@ -113,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.port is not None and not (0 < args.port < 65536):
         raise InvalidInput(f"--port: {args.port} is not a TCP port", name="--port")
+    check_writable(json_path=args.json, html=args.html)
     loaded = load_runs(args.run)
     names = {r for r, _ in loaded if r}
     if len(names) > 1:

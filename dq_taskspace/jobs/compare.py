@@ -556,6 +556,12 @@ def _execute(
     return out
 
 
+def candidate_cap(n_tasks: int) -> int:
+    """How many candidates :func:`run_study` samples at most for ``n_tasks`` reachable tasks
+    (its default ``max_candidates``): a task index is always below it."""
+    return 4 * int(n_tasks) + 8
+
+
 def run_study(
     robot: str = "panda",
     n_tasks: int = 50,
@@ -639,7 +645,7 @@ def run_study(
                                 or workers < 1):  # fmt: skip
         raise InvalidInput(f"workers: must be an integer >= 1, got {workers!r}",
                            name="workers", value=workers)  # fmt: skip
-    cap = 4 * n_tasks + 8 if max_candidates is None else int(max_candidates)
+    cap = candidate_cap(n_tasks) if max_candidates is None else int(max_candidates)
     bounds = bounds or SamplingBounds()
     # import everything the workers use before they are forked, so that every worker runs
     # the same code as this process even if the files change while the study runs

@@ -431,41 +431,42 @@ def summary_table(result: TrackResult) -> str:
     return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
 
 
+#: every file ``write_outputs`` may write (an earlier run's that this one does not write are
+#: removed when it commits; see :mod:`dq_taskspace.report.outputs`)
+OUTPUT_NAMES = ("metrics.json", "run.npz", "errors.png", "torques.png", "path.png", "scene.html")
+
+
 def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
                   scene: bool = True) -> list[Path]:  # fmt: skip
     """Write ``metrics.json``, ``run.npz``, the PNG plots and ``scene.html`` into ``out``.
 
-    Returns the written paths. Files are written only under ``out``.
+    Returns the written paths. Files are written only under ``out``, all together or none
+    (:class:`~dq_taskspace.report.outputs.OutputDir`); the files of :data:`OUTPUT_NAMES` an
+    earlier run left there and this one does not write (e.g. PNGs with ``plots=False``) are
+    removed.
     """
 
-    from dq_taskspace.report.jsonio import json_text, write_text_atomic
+    from dq_taskspace.report.jsonio import json_text
+    from dq_taskspace.report.outputs import OutputDir
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     log = result.log
-    written = []
-    p = out / "metrics.json"
-    write_text_atomic(p, json_text(track_json(result)))
-    written.append(p)
-    p = out / "run.npz"
-    np.savez_compressed(
-        p, t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
-        pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
-        law=np.array(result.spec.law_name),
-    )  # fmt: skip
-    written.append(p)
-    if plots:
-        from dq_taskspace.viz.plots import plot_errors, plot_path, plot_torques
+    with OutputDir(out, stale=OUTPUT_NAMES) as d:
+        d.write_text("metrics.json", json_text(track_json(result)))
+        np.savez_compressed(
+            d.path("run.npz"), t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
+            pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
+            law=np.array(result.spec.law_name),
+        )  # fmt: skip
+        if plots:
+            from dq_taskspace.viz.plots import plot_errors, plot_path, plot_torques
 
-        title = f"{result.robot.name}: {result.spec.law_name} law, {result.spec.trajectory}"
-        written.append(plot_errors(out / "errors.png", log.t, log.pos_err, log.rot_err, title))
-        written.append(
-            plot_torques(out / "torques.png", log.t, log.tau, result.robot.tau_limit, title)
-        )
-        written.append(plot_path(out / "path.png", log.x, log.x_ref, title))
-    if scene:
-        written.append(write_track_scene(result, out / "scene.html"))
-    return written
+            title = f"{result.robot.name}: {result.spec.law_name} law, {result.spec.trajectory}"
+            plot_errors(d.path("errors.png"), log.t, log.pos_err, log.rot_err, title)
+            plot_torques(d.path("torques.png"), log.t, log.tau, result.robot.tau_limit, title)
+            plot_path(d.path("path.png"), log.x, log.x_ref, title)
+        if scene:
+            write_track_scene(result, d.path("scene.html"))
+    return d.written
 
 
 def write_track_scene(result: TrackResult, path: Path) -> Path:

@@ -24,12 +24,14 @@ if TYPE_CHECKING:
     from dq_taskspace.jobs.compare import StudyResult
 
 __all__ = [
+    "OUTPUT_PATTERNS",
     "by_rotation",
     "comparisons_count",
     "fmt_p",
     "fmt_pct",
     "law_table",
     "median_cells",
+    "output_names",
     "overall_sentence",
     "paired_table",
     "representative_task",
@@ -169,6 +171,20 @@ def write_scene(study: StudyResult, task: int, path: str | Path) -> Path:
     return viz.write_scene_html(path, load_robot(study.robot), runs)
 
 
+#: glob patterns of every file ``write_outputs`` may write (an earlier run's that this one
+#: does not write are removed when it commits; see :mod:`dq_taskspace.report.outputs`)
+OUTPUT_PATTERNS = ("compare.json", "runs.csv", "box_*.png", "paired_swept_volume.png",
+                   "paths_task*.png", "scene.html")  # fmt: skip
+
+
+def output_names() -> tuple[str, ...]:
+    """The fixed names among :data:`OUTPUT_PATTERNS` (checked before the study)."""
+    from dq_taskspace.jobs.compare import METRICS
+
+    return ("compare.json", "runs.csv", *(f"box_{k}.png" for k in METRICS),
+            "paired_swept_volume.png", "scene.html")  # fmt: skip
+
+
 def write_outputs(
     study: StudyResult, out: str | Path, *, plots: bool = True, scene: bool = True,
     scene_task: int | None = None,
@@ -176,14 +192,17 @@ def write_outputs(
     """Write ``compare.json``, ``runs.csv``, the box plots (``box_<metric>.png``), the paired
     swept-volume plot, the path plot and (arm only) ``scene.html`` of one task into ``out``.
 
-    Returns (written paths, notes). The scene needs :mod:`dq_taskspace.viz.meshcat`; without
-    it (or on the rigid body, which has no joint trajectory) it is skipped with a note.
+    Returns (written paths, notes). The files appear together or not at all, and those of
+    :data:`OUTPUT_PATTERNS` an earlier run left and this one does not write are removed
+    (:class:`~dq_taskspace.report.outputs.OutputDir`). The scene needs
+    :mod:`dq_taskspace.viz.meshcat`; without it (or on the rigid body, which has no joint
+    trajectory) it is skipped with a note.
     """
     from dq_taskspace.jobs.compare import METRICS
-    from dq_taskspace.report.jsonio import json_text, write_text_atomic
+    from dq_taskspace.report.jsonio import json_text
+    from dq_taskspace.report.outputs import OutputDir
     from dq_taskspace.viz.compare_plots import box_plot, paired_plot, path_plot
 
-    out = Path(out)
     task = representative_task(study) if scene_task is None else int(scene_task)
     if task not in {t.index for t in study.tasks}:
         raise InvalidInput(
@@ -192,32 +211,28 @@ def write_outputs(
             name="scene_task",
             value=task,
         )
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
     notes: list[str] = []
-    p = out / "compare.json"
-    write_text_atomic(p, json_text(study.to_json()))
-    written.append(p)
-    p = out / "runs.csv"
-    write_csv(study, p)
-    written.append(p)
-    if plots:
-        for key in METRICS:
-            if any(getattr(r, key) is not None for r in study.runs):
-                written.append(box_plot(study, key, out / f"box_{key}.png"))
-        if "dq" in study.laws and "geodesic" in study.laws:
-            written.append(paired_plot(study, out / "paired_swept_volume.png"))
-        written.append(path_plot(study, task, out / f"paths_task{task}.png"))
-    if scene:
-        if study.rigid:
-            notes.append("scene.html: skipped on the free rigid body (no joint trajectory)")
-        else:
-            try:
-                written.append(write_scene(study, task, out / "scene.html"))
-                notes.append(f"scene.html: task {task}, laws {', '.join(study.laws)}")
-            except (ImportError, AttributeError) as exc:
-                notes.append(f"scene.html: skipped, dq_taskspace.viz.meshcat not usable ({exc})")
-    return written, notes
+    with OutputDir(out, stale=OUTPUT_PATTERNS) as d:
+        d.write_text("compare.json", json_text(study.to_json()))
+        write_csv(study, d.path("runs.csv"))
+        if plots:
+            for key in METRICS:
+                if any(getattr(r, key) is not None for r in study.runs):
+                    box_plot(study, key, d.path(f"box_{key}.png"))
+            if "dq" in study.laws and "geodesic" in study.laws:
+                paired_plot(study, d.path("paired_swept_volume.png"))
+            path_plot(study, task, d.path(f"paths_task{task}.png"))
+        if scene:
+            if study.rigid:
+                notes.append("scene.html: skipped on the free rigid body (no joint trajectory)")
+            else:
+                try:
+                    write_scene(study, task, d.path("scene.html"))
+                    notes.append(f"scene.html: task {task}, laws {', '.join(study.laws)}")
+                except (ImportError, AttributeError) as exc:
+                    notes.append(f"scene.html: skipped, dq_taskspace.viz.meshcat not usable "
+                                 f"({exc})")  # fmt: skip
+    return d.written, notes
 
 
 # --------------------------------------------------------------------------------------------

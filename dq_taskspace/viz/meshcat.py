@@ -480,9 +480,10 @@ def write_scene_html(
     vis = recording_visualizer()
     with contextlib.redirect_stdout(io.StringIO()):
         build_scene(vis, robot, runs, fps=fps)
+    from dq_taskspace.report.jsonio import write_text_atomic
+
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(vis.window.static_html(title=title), encoding="utf-8")
+    write_text_atomic(out, vis.window.static_html(title=title))  # whole or not at all
     return out
 
 

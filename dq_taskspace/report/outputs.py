@@ -1,0 +1,196 @@
+"""Output files that appear whole and together, or not at all; checked before any work.
+
+Two pieces shared by every job that writes files:
+
+* :func:`check_outputs` — before the run: every output folder can be created and written (a
+  real probe file is created and removed: ``os.access`` says yes to root on ``/sys``), and no
+  output path is a directory or another non-regular file. Raises
+  :class:`~dq_taskspace.errors.InvalidInput` naming the flag, so a long run never ends in
+  "cannot write".
+* :class:`OutputDir` — the files of one run in one folder, as a transaction. Each file is
+  written under a temporary name in the folder (``.<stem>.partial-<pid><suffix>``, the suffix
+  kept so that matplotlib and numpy pick the format); :meth:`OutputDir.commit` then renames
+  them all into place (``os.replace``, atomic on POSIX) with SIGINT/SIGTERM/SIGHUP held back,
+  so an interrupted run leaves no half-written file and no mix of old and new files.
+
+Stale files: at commit, the files an earlier run of the same command left in the folder
+(``stale`` glob patterns, e.g. the PNGs of a run with plots when this one has
+``--no-plots``) that this run did not write are removed; no other file in the folder is
+touched. Temporary files of a run that was killed (SIGKILL) are removed too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import stat
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from dq_taskspace.errors import InvalidInput
+
+__all__ = ["OutputDir", "check_outputs", "probe_folder"]
+
+_PARTIAL = ".partial-"
+_HELD = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
+
+
+def probe_folder(folder: str | os.PathLike[str], flag: str) -> Path:
+    """Create ``folder`` (and its parents) if missing and check that a file can be created in
+    it, by creating and removing one. InvalidInput naming ``flag`` otherwise."""
+    p = Path(folder)
+    if p.exists() and not p.is_dir():
+        raise InvalidInput(f"{flag}: {str(p)!r} exists and is not a directory",
+                           name=flag, value=str(p))  # fmt: skip
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".dq-taskspace-probe-", dir=p)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise InvalidInput(f"{flag}: cannot write in {str(p)!r} ({exc.strerror or exc})",
+                           name=flag, value=str(p)) from None  # fmt: skip
+    return p
+
+
+def _check_target(path: Path, flag: str) -> None:
+    """``path`` may be replaced by a regular file: it is absent or a regular file."""
+    try:
+        mode = path.lstat().st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise InvalidInput(f"{flag}: cannot use {str(path)!r} ({exc.strerror or exc})",
+                           name=flag, value=str(path)) from None  # fmt: skip
+    if not stat.S_ISREG(mode):
+        kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+        raise InvalidInput(f"{flag}: {str(path)!r} is {kind}", name=flag, value=str(path))
+
+
+def check_outputs(
+    *,
+    out_dir: str | os.PathLike[str] | None = None,
+    names: Iterable[str] = (),
+    files: Mapping[str, str | os.PathLike[str] | None] | None = None,
+    out_flag: str = "--out",
+) -> None:
+    """Check before any work that every output can be written (module doc).
+
+    Args:
+        out_dir: the run's output folder (created if missing), or None.
+        names: file names the run will write in ``out_dir``.
+        files: flag -> single output file (``--json``, ``--md``...); None and ``-`` (stdout)
+            are skipped.
+        out_flag: the flag that names ``out_dir`` in messages.
+    """
+    if out_dir is not None:
+        root = probe_folder(out_dir, out_flag)
+        for name in names:
+            _check_target(root / name, out_flag)
+    for flag, path in (files or {}).items():
+        if path is None or str(path) == "-":
+            continue
+        p = Path(path)
+        _check_target(p, flag)
+        probe_folder(p.parent, flag)
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP that arrive within the block are handled after it (the
+    previous handlers run then); in a thread other than the main one, nothing is deferred."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: caught.append(signum))
+                for sig in _HELD}  # fmt: skip
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, signal.SIG_DFL if old is None else old)
+        for sig in caught[:1]:
+            handler = previous[sig]
+            if callable(handler):
+                handler(sig, None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), sig)
+
+
+class OutputDir:
+    """The files of one run in ``root``, committed together (module doc).
+
+    Usage::
+
+        with OutputDir(out, stale=("metrics.json", "*.png")) as d:
+            np.savez(d.path("run.npz"), ...)
+            fig.savefig(d.path("errors.png"))
+        d.written   # the final paths, once committed
+
+    Leaving the block normally commits; an exception (Ctrl-C and signals included) discards
+    every temporary file and leaves the folder as it was.
+    """
+
+    def __init__(self, root: str | os.PathLike[str], *, stale: Sequence[str] = ()) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self._stale = tuple(stale)
+        self._pending: dict[str, Path] = {}
+        self.written: list[Path] = []
+        for old in self.root.glob(f".*{_PARTIAL}*"):  # left by a killed run
+            with contextlib.suppress(OSError):
+                if old.is_file():
+                    old.unlink()
+
+    def path(self, name: str) -> Path:
+        """The temporary path to write ``name`` to (renamed to ``root/name`` at commit)."""
+        if not name or "/" in name or name.startswith("."):
+            raise InvalidInput(f"output name {name!r} must be a plain file name", name="name")
+        p = Path(name)
+        tmp = self.root / f".{p.stem}{_PARTIAL}{os.getpid()}{p.suffix}"
+        self._pending[name] = tmp
+        return tmp
+
+    def write_text(self, name: str, text: str) -> None:
+        """Write ``text`` (UTF-8) as ``name``."""
+        self.path(name).write_text(text, encoding="utf-8")
+
+    def commit(self) -> list[Path]:
+        """Rename every written file into place and remove the stale ones; returns the final
+        paths. Signals are held back until it is done (it takes microseconds)."""
+        for name in [n for n, tmp in self._pending.items() if not tmp.is_file()]:
+            del self._pending[name]  # asked for but not written (e.g. a skipped scene)
+        for name in self._pending:
+            _check_target(self.root / name, "--out")
+        with _signals_deferred():
+            for pattern in self._stale:
+                for f in self.root.glob(pattern):
+                    if f.name not in self._pending and f.is_file() and not f.is_symlink():
+                        f.unlink()
+            for name, tmp in self._pending.items():
+                os.replace(tmp, self.root / name)
+                self.written.append(self.root / name)
+            self._pending.clear()
+        return self.written
+
+    def discard(self) -> None:
+        """Remove every temporary file written so far."""
+        for tmp in self._pending.values():
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        self._pending.clear()
+
+    def __enter__(self) -> OutputDir:
+        return self
+
+    def __exit__(self, exc_type: Any, *exc: Any) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()

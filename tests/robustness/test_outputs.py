@@ -1,0 +1,182 @@
+"""Outputs appear whole and together or not at all, and are checked before the work (issue 16,
+items 2 and 6).
+
+* ``track --out DIR`` interrupted (SIGINT or SIGTERM, sent the moment its first temporary file
+  appears in DIR) leaves DIR exactly as the earlier run left it: same files, same bytes, no
+  temporary file; ``run.npz`` stays readable.
+* A re-run with ``--no-plots`` removes the earlier run's PNGs (stale outputs); files that are
+  not outputs of the command are never touched.
+* An output path that is a directory, a folder that cannot be written (``/sys``), or
+  ``compare --scene-task`` out of range: exit 2, one stderr line, before any work (nothing on
+  stdout, nothing written).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.report.outputs import OutputDir, check_outputs
+
+TRACK = ["track", "--duration", "0.2", "--quiet"]
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.iterdir()) if p.is_file()}  # fmt: skip
+
+
+def _sys_unwritable() -> bool:
+    try:
+        fd, tmp = tempfile.mkstemp(dir="/sys")
+    except OSError:
+        return True
+    os.close(fd)
+    os.unlink(tmp)
+    return False
+
+
+needs_unwritable_sys = pytest.mark.skipif(not _sys_unwritable(), reason="/sys is writable here")
+
+
+# ---------------------------------------------------------------------------------------------
+# OutputDir itself
+# ---------------------------------------------------------------------------------------------
+
+
+def test_output_dir_commits_together_and_discards_on_interrupt(tmp_path) -> None:
+    (tmp_path / "a.txt").write_text("old a")
+    (tmp_path / "b.png").write_text("old b")
+    (tmp_path / "mine.txt").write_text("not an output")
+    with pytest.raises(KeyboardInterrupt), OutputDir(tmp_path, stale=("*.txt", "*.png")) as d:
+        d.write_text("a.txt", "new a")
+        assert (tmp_path / "a.txt").read_text() == "old a"  # nothing in place before commit
+        raise KeyboardInterrupt
+    assert _digest(tmp_path) == {n: hashlib.sha256(t.encode()).hexdigest() for n, t in
+                                 (("a.txt", "old a"), ("b.png", "old b"),
+                                  ("mine.txt", "not an output"))}  # fmt: skip
+    with OutputDir(tmp_path, stale=("a.txt", "b.png")) as d:
+        d.write_text("a.txt", "new a")
+    assert d.written == [tmp_path / "a.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "mine.txt"]  # b.png stale
+    assert (tmp_path / "a.txt").read_text() == "new a"
+
+
+def test_output_dir_removes_the_temporary_files_of_a_killed_run(tmp_path) -> None:
+    (tmp_path / ".metrics.partial-12345.json").write_text("{")
+    with OutputDir(tmp_path) as d:
+        d.write_text("metrics.json", "{}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
+
+
+def test_check_outputs_refuses_directories_and_unwritable_folders(tmp_path) -> None:
+    (tmp_path / "scene.html").mkdir()
+    with pytest.raises(InvalidInput, match=r"--out: .*scene.html' is a directory"):
+        check_outputs(out_dir=tmp_path, names=["metrics.json", "scene.html"])
+    with pytest.raises(InvalidInput, match=r"--json: .* is a directory"):
+        check_outputs(files={"--json": tmp_path})
+    (tmp_path / "file").write_text("")
+    with pytest.raises(InvalidInput, match=r"--out: .* is not a directory"):
+        check_outputs(out_dir=tmp_path / "file")
+    check_outputs(out_dir=tmp_path / "new" / "dir", files={"--json": tmp_path / "x" / "m.json"})
+    assert (tmp_path / "new" / "dir").is_dir()
+
+
+# ---------------------------------------------------------------------------------------------
+# track --out
+# ---------------------------------------------------------------------------------------------
+
+
+def test_no_plots_rerun_removes_the_earlier_pngs(tmp_path, cli) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    code, _, err = cli([*TRACK, "--out", str(out), "--no-scene"])
+    assert code == 0, err
+    assert {"errors.png", "torques.png", "path.png", "run.npz"} <= {p.name for p in out.iterdir()}
+    code, _, err = cli([*TRACK, "--out", str(out), "--no-plots", "--no-scene"])
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "notes.txt", "run.npz"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_track_leaves_the_earlier_run_intact(tmp_path, cli, sig) -> None:
+    out = tmp_path / "out"
+    code, _, err = cli([*TRACK, "--out", str(out)])
+    assert code == 0, err
+    before = _digest(out)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dq_taskspace", "track", "--duration", "0.5", "--quiet",
+         "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120.0
+    while not any(".partial-" in p.name for p in out.iterdir()):  # the writing has begun
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.002)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert "Traceback" not in err
+    assert _digest(out) == before  # same files, same bytes, no temporary file left
+    with np.load(out / "run.npz") as data:
+        assert data["q"].shape[0] == 201
+
+
+def test_scene_html_a_directory_is_refused_before_the_run(tmp_path, cli) -> None:
+    out = tmp_path / "out"
+    (out / "scene.html").mkdir(parents=True)
+    code, stdout, err = cli([*TRACK, "--out", str(out)])
+    assert code == 2
+    assert err.splitlines() == [f"dq-taskspace track: error: --out: '{out}/scene.html' is a "
+                                "directory"]  # fmt: skip
+    assert stdout == ""
+    assert [p.name for p in out.iterdir()] == ["scene.html"]
+
+
+@needs_unwritable_sys
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["track", "--duration", "5", "--json", "/sys/x.json"], "--json"),
+        (["bench", "--json", "/sys/b.json"], "--json"),
+        (["paper", "--quick", "--out", "OUT", "--md", "/sys/x.md"], "--md"),
+        (["soak", "--json", "/sys/x.json"], "--json"),
+        (["rigid", "--json", "/sys/x.json"], "--json"),
+        (["view", "--html", "/sys/x.html"], "--html"),
+        (["compare", "--tasks", "2", "--out", "/sys/cmp"], "--out"),
+        (["track", "--out", "/sys/run"], "--out"),
+    ],
+)
+def test_unwritable_outputs_are_refused_before_the_work(tmp_path, cli, argv, flag) -> None:
+    argv = [str(tmp_path / "p") if a == "OUT" else a for a in argv]
+    code, stdout, err = cli(argv)
+    assert code == 2
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"dq-taskspace {argv[0]}: error: {flag}: ")
+    assert "/sys" in lines[0]
+    assert stdout == ""
+
+
+def test_compare_scene_task_out_of_range_is_refused_before_the_study(tmp_path, cli) -> None:
+    out = tmp_path / "out"
+    code, stdout, err = cli(["compare", "--tasks", "4", "--scene-task", "99", "--no-progress",
+                "--out", str(out)])  # fmt: skip
+    assert code == 2
+    assert err.splitlines() == [
+        "dq-taskspace compare: error: --scene-task: 99 can never be a task of a 4-task study "
+        "(task indices are the reachable candidates among 0..23)"
+    ]
+    assert stdout == ""
+    assert not out.exists() or list(out.iterdir()) == []
