@@ -7,11 +7,38 @@ whose message names the argument and the bad value.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
+
+import numpy as np
 
 from dq_taskspace.errors import InvalidInput
 
-__all__ = ["finite_number", "nonnegative", "positive"]
+__all__ = ["finite_number", "integer", "nonnegative", "number_in", "positive"]
+
+
+def integer(value: Any, name: str, minimum: int = 0) -> int:
+    """An integer >= ``minimum`` (a Python or numpy integer; not a bool, not a float)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise InvalidInput(
+            f"{name}: expected an integer >= {minimum}, got {value!r}", name=name, value=value
+        )
+    return int(value)
+
+
+def number_in(
+    value: Any, name: str, lo: float, hi: float = math.inf, *, lo_open: bool = False
+) -> float:
+    """A real number (int, float or numpy scalar; not a bool, string or array), finite, in
+    ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``): the check of a spec's fields."""
+    rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi):
+        raise InvalidInput(
+            f"{name}: expected a finite number in {rng}, got {value!r}", name=name, value=value
+        )
+    return v
 
 
 def finite_number(value: Any, name: str) -> float:

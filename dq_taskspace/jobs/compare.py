@@ -356,21 +356,18 @@ def _convergence(t, pos, rot) -> dict[str, Any]:
 
 def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
     from dq_taskspace.analysis.metrics import summarize_log
-    from dq_taskspace.control.controller import TaskSpaceController
-    from dq_taskspace.laws import make_law
-    from dq_taskspace.qp.torque_qp import TorqueQP
-    from dq_taskspace.reference.trajectory import make_trajectory
-    from dq_taskspace.sim.arm import Simulator
+    from dq_taskspace.jobs.loop import LoopSpec, ReferenceSpec, build_loop
 
     task = job.task
-    traj = make_trajectory("pose", task.x_start, target=task.x_target, ramp=0.0)
-    law = make_law(law_name, job.kp, job.kd)
-    qp = TorqueQP(robot, dt=job.dt)
-    gov = {} if job.governor else {"max_position_error": None, "max_rotation_error": None}
-    ctrl = TaskSpaceController(robot, law, traj, qp, **gov)
-    sim = Simulator(robot, ctrl, dt=job.dt, control_period=job.dt)
-    q0 = np.array(robot.q_home, dtype=float)
-    log = sim.run(q0, np.zeros(robot.nv), job.duration)
+    spec = LoopSpec(
+        law=law_name,
+        kp=job.kp,
+        kd=job.kd,
+        reference=ReferenceSpec("pose", target=task.x_target, ramp=0.0),
+        dt=job.dt,
+        governor=job.governor,
+    )
+    log = build_loop(spec, robot=robot).run(job.duration)
     m = summarize_log(log, robot.tau_limit)
     solve = log.qp_solve_us[np.isfinite(log.qp_solve_us)]
     rec = RunRecord(

@@ -1,10 +1,12 @@
 """A scripted task-space tracking run on an arm: the job behind ``track``, ``demo`` and ``compare``.
 
-``run_track(TrackSpec(...))`` builds the robot (``robots/<name>.toml``), the reference
-(:mod:`dq_taskspace.reference.trajectory`, starting at the arm's initial end-effector pose), the law
-(:mod:`dq_taskspace.laws`), the torque QP and the simulator, runs the closed loop and returns
-the logs and the figures. ``write_outputs`` writes ``metrics.json``, the PNG plots, ``run.npz``
-and the Meshcat ``scene.html`` into a directory.
+``run_track(TrackSpec(...))`` assembles the closed loop with
+:func:`~dq_taskspace.jobs.loop.build_loop` (robot ``robots/<name>.toml``, the reference of
+:mod:`dq_taskspace.reference.trajectory` starting at the arm's initial end-effector pose, the
+law, the torque QP, the controller and the simulator with the faults), warns about references
+beyond the arm's reach, runs the loop and returns the logs and the figures. ``write_outputs``
+writes ``metrics.json``, the PNG plots, ``run.npz`` and the Meshcat ``scene.html`` into a
+directory.
 
 Frames: poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); ``TrackSpec.target`` is
 ``[x, y, z, qw, qx, qy, qz]`` in the base frame (the command line's form).
@@ -23,10 +25,11 @@ import numpy as np
 from dq_taskspace.analysis.metrics import TrackMetrics, summarize_log
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import dq_from_pose7, dq_translation
-from dq_taskspace.laws import ARM_LAWS, Law, law_class, make_law
-from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
+from dq_taskspace.jobs.loop import Faults, LoopSpec, ReferenceSpec, build_loop
+from dq_taskspace.laws import ARM_LAWS, Law, law_class
+from dq_taskspace.reference.trajectory import KINDS, Trajectory
 from dq_taskspace.robot.model import Robot, load_robot
-from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
+from dq_taskspace.sim.arm import SimLog
 
 __all__ = [
     "TrackResult",
@@ -99,6 +102,40 @@ class TrackSpec:
     :class:`~dq_taskspace.TaskSpaceController`). Off: each law sees the raw error."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
+
+    def loop_spec(self, target: tuple[float, ...] | None = None) -> LoopSpec:
+        """The closed loop of this run; ``target``: the pose target as a unit dual quaternion
+        (8,) (default: :attr:`target` itself)."""
+        return LoopSpec(
+            robot=self.robot,
+            law=self.law,
+            kp=self.kp,
+            kd=self.kd,
+            law_options=self.extra,
+            reference=ReferenceSpec(
+                self.trajectory,
+                target=self.target if target is None else target,
+                radius=self.radius,
+                period=self.period,
+                tilt=self.tilt,
+                ramp=self.ramp,
+                velocity=self.velocity,
+            ),
+            q0=self.q0,
+            dt=self.dt,
+            solver=self.solver,
+            governor=self.governor,
+            faults=Faults(
+                noise_q=self.noise_q,
+                noise_v=self.noise_v,
+                delay=self.delay,
+                seed=self.seed,
+                mass_error=self.mass_error,
+                payload=self.payload,
+                torque_scale=self.torque_scale,
+            ),
+            log_every=self.log_every,
+        )
 
     @property
     def law_name(self) -> str:
@@ -189,46 +226,6 @@ def _validate(spec: TrackSpec) -> None:
                                name="target", value=spec.target)  # fmt: skip
 
 
-def _check_q0(robot: Robot, q0: Any) -> np.ndarray:
-    try:
-        q = np.asarray(q0, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"q0: {q0!r} is not a list of numbers", name="q0", value=q0) from None
-    if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
-        raise InvalidInput(
-            f"q0: expected {robot.nq} finite joint positions for {robot.name}, got {q.tolist()!r}",
-            name="q0",
-            value=q0,
-        )
-    out = (q < robot.q_lower) | (q > robot.q_upper)
-    if np.any(out):
-        j = int(np.flatnonzero(out)[0])
-        raise InvalidInput(
-            f"q0: joint {j + 1} = {q[j]:g} rad is outside its limits "
-            f"[{robot.q_lower[j]:g}, {robot.q_upper[j]:g}]",
-            name="q0",
-            value=q0,
-        )
-    return q
-
-
-def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
-    """Refuse a run whose torque limits cannot even hold the arm against gravity at q0: no
-    controller (and no safe torque) could keep it from falling."""
-    g = np.abs(plant.gravity(q0))
-    bad = g > plant.tau_limit
-    if np.any(bad):
-        j = int(np.flatnonzero(bad)[0])
-        name = "payload" if spec.payload > 0 and spec.torque_scale == 1.0 else "torque_scale"
-        raise InvalidInput(
-            f"{name}: with torque_scale {spec.torque_scale:g} and payload {spec.payload:g} kg, "
-            f"joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
-            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
-            name=name,
-            value=getattr(spec, name),
-        )
-
-
 def _check_reference(robot: Robot, traj: Trajectory, spec: TrackSpec) -> str | None:
     """Sample the reference over the run: a non-finite sample is an error (a parameter too
     large or too small for floating point); positions beyond the arm's reach give a warning."""
@@ -304,59 +301,27 @@ def run_track(
     """
     _validate(spec)
     base = robot if robot is not None else load_robot(spec.robot)
-    plant, ctrl_robot = fault_models(
-        base, mass_error=spec.mass_error, payload=spec.payload, torque_scale=spec.torque_scale
-    )
-    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
-    q0, v0 = base.check_qv(q0, np.zeros(base.nv))
-    _check_holdable(plant, q0, spec)
-    x0 = base.state(q0, v0).x
     notes: list[str] = []
     target = None
     if spec.target is not None:
         t7 = np.asarray(spec.target, dtype=float).copy()
         t7[3:] /= np.linalg.norm(t7[3:])
-        target = dq_from_pose7(t7)
+        target = tuple(dq_from_pose7(t7).tolist())
         msg = _check_workspace(base, t7)
         if msg:
             warnings.warn(msg, WorkspaceWarning, stacklevel=2)
             notes.append(msg)
-    traj = make_trajectory(
-        spec.trajectory,
-        x0,
-        target=target,
-        radius=spec.radius,
-        period=spec.period,
-        tilt=spec.tilt,
-        ramp=spec.ramp,
-        velocity=spec.velocity,
+    loop = build_loop(
+        spec.loop_spec(target),
+        robot=base,
+        on_control_step=None if viewer is None else viewer.callback,
     )
+    traj, plant = loop.trajectory, loop.plant
     msg = _check_reference(base, traj, spec)
     if msg:
         warnings.warn(msg, WorkspaceWarning, stacklevel=2)
         notes.append(msg)
-    kp = base.config.kp if spec.kp is None else spec.kp
-    kd = base.config.kd if spec.kd is None else spec.kd
-    law = make_law(spec.law, kp, kd, **spec.extra)
-    from dq_taskspace.control.controller import TaskSpaceController
-    from dq_taskspace.qp.torque_qp import TorqueQP
-
-    qp = TorqueQP(ctrl_robot, dt=spec.dt, solver=spec.solver)
-    off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
-    controller = TaskSpaceController(ctrl_robot, law, traj, qp, **off)
-    sim = Simulator(
-        plant,
-        controller,
-        dt=spec.dt,
-        control_period=spec.dt,
-        noise_q=spec.noise_q,
-        noise_v=spec.noise_v,
-        delay=spec.delay,
-        seed=spec.seed,
-        log_every=spec.log_every,
-        on_control_step=None if viewer is None else viewer.callback,
-    )
-    log = sim.run(q0, v0, spec.duration)
+    log = loop.run(spec.duration)
     metrics = summarize_log(log, plant.tau_limit)
     sv = None
     if swept:

@@ -1,0 +1,367 @@
+"""The one place where the closed loop is assembled: ``build_loop(LoopSpec(...)) -> Loop``.
+
+Every job that simulates the arm (``track``/``demo``, ``compare``, ``soak``, ``bench``, and
+the scenario runner) describes its loop as a :class:`LoopSpec` and lets :func:`build_loop`
+wire it up::
+
+    robot      load_robot(spec.robot)                  (or the Robot given)
+    faults     plant, controller model = fault_models(robot, mass_error, payload, torque_scale)
+    reference  spec.reference.build(x0), x0 = FK(q0)   (or the Trajectory given)
+    law        make_law(spec.law, kp, kd, **law_options)   (gains: the robot's TOML by default)
+    qp         TorqueQP(controller model, dt=control period, solver)
+    controller TaskSpaceController(controller model, law, reference, qp, governor on/off)
+    simulator  Simulator(plant, controller, dt, control period, noise, delay, seed, log_every)
+
+A spec validates itself when it is built (:class:`~dq_taskspace.errors.InvalidInput` naming
+the field); :func:`build_loop` adds the checks that need the robot (``q0`` within the joint
+limits, torque limits that can hold the arm against gravity at ``q0``) and then trusts its
+inputs. Without model faults the plant and the controller share one Robot.
+
+Frames and units: poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); times [s],
+joint positions [rad], velocities [rad/s], torques [N·m], masses [kg].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from dq_taskspace._checks import integer, number_in
+from dq_taskspace.control.controller import TaskSpaceController
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.laws import Law, make_law, validate_gain
+from dq_taskspace.laws.registry import law_class
+from dq_taskspace.qp.torque_qp import TorqueQP
+from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
+from dq_taskspace.robot.model import Robot, load_robot
+from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
+
+__all__ = ["Faults", "Loop", "LoopSpec", "ReferenceSpec", "build_loop", "run_loop"]
+
+#: The identity pose: the reference parameters are checked by building the reference there.
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def _set(obj: Any, name: str, value: Any) -> None:
+    """Store a normalised field value on a frozen dataclass (in ``__post_init__`` only)."""
+    object.__setattr__(obj, name, value)
+
+
+def _floats(value: Any, name: str) -> tuple[float, ...]:
+    """A flat tuple of finite floats (the form the specs keep vectors in)."""
+    try:
+        a = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name}: expected a list of numbers, got {value!r}", name=name, value=value
+        ) from None
+    if not np.all(np.isfinite(a)):
+        raise InvalidInput(f"{name}: must be finite, got {a.tolist()}", name=name, value=value)
+    return tuple(float(v) for v in a)
+
+
+@dataclass(frozen=True)
+class Faults:
+    """The injected faults of a run (issue 8; :mod:`dq_taskspace.sim.arm`), all off by default."""
+
+    noise_q: float = 0.0
+    """Gaussian measurement noise std on q [rad], >= 0."""
+    noise_v: float = 0.0
+    """Gaussian measurement noise std on v [rad/s], >= 0."""
+    delay: int = 0
+    """Measurement delay [control steps], integer >= 0."""
+    seed: int = 0
+    """Seed of the measurement noise, integer >= 0."""
+    mass_error: float = 1.0
+    """Controller-side scale of the link masses and inertias, > 0 (1 = exact model)."""
+    payload: float = 0.0
+    """Point mass at the end effector that only the plant has [kg], >= 0."""
+    torque_scale: float = 1.0
+    """Scale of the torque limits of plant and controller, in (0, 1]."""
+
+    def __post_init__(self) -> None:
+        _set(self, "noise_q", number_in(self.noise_q, "noise_q", 0.0))
+        _set(self, "noise_v", number_in(self.noise_v, "noise_v", 0.0))
+        _set(self, "mass_error", number_in(self.mass_error, "mass_error", 0.0, lo_open=True))
+        _set(self, "payload", number_in(self.payload, "payload", 0.0))
+        _set(self, "torque_scale",
+             number_in(self.torque_scale, "torque_scale", 0.0, 1.0, lo_open=True))  # fmt: skip
+        _set(self, "delay", integer(self.delay, "delay", 0))
+        _set(self, "seed", integer(self.seed, "seed", 0))
+
+    @property
+    def model_errors(self) -> bool:
+        """Do the plant and the controller's model differ (mass error, payload, torque scale)?"""
+        return self.mass_error != 1.0 or self.payload != 0.0 or self.torque_scale != 1.0
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """A reference by kind and parameters, built from the arm's initial pose ``x0`` by
+    :func:`~dq_taskspace.reference.trajectory.make_trajectory` (defaults: a 0.1 m circle)."""
+
+    kind: str = "circle"
+    """One of :data:`~dq_taskspace.reference.trajectory.KINDS`."""
+    target: tuple[float, ...] | None = None
+    """``pose``'s target: (8,) unit dual quaternion or (7,) ``[x, y, z, qw, qx, qy, qz]``,
+    base frame [m, -]."""
+    radius: float = 0.1
+    """Circle / figure-eight radius [m]."""
+    period: float = 5.0
+    """Circle / figure-eight period [s]."""
+    tilt: float = 0.3
+    """Orientation oscillation amplitude along circle / figure-eight [rad]."""
+    ramp: float = 1.0
+    """Ramp-in time [s] (0 = step)."""
+    velocity: tuple[float, float, float] = (0.02, 0.0, 0.0)
+    """``line``'s base-frame velocity [m/s]."""
+    plane: str = "xy"
+    """Circle / figure-eight plane (base-frame axes)."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
+            raise InvalidInput(
+                f"trajectory: unknown kind {self.kind!r}; expected one of {', '.join(KINDS)}",
+                name="trajectory",
+                value=self.kind,
+            )
+        if self.target is not None:
+            _set(self, "target", _floats(self.target, "target"))
+        # the trajectory classes check their parameters: build one at the identity pose
+        self.build(_IDENTITY)
+
+    def build(self, x0: np.ndarray) -> Trajectory:
+        """The reference starting at pose ``x0`` (8,)."""
+        return make_trajectory(
+            self.kind,
+            x0,
+            target=self.target,
+            radius=self.radius,
+            period=self.period,
+            tilt=self.tilt,
+            ramp=self.ramp,
+            velocity=self.velocity,
+            plane=self.plane,
+        )
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """Everything that defines a closed loop: robot, law, reference, QP, controller, simulator
+    and faults. Validated when built; vectors are kept as tuples of floats."""
+
+    robot: str = "panda"
+    """Robot name (``robots/<name>.toml``) or TOML path (ignored when :func:`build_loop` is
+    given a Robot)."""
+    law: str | type[Law] = "dq"
+    """A registered law name or a :class:`~dq_taskspace.laws.base.Law` subclass."""
+    kp: tuple[float, ...] | None = None
+    """(6,) proportional gains, paper order [rot, trans] (one number: six equal); None = the
+    robot's TOML gains."""
+    kd: tuple[float, ...] | None = None
+    """(6,) derivative gains; None = the robot's TOML gains."""
+    law_options: Mapping[str, Any] = field(default_factory=dict)
+    """Keyword arguments of the law's constructor (e.g. ``delta`` of the dq law)."""
+    reference: ReferenceSpec | Trajectory = field(default_factory=ReferenceSpec)
+    """The reference: a :class:`ReferenceSpec` (built from the initial pose) or a ready
+    :class:`~dq_taskspace.reference.trajectory.Trajectory`."""
+    q0: tuple[float, ...] | None = None
+    """(nq,) initial joint positions [rad]; None = the robot's home posture. The arm starts
+    at rest."""
+    dt: float = 1e-3
+    """Simulation step [s], > 0."""
+    control_period: float | None = None
+    """Controller period [s], an integer multiple of ``dt``; None = ``dt``."""
+    solver: str = "osqp"
+    """QP solver (``osqp`` native, or a qpsolvers backend)."""
+    governor: bool = True
+    """Keep the controller's reference governor (0.1 m / 0.5 rad); off: the law sees the raw
+    error."""
+    faults: Faults = field(default_factory=Faults)
+    """Injected faults."""
+    log_every: int = 1
+    """Log one row every this many simulation steps, integer >= 1."""
+
+    def __post_init__(self) -> None:
+        law_class(self.law)
+        if self.kp is not None:
+            _set(self, "kp", validate_gain(self.kp, "kp"))
+        if self.kd is not None:
+            _set(self, "kd", validate_gain(self.kd, "kd"))
+        if not isinstance(self.law_options, Mapping):
+            raise InvalidInput(f"law_options: expected a mapping, got {self.law_options!r}",
+                               name="law_options", value=self.law_options)  # fmt: skip
+        if not isinstance(self.reference, ReferenceSpec | Trajectory):
+            raise InvalidInput(
+                f"reference: expected a ReferenceSpec or a Trajectory, got {self.reference!r}",
+                name="reference",
+                value=self.reference,
+            )
+        if self.q0 is not None:
+            _set(self, "q0", _floats(self.q0, "q0"))
+        _set(self, "dt", number_in(self.dt, "dt", 0.0, lo_open=True))
+        if self.control_period is not None:
+            _set(self, "control_period",
+                 number_in(self.control_period, "control_period", 0.0, lo_open=True))  # fmt: skip
+        if not isinstance(self.faults, Faults):
+            raise InvalidInput(f"faults: expected a Faults, got {self.faults!r}",
+                               name="faults", value=self.faults)  # fmt: skip
+        _set(self, "log_every", integer(self.log_every, "log_every", 1))
+
+    @property
+    def period(self) -> float:
+        """The controller period [s] (``control_period``, or ``dt`` when None)."""
+        return self.dt if self.control_period is None else self.control_period
+
+
+@dataclass(frozen=True)
+class Loop:
+    """An assembled closed loop (:func:`build_loop`); :meth:`run` simulates it."""
+
+    spec: LoopSpec
+    plant: Robot
+    """The simulated arm (true model: payload, torque limits)."""
+    robot: Robot
+    """The controller's model (mass error, torque limits); ``plant`` itself without faults."""
+    law: Law
+    trajectory: Trajectory
+    qp: TorqueQP
+    controller: TaskSpaceController
+    simulator: Simulator
+    q0: np.ndarray
+    """(nq,) initial joint positions [rad] (read-only)."""
+    v0: np.ndarray
+    """(nv,) initial joint velocities [rad/s] (zero, read-only)."""
+
+    def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
+        """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
+
+        The controller is not reset: a freshly built or :meth:`retarget` ed loop starts clean.
+        """
+        return self.simulator.run(
+            self.q0 if q0 is None else q0, self.v0 if v0 is None else v0, duration
+        )
+
+    def retarget(self, trajectory: Trajectory) -> Loop:
+        """The same loop (robots, law, QP, simulator settings) tracking ``trajectory``, with a
+        new controller: the law's memory and the QP's warm start are reset."""
+        if not isinstance(trajectory, Trajectory):
+            raise InvalidInput(f"trajectory: expected a Trajectory, got {trajectory!r}",
+                               name="trajectory", value=trajectory)  # fmt: skip
+        controller, simulator = _control(
+            self.spec, self.plant, self.robot, self.law, trajectory, self.qp,
+            self.simulator.on_control_step,
+        )  # fmt: skip
+        return replace(self, trajectory=trajectory, controller=controller, simulator=simulator)
+
+
+def _check_q0(robot: Robot, q: tuple[float, ...]) -> np.ndarray:
+    a = np.array(q, dtype=float)
+    if a.shape != (robot.nq,):
+        raise InvalidInput(
+            f"q0: expected {robot.nq} finite joint positions for {robot.name}, got {list(q)!r}",
+            name="q0",
+            value=q,
+        )
+    out = (a < robot.q_lower) | (a > robot.q_upper)
+    if np.any(out):
+        j = int(np.flatnonzero(out)[0])
+        raise InvalidInput(
+            f"q0: joint {j + 1} = {a[j]:g} rad is outside its limits "
+            f"[{robot.q_lower[j]:g}, {robot.q_upper[j]:g}]",
+            name="q0",
+            value=q,
+        )
+    return a
+
+
+def _check_holdable(plant: Robot, q0: np.ndarray, faults: Faults) -> None:
+    """Refuse a loop whose torque limits cannot even hold the arm against gravity at q0: no
+    controller (and no safe torque) could keep it from falling."""
+    g = np.abs(plant.gravity(q0))
+    bad = g > plant.tau_limit
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        name = "payload" if faults.payload > 0 and faults.torque_scale == 1.0 else "torque_scale"
+        raise InvalidInput(
+            f"{name}: with torque_scale {faults.torque_scale:g} and payload {faults.payload:g} "
+            f"kg, joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
+            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
+            name=name,
+            value=getattr(faults, name),
+        )
+
+
+def _control(
+    spec: LoopSpec,
+    plant: Robot,
+    robot: Robot,
+    law: Law,
+    trajectory: Trajectory,
+    qp: TorqueQP,
+    on_control_step: Callable[[float, np.ndarray], None] | None,
+) -> tuple[TaskSpaceController, Simulator]:
+    off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
+    controller = TaskSpaceController(robot, law, trajectory, qp, **off)
+    f = spec.faults
+    simulator = Simulator(
+        plant,
+        controller,
+        dt=spec.dt,
+        control_period=spec.period,
+        noise_q=f.noise_q,
+        noise_v=f.noise_v,
+        delay=f.delay,
+        seed=f.seed,
+        log_every=spec.log_every,
+        on_control_step=on_control_step,
+    )
+    return controller, simulator
+
+
+def build_loop(
+    spec: LoopSpec,
+    *,
+    robot: Robot | None = None,
+    on_control_step: Callable[[float, np.ndarray], None] | None = None,
+) -> Loop:
+    """Assemble the closed loop of ``spec`` (module docstring).
+
+    Args:
+        spec: the loop.
+        robot: a loaded Robot to use instead of loading ``spec.robot`` (the nominal model;
+            the faults are applied to it).
+        on_control_step: ``f(t, q)`` called before each control step (a live viewer), or None.
+    """
+    if not isinstance(spec, LoopSpec):
+        raise InvalidInput(f"spec: expected a LoopSpec, got {spec!r}", name="spec", value=spec)
+    base = robot if robot is not None else load_robot(spec.robot)
+    f = spec.faults
+    if f.model_errors:
+        plant, ctrl_robot = fault_models(
+            base, mass_error=f.mass_error, payload=f.payload, torque_scale=f.torque_scale
+        )
+    else:
+        plant = ctrl_robot = base
+    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+    v0 = np.zeros(base.nv)
+    _check_holdable(plant, q0, f)
+    ref = spec.reference
+    trajectory = ref.build(base.state(q0, v0).x) if isinstance(ref, ReferenceSpec) else ref
+    kp = base.config.kp if spec.kp is None else spec.kp
+    kd = base.config.kd if spec.kd is None else spec.kd
+    law = make_law(spec.law, kp, kd, **spec.law_options)
+    qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver)
+    controller, simulator = _control(spec, plant, ctrl_robot, law, trajectory, qp,
+                                     on_control_step)  # fmt: skip
+    q0.setflags(write=False)
+    v0.setflags(write=False)
+    return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0)
+
+
+def run_loop(spec: LoopSpec, duration: float, *, robot: Robot | None = None) -> SimLog:
+    """``build_loop(spec, robot=robot).run(duration)``: simulate ``duration`` seconds."""
+    return build_loop(spec, robot=robot).run(duration)
