@@ -88,30 +88,24 @@ def run_bench(
         )
     import pinocchio as pin
 
-    from dq_taskspace.control.controller import TaskSpaceController
+    from dq_taskspace.jobs.loop import LoopSpec, build_loop
     from dq_taskspace.jobs.track import TrackSpec, run_track
     from dq_taskspace.laws import ARM_LAWS, make_law
     from dq_taskspace.qp.torque_qp import TorqueQP
-    from dq_taskspace.reference.trajectory import make_trajectory
     from dq_taskspace.robot.model import load_robot
-    from dq_taskspace.sim.arm import Simulator
 
     robot = load_robot(robot_name)
-    q0 = robot.q_home.copy()
-    v0 = np.zeros(robot.nv)
-    x0 = robot.state(q0, v0).x
-    traj = make_trajectory("circle", x0)
+    # the closed loop of the dq law on the default circle: its run gives the (q, v) samples
+    # every piece is timed on, its reference and QP are the timed step's
+    loop = build_loop(LoopSpec(robot=str(robot_name), law="dq"), robot=robot)
+    traj, qp = loop.trajectory, loop.qp
     kp, kd = robot.config.kp, robot.config.kd
     laws = {name: make_law(name, kp, kd) for name in ARM_LAWS}
-    qp = TorqueQP(robot)
     qp_piece = TorqueQP(robot)  # the QP timed alone: its own warm-start sequence
     qp_first = TorqueQP(robot, unconstrained_first=True)  # the option that skips OSQP
 
-    # a closed-loop run of the dq law gives the (q, v) samples every piece is timed on
     total = warmup + steps
-    ctrl = TaskSpaceController(robot, make_law("dq", kp, kd), traj, qp)
-    sim = Simulator(robot, ctrl)
-    log = sim.run(q0, v0, total * sim.dt)
+    log = loop.run(total * loop.simulator.dt)
     qs, vs = log.q[:total], log.v[:total]
     ts = log.t[:total]
 

@@ -13,9 +13,9 @@ wire it up::
     simulator  Simulator(plant, controller, dt, control period, noise, delay, seed, log_every)
 
 A spec validates itself when it is built (:class:`~dq_taskspace.errors.InvalidInput` naming
-the field); :func:`build_loop` adds the checks that need the robot (``q0`` within the joint
-limits, torque limits that can hold the arm against gravity at ``q0``) and then trusts its
-inputs. Without model faults the plant and the controller share one Robot.
+the field); :func:`build_loop` adds the check that needs the robot (``q0``: nq numbers within
+the joint limits) and then trusts its inputs. Without model faults the plant and the
+controller share one Robot.
 
 Frames and units: poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); times [s],
 joint positions [rad], velocities [rad/s], torques [N·m], masses [kg].
@@ -278,23 +278,6 @@ def _check_q0(robot: Robot, q: tuple[float, ...]) -> np.ndarray:
     return a
 
 
-def _check_holdable(plant: Robot, q0: np.ndarray, faults: Faults) -> None:
-    """Refuse a loop whose torque limits cannot even hold the arm against gravity at q0: no
-    controller (and no safe torque) could keep it from falling."""
-    g = np.abs(plant.gravity(q0))
-    bad = g > plant.tau_limit
-    if np.any(bad):
-        j = int(np.flatnonzero(bad)[0])
-        name = "payload" if faults.payload > 0 and faults.torque_scale == 1.0 else "torque_scale"
-        raise InvalidInput(
-            f"{name}: with torque_scale {faults.torque_scale:g} and payload {faults.payload:g} "
-            f"kg, joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
-            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
-            name=name,
-            value=getattr(faults, name),
-        )
-
-
 def _control(
     spec: LoopSpec,
     plant: Robot,
@@ -348,7 +331,6 @@ def build_loop(
         plant = ctrl_robot = base
     q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
     v0 = np.zeros(base.nv)
-    _check_holdable(plant, q0, f)
     ref = spec.reference
     trajectory = ref.build(base.state(q0, v0).x) if isinstance(ref, ReferenceSpec) else ref
     kp = base.config.kp if spec.kp is None else spec.kp

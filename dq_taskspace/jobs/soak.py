@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 import resource
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -220,17 +220,14 @@ def run_soak(
 ) -> SoakResult:
     """Run the soak of ``spec``; ``progress`` is called with each target's record."""
     _validate(spec)
-    from dq_taskspace.control.controller import TaskSpaceController
     from dq_taskspace.geometry.dualquat import dq_to_xyzquat
-    from dq_taskspace.laws import make_law
-    from dq_taskspace.qp.torque_qp import TorqueQP
+    from dq_taskspace.jobs.loop import Loop, LoopSpec, build_loop
     from dq_taskspace.reference.trajectory import PoseTarget
     from dq_taskspace.robot.model import load_robot
-    from dq_taskspace.sim.arm import Simulator
 
     robot = load_robot(spec.robot)
-    law = make_law(spec.law, robot.config.kp, robot.config.kd)
-    qp = TorqueQP(robot, dt=spec.dt)
+    loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt)
+    loop: Loop | None = None  # built on the first target, then retargeted (same law and QP)
     rng = np.random.default_rng(spec.seed)
     lim = robot.tau_limit
     vlim = robot.v_limit
@@ -255,11 +252,13 @@ def run_soak(
         xyzq = dq_to_xyzquat(x_target)
         target7 = (*xyzq[:3].tolist(), float(xyzq[6]), *xyzq[3:6].tolist())
         traj = PoseTarget(robot.ee_pose(q), x_target, min(spec.ramp, 0.5 * seg))
-        ctrl = TaskSpaceController(robot, law, traj, qp)
-        sim = Simulator(robot, ctrl, dt=spec.dt, control_period=spec.dt)
+        if loop is None:
+            loop = build_loop(replace(loop_spec, reference=traj), robot=robot)
+        else:
+            loop = loop.retarget(traj)
         fails: list[str] = []
         try:
-            log = sim.run(q, v, seg)
+            log = loop.run(seg, q, v)
         except SimulationError as e:
             nan_count += 1
             fails.append(f"target {index}: {e}")

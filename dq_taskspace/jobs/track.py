@@ -226,6 +226,23 @@ def _validate(spec: TrackSpec) -> None:
                                name="target", value=spec.target)  # fmt: skip
 
 
+def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
+    """Refuse a run whose torque limits cannot even hold the arm against gravity at q0: no
+    controller (and no safe torque) could keep it from falling."""
+    g = np.abs(plant.gravity(q0))
+    bad = g > plant.tau_limit
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        name = "payload" if spec.payload > 0 and spec.torque_scale == 1.0 else "torque_scale"
+        raise InvalidInput(
+            f"{name}: with torque_scale {spec.torque_scale:g} and payload {spec.payload:g} "
+            f"kg, joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
+            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
+            name=name,
+            value=getattr(spec, name),
+        )
+
+
 def _check_reference(robot: Robot, traj: Trajectory, spec: TrackSpec) -> str | None:
     """Sample the reference over the run: a non-finite sample is an error (a parameter too
     large or too small for floating point); positions beyond the arm's reach give a warning."""
@@ -317,6 +334,7 @@ def run_track(
         on_control_step=None if viewer is None else viewer.callback,
     )
     traj, plant = loop.trajectory, loop.plant
+    _check_holdable(plant, loop.q0, spec)
     msg = _check_reference(base, traj, spec)
     if msg:
         warnings.warn(msg, WorkspaceWarning, stacklevel=2)

@@ -111,7 +111,5 @@ def test_build_loop_refuses_what_needs_the_robot_to_check(z1) -> None:
         build_loop(LoopSpec(q0=(0.0,) * 3), robot=z1)
     with pytest.raises(InvalidInput, match="q0: joint 1 = 9 rad is outside its limits"):
         build_loop(LoopSpec(q0=(9.0,) + (0.0,) * 5), robot=z1)
-    with pytest.raises(InvalidInput, match=r"torque_scale: .* the arm cannot be held"):
-        build_loop(LoopSpec(faults=Faults(torque_scale=1e-3)), robot=z1)
     with pytest.raises(InvalidInput, match="spec: expected a LoopSpec"):
         build_loop({"robot": "z1"})  # type: ignore[arg-type]
