@@ -14,7 +14,20 @@ import numpy as np
 
 from dq_taskspace.errors import InvalidInput
 
-__all__ = ["finite_number", "integer", "nonnegative", "number_in", "positive"]
+__all__ = [
+    "MAX_GAIN",
+    "finite_number",
+    "integer",
+    "nonnegative",
+    "number_in",
+    "positive",
+    "printable",
+]
+
+#: Largest PD gain accepted anywhere (law gains, robot files, the command line) [1/s², 1/s]:
+#: a 1 kHz loop with kp = 1e6 1/s² is already at its stability limit (kp dt² ≈ 1), and the
+#: numbers beyond overflow.
+MAX_GAIN = 1e6
 
 
 def integer(value: Any, name: str, minimum: int = 0) -> int:
@@ -70,3 +83,13 @@ def nonnegative(value: Any, name: str) -> float:
     if v < 0.0:
         raise InvalidInput(f"{name}: must be >= 0, got {value!r}", name=name, value=value)
     return v
+
+
+def printable(text: Any) -> str:
+    """``str(text)`` with every non-printable character escaped (``\\x1b``, ``\\n``...): for
+    text from files or users written to a terminal, where an escape sequence could retitle
+    or rewrite it."""
+    s = str(text)
+    if s.isprintable():
+        return s
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in s)

@@ -92,6 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     output that cannot be written, 130 Ctrl-C, 128 + N stopped by signal N (SIGTERM 143, SIGHUP
     129). SIGTERM and SIGHUP unwind like Ctrl-C: servers and worker processes are stopped, and
     no partial output is left (:mod:`dq_taskspace._process`)."""
+    from dq_taskspace._checks import printable
     from dq_taskspace._process import Terminated, terminate_on_signals
 
     parser = build_parser()
@@ -102,10 +103,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         with terminate_on_signals():  # a signal unwinds through the except clauses below
             return int(args.func(args) or 0)
     except DQTaskspaceError as exc:
-        sys.stderr.write(f"dq-taskspace {args.command}: error: {exc}\n")
+        sys.stderr.write(f"dq-taskspace {args.command}: error: {printable(exc)}\n")
         return 2
     except OSError as exc:  # e.g. an output that cannot be written
-        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        where = f" {printable(repr(exc.filename))}" if getattr(exc, "filename", None) else ""
         sys.stderr.write(f"dq-taskspace {args.command}: error: cannot write{where}: "
                          f"{exc.strerror or exc}\n")  # fmt: skip
         return 2

@@ -13,6 +13,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from dq_taskspace._checks import MAX_GAIN
 from dq_taskspace.errors import InvalidInput, InvalidPose
 from dq_taskspace.report.jsonio import write_json
 
@@ -51,10 +52,14 @@ def parse_floats(text: str, *, flag: str, count: int | tuple[int, ...] | None = 
 
 
 def parse_gain(text: str, *, flag: str) -> np.ndarray:
-    """``--kp``/``--kd``: one number (all six equal) or six in the paper's order, all > 0."""
+    """``--kp``/``--kd``: one number (all six equal) or six in the paper's order, all in
+    (0, :data:`~dq_taskspace._checks.MAX_GAIN`]."""
     values = parse_floats(text, flag=flag, count=(1, 6))
     if np.any(values <= 0.0):
         raise InvalidInput(f"{flag}: gains must be positive, got {text!r}", name=flag, value=text)
+    if np.any(values > MAX_GAIN):
+        raise InvalidInput(f"{flag}: gains must be in (0, {MAX_GAIN:g}], got {text!r}",
+                           name=flag, value=text)  # fmt: skip
     return np.full(6, values[0]) if values.size == 1 else values
 
 

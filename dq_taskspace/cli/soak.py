@@ -11,6 +11,7 @@ import argparse
 import sys
 from typing import Any
 
+from dq_taskspace._checks import printable
 from dq_taskspace.cli._common import add_json_flag, check_writable, integer, positive, write_json
 
 __all__ = ["add_parser", "run"]
@@ -47,7 +48,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def _summary(res: Any) -> str:
     rows = [
-        ("robot / law", f"{res.robot} / {res.spec.law_name}"),
+        ("robot / law", f"{printable(res.robot)} / {res.spec.law_name}"),
         ("simulated", f"{res.simulated_s:g} s ({res.steps} steps), {res.targets} targets"),
         ("targets reached (5 mm, 0.05 rad)", f"{res.reached} / {res.targets}"),
         ("NaN / non-finite", f"{res.nan_count}"),

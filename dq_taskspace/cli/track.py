@@ -12,6 +12,7 @@ import sys
 import warnings
 from typing import Any
 
+from dq_taskspace._checks import printable
 from dq_taskspace.cli._common import (
     add_json_flag,
     check_writable,
@@ -233,7 +234,7 @@ def execute(args: argparse.Namespace) -> int:
         if viewer is not None:
             viewer.close()
     for w in caught:
-        sys.stderr.write(f"dq-taskspace {args.command}: warning: {w.message}\n")
+        sys.stderr.write(f"dq-taskspace {args.command}: warning: {printable(w.message)}\n")
     text_out = sys.stderr if args.json == "-" else sys.stdout
     if not args.quiet:
         text_out.write(summary_table(result) + "\n")

@@ -9,9 +9,13 @@ Input (``--run``, repeatable): a run directory holding ``run.npz`` (as ``track -
 it), a directory of ``*.npz`` runs (one per law), or an ``.npz`` file. Keys read from each
 ``.npz``: ``t`` (N,) [s], ``q`` (N, nq) [rad], ``x`` (N, 8) executed EE poses and ``x_ref`` (N, 8)
 reference poses (dual quaternions, DESIGN.md §3), optional ``law`` (str: the run's name and
-colour), ``robot`` (str: the robot name, else ``--robot``), ``swept_vertices`` (V, 3) [m] and
+colour), ``robot`` (str: the robot name), ``robot_config`` (str: the path of its TOML; a run of a
+robot that is not packaged replays from it), ``swept_vertices`` (V, 3) [m] and
 ``swept_faces`` (F, 3) (a swept-volume surface to show). Without ``--run``: the robot at its
-home posture. ``--swept`` computes and shows each run's swept volume (5 mm voxels).
+home posture. ``--robot`` overrides the robot the runs name. Every array must be real numbers
+of the shape above; anything else (a truncated file, object or string arrays) is exit 2 with
+one line naming the file and the array. ``--swept`` computes and shows each run's swept volume
+(5 mm voxels).
 
 JSON (``--json``): ``url`` (null with --html), ``host``, ``port``, ``runs`` (names), ``html``.
 """
@@ -23,7 +27,7 @@ import sys
 import time
 import webbrowser
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -31,7 +35,7 @@ from dq_taskspace._process import Terminated
 from dq_taskspace.cli._common import add_json_flag, check_writable, positive, write_json
 from dq_taskspace.errors import InvalidInput
 
-__all__ = ["add_parser", "load_runs", "run"]
+__all__ = ["SavedRun", "add_parser", "load_runs", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -47,7 +51,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         metavar="PATH",
         help="run directory (run.npz or *.npz) or .npz file; repeat for several runs",
     )
-    p.add_argument("--robot", default="panda", help="robot when a run does not name one")
+    p.add_argument("--robot", default=None,
+                   help="robot name or TOML path (default: the runs' robot, else panda); "
+                   "overrides the robot a run names")  # fmt: skip
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="HTTP port (default: first free >= 7000)")
     p.add_argument("--open", action="store_true", help="open the URL in a browser")
@@ -80,8 +86,59 @@ def _npz_files(path: str) -> list[Path]:
                        value=path)  # fmt: skip
 
 
-def load_runs(paths: list[str]) -> list[tuple[str | None, dict[str, Any]]]:
-    """(robot name or None, viz run dict) for every .npz under ``paths``."""
+#: numeric arrays read from a run's .npz: key -> (number of dimensions, columns or None)
+_ARRAYS = {"t": (1, None), "q": (2, None), "x": (2, 8), "x_ref": (2, 8),
+           "swept_vertices": (2, 3), "swept_faces": (2, 3)}  # fmt: skip
+
+
+def _array(data: Any, f: Path, key: str) -> np.ndarray:
+    """``data[key]`` as a real numeric array of the shape :data:`_ARRAYS` gives, or
+    InvalidInput naming the file and the key (a truncated file, an object or string array)."""
+    ndim, cols = _ARRAYS[key]
+    try:
+        a = np.asarray(data[key])
+    except Exception as exc:  # zlib / zipfile / "Object arrays cannot be loaded" ...
+        raise InvalidInput(f"--run: {str(f)!r}: cannot read array {key!r} "
+                           f"({type(exc).__name__}: {exc})", name="--run",
+                           value=str(f)) from None  # fmt: skip
+    numeric = np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)
+    if not numeric or a.dtype == np.bool_ or a.ndim != ndim or (cols and a.shape[1] != cols):
+        want = f"{ndim}-D" + (f" with {cols} columns" if cols else "")
+        raise InvalidInput(f"--run: {str(f)!r}: array {key!r} must be real numbers, {want}; "
+                           f"got dtype {a.dtype}, shape {a.shape}", name="--run",
+                           value=str(f))  # fmt: skip
+    return a.astype(float)
+
+
+def _label(data: Any, f: Path, key: str) -> str | None:
+    """A string scalar (``law``, ``robot``, ``robot_config``) of the .npz, or None if absent."""
+    if key not in data.files:
+        return None
+    try:
+        a = np.asarray(data[key])
+    except Exception as exc:
+        raise InvalidInput(f"--run: {str(f)!r}: cannot read {key!r} ({exc})", name="--run",
+                           value=str(f)) from None  # fmt: skip
+    if a.shape != () or a.dtype.kind != "U":
+        raise InvalidInput(f"--run: {str(f)!r}: {key!r} must be a string, got dtype {a.dtype}, "
+                           f"shape {a.shape}", name="--run", value=str(f))  # fmt: skip
+    return str(a)
+
+
+class SavedRun(NamedTuple):
+    """One run read from an .npz by :func:`load_runs`."""
+
+    robot: str | None
+    """The robot name the run was made with (``robot``), or None."""
+    robot_config: str | None
+    """The path of the robot's TOML the run was made with (``robot_config``), or None."""
+    run: dict[str, Any]
+    """The run as :func:`dq_taskspace.viz.meshcat.build_scene` takes it."""
+
+
+def load_runs(paths: list[str]) -> list[SavedRun]:
+    """Every .npz under ``paths``, checked: a file that is not a readable .npz of real numeric
+    arrays of the right shapes is InvalidInput naming the file and the array."""
     out = []
     for path in paths:
         for f in _npz_files(path):
@@ -89,22 +146,47 @@ def load_runs(paths: list[str]) -> list[tuple[str | None, dict[str, Any]]]:
                 data = np.load(f, allow_pickle=False)
             except Exception as exc:
                 raise InvalidInput(f"--run: cannot read {str(f)!r}: {exc}", name="--run") from None
+            if not isinstance(data, np.lib.npyio.NpzFile):
+                raise InvalidInput(f"--run: {str(f)!r} is a single array, not an .npz archive",
+                                   name="--run", value=str(f))  # fmt: skip
             with data:
-                missing = [k for k in ("q",) if k not in data.files]
-                if missing:
-                    raise InvalidInput(f"--run: {str(f)!r} has no {missing[0]!r} array",
+                if "q" not in data.files:
+                    raise InvalidInput(f"--run: {str(f)!r} has no 'q' array",
                                        name="--run", value=str(f))  # fmt: skip
-                name = str(data["law"]) if "law" in data.files else f.stem
-                robot = str(data["robot"]) if "robot" in data.files else None
-                run: dict[str, Any] = {"name": name, "q": np.array(data["q"])}
+                run: dict[str, Any] = {"name": _label(data, f, "law") or f.stem,
+                                       "q": _array(data, f, "q")}  # fmt: skip
                 for key in ("t", "x", "x_ref"):
                     if key in data.files:
-                        run[key] = np.array(data[key])
+                        run[key] = _array(data, f, key)
                 if "swept_vertices" in data.files and "swept_faces" in data.files:
-                    run["swept_mesh"] = (np.array(data["swept_vertices"]),
-                                         np.array(data["swept_faces"]))  # fmt: skip
-            out.append((robot, run))
+                    run["swept_mesh"] = (_array(data, f, "swept_vertices"),
+                                         _array(data, f, "swept_faces").astype(np.int64))
+                saved = SavedRun(_label(data, f, "robot"), _label(data, f, "robot_config"), run)
+            out.append(saved)
     return out
+
+
+def _robot_of(runs: list[SavedRun], given: str | None) -> str:
+    """The robot to show: ``--robot`` when given (it overrides what the runs name: a run of
+    ``my/arm.toml`` replays with ``--robot my/arm.toml``), else the one robot the runs name
+    (by packaged name, else by the TOML path they were made with), else the Panda."""
+    from dq_taskspace.robot.model import available_robots
+
+    if given is not None:
+        return given
+    names = {(r.robot, r.robot_config) for r in runs if r.robot}
+    if len(names) > 1:
+        raise InvalidInput(f"--run: runs of different robots {sorted(n for n, _ in names)}; "
+                           "pass --robot", name="--run")  # fmt: skip
+    if not names:
+        return "panda"
+    name, config = names.pop()
+    if name in available_robots():
+        return name
+    if config and Path(config).is_file():
+        return config
+    raise InvalidInput(f"--run: the run was made with robot {name!r}, which is not a packaged "
+                       "robot; pass --robot PATH.toml", name="--robot", value=name)  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
@@ -115,11 +197,8 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInput(f"--port: {args.port} is not a TCP port", name="--port")
     check_writable(json_path=args.json, html=args.html)
     loaded = load_runs(args.run)
-    names = {r for r, _ in loaded if r}
-    if len(names) > 1:
-        raise InvalidInput(f"--run: runs of different robots {sorted(names)}", name="--run")
-    robot = load_robot(names.pop() if names else args.robot)
-    runs = [r for _, r in loaded]
+    robot = load_robot(_robot_of(loaded, args.robot))
+    runs = [r.run for r in loaded]
     if args.swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from dq_taskspace._checks import printable
 from dq_taskspace.analysis.metrics import TrackMetrics, summarize_log
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import dq_from_pose7, dq_translation
@@ -233,14 +234,22 @@ def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
     bad = g > plant.tau_limit
     if np.any(bad):
         j = int(np.flatnonzero(bad)[0])
-        name = "payload" if spec.payload > 0 and spec.torque_scale == 1.0 else "torque_scale"
-        raise InvalidInput(
-            f"{name}: with torque_scale {spec.torque_scale:g} and payload {spec.payload:g} "
-            f"kg, joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
-            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held",
-            name=name,
-            value=getattr(spec, name),
-        )
+        need = (f"joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
+                f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held")
+        if spec.torque_scale < 1.0 or spec.payload > 0.0:
+            name = "torque_scale" if spec.torque_scale < 1.0 else "payload"
+            raise InvalidInput(
+                f"{name}: with torque_scale {spec.torque_scale:g} and payload "
+                f"{spec.payload:g} kg, {need}",
+                name=name,
+                value=getattr(spec, name),
+            )
+        from dq_taskspace.errors import ConfigError
+
+        cfg = plant.config  # neither flag: the robot file's own limits
+        raise ConfigError(f"{cfg.path or cfg.name}: key 'torque_limit_scale': "
+                          f"{cfg.torque_limit_scale:g}: {need}", path=cfg.path,
+                          key="torque_limit_scale", value=cfg.torque_limit_scale)  # fmt: skip
 
 
 def _check_reference(robot: Robot, traj: Trajectory, spec: TrackSpec) -> str | None:
@@ -393,7 +402,8 @@ def summary_table(result: TrackResult) -> str:
     pe, oe = m.position_error_m, m.orientation_error_rad
     sv = "n/a" if result.swept_volume_m3 is None else f"{result.swept_volume_m3 * 1e6:,.0f} cm³"
     rows = [
-        ("robot / law / trajectory", f"{result.robot.name} / {s.law_name} / {s.trajectory}"),
+        ("robot / law / trajectory",
+         f"{printable(result.robot.name)} / {s.law_name} / {s.trajectory}"),
         ("simulated", f"{s.duration:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
         ("position error max / rms / final",
          f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),
@@ -438,6 +448,7 @@ def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
         np.savez_compressed(
             d.path("run.npz"), t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
             pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
+            robot_config=np.array(_config_path(result.robot)),
             law=np.array(result.spec.law_name),
         )  # fmt: skip
         if plots:
@@ -450,6 +461,12 @@ def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
         if scene:
             write_track_scene(result, d.path("scene.html"))
     return d.written
+
+
+def _config_path(robot: Robot) -> str:
+    """The absolute path of the robot's TOML ("" when it was not loaded from a file)."""
+    path = robot.config.path
+    return "" if path is None else str(Path(path).resolve())
 
 
 def write_track_scene(result: TrackResult, path: Path) -> Path:

@@ -19,6 +19,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dq_taskspace._checks import MAX_GAIN
 from dq_taskspace.errors import InvalidInput
 
 __all__ = ["Law", "LawOutput", "Reference", "validate_gain"]
@@ -54,7 +55,8 @@ def validate_gain(value: ArrayLike, name: str) -> tuple[float, ...]:
     """A gain as six floats in the paper's order: a scalar means six equal values.
 
     Raises :class:`~dq_taskspace.errors.InvalidInput` naming ``name`` and the value unless the
-    gain is one or six finite numbers, all > 0.
+    gain is one or six finite numbers, all in (0, :data:`~dq_taskspace._checks.MAX_GAIN`]
+    (1e6: beyond it no sampled loop is stable and the numbers overflow).
     """
     if isinstance(value, bool):
         raise InvalidInput(
@@ -79,6 +81,9 @@ def validate_gain(value: ArrayLike, name: str) -> tuple[float, ...]:
         raise InvalidInput(
             f"{name}: gains must be finite and > 0, got {a.tolist()}", name=name, value=value
         )
+    if np.any(a > MAX_GAIN):
+        raise InvalidInput(f"{name}: gains must be in (0, {MAX_GAIN:g}], got {a.tolist()}",
+                           name=name, value=value)  # fmt: skip
     return tuple(float(k) for k in a)
 
 

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dq_taskspace._checks import printable
 from dq_taskspace.analysis.statistics import ALPHA, PairedStat
 from dq_taskspace.errors import InvalidInput
 
@@ -87,7 +88,7 @@ def summary_table(study: StudyResult) -> str:
     from dq_taskspace.jobs.compare import METRICS
 
     summ = study.summary()
-    mode = "free rigid body" if study.rigid else study.robot
+    mode = "free rigid body" if study.rigid else printable(study.robot)
     head = (
         f"{mode}: {len(study.tasks)} tasks (seed {study.seed}; {len(study.rejected)} "
         f"unreachable candidates replaced), step targets, {study.duration_s:g} s at "

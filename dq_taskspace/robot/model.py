@@ -28,6 +28,7 @@ the working directory). Every key is checked: unknown keys, missing keys and wro
 from __future__ import annotations
 
 import math
+import stat
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from dq_taskspace._checks import MAX_GAIN
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 
@@ -124,7 +126,7 @@ class RobotConfig:
         lock_joints: joints removed from the model (fixed at ``lock_positions``).
         lock_positions: positions [rad or m] of the locked joints.
         home: (nv,) home posture of the reduced model [rad].
-        torque_limit_scale: factor applied to the model's effort limits (0, 1].
+        torque_limit_scale: factor applied to the model's effort limits [0.001, 1].
         ee_geometry: end-effector geometry for the swept volume.
         kp, kd: (6,) default law gains, paper order ``[rot, trans]`` [1/s², 1/s].
         qp: default torque-QP settings.
@@ -192,7 +194,8 @@ def _str(path: Path, key: str, v: Any) -> str:
     return v
 
 
-def _num(path: Path, key: str, v: Any, *, lo: float | None = None, lo_open: bool = True) -> float:
+def _num(path: Path, key: str, v: Any, *, lo: float | None = None, lo_open: bool = True,
+         hi: float | None = None) -> float:  # fmt: skip
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise _err(path, key, f"expected a finite number, got {v!r}", v)
     try:
@@ -204,21 +207,38 @@ def _num(path: Path, key: str, v: Any, *, lo: float | None = None, lo_open: bool
         raise _err(path, key, f"expected a finite number, got {shown}", v)
     v = fv
     if lo is not None and (v <= lo if lo_open else v < lo):
+        if hi is not None:
+            rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+            raise _err(path, key, f"must be in {rng}, got {v!r}", v)
         raise _err(path, key, f"must be {'>' if lo_open else '>='} {lo}, got {v!r}", v)
+    if hi is not None and v > hi:
+        lo_s = "-inf" if lo is None else f"{lo:g}"
+        rng = f"{'(' if lo_open or lo is None else '['}{lo_s}, {hi:g}]"
+        raise _err(path, key, f"must be in {rng}, got {v!r}", v)
     return v
 
 
 def _nums(
-    path: Path, key: str, v: Any, n: int | None = None, *, positive: bool = False
-) -> tuple[float, ...]:
+    path: Path, key: str, v: Any, n: int | None = None, *, positive: bool = False,
+    hi: float | None = None,
+) -> tuple[float, ...]:  # fmt: skip
     if isinstance(v, int | float) and not isinstance(v, bool) and n is not None:
         v = [v] * n  # a scalar means all equal
     if not isinstance(v, list):
         raise _err(path, key, f"expected a list of numbers, got {v!r}", v)
-    out = tuple(_num(path, key, e, lo=0.0 if positive else None) for e in v)
+    out = tuple(_num(path, key, e, lo=0.0 if positive else None, hi=hi) for e in v)
     if n is not None and len(out) != n:
         raise _err(path, key, f"expected {n} numbers, got {len(out)}", v)
     return out
+
+
+def _label(path: Path, key: str, v: Any) -> str:
+    """A non-empty string of printable characters of at most 64 (a name shown in tables and
+    terminal titles: an escape sequence could retitle or rewrite the terminal)."""
+    s = _str(path, key, v)
+    if len(s) > 64 or not s.isprintable():
+        raise _err(path, key, f"expected at most 64 printable characters, got {s!r}", s)
+    return s
 
 
 def _strs(path: Path, key: str, v: Any) -> tuple[str, ...]:
@@ -227,11 +247,28 @@ def _strs(path: Path, key: str, v: Any) -> tuple[str, ...]:
     return tuple(_str(path, key, e) for e in v)
 
 
+#: Largest robot TOML read [bytes] (the packaged ones are about 2 KiB).
+MAX_CONFIG_BYTES = 1 << 20
+
+
 def load_config(path: str | Path) -> RobotConfig:
-    """Parse and validate one robot TOML (no model is loaded; sizes are checked later)."""
+    """Parse and validate one robot TOML (no model is loaded; sizes are checked later).
+
+    The file must be a regular file of at most :data:`MAX_CONFIG_BYTES` (1 MiB): a device such
+    as ``/dev/zero``, a FIFO or a huge file is refused before it is read."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        mode = path.stat().st_mode
+        if not stat.S_ISREG(mode):  # /dev/zero, a FIFO (would block), a directory
+            raise ConfigError(f"{str(path)!r}: not a regular file", path=path)
+        with path.open("rb") as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)
+        if len(data) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{str(path)!r}: larger than {MAX_CONFIG_BYTES // 1024} KiB, "
+                              "not a robot file", path=path)  # fmt: skip
+        text = data.decode("utf-8")
+    except ConfigError:
+        raise
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such robot file", path=path) from None
     except (OSError, ValueError) as e:  # ValueError: undecodable bytes, NUL byte in the path
@@ -273,48 +310,46 @@ def load_config(path: str | Path) -> RobotConfig:
         raise _err(path, "qp", "expected a table", qp_raw)
     _check_keys(path, qp_raw, _QP_KEYS, "qp.")
     d = QPConfig()
+    def qnum(key: str, lo: float, hi: float, *, lo_open: bool = True) -> float:
+        return _num(path, f"qp.{key}", qp_raw.get(key, getattr(d, key)), lo=lo, hi=hi,
+                    lo_open=lo_open)  # fmt: skip
+
+    # physically sensible ranges (README, robot files): outside them the QP is dominated by
+    # one term or badly scaled, and the controller would mostly fall back
     qp = QPConfig(
         task_weight=_nums(
-            path, "qp.task_weight", qp_raw.get("task_weight", list(d.task_weight)), 6
+            path, "qp.task_weight", qp_raw.get("task_weight", list(d.task_weight)), 6, hi=1e6
         ),
-        w_posture=_num(path, "qp.w_posture", qp_raw.get("w_posture", d.w_posture), lo=0.0),
-        w_tau=_num(path, "qp.w_tau", qp_raw.get("w_tau", d.w_tau), lo=0.0, lo_open=False),
-        posture_kp=_num(path, "qp.posture_kp", qp_raw.get("posture_kp", d.posture_kp), lo=0.0),
-        posture_kd=_num(path, "qp.posture_kd", qp_raw.get("posture_kd", d.posture_kd), lo=0.0),
-        accel_limit=_nums(path, "qp.accel_limit", qp_raw.get("accel_limit", []), positive=True),
-        braking_fraction=_num(
-            path, "qp.braking_fraction", qp_raw.get("braking_fraction", d.braking_fraction), lo=0.0
+        w_posture=qnum("w_posture", 0.0, 1e3),
+        w_tau=qnum("w_tau", 0.0, 1e3, lo_open=False),
+        posture_kp=qnum("posture_kp", 0.0, 1e4),
+        posture_kd=qnum("posture_kd", 0.0, 1e3),
+        accel_limit=_nums(
+            path, "qp.accel_limit", qp_raw.get("accel_limit", []), positive=True, hi=1e5
         ),
-        fallback_damping=_num(
-            path,
-            "qp.fallback_damping",
-            qp_raw.get("fallback_damping", d.fallback_damping),
-            lo=0.0,
-            lo_open=False,
-        ),
+        braking_fraction=qnum("braking_fraction", 0.0, 1.0),
+        fallback_damping=qnum("fallback_damping", 0.0, 1e3, lo_open=False),
     )
     if any(w < 0 for w in qp.task_weight) or not any(w > 0 for w in qp.task_weight):
         raise _err(path, "qp.task_weight", "weights must be >= 0, not all zero", qp.task_weight)
-    if qp.braking_fraction > 1.0:
-        raise _err(path, "qp.braking_fraction", "must be <= 1", qp.braking_fraction)
 
     lock = _strs(path, "lock_joints", raw.get("lock_joints", []))
     lock_pos = _nums(path, "lock_positions", raw.get("lock_positions", [0.0] * len(lock)))
     if len(lock_pos) != len(lock):
         raise _err(path, "lock_positions", f"expected {len(lock)} numbers (one per lock_joints)")
     scale = _num(path, "torque_limit_scale", raw.get("torque_limit_scale", 1.0), lo=0.0)
-    if scale > 1.0:
-        raise _err(path, "torque_limit_scale", "must be in (0, 1]", scale)
+    if not 1e-3 <= scale <= 1.0:
+        raise _err(path, "torque_limit_scale", f"must be in [0.001, 1], got {scale!r}", scale)
     desc = raw.get("description", "")
     if not isinstance(desc, str):
         raise _err(path, "description", "expected a string", desc)
     return RobotConfig(
-        name=_str(path, "name", raw["name"]),
+        name=_label(path, "name", raw["name"]),
         loader=_str(path, "loader", raw["loader"]),
         ee_frame=_str(path, "ee_frame", raw["ee_frame"]),
         home=_nums(path, "home", raw["home"]),
-        kp=_nums(path, "gains.kp", gains["kp"], 6, positive=True),
-        kd=_nums(path, "gains.kd", gains["kd"], 6, positive=True),
+        kp=_nums(path, "gains.kp", gains["kp"], 6, positive=True, hi=MAX_GAIN),
+        kd=_nums(path, "gains.kd", gains["kd"], 6, positive=True, hi=MAX_GAIN),
         lock_joints=lock,
         lock_positions=lock_pos,
         torque_limit_scale=scale,
@@ -434,8 +469,14 @@ class Robot:
             jid = full.getJointId(name)
             if full.joints[jid].nq != 1:
                 raise _err(path, "lock_joints", f"joint {name!r} is not 1-dof", name)
+            iq = full.joints[jid].idx_q
+            lo = max(float(full.lowerPositionLimit[iq]), -1e3)
+            hi = min(float(full.upperPositionLimit[iq]), 1e3)
+            if not lo <= pos <= hi:
+                raise _err(path, "lock_positions", f"{pos!r} for joint {name!r} is outside its "
+                           f"limits [{lo:g}, {hi:g}]", pos)  # fmt: skip
             lock_ids.append(jid)
-            q_ref[full.joints[jid].idx_q] = pos
+            q_ref[iq] = pos
         geoms = [_source[1], _source[2]]
         if lock_ids:
             model, (visual, collision) = pin.buildReducedModel(full, geoms, lock_ids, q_ref)
