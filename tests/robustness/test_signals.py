@@ -4,7 +4,8 @@ Each test starts a real ``dq-taskspace`` subprocess (the Meshcat server and the 
 workers are real processes too), waits until the run is under way, records every process of
 the run (the process tree) and every TCP port they listen on, signals the command, then checks
 from the process table that none of those processes is left (not even a zombie) and from
-``/proc/net/tcp`` and ``/proc/net/tcp6`` that none of those ports is still listening.
+``/proc/net/tcp`` and ``/proc/net/tcp6`` that none of their sockets is still listening (matched
+by inode, so another program binding the same port number afterwards does not count).
 """
 
 from __future__ import annotations
@@ -52,30 +53,37 @@ def _tree(pid: int) -> list[psutil.Process]:
     return [root, *root.children(recursive=True)]
 
 
-def _listening_ports(procs: list[psutil.Process]) -> set[int]:
-    ports = set()
+def _socket_inodes(procs: list[psutil.Process]) -> set[int]:
+    """Inodes of every socket the processes hold (``/proc/<pid>/fd`` -> ``socket:[inode]``)."""
+    inodes = set()
     for p in procs:
+        fd_dir = Path(f"/proc/{p.pid}/fd")
         try:
-            for c in p.net_connections(kind="inet"):
-                if c.status == psutil.CONN_LISTEN:
-                    ports.add(c.laddr.port)
-        except psutil.NoSuchProcess:
-            pass
-    return ports
+            links = [os.readlink(fd) for fd in fd_dir.iterdir()]
+        except (FileNotFoundError, ProcessLookupError, PermissionError):
+            continue
+        inodes |= {int(x[8:-1]) for x in links if x.startswith("socket:[")}
+    return inodes
 
 
-def _ports_listening_now() -> set[int]:
-    """Ports in state LISTEN (0A) in /proc/net/tcp and tcp6."""
-    ports = set()
+def _listening(inodes: set[int] | None = None) -> dict[int, int]:
+    """inode -> port of the sockets in state LISTEN (0A) in /proc/net/tcp and tcp6 (only those
+    of ``inodes`` when given)."""
+    out = {}
     for name in ("tcp", "tcp6"):
         path = Path("/proc/net") / name
         if not path.exists():
             continue
         for line in path.read_text().splitlines()[1:]:
-            fields = line.split()
-            if fields[3] == "0A":
-                ports.add(int(fields[1].rsplit(":", 1)[1], 16))
-    return ports
+            f = line.split()
+            if f[3] == "0A" and (inodes is None or int(f[9]) in inodes):
+                out[int(f[9])] = int(f[1].rsplit(":", 1)[1], 16)
+    return out
+
+
+def _listening_ports(procs: list[psutil.Process]) -> dict[int, int]:
+    """inode -> port of every TCP socket the processes listen on."""
+    return _listening(_socket_inodes(procs))
 
 
 def _alive(procs: list[psutil.Process]) -> list[str]:
@@ -89,17 +97,19 @@ def _alive(procs: list[psutil.Process]) -> list[str]:
     return left
 
 
-def _assert_all_gone(procs: list[psutil.Process], ports: set[int]) -> None:
+def _assert_all_gone(procs: list[psutil.Process], ports: dict[int, int]) -> None:
+    """No process of ``procs`` is left and none of their listening sockets (``ports``: inode
+    -> port; by inode, so another program that binds the same port later does not count)."""
     psutil.wait_procs(procs, timeout=10.0)
     left = _alive(procs)
-    listening = ports & _ports_listening_now()
+    listening = _listening(set(ports))
     for p in procs:  # a failing test does not leave them behind either
         try:
             p.kill()
         except psutil.NoSuchProcess:
             pass
     assert left == [], "processes of the run are left"
-    assert listening == set(), "ports of the run are still listening"
+    assert listening == {}, "sockets of the run are still listening"
 
 
 def _stop(proc: subprocess.Popen, sig: int) -> tuple[int, str]:
@@ -193,7 +203,7 @@ def test_signal_to_compare_leaves_no_worker(tmp_path, sig) -> None:
         assert code == 143, err
         assert "Traceback" not in err
         assert err.strip().splitlines()[-1] == "dq-taskspace compare: terminated (SIGTERM)"
-    _assert_all_gone(procs, set())
+    _assert_all_gone(procs, {})
     assert not (tmp_path / "out" / "compare.json").exists()
 
 
@@ -204,4 +214,4 @@ def test_sigterm_to_soak_exits_143_without_traceback(tmp_path) -> None:
     code, err = _stop(proc, signal.SIGTERM)
     assert code == 143, err
     assert err.strip().splitlines() == ["dq-taskspace soak: terminated (SIGTERM)"]
-    _assert_all_gone(procs, set())
+    _assert_all_gone(procs, {})
