@@ -177,12 +177,11 @@ def run_bench(
         st = robot.state(qs[i], vs[i])
         out = dq_law.compute(st.x, st.twist, traj(float(ts[i])))
         pr = qp.problem(st, out.accel)
-        G = np.vstack((pr.M, -pr.M))
-        h = np.concatenate((pr.tau_hi, -pr.tau_lo))
+        G, h, lb, ub = pr.qpsolvers_form()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             a = perf()
-            xq = qpsolvers.solve_qp(pr.P, pr.p, G, h, lb=pr.qdd_lo, ub=pr.qdd_hi, solver="osqp",
+            xq = qpsolvers.solve_qp(pr.P, pr.p, G, h, lb=lb, ub=ub, solver="osqp",
                                     eps_abs=1e-6, eps_rel=1e-6)  # fmt: skip
             naive[k] = perf() - a
         if xq is not None and k % 50 == 0:

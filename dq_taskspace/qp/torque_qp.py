@@ -1,9 +1,9 @@
-"""The torque QP: desired body-twist derivative -> joint torques under torque and joint limits.
+"""The torque QP: desired body-twist derivative -> joint torques under a list of constraints.
 
 Variables: the joint accelerations ``q̈`` (nv) alone. The dynamics ``τ = M q̈ + h`` are
-substituted, so the problem has nv variables and 2·nv constraint rows instead of 2·nv variables
-and an nv-row equality block: a smaller KKT system for OSQP each step, and τ is recovered
-exactly from q̈ (no equality residual between τ and M q̈ + h).
+substituted, so the problem has nv variables (and, with the default constraints, 2·nv rows)
+instead of 2·nv variables and an nv-row equality block: a smaller KKT system for OSQP each
+step, and τ is recovered exactly from q̈ (no equality residual between τ and M q̈ + h).
 
 Cost (all terms in the EE frame / joint space, paper order ``[rot, trans]``)::
 
@@ -17,40 +17,21 @@ with ``W = diag(task_weight)``, ``a*`` the law's desired body-twist derivative a
 In the loop the cost is formed as one stacked least-squares problem ``½‖G q̈ + r‖²`` with
 ``G = [√W J; √w_τ M; √w_post I]`` and ``r = [√W (J̇q̇ − a*); √w_τ h; −√w_post q̈_post]``:
 ``P = GᵀG`` and ``p = Gᵀr`` are two matrix products, and one more product of a constant
-matrix with ``[q; v; 1]`` gives the posture residual and every term of the acceleration bounds
-below (the hot path is ~30 small numpy calls; weights, gains and limits are fixed at
-construction).
+matrix with ``[q; v; 1]`` gives the posture residual (the hot path is ~30 small numpy calls;
+weights, gains and limits are fixed at construction).
 
-Constraints (``A = [M; I]``)::
-
-    −τ_max − h ≤ M q̈ ≤ τ_max − h                     (hard torque limits)
-    q̈_lo(q, v) ≤ q̈ ≤ q̈_hi(q, v)                       (joint position and velocity limits)
-
-The acceleration bounds keep both limits reachable in discrete time with period ``dt`` (the
-control period, semi-implicit Euler ``v⁺ = v + dt q̈``, ``q⁺ = q + dt v⁺``), with the position
-limits moved inward by ``position_margin`` (default 0.01 rad): the next velocity must not
-exceed
-
-    v_ceil = min( v_max,  sqrt(2 a_b max(q_max − q − v dt, 0)),  max(q_max − q, 0) / dt )
-
-(velocity limit; braking distance at deceleration ``a_b = braking_fraction · accel_limit``;
-no step past the limit), so ``q̈_hi = min((v_ceil − v)/dt, accel_limit)``, and symmetrically
-``q̈_lo = max((v_floor − v)/dt, −accel_limit)``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``,
-so ``q̈_lo ≤ q̈_hi``. A braking demand is never clipped: when the velocity is above the
-ceiling (model error, disturbance, a start outside the limits) ``(v_ceil − v)/dt`` is below
-``−accel_limit`` and that joint gets the raw interval ``[(v_floor − v)/dt, (v_ceil − v)/dt]``,
-clipped to ``±max_braking · accel_limit`` (default 4×: reaching the ceiling in one period can
-ask for hundreds of rad/s², an infeasible step; clipping keeps the interval ordered) and
-otherwise bounded only by the torque limits (clipping it at ``−accel_limit``, as a first
-version did, let a joint under a 20 % gravity-model error brake too weakly and pass its
-limit). Whether the torques can deliver that braking is the QP's feasibility question (an
-infeasible step falls back, see below). When OSQP stops at ``max_iter`` or "solved
-inaccurate" (it does on such degenerate steps, which DAQP solves), the active-set refinement
-is tried from its iterate and accepted only if the KKT conditions verify (status
-``"solved_refined"``).
+Constraints: whatever list of :class:`~dq_taskspace.qp.constraints.Constraint` objects the QP
+is given (default :func:`~dq_taskspace.qp.constraints.default_constraints`: the hard torque
+limits ``−τ_max − h ≤ M q̈ ≤ τ_max − h`` and the limit-keeping joint bounds
+``q̈_lo(q, v) ≤ q̈ ≤ q̈_hi(q, v)``, see :mod:`dq_taskspace.qp.constraints`). Each constraint is
+bound to the robot and ``dt`` at construction and declares its row count there; the QP stacks
+their rows in order, ``lower ≤ A q̈ ≤ upper`` with ``A`` of ``m = Σ m_i`` rows, and nothing in
+it knows which constraints exist. When OSQP stops at ``max_iter`` or "solved inaccurate" (it
+does on degenerate steps, which DAQP solves), the active-set refinement is tried from its
+iterate and accepted only if the KKT conditions verify (status ``"solved_refined"``).
 
 OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
-zeros kept: the n(n+1)/2 upper-triangle entries of P and all 2n² entries of A), then each step
+zeros kept: the n(n+1)/2 upper-triangle entries of P and all m·n entries of A), then each step
 ``update(Px, Ax, q, l, u)`` and a warm-started ``solve`` (the extension object's
 ``update_data_vec`` / ``update_data_mat`` / ``solve``, which is what ``OSQP.update`` and
 ``OSQP.solve`` call, without the wrapper's per-call bookkeeping). Settings, chosen on purpose
@@ -102,6 +83,7 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from dq_taskspace._checks import nonnegative, positive
 from dq_taskspace.errors import InvalidInput
+from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.robot.model import Robot, State
 
 __all__ = ["OSQP_SETTINGS", "SOLVERS", "QPProblem", "QPResult", "TorqueQP"]
@@ -148,11 +130,14 @@ _TAU_VIOLATION_TOL = 1e-3
 # ndarray.max() goes through a Python wrapper; the ufunc reduction is ~1 µs cheaper per call
 _max = np.maximum.reduce
 _min = np.minimum.reduce
+_sum = np.add.reduce
+# OSQP_INFTY: bounds beyond it are no bound for OSQP
+_OSQP_INF = 1e30
 
 # active-set corrections after OSQP (see TorqueQP._refine)
 _REFINE_ITERS = 8
-# primal feasibility tolerance of the refined solution [N·m on torque rows, rad/s² on the
-# acceleration rows]; the KKT solution is exact to round-off (~1e-12) on its active set
+# primal feasibility tolerance of the refined solution [in each row's unit: N·m on torque rows,
+# rad/s² on joint rows]; the KKT solution is exact to round-off (~1e-12) on its active set
 _FEAS_TOL = 1e-8
 
 
@@ -174,25 +159,53 @@ class QPResult(NamedTuple):
     """True when the safe torque (gravity compensation + damping) was returned."""
     active_torque_limits: np.ndarray
     """(nv,) bool, joints whose torque is at its limit (within 1e-6 relative)."""
+    active_constraints: tuple[str, ...] = ()
+    """Names of the constraints with a row in the solution's active set (the refinement's
+    active set on the native path; rows within 1e-6 relative of a bound for the qpsolvers
+    backends); empty after a fallback."""
 
 
 class QPProblem(NamedTuple):
-    """The dense QP of one step: min ½ q̈ᵀPq̈ + pᵀq̈ s.t. l ≤ A q̈ ≤ u, A = [M; I]."""
+    """The dense QP of one step: min ½ q̈ᵀPq̈ + pᵀq̈ s.t. lower ≤ A q̈ ≤ upper."""
 
     P: np.ndarray
     """(nv, nv) symmetric Hessian."""
     p: np.ndarray
     """(nv,) linear term."""
-    M: np.ndarray
-    """(nv, nv) mass matrix (first constraint block)."""
-    tau_lo: np.ndarray
-    """(nv,) lower bound of M q̈ (= −τ_max − h) [N·m]."""
-    tau_hi: np.ndarray
-    """(nv,) upper bound of M q̈ (= τ_max − h) [N·m]."""
-    qdd_lo: np.ndarray
-    """(nv,) lower joint-acceleration bound [rad/s²]."""
-    qdd_hi: np.ndarray
-    """(nv,) upper joint-acceleration bound [rad/s²]."""
+    A: np.ndarray
+    """(m, nv) the constraints' rows, stacked in the QP's order."""
+    lower: np.ndarray
+    """(m,) lower bounds of ``A q̈`` (each row in its constraint's unit)."""
+    upper: np.ndarray
+    """(m,) upper bounds of ``A q̈``."""
+    rows: dict[str, ConstraintRows]
+    """Each constraint's rows by name (views of ``A``, ``lower``, ``upper``)."""
+
+    def qpsolvers_form(
+        self,
+    ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """``(G, h, lb, ub)`` for ``qpsolvers.solve_qp``: ``G q̈ ≤ h``, ``lb ≤ q̈ ≤ ub``.
+
+        Rows that are a unit vector ``e_j`` go into the box (intersected per joint), the
+        others into ``G`` as ``A`` (finite upper bounds) and ``−A`` (finite lower bounds): an
+        exact rewriting. With the default constraints ``G = [M; −M]`` and the joint bounds
+        are the box. Parts without rows are None."""
+        A, lo, hi = self.A, self.lower, self.upper
+        n = self.P.shape[0]
+        nz = A != 0.0
+        unit = (nz.sum(axis=1) == 1) & (A.sum(axis=1) == 1.0)
+        lb = ub = None
+        if unit.any():
+            j = np.argmax(nz[unit], axis=1)
+            lb, ub = np.full(n, -np.inf), np.full(n, np.inf)
+            np.maximum.at(lb, j, lo[unit])
+            np.minimum.at(ub, j, hi[unit])
+        gu, gl = ~unit & np.isfinite(hi), ~unit & np.isfinite(lo)
+        G = h = None
+        if gu.any() or gl.any():
+            G = np.vstack((A[gu], -A[gl]))
+            h = np.concatenate((hi[gu], -lo[gl]))
+        return G, h, lb, ub
 
 
 def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarray:
@@ -226,12 +239,13 @@ class TorqueQP:
             the robot's TOML.
         w_posture, w_tau: regularisation weights (defaults from the TOML).
         posture_kp, posture_kd: joint PD of ``q̈_post`` [1/s², 1/s].
-        dt: control period [s] used by the limit-keeping acceleration bounds.
-        position_margin: the bounds keep each joint this far [rad] inside its position
-            limits (default 0.01 rad), so that the arm stops short of the hardware limit.
-        max_braking: a braking demand (velocity above the braking ceiling) may exceed
-            accel_limit up to this factor (default 4); beyond the one-period demand it is
-            capped so that the step stays feasible whenever the torques allow that much.
+        dt: control period [s], given to every constraint at set-up.
+        constraints: the constraints, stacked in this order (each a
+            :class:`~dq_taskspace.qp.constraints.Constraint`; bound copies are kept in
+            :attr:`constraints`). Default :func:`~dq_taskspace.qp.constraints.default_constraints`.
+        position_margin, max_braking: settings of the default
+            :class:`~dq_taskspace.qp.constraints.JointLimits` (0.01 rad and 4 when not given);
+            with ``constraints`` given, set them on its JointLimits instead.
         solver: one of :data:`SOLVERS`.
         osqp_settings: overrides of :data:`OSQP_SETTINGS`.
         unconstrained_first: try the closed form ``−P⁻¹p`` before OSQP and skip OSQP when it
@@ -240,6 +254,15 @@ class TorqueQP:
             steps, OSQP warm-started from the last solution when a constraint becomes active.
             Off by default (DESIGN.md §5 runs OSQP every step); about 13 µs less per step on
             the Panda when no limit is active.
+
+    Attributes:
+        constraints: the bound constraints, in stacking order.
+        n_rows: total constraint rows m.
+        solve_count, fallback_count, skipped_count: solves, fallbacks to the safe torque, and
+            solves answered by the closed form without OSQP, since construction or
+            :meth:`reset`.
+        active_counts: per constraint name, the solves whose solution has an active row of it
+            (``active_counts[name] / solve_count`` is the fraction of steps at that bound).
     """
 
     def __init__(
@@ -252,8 +275,9 @@ class TorqueQP:
         posture_kp: float | None = None,
         posture_kd: float | None = None,
         dt: float = 1e-3,
-        position_margin: float = 0.01,
-        max_braking: float = 4.0,
+        constraints: Any = None,
+        position_margin: float | None = None,
+        max_braking: float | None = None,
         solver: str = "osqp",
         osqp_settings: dict[str, Any] | None = None,
         unconstrained_first: bool = False,
@@ -284,22 +308,6 @@ class TorqueQP:
             cfg.posture_kd if posture_kd is None else posture_kd, "posture_kd"
         )
         self.dt = positive(dt, "dt")
-        self.position_margin = nonnegative(position_margin, "position_margin")
-        self.max_braking = positive(max_braking, "max_braking")
-        if self.max_braking < 1.0:
-            raise InvalidInput(
-                f"max_braking must be >= 1, got {max_braking!r}",
-                name="max_braking",
-                value=max_braking,
-            )
-        if np.any(robot.q_upper - robot.q_lower <= 2 * self.position_margin):
-            raise InvalidInput(
-                f"position_margin {position_margin!r} leaves no joint range",
-                name="position_margin",
-                value=position_margin,
-            )
-        self.fallback_count = 0
-        self.solve_count = 0
         if not isinstance(unconstrained_first, bool):
             raise InvalidInput(
                 f"unconstrained_first must be True or False, got {unconstrained_first!r}",
@@ -307,24 +315,19 @@ class TorqueQP:
                 value=unconstrained_first,
             )
         self.unconstrained_first = unconstrained_first
+        self.fallback_count = 0
+        self.solve_count = 0
         self.skipped_count = 0  # solves answered by the closed form without OSQP
         self._last_qdd: np.ndarray | None = None  # a skipped step's solution (warm start)
 
-        # constant per-robot arrays (bounds packed as [upper side; lower side mirrored])
         self._tau_lim = robot.tau_limit.copy()
-        self._q_home = robot.q_home.copy()
-        self._inv_dt = k = 1.0 / self.dt
+        self._ntau_lim = -self._tau_lim
+        self._act_tol = -1e-6 * self._tau_lim
         self._damp = cfg.fallback_damping
         # CSC order of the upper triangle of P: column j holds rows 0..j
         cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
         rows = np.concatenate([np.arange(j + 1) for j in range(n)])
-        self._triu = (rows, cols)
         self._triu_flat = rows * n + cols
-        # A = [M; I] in CSC (column-major) order: column j = [M[:, j]; e_j]
-        self._At = np.zeros((n, 2 * n))  # Aᵀ, C order = A's CSC data order
-        self._At[:, n:] = np.eye(n)
-        self._Ax = self._At.reshape(-1)  # view: OSQP's Ax
-        self._K = np.zeros((3 * n, 3 * n))
         # --- the cost as a stacked least-squares problem  ½‖G q̈ + r‖²  (module docstring):
         # G = [√W J; √w_τ M; √w_post I], r = [√W (J̇q̇ − a*); √w_τ h; −√w_post q̈_post], so
         # P = GᵀG and p = Gᵀr come from two products; the posture rows of G change only with
@@ -335,42 +338,48 @@ class TorqueQP:
         self._swt = math.sqrt(self.w_tau)
         self._G = np.zeros((6 + 2 * n, n))
         self._Gf = self._G.reshape(-1)  # view
-        # --- one product S [q; v; 1] gives the posture residual and the bound terms:
-        # rows   0..n    r_post = √w_post (k_p (q − q_home) + k_d v)   (= −√w_post q̈_post)
-        #        n..3n   B' = k² (lim₂ − s q)                  (distance to the limit / dt²)
-        #       3n..5n   C' = 2 a_b k² (lim₂ − s (q + dt v))   (braking-distance term)
-        #       5n..7n   V' = k s v
-        # with s = [+1; −1] (upper side; lower side mirrored), lim₂ = [q_max − m; −(q_min + m)]
-        # (infinite limits clipped at 1e6 rad: the same bounds, and finite terms) and k = 1/dt
-        # (the bounds in units of rad/s², module docstring). The posture rows of S and G
-        # change only with posture_scale.
-        m = self.position_margin
-        lim2 = np.concatenate((robot.q_upper - m, -(robot.q_lower + m)))
-        lim2 = np.clip(lim2, -1e6, 1e6)
-        two_ab2 = 2.0 * cfg.braking_fraction * np.concatenate((robot.accel_limit,) * 2)
-        I = np.eye(n)
-        SI = np.vstack((I, -I))  # s as a (2n, n) map
-        Z = np.zeros((2 * n, n))
-        S = np.zeros((7 * n, 2 * n + 1))
-        S[n : 3 * n] = np.hstack((-(k * k) * SI, Z, (k * k) * lim2[:, None]))
-        cq = two_ab2[:, None] * (k * k)
-        S[3 * n : 5 * n] = np.hstack((-cq * SI, -cq * self.dt * SI, cq * lim2[:, None]))
-        S[5 * n :] = np.hstack((Z, k * SI, np.zeros((2 * n, 1))))
-        self._S = S
+        self._r = np.zeros(6 + 2 * n)
+        # r_post = S [q; v; 1] = √w_post (k_p (q − q_home) + k_d v)  (= −√w_post q̈_post); the
+        # rows of S and G change only with posture_scale
+        self._S = np.zeros((n, 2 * n + 1))
         self._wp = math.nan  # w_post · posture_scale the posture rows of S and G hold
         self._qv1 = np.zeros(2 * n + 1)
         self._qv1[-1] = 1.0
-        # work vector: [r (6 + 2n); B' (2n); C' (2n); V' (2n)]
-        self._W = np.zeros(6 + 8 * n)
-        self._r = self._W[: 6 + 2 * n]
-        self._vlimk2 = k * np.concatenate((robot.v_limit, robot.v_limit))
-        self._amax = robot.accel_limit.copy()
-        self._nbrake2 = -self.max_braking * np.concatenate((robot.accel_limit,) * 2)
-        self._ntau_lim = -self._tau_lim
-        self._act_tol = -1e-6 * self._tau_lim
-        self._l = np.empty(2 * n)
-        self._u = np.empty(2 * n)
-        self._nlo = np.empty(n)
+        self._q_home = robot.q_home.copy()
+        # views kept, not sliced per step (each slice costs a fraction of a µs)
+        G, r = self._G, self._r
+        self._qv_q, self._qv_v = self._qv1[:n], self._qv1[n : 2 * n]
+        self._r_task, self._r_tau, self._r_post = r[:6], r[6 : 6 + n], r[6 + n :]
+        self._G_task, self._G_tau = G[:6], G[6 : 6 + n]
+
+        self._bind_constraints(constraints, position_margin, max_braking)
+        m = self.n_rows
+        # A in CSC (column-major) order: column j of A is row j of Aᵀ, so OSQP's Ax is Aᵀ's
+        # C-order data; each constraint writes its rows through a view of Aᵀ
+        self._At = np.zeros((n, m))
+        self._A = self._At.T  # view: A (m, n)
+        self._Ax = self._At.reshape(-1)  # view: OSQP's Ax
+        self._l = np.zeros(m)
+        self._u = np.zeros(m)
+        self._K = np.zeros((n + m, n + m))
+        self._outs: list[tuple[Constraint, ConstraintRows]] = []
+        self._slices: list[tuple[str, slice]] = []
+        r0 = 0
+        for c in self.constraints:
+            sl = slice(r0, r0 + c.n_rows)
+            r0 = sl.stop
+            self._slices.append((c.name, sl))
+            if c.n_rows:
+                self._outs.append((c, ConstraintRows(self._At[:, sl].T, self._l[sl], self._u[sl])))
+        # rows checked each step: those of the constraints that do not vouch for them
+        self._checked = [
+            (out.A, out.lower, out.upper, np.empty(c.n_rows))
+            for c, out in self._outs
+            if not c.trusted_rows
+        ]
+        self.active_counts: dict[str, int] = {c.name: 0 for c in self.constraints}
+        self._check_constraints(robot.state(robot.q_home, np.zeros(n)))
+
         self._prob = None
         self._ext = None
         if solver == "osqp":
@@ -382,11 +391,103 @@ class TorqueQP:
                 value=osqp_settings,
             )
 
+    # ---------------------------------------------------------------- constraints
+    def _bind_constraints(
+        self, constraints: Any, position_margin: float | None, max_braking: float | None
+    ) -> None:
+        if constraints is None:
+            constraints = default_constraints(
+                position_margin=0.01 if position_margin is None else position_margin,
+                max_braking=4.0 if max_braking is None else max_braking,
+            )
+        elif position_margin is not None or max_braking is not None:
+            raise InvalidInput(
+                "position_margin and max_braking configure the default JointLimits; with "
+                "constraints given, set them on its JointLimits",
+                name="constraints",
+                value=constraints,
+            )
+        try:
+            given = tuple(constraints)
+        except TypeError:
+            raise InvalidInput(
+                f"constraints must be a sequence of Constraint objects, got {constraints!r}",
+                name="constraints",
+                value=constraints,
+            ) from None
+        bad = [c for c in given if not isinstance(c, Constraint)]
+        if bad:
+            raise InvalidInput(
+                f"constraints must be Constraint objects, got {bad[0]!r}",
+                name="constraints",
+                value=bad[0],
+            )
+        names = [c.name for c in given]
+        dup = sorted({x for x in names if names.count(x) > 1})
+        if dup:
+            raise InvalidInput(
+                f"constraint names must be unique, {dup} appear more than once",
+                name="constraints",
+                value=dup,
+            )
+        self.constraints: tuple[Constraint, ...] = tuple(c.bind(self.robot, self.dt) for c in given)
+        self.n_rows = sum(c.n_rows for c in self.constraints)
+
+    def constraint(self, name: str) -> Constraint:
+        """The bound constraint called ``name``."""
+        for c in self.constraints:
+            if c.name == name:
+                return c
+        known = ", ".join(c.name for c in self.constraints) or "none"
+        raise InvalidInput(f"no constraint {name!r} (known: {known})", name="name", value=name)
+
+    def _fill(self, state: State) -> None:
+        """Every constraint's rows at ``state`` into ``Aᵀ``, ``l``, ``u`` (hot path)."""
+        for c, out in self._outs:
+            r = c.compute(state, out)
+            if r is not out:
+                self._copy_rows(c, r, out)
+
+    @staticmethod
+    def _copy_rows(c: Constraint, r: Any, out: ConstraintRows) -> None:
+        """Copy a constraint's own arrays into its views of the stacked problem."""
+        try:
+            A, lo, hi = (np.asarray(a, dtype=float) for a in r)
+        except (TypeError, ValueError):
+            raise InvalidInput(
+                f"constraint {c.name!r}: compute() must return ConstraintRows(A, lower, upper), "
+                f"got {r!r}",
+                name="constraints",
+                value=r,
+            ) from None
+        for got, want, what in zip((A, lo, hi), out, ConstraintRows._fields, strict=True):
+            if got.shape != want.shape:
+                raise InvalidInput(
+                    f"constraint {c.name!r}: {what} has shape {got.shape}, expected {want.shape}",
+                    name="constraints",
+                    value=got.shape,
+                )
+            want[...] = got
+
+    def _check_constraints(self, state: State) -> None:
+        """Rows at ``state`` (the home posture at rest, at set-up): A finite, lower ≤ upper."""
+        self._fill(state)
+        for c in self.constraints:
+            sl = dict(self._slices)[c.name]
+            A, lo, hi = self._At[:, sl].T, self._l[sl], self._u[sl]
+            if not np.all(np.isfinite(A)) or not np.all(lo <= hi):
+                raise InvalidInput(
+                    f"constraint {c.name!r}: rows at the home posture are not finite or have "
+                    f"lower > upper (lower={lo!r}, upper={hi!r})",
+                    name="constraints",
+                    value=c.name,
+                )
+
     # ---------------------------------------------------------------- OSQP native set-up
     def _setup_osqp(self, overrides: dict[str, Any]) -> None:
         import osqp
 
-        n = self.n
+        n, m = self.n, self.n_rows
         if not isinstance(overrides, dict):
             raise InvalidInput(
                 f"osqp_settings must be a dict, got {overrides!r}",
@@ -403,16 +504,16 @@ class TorqueQP:
         settings = {**OSQP_SETTINGS, **overrides}
         ones_triu = np.triu(np.ones((n, n)))
         P = sp.csc_matrix(ones_triu)  # all n(n+1)/2 entries structurally present
-        # A = [M; I] with a full pattern: the identity block's off-diagonal zeros stay explicit
+        # A (m, n) with a full pattern: zeros (the identity blocks' off-diagonal) stay explicit
         A = sp.csc_matrix(
-            (np.ones(2 * n * n), np.tile(np.arange(2 * n), n), np.arange(0, 2 * n * n + 1, 2 * n)),
-            shape=(2 * n, n),
+            (np.ones(m * n), np.tile(np.arange(m), n), np.arange(n + 1) * m),
+            shape=(m, n),
         )
-        assert P.nnz == n * (n + 1) // 2 and A.nnz == 2 * n * n
-        # a well-posed placeholder problem at home; real data come with the first update
+        assert P.nnz == n * (n + 1) // 2 and A.nnz == m * n
+        # a well-posed placeholder problem; real data come with the first update
         self._prob = osqp.OSQP()
         try:
-            self._prob.setup(P, np.zeros(n), A, -np.ones(2 * n), np.ones(2 * n), **settings)
+            self._prob.setup(P, np.zeros(n), A, -np.ones(m), np.ones(m), **settings)
         except (TypeError, ValueError) as e:  # OSQP rejects a setting's type or value
             raise InvalidInput(
                 f"osqp_settings: OSQP rejects {overrides!r}: {e}",
@@ -434,88 +535,59 @@ class TorqueQP:
         n = self.n
         swp = math.sqrt(wp)
         S = self._S
-        S[:n] = 0.0
-        S[:n, :n] = swp * self.posture_kp * np.eye(n)
-        S[:n, n : 2 * n] = swp * self.posture_kd * np.eye(n)
-        S[:n, -1] = -swp * self.posture_kp * self._q_home
+        S[:, :n] = swp * self.posture_kp * np.eye(n)
+        S[:, n : 2 * n] = swp * self.posture_kd * np.eye(n)
+        S[:, -1] = -swp * self.posture_kp * self._q_home
         self._G[6 + n :] = swp * np.eye(n)
         self._wp = wp
 
     def _data(
         self, state: State, accel_des: np.ndarray, posture_scale: float
     ) -> tuple[np.ndarray, np.ndarray, bool]:
-        """P (full, symmetric), p, and whether every input was finite; leaves the bound
-        terms in the work vector (see ``__init__``). Hot path: 1-D contiguous numpy calls."""
-        n = self.n
-        G, W = self._G, self._W
+        """P (full, symmetric), p, and whether every input was finite. Hot path: 1-D
+        contiguous numpy calls."""
+        G, r = self._G, self._r
         wp = self.w_posture * posture_scale
         if wp != self._wp:
             self._set_posture(wp)
-        qv1 = self._qv1
-        qv1[:n] = state.q
-        qv1[n : 2 * n] = state.v
-        np.matmul(self._S, qv1, out=W[6 + n :])  # r_post, B', C', V'
-        np.subtract(state.Jdot_qdot, accel_des, out=W[:6])
-        np.multiply(state.h, self._swt, out=W[6 : 6 + n])
-        np.multiply(state.M, self._swt, out=G[6 : 6 + n])
+        self._qv_q[...] = state.q
+        self._qv_v[...] = state.v
+        np.matmul(self._S, self._qv1, out=self._r_post)
+        np.subtract(state.Jdot_qdot, accel_des, out=self._r_task)
+        np.multiply(state.h, self._swt, out=self._r_tau)
+        np.multiply(state.M, self._swt, out=self._G_tau)
         if self._unit_w:
-            G[:6] = state.J
+            self._G_task[...] = state.J
         else:
-            W[:6] *= self._sw
-            np.multiply(state.J, self._sw_col, out=G[:6])
+            self._r_task *= self._sw
+            np.multiply(state.J, self._sw_col, out=self._G_task)
         # squares, not sums: ±inf entries must not produce inf − inf warnings; √0 · ±inf and
         # NaN stay NaN, so every input (J, M, h, J̇q̇, a*, q, v) is covered, and a finite
         # ‖G‖² + ‖r‖² bounds every entry of P and p
-        r = self._r
-        ok = math.isfinite(self._Gf @ self._Gf + W @ W)
+        ok = math.isfinite(self._Gf @ self._Gf + r @ r)
         return G.T @ G, G.T @ r, ok
 
-    def _accel_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Joint acceleration bounds keeping position and velocity limits (module docstring),
-        from the terms :meth:`_data` left in the work vector: ``(q̈_hi, −q̈_lo)``, written into
-        ``u[n:]`` and a buffer (overwritten by the next call).
-
-        In units of 1/dt: ``min(√C', k v_max, max(B', 0)) − V'`` is the raw bound (reach the
-        ceiling in one period), then capped by accel_limit."""
-        n = self.n
-        W = self._W
-        bc = W[6 + 2 * n : 6 + 6 * n]
-        np.maximum(bc, 0.0, out=bc)
-        d = bc[2 * n :]
-        np.sqrt(d, out=d)  # braking-distance velocity ceiling (× k)
-        np.minimum(d, self._vlimk2, out=d)
-        np.minimum(d, bc[: 2 * n], out=d)  # no step past the limit
-        d -= W[6 + 6 * n :]  # raw bounds [q̈_hi; −q̈_lo]: reach the ceiling in one period
-        hi, nlo = self._u[n:], self._nlo
-        np.minimum(d[:n], self._amax, out=hi)  # never accelerate harder than accel_limit ...
-        np.minimum(d[n:], self._amax, out=nlo)
-        if _min(hi + nlo) < 0.0:
-            # ... but braking demands beyond accel_limit stay: with v above the ceiling the
-            # clipped interval would be empty (or force too weak a braking); use the raw
-            # interval on those joints, bounded only by the torque limits
-            bad = hi + nlo < 0.0
-            cap = -self._nbrake2[:n][bad]
-            h_ = np.clip(d[:n][bad], -cap, cap)
-            # keep the interval at least 0.1·accel_limit wide: OSQP converges badly on
-            # an equality-like box row (measured: max_iter on a problem DAQP solves)
-            nlo[bad] = np.maximum(np.clip(d[n:][bad], -cap, cap), 0.025 * cap - h_)
-            hi[bad] = h_
-        return hi, nlo
+    def _rows_ok(self) -> bool:
+        """The rows of every constraint not marked ``trusted_rows`` are usable: A finite,
+        lower ≤ upper and no NaN bound; infinite bounds (a row without that side) become
+        ±``_OSQP_INF`` (OSQP's own infinity: its update path passes ±inf through, and ADMM
+        then stalls at max_iter)."""
+        for A, lo, hi, d in self._checked:
+            np.subtract(hi, lo, out=d)
+            if not (_min(d) >= 0.0 and math.isfinite(_sum(A * A))):
+                return False
+            if not math.isfinite(_sum(d)):
+                np.maximum(lo, -_OSQP_INF, out=lo)
+                np.minimum(hi, _OSQP_INF, out=hi)
+        return True
 
     def problem(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPProblem:
         """The dense problem of this step (for cross-checks and tests; not the hot path)."""
         P, p, _ = self._data(state, np.asarray(accel_des, dtype=float), posture_scale)
-        hi, nlo = self._accel_bounds()
-        h = state.h
-        return QPProblem(
-            0.5 * (P + P.T),
-            p,
-            state.M.copy(),
-            -self._tau_lim - h,
-            self._tau_lim - h,
-            -nlo,
-            hi.copy(),
-        )
+        self._fill(state)
+        A, lo, hi = self._At.T.copy(), self._l.copy(), self._u.copy()
+        rows = {name: ConstraintRows(A[sl], lo[sl], hi[sl]) for name, sl in self._slices}
+        return QPProblem(0.5 * (P + P.T), p, A, lo, hi, rows)
 
     # ---------------------------------------------------------------- solve
     def solve(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPResult:
@@ -526,14 +598,14 @@ class TorqueQP:
         self.solve_count += 1
         if self.solver != "osqp":
             return self._solve_qpsolvers(state, accel_des, posture_scale)
-        n = self.n
-        # --- data: P (full, symmetric), p, A = [M; I], l, u
+        # --- data: P (full, symmetric), p; the constraints' A, l, u
         P, p, ok = self._data(state, accel_des, posture_scale)
         if not ok:
             return self._fallback(state, "nonfinite_input", 0, 0.0)
-        h = state.h
+        self._fill(state)
+        if not self._rows_ok():
+            return self._fallback(state, "bad_constraint_rows", 0, 0.0)
         l_, u_ = self._l, self._u
-        _, nlo = self._accel_bounds()  # fills u[n:]
         if self.unconstrained_first:
             res = self._unconstrained(state, P, p, 0, 0.0)
             if res is not None:
@@ -541,18 +613,14 @@ class TorqueQP:
                 self._last_qdd = res.qdd
                 return res
         Px = P.take(self._triu_flat)
-        self._At[:, :n] = state.M  # row j of Aᵀ (= CSC column j of A) holds M[j, :]
-        np.negative(nlo, out=l_[n:])
-        np.subtract(self._ntau_lim, h, out=l_[:n])
-        np.subtract(self._tau_lim, h, out=u_[:n])
         # --- update + solve
         t0 = time.perf_counter()
         ext = self._ext
         if self._last_qdd is not None:  # OSQP was skipped: start from that solution
             if ext is not None:
-                ext.warm_start(self._last_qdd, np.zeros(2 * n))
+                ext.warm_start(self._last_qdd, np.zeros(self.n_rows))
             else:
-                self._prob.warm_start(x=self._last_qdd, y=np.zeros(2 * n))
+                self._prob.warm_start(x=self._last_qdd, y=np.zeros(self.n_rows))
             self._last_qdd = None
         if ext is not None:
             ext.update_data_vec(q=p, l=l_, u=u_)
@@ -573,34 +641,31 @@ class TorqueQP:
                 res = self._unconstrained(state, P, p, iters, dt_s)
                 if res is not None:
                     return res
-            x = self._refine(P, p, l_, u_, np.array(x), y)
-            return self._finish(state, x, "solved", iters, dt_s)
+            x, side = self._refine(P, p, l_, u_, np.array(x), y)
+            return self._finish(state, x, "solved", iters, dt_s, side)
         if status_val in (2, 7):  # solved_inaccurate / max_iter_reached: KKT-verify instead
-            x0 = np.array(x)
-            xr = self._refine(P, p, l_, u_, x0, y)
-            if xr is not x0:  # _refine returns its input unless the KKT conditions hold
-                return self._finish(state, xr, "solved_refined", iters, dt_s)
+            xr, side = self._refine(P, p, l_, u_, np.array(x), y)
+            if side is not None:  # the KKT conditions hold
+                return self._finish(state, xr, "solved_refined", iters, dt_s, side)
         return self._fallback(state, _OSQP_STATUS.get(status_val, str(status_val)), iters, dt_s)
 
     def _unconstrained(
         self, state: State, P: np.ndarray, p: np.ndarray, iters: int, dt_s: float
     ) -> QPResult | None:
-        """The result at ``q̈ = −P⁻¹p`` if it satisfies every constraint (torques within the
-        limits, the acceleration bounds :meth:`_accel_bounds` left in ``u[n:]`` and ``_nlo``
-        within ``_FEAS_TOL``), else None."""
+        """The result at ``q̈ = −P⁻¹p`` if it satisfies every constraint row (``l``, ``u``
+        within ``_FEAS_TOL``) with the torques within their limits, else None."""
         _, xr, info = _dposv(P, -p)
         if info:
             return None
-        n = self.n
+        if self.n_rows:
+            Ax = self._A @ xr
+            if _max(Ax - self._u) > _FEAS_TOL or _min(Ax - self._l) < -_FEAS_TOL:
+                return None
         tau = state.M @ xr
         tau += state.h
         excess = np.abs(tau)
         excess -= self._tau_lim
-        if (
-            _max(excess) <= 0.0
-            and _max(xr - self._u[n:]) <= _FEAS_TOL
-            and _min(xr + self._nlo) >= -_FEAS_TOL
-        ):
+        if _max(excess) <= 0.0:
             return QPResult(tau, xr, "solved", int(iters), dt_s, False, excess >= self._act_tol)
         return None
 
@@ -612,9 +677,11 @@ class TorqueQP:
         u_: np.ndarray,
         x: np.ndarray,
         y: np.ndarray,
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Exact solution on OSQP's active set (what OSQP's polishing does, without its
-        console message, plus a few active-set corrections).
+        console message, plus a few active-set corrections): ``(q̈, side)`` with ``side`` (m,)
+        the active set (+1 upper, −1 lower, 0 inactive) when the KKT conditions verify, else
+        ``(x, None)`` (OSQP's iterate).
 
         OSQP's ADMM leaves y_i at round-off level on constraints whose projection is inactive,
         so ``|y_i| > 1e-9 max(1, ‖y‖∞)`` is the active-set guess (y > 0: upper bound, y < 0:
@@ -622,7 +689,7 @@ class TorqueQP:
         the row with the most wrongly signed multiplier or else add the most violated row, at
         most ``_REFINE_ITERS`` solves.
         Accept only a solution that is primal feasible (``_FEAS_TOL``) with correctly signed
-        multipliers, else keep OSQP's iterate."""
+        multipliers."""
         n = self.n
         At = self._At
         tol = _FEAS_TOL
@@ -630,22 +697,22 @@ class TorqueQP:
             _, xr, info = _dposv(P, -p)
             if info == 0:
                 Ax = At.T @ xr
-                if _max(np.maximum(l_ - Ax, Ax - u_)) <= tol:
-                    return xr
+                if _max(np.maximum(l_ - Ax, Ax - u_), initial=-np.inf) <= tol:
+                    return xr, np.zeros(self.n_rows)
         ay = np.abs(y)
-        aymax = _max(ay)
+        aymax = _max(ay, initial=0.0)
         side = np.sign(y)  # +1 upper, -1 lower active, 0 inactive
         side[ay <= 1e-9 * max(1.0, aymax)] = 0.0
         for _ in range(_REFINE_ITERS):
             act = np.flatnonzero(side)
             m = act.size
             if m > n:
-                return x
+                return x, None
             try:
                 if m == 0:
                     _, xr, info = _dposv(P, -p)
                     if info:
-                        return x
+                        return x, None
                     nu = None
                 else:
                     sa = side[act]
@@ -658,26 +725,42 @@ class TorqueQP:
                     rhs = np.concatenate((-p, np.where(sa > 0, u_[act], l_[act])))
                     _, _, sol, info = _dgesv(K, rhs)
                     if info:
-                        return x
+                        return x, None
                     xr = sol[:n]
                     nu = sol[n:] * sa  # >= 0 when correctly signed
             except np.linalg.LinAlgError:
-                return x
+                return x, None
             Ax = At.T @ xr
             lo_v = l_ - Ax
             hi_v = Ax - u_
             worst = np.maximum(lo_v, hi_v)
             if nu is not None and nu.min() < -1e-9 * (1.0 + np.abs(nu).max()):
                 side[act[np.argmin(nu)]] = 0.0  # drop the most wrongly signed row
-            elif worst.max() > tol:
+            elif _max(worst, initial=-np.inf) > tol:
                 i = int(np.argmax(worst))  # add the most violated row
                 side[i] = 1.0 if hi_v[i] > lo_v[i] else -1.0
             else:
-                return xr
-        return x
+                return xr, side
+        return x, None
+
+    def _active(self, side: np.ndarray | None) -> tuple[str, ...]:
+        """Names of the constraints with a nonzero entry of ``side`` (m,), counted in
+        :attr:`active_counts`."""
+        if side is None or not side.any():
+            return ()
+        names = tuple(name for name, sl in self._slices if side[sl].any())
+        for name in names:
+            self.active_counts[name] += 1
+        return names
 
     def _finish(
-        self, state: State, qdd: np.ndarray, status: str, iters: int, dt_s: float
+        self,
+        state: State,
+        qdd: np.ndarray,
+        status: str,
+        iters: int,
+        dt_s: float,
+        side: np.ndarray | None,
     ) -> QPResult:
         M, h = state.M, state.h
         tau = M @ qdd + h
@@ -689,7 +772,8 @@ class TorqueQP:
                 return self._fallback(state, f"torque_violation:{status}", iters, dt_s)
             tau = np.minimum(np.maximum(tau, self._ntau_lim), lim)
             qdd = _dposv(M, tau - h)[1]  # keep tau = M qdd + h exact
-        return QPResult(tau, qdd, status, int(iters), dt_s, False, excess >= self._act_tol)
+        active = self._active(side)
+        return QPResult(tau, qdd, status, int(iters), dt_s, False, excess >= self._act_tol, active)
 
     def _fallback(self, state: State, reason: str, iters: int, dt_s: float) -> QPResult:
         """Safe torque ``clip(h − c M v)``: computed-torque damping (q̈ = −c v when within the
@@ -708,7 +792,7 @@ class TorqueQP:
             except np.linalg.LinAlgError:
                 qdd = np.full(self.n, np.nan)
         if self._ext is not None:  # do not warm-start the next step from a bad iterate
-            self._ext.warm_start(np.zeros(self.n), np.zeros(2 * self.n))
+            self._ext.warm_start(np.zeros(self.n), np.zeros(self.n_rows))
         active = np.abs(tau) >= lim * (1 - 1e-6)
         return QPResult(tau, qdd, f"fallback:{reason}", int(iters), dt_s, True, active)
 
@@ -725,34 +809,40 @@ class TorqueQP:
         ):
             return self._fallback(state, "nonfinite_input", 0, 0.0)
         pr = self.problem(state, accel_des, posture_scale)
+        if not self._rows_ok():
+            return self._fallback(state, "bad_constraint_rows", 0, 0.0)
         name = "osqp" if self.solver == "qpsolvers-osqp" else self.solver
         opts: dict[str, Any] = {}
         if name == "osqp":
             opts = {k: OSQP_SETTINGS[k] for k in ("eps_abs", "eps_rel", "max_iter", "polishing")}
-        G = np.vstack((pr.M, -pr.M))
-        hv = np.concatenate((pr.tau_hi, -pr.tau_lo))
+        G, hv, lb, ub = pr.qpsolvers_form()
         t0 = time.perf_counter()
         try:
             with warnings.catch_warnings():  # per-call conversions/status chatter
                 warnings.simplefilter("ignore")
-                x = qpsolvers.solve_qp(
-                    pr.P, pr.p, G, hv, lb=pr.qdd_lo, ub=pr.qdd_hi, solver=name, **opts
-                )
+                x = qpsolvers.solve_qp(pr.P, pr.p, G, hv, lb=lb, ub=ub, solver=name, **opts)
         except Exception as e:  # solver-specific errors (e.g. quadprog's ValueError)
             return self._fallback(state, f"{name}:{type(e).__name__}", 0, time.perf_counter() - t0)
         dt_s = time.perf_counter() - t0
         if x is None or not np.all(np.isfinite(x)):
             return self._fallback(state, f"{name}:failed", 0, dt_s)
-        return self._finish(state, np.asarray(x, dtype=float), "solved", 0, dt_s)
+        x = np.asarray(x, dtype=float)
+        # active rows: within 1e-6 relative of a bound (the solvers' own tolerances)
+        Ax = pr.A @ x
+        tol = 1e-6 * (1.0 + np.abs(Ax))
+        side = np.where(pr.upper - Ax <= tol, 1.0, 0.0) - np.where(Ax - pr.lower <= tol, 1.0, 0.0)
+        side[(pr.upper - Ax <= tol) & (Ax - pr.lower <= tol)] = 1.0  # an equality row
+        return self._finish(state, x, "solved", 0, dt_s, side)
 
     def reset(self) -> None:
         """Forget the warm start and the counters."""
         self.fallback_count = 0
         self.solve_count = 0
         self.skipped_count = 0
+        self.active_counts = dict.fromkeys(self.active_counts, 0)
         self._last_qdd = None
         if self._ext is not None:
-            self._ext.warm_start(np.zeros(self.n), np.zeros(2 * self.n))
+            self._ext.warm_start(np.zeros(self.n), np.zeros(self.n_rows))
 
 
 _OSQP_STATUS = {

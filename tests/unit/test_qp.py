@@ -43,14 +43,15 @@ def closed_form(qp: TorqueQP, s: State, a: np.ndarray) -> np.ndarray:
 
 def unconstrained_feasible(qp: TorqueQP, s: State, a: np.ndarray, margin: float = 1e-3) -> bool:
     pr = qp.problem(s, a)
-    x = closed_form(qp, s, a)
-    Mx = pr.M @ x
-    return bool(
-        np.all(Mx > pr.tau_lo + margin)
-        and np.all(Mx < pr.tau_hi - margin)
-        and np.all(x > pr.qdd_lo + margin)
-        and np.all(x < pr.qdd_hi - margin)
-    )
+    Ax = pr.A @ closed_form(qp, s, a)
+    return bool(np.all(Ax > pr.lower + margin) and np.all(Ax < pr.upper - margin))
+
+
+def joint_bounds(qp: TorqueQP, s: State) -> tuple[np.ndarray, np.ndarray]:
+    """(q̈_lo, q̈_hi) of the joint-limit rows at ``s``."""
+    rows = qp.problem(s, np.zeros(6)).rows["joint_limits"]
+    np.testing.assert_array_equal(rows.A, np.eye(qp.n))
+    return rows.lower, rows.upper
 
 
 def task_cost(qp: TorqueQP, s: State, a: np.ndarray, qdd: np.ndarray) -> float:
@@ -114,8 +115,8 @@ def test_with_active_limits_torques_hold_and_match_another_solver(name: str, sol
         lim = r.tau_limit
         assert np.all(np.abs(res.tau) <= lim * (1 + 1e-9))
         np.testing.assert_allclose(res.tau, s.M @ res.qdd + s.h, rtol=1e-10, atol=1e-8)
-        pr = qp.problem(s, a)
-        assert np.all(res.qdd >= pr.qdd_lo - 1e-9) and np.all(res.qdd <= pr.qdd_hi + 1e-9)
+        lo, hi = joint_bounds(qp, s)
+        assert np.all(res.qdd >= lo - 1e-9) and np.all(res.qdd <= hi + 1e-9)
         if other.fallback:  # quadprog occasionally reports a feasible problem infeasible
             continue
         compared += 1
@@ -158,17 +159,17 @@ def test_acceleration_bounds_are_ordered_even_outside_the_limits(name: str) -> N
     for _ in range(200):
         q = rng.uniform(r.q_lower - 0.1 * span, r.q_upper + 0.1 * span)
         v = rng.normal(size=r.nv) * r.v_limit
-        pr = qp.problem(r.state(q, v), np.zeros(6))
+        lo, hi = joint_bounds(qp, r.state(q, v))
         amax = r.accel_limit + 1e-12
-        assert np.all(pr.qdd_lo <= pr.qdd_hi)
+        assert np.all(lo <= hi)
         # accel_limit caps accelerating; only a braking demand may exceed it
-        assert np.all((pr.qdd_hi <= amax) | (pr.qdd_lo >= r.accel_limit))
-        assert np.all((pr.qdd_lo >= -amax) | (pr.qdd_hi <= -r.accel_limit))
+        assert np.all((hi <= amax) | (lo >= r.accel_limit))
+        assert np.all((lo >= -amax) | (hi <= -r.accel_limit))
     # at rest inside the limits both bounds are within ±accel_limit and contain 0
     for _ in range(50):
-        pr = qp.problem(r.state(r.random_configuration(rng), np.zeros(r.nv)), np.zeros(6))
-        assert np.all(pr.qdd_lo >= -amax) and np.all(pr.qdd_hi <= amax)
-        assert np.all(pr.qdd_lo <= 0.0) and np.all(pr.qdd_hi >= 0.0)
+        lo, hi = joint_bounds(qp, r.state(r.random_configuration(rng), np.zeros(r.nv)))
+        assert np.all(lo >= -amax) and np.all(hi <= amax)
+        assert np.all(lo <= 0.0) and np.all(hi >= 0.0)
 
 
 @pytest.mark.parametrize("dt", [1e-3, 4e-3])
@@ -177,16 +178,17 @@ def test_following_the_upper_bound_stops_short_of_the_limit(dt: float) -> None:
     (semi-implicit Euler at the control period): position and velocity limits hold."""
     r = robot("panda")
     qp = TorqueQP(r, dt=dt)
+    margin = qp.constraint("joint_limits").position_margin
     q = r.q_home.copy()
     v = np.zeros(r.nv)
     hit = np.zeros(r.nv, dtype=bool)
     for _ in range(int(3.0 / dt)):
-        hi = qp.problem(r.state(q, v), np.zeros(6)).qdd_hi
+        hi = joint_bounds(qp, r.state(q, v))[1]
         v = v + dt * hi
         q = q + dt * v
-        assert np.all(q <= r.q_upper - qp.position_margin + 1e-12)
+        assert np.all(q <= r.q_upper - margin + 1e-12)
         assert np.all(np.abs(v) <= r.v_limit + 1e-12)
-        hit |= q > r.q_upper - qp.position_margin - 1e-3
+        hit |= q > r.q_upper - margin - 1e-3
     assert hit.all()  # every joint got within 1 mrad of its margin: the bound is not too timid
 
 
@@ -281,12 +283,13 @@ def test_a_braking_demand_beyond_accel_limit_is_not_clipped() -> None:
     q[3] = r.q_upper[3] - 0.05  # elbow 5 cm from its upper limit (margin 0.01)
     v[3] = 1.5  # braking distance at 0.5·12.5 rad/s² is 0.18 rad
     s = r.state(q, v)
-    pr = qp.problem(s, np.zeros(6))
-    assert pr.qdd_hi[3] < -r.accel_limit[3]
-    assert pr.qdd_lo[3] <= pr.qdd_hi[3]
+    lo, hi = joint_bounds(qp, s)
+    assert hi[3] < -r.accel_limit[3]
+    assert lo[3] <= hi[3]
     res = qp.solve(s, np.zeros(6))
     assert not res.fallback
-    assert res.qdd[3] <= pr.qdd_hi[3] + 1e-9
+    assert res.qdd[3] <= hi[3] + 1e-9
+    assert "joint_limits" in res.active_constraints
 
 
 @pytest.mark.parametrize(

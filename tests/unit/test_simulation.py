@@ -79,7 +79,7 @@ def test_a_task_pulling_a_joint_past_its_limit_stops_short_of_it(angle: float) -
     c = controller(r, make_trajectory("pose", x0, target=target, ramp=0.5))
     log = Simulator(r, c).run(r.q_home, None, 2.0)
     assert_sane(log, r)
-    margin = c.qp.position_margin
+    margin = c.qp.constraint("joint_limits").position_margin
     q7 = log.q[:, 6]
     assert q7.max() <= r.q_upper[6] - margin + 1e-9
     assert q7.max() > r.q_upper[6] - margin - 1e-3  # the task really pushed it there

@@ -1,0 +1,150 @@
+"""Joint position, velocity and acceleration limits as one box on q̈.
+
+The three limits of one joint are one pair of bounds ``q̈_lo(q, v) ≤ q̈ ≤ q̈_hi(q, v)`` (nv
+identity rows), not three constraints: the acceleration cap yields to a braking demand (below),
+which no intersection of separate boxes expresses, and parallel rows of separate boxes active
+together would make the KKT system of the QP's refinement singular.
+
+The bounds keep both limits reachable in discrete time with period ``dt`` (the control period,
+semi-implicit Euler ``v⁺ = v + dt q̈``, ``q⁺ = q + dt v⁺``), with the position limits moved
+inward by ``position_margin`` (default 0.01 rad): the next velocity must not exceed
+
+    v_ceil = min( v_max,  sqrt(2 a_b max(q_max − q − v dt, 0)),  max(q_max − q, 0) / dt )
+
+(velocity limit; braking distance at deceleration ``a_b = braking_fraction · accel_limit``;
+no step past the limit), so ``q̈_hi = min((v_ceil − v)/dt, accel_limit)``, and symmetrically
+``q̈_lo = max((v_floor − v)/dt, −accel_limit)``. Inside the limits ``v_floor ≤ 0 ≤ v_ceil``,
+so ``q̈_lo ≤ q̈_hi``. A braking demand is never clipped: when the velocity is above the
+ceiling (model error, disturbance, a start outside the limits) ``(v_ceil − v)/dt`` is below
+``−accel_limit`` and that joint gets the raw interval ``[(v_floor − v)/dt, (v_ceil − v)/dt]``,
+clipped to ``±max_braking · accel_limit`` (default 4×: reaching the ceiling in one period can
+ask for hundreds of rad/s², an infeasible step; clipping keeps the interval ordered) and
+otherwise bounded only by the torque limits (clipping it at ``−accel_limit``, as a first
+version did, let a joint under a 20 % gravity-model error brake too weakly and pass its
+limit). Whether the torques can deliver that braking is the QP's feasibility question (an
+infeasible step falls back, see :mod:`dq_taskspace.qp.torque_qp`).
+
+``accel_limit`` [rad/s²] and ``braking_fraction`` come from the robot's TOML (``[qp]``),
+``v_max`` [rad/s] and the position limits [rad] from its model.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dq_taskspace._checks import nonnegative, positive
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.qp.constraints.base import Constraint, ConstraintRows
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dq_taskspace.robot.model import Robot, State
+
+__all__ = ["JointLimits"]
+
+_min = np.minimum.reduce
+
+
+class JointLimits(Constraint):
+    """Limit-keeping joint acceleration bounds, nv rows ``q̈_lo ≤ I q̈ ≤ q̈_hi`` [rad/s²]
+    (module docstring). Finite for every finite state (infinite position limits are clipped
+    at 1e6 rad) and ordered by construction (``trusted_rows``; tests/unit/test_qp.py checks
+    the order outside the limits too).
+
+    Args:
+        position_margin: the bounds keep each joint this far [rad] inside its position
+            limits (default 0.01 rad), so that the arm stops short of the hardware limit.
+        max_braking: a braking demand (velocity above the braking ceiling) may exceed
+            accel_limit up to this factor (default 4, >= 1); beyond the one-period demand it
+            is capped so that the step stays feasible whenever the torques allow that much.
+    """
+
+    name = "joint_limits"
+    trusted_rows = True
+
+    def __init__(self, *, position_margin: float = 0.01, max_braking: float = 4.0) -> None:
+        self.position_margin = nonnegative(position_margin, "position_margin")
+        self.max_braking = positive(max_braking, "max_braking")
+        if self.max_braking < 1.0:
+            raise InvalidInput(
+                f"max_braking must be >= 1, got {max_braking!r}",
+                name="max_braking",
+                value=max_braking,
+            )
+
+    def setup(self, robot: Robot, dt: float) -> int:
+        m = self.position_margin
+        if np.any(robot.q_upper - robot.q_lower <= 2 * m):
+            raise InvalidInput(
+                f"position_margin {m!r} leaves no joint range", name="position_margin", value=m
+            )
+        n = robot.nv
+        k = 1.0 / dt
+        # one product S [q; v; 1] gives every term of the bounds, in units of 1/dt:
+        # rows   0..2n   B' = k² (lim₂ − s q)                  (distance to the limit / dt²)
+        #       2n..4n   C' = 2 a_b k² (lim₂ − s (q + dt v))   (braking-distance term)
+        #       4n..6n   V' = k s v
+        # with s = [+1; −1] (upper side; lower side mirrored), lim₂ = [q_max − m; −(q_min + m)]
+        # (infinite limits clipped at 1e6 rad: the same bounds, and finite terms)
+        lim2 = np.concatenate((robot.q_upper - m, -(robot.q_lower + m)))
+        lim2 = np.clip(lim2, -1e6, 1e6)
+        two_ab2 = 2.0 * robot.config.qp.braking_fraction * np.concatenate((robot.accel_limit,) * 2)
+        I = np.eye(n)
+        SI = np.vstack((I, -I))  # s as a (2n, n) map
+        Z = np.zeros((2 * n, n))
+        S = np.zeros((6 * n, 2 * n + 1))
+        S[: 2 * n] = np.hstack((-(k * k) * SI, Z, (k * k) * lim2[:, None]))
+        cq = two_ab2[:, None] * (k * k)
+        S[2 * n : 4 * n] = np.hstack((-cq * SI, -cq * dt * SI, cq * lim2[:, None]))
+        S[4 * n :] = np.hstack((Z, k * SI, np.zeros((2 * n, 1))))
+        self._n = n
+        self._S = S
+        qv1 = np.zeros(2 * n + 1)
+        qv1[-1] = 1.0
+        w = np.zeros(6 * n)  # [B'; C'; V']
+        # views kept, not sliced per call (each slice costs a fraction of a µs)
+        self._qv1, self._qv_q, self._qv_v = qv1, qv1[:n], qv1[n : 2 * n]
+        self._w, self._bc, self._b = w, w[: 4 * n], w[: 2 * n]
+        self._d, self._vp = w[2 * n : 4 * n], w[4 * n :]
+        self._d_hi, self._d_lo = w[2 * n : 3 * n], w[3 * n : 4 * n]
+        self._vlimk2 = k * np.concatenate((robot.v_limit, robot.v_limit))
+        self._amax = robot.accel_limit.copy()
+        self._cap = self.max_braking * robot.accel_limit
+        self._nlo = np.empty(n)
+        self._eye = I
+        self._written: ConstraintRows | None = None  # the `out` whose A holds the identity
+        return n
+
+    def compute(self, state: State, out: ConstraintRows) -> ConstraintRows:
+        """``(I, q̈_lo, q̈_hi)`` at ``state``: ``min(√C', k v_max, max(B', 0)) − V'`` is the raw
+        bound (reach the ceiling in one period), then capped by accel_limit except where that
+        would forbid the braking demand."""
+        if out is not self._written:
+            out.A[...] = self._eye
+            self._written = out
+        self._qv_q[...] = state.q
+        self._qv_v[...] = state.v
+        np.matmul(self._S, self._qv1, out=self._w)
+        bc, d, d_hi, d_lo = self._bc, self._d, self._d_hi, self._d_lo
+        np.maximum(bc, 0.0, out=bc)
+        np.sqrt(d, out=d)  # braking-distance velocity ceiling (× k)
+        np.minimum(d, self._vlimk2, out=d)
+        np.minimum(d, self._b, out=d)  # no step past the limit
+        d -= self._vp  # raw bounds [q̈_hi; −q̈_lo]: reach the ceiling in one period
+        hi, nlo = out.upper, self._nlo
+        np.minimum(d_hi, self._amax, out=hi)  # never accelerate harder than accel_limit ...
+        np.minimum(d_lo, self._amax, out=nlo)
+        if _min(hi + nlo) < 0.0:
+            # ... but braking demands beyond accel_limit stay: with v above the ceiling the
+            # clipped interval would be empty (or force too weak a braking); use the raw
+            # interval on those joints, bounded only by the torque limits
+            bad = hi + nlo < 0.0
+            cap = self._cap[bad]
+            h_ = np.clip(d_hi[bad], -cap, cap)
+            # keep the interval at least 0.1·accel_limit wide: OSQP converges badly on
+            # an equality-like box row (measured: max_iter on a problem DAQP solves)
+            nlo[bad] = np.maximum(np.clip(d_lo[bad], -cap, cap), 0.025 * cap - h_)
+            hi[bad] = h_
+        np.negative(nlo, out=out.lower)
+        return out
