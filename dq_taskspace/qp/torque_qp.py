@@ -574,7 +574,7 @@ class TorqueQP:
         then stalls at max_iter)."""
         for A, lo, hi, d in self._checked:
             np.subtract(hi, lo, out=d)
-            if not (_min(d) >= 0.0 and math.isfinite(_sum(A * A))):
+            if not (_min(d) >= 0.0 and math.isfinite(_sum(A * A, axis=None))):
                 return False
             if not math.isfinite(_sum(d)):
                 np.maximum(lo, -_OSQP_INF, out=lo)
