@@ -65,6 +65,9 @@ class TrackMetrics:
     """Time (s) during which at least one joint is within 0.1 % of its torque limit."""
     qp_failures: int
     """Control steps whose QP failed and fell back to the safe torque."""
+    qp_inaccurate: int
+    """Control steps that used OSQP's answer unverified (QP status ``"inaccurate"``: its
+    refinement did not verify)."""
     control_step_us: dict[str, float]
     """``{"median", "p99"}`` of the measured control-step time (µs)."""
     path_length_m: float
@@ -160,13 +163,15 @@ def summarize_run(
     step_ns: ArrayLike,
     lambda_switches: int,
     qp_failures: int | None = None,
+    qp_inaccurate: int = 0,
 ) -> TrackMetrics:
     """The :class:`TrackMetrics` of a run from its logs.
 
     t (N,) s; x, x_ref (N, 8); tau (N, nv) N·m; tau_limit (nv,) N·m; qp_fallback (N,) bool;
     step_ns (N,) measured control-step durations in ns (zeros where no control step ran are
     ignored); qp_failures, when given, replaces the count of ``qp_fallback`` rows (a logged row
-    may span several control steps).
+    may span several control steps); qp_inaccurate, the count of control steps with QP
+    status ``"inaccurate"``.
     """
     t = np.asarray(t, dtype=float)
     tau = np.asarray(tau, dtype=float)
@@ -189,6 +194,7 @@ def summarize_run(
         torque_limit_violations=int(np.count_nonzero(ratio > 1.0 + VIOLATION_RTOL)),
         torque_saturated_s=float(np.count_nonzero((ratio > 0.999).any(axis=1)) * dt),
         qp_failures=int(np.count_nonzero(qp_fallback)) if qp_failures is None else int(qp_failures),
+        qp_inaccurate=int(qp_inaccurate),
         control_step_us=timing,
         path_length_m=path_length(x),
         lambda_switches=int(lambda_switches),
@@ -208,4 +214,5 @@ def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
         step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
         lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
         qp_failures=log.fallback_count,
+        qp_inaccurate=log.qp_inaccurate_count,
     )

@@ -378,6 +378,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "torque_limit_violations": m.torque_limit_violations,
         "torque_saturated_s": m.torque_saturated_s,
         "qp_failures": m.qp_failures,
+        "qp_inaccurate": m.qp_inaccurate,
         "control_step_us": m.control_step_us,
         "path_length_m": m.path_length_m,
         "swept_volume_m3": result.swept_volume_m3,
@@ -414,6 +415,7 @@ def summary_table(result: TrackResult) -> str:
         ("max |τ|/limit", f"{m.torque_ratio_max:.3f}"),
         ("torque-limit violations", f"{m.torque_limit_violations}"),
         ("QP failures (fallbacks)", f"{m.qp_failures}"),
+        ("QP steps inaccurate (refinement unverified)", f"{m.qp_inaccurate}"),
         ("control step median / p99", f"{m.control_step_us['median']:.1f} / "
                                       f"{m.control_step_us['p99']:.1f} µs"),
         ("path length", f"{m.path_length_m:.3f} m"),

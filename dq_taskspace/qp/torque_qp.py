@@ -28,7 +28,12 @@ bound to the robot and ``dt`` at construction and declares its row count there; 
 their rows in order, ``lower ≤ A q̈ ≤ upper`` with ``A`` of ``m = Σ m_i`` rows, and nothing in
 it knows which constraints exist. When OSQP stops at ``max_iter`` or "solved inaccurate" (it
 does on degenerate steps, which DAQP solves), the active-set refinement is tried from its
-iterate and accepted only if the KKT conditions verify (status ``"solved_refined"``).
+iterate and accepted only if the KKT conditions verify (status ``"solved_refined"``). When
+OSQP reports solved but the refinement does not verify (degenerate active sets, e.g. more
+active rows than variables or parallel rows), the step uses OSQP's answer (within its 1e-4
+tolerances, its torques still checked and clipped below) with the distinct status
+``"inaccurate"`` (:data:`INACCURATE`), counted in :attr:`TorqueQP.inaccurate_count`: never
+reported as solved.
 
 OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
 zeros kept: the n(n+1)/2 upper-triangle entries of P and all m·n entries of A), then each step
@@ -86,7 +91,11 @@ from dq_taskspace.errors import InvalidInput
 from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.robot.model import Robot, State
 
-__all__ = ["OSQP_SETTINGS", "SOLVERS", "QPProblem", "QPResult", "TorqueQP"]
+__all__ = ["INACCURATE", "OSQP_SETTINGS", "SOLVERS", "QPProblem", "QPResult", "TorqueQP"]
+
+#: Status of a step whose refinement did not verify: OSQP's own answer (its 1e-4 tolerances),
+#: used as it is but never reported as solved; counted in :attr:`TorqueQP.inaccurate_count`.
+INACCURATE = "inaccurate"
 
 #: Solvers selectable by name: ``"osqp"`` is the native, set-up-once path; the others (and
 #: ``"qpsolvers-osqp"``) go through ``qpsolvers.solve_qp`` per call.
@@ -149,7 +158,12 @@ class QPResult(NamedTuple):
     qdd: np.ndarray
     """(nv,) joint accelerations [rad/s²] with ``tau = M qdd + h`` (model prediction)."""
     status: str
-    """Solver status (``"solved"``...), or ``"fallback:<reason>"`` when the safe torque is used."""
+    """``"solved"`` (the closed form, or OSQP's active set refined and KKT-verified; for the
+    qpsolvers backends, the backend's own answer), ``"solved_refined"`` (OSQP stopped at
+    max_iter or "solved inaccurate" and the refinement verified), ``"inaccurate"``
+    (:data:`INACCURATE`: OSQP reported solved but the refinement did not verify, so the step
+    uses OSQP's answer within its 1e-4 tolerances), or ``"fallback:<reason>"`` when the safe
+    torque is used."""
     iterations: int
     """Solver iterations (0 when the solver did not run)."""
     solve_time_s: float
@@ -258,9 +272,10 @@ class TorqueQP:
     Attributes:
         constraints: the bound constraints, in stacking order.
         n_rows: total constraint rows m.
-        solve_count, fallback_count, skipped_count: solves, fallbacks to the safe torque, and
-            solves answered by the closed form without OSQP, since construction or
-            :meth:`reset`.
+        solve_count, fallback_count, skipped_count, inaccurate_count: solves, fallbacks to
+            the safe torque, solves answered by the closed form without OSQP, and steps
+            returned with status ``"inaccurate"`` (refinement not verified), since
+            construction or :meth:`reset`.
         active_counts: per constraint name, the solves whose solution has an active row of it
             (``active_counts[name] / solve_count`` is the fraction of steps at that bound).
     """
@@ -318,6 +333,7 @@ class TorqueQP:
         self.fallback_count = 0
         self.solve_count = 0
         self.skipped_count = 0  # solves answered by the closed form without OSQP
+        self.inaccurate_count = 0  # OSQP's answer used unverified (status "inaccurate")
         self._last_qdd: np.ndarray | None = None  # a skipped step's solution (warm start)
 
         self._tau_lim = robot.tau_limit.copy()
@@ -642,7 +658,11 @@ class TorqueQP:
                 if res is not None:
                     return res
             x, side = self._refine(P, p, l_, u_, np.array(x), y)
-            return self._finish(state, x, "solved", iters, dt_s, side)
+            if side is not None:
+                return self._finish(state, x, "solved", iters, dt_s, side)
+            res = self._finish(state, x, INACCURATE, iters, dt_s, _active_guess(y))
+            self.inaccurate_count += not res.fallback
+            return res
         if status_val in (2, 7):  # solved_inaccurate / max_iter_reached: KKT-verify instead
             xr, side = self._refine(P, p, l_, u_, np.array(x), y)
             if side is not None:  # the KKT conditions hold
@@ -699,10 +719,7 @@ class TorqueQP:
                 Ax = At.T @ xr
                 if _max(np.maximum(l_ - Ax, Ax - u_), initial=-np.inf) <= tol:
                     return xr, np.zeros(self.n_rows)
-        ay = np.abs(y)
-        aymax = _max(ay, initial=0.0)
-        side = np.sign(y)  # +1 upper, -1 lower active, 0 inactive
-        side[ay <= 1e-9 * max(1.0, aymax)] = 0.0
+        side = _active_guess(y)
         for _ in range(_REFINE_ITERS):
             act = np.flatnonzero(side)
             m = act.size
@@ -839,10 +856,20 @@ class TorqueQP:
         self.fallback_count = 0
         self.solve_count = 0
         self.skipped_count = 0
+        self.inaccurate_count = 0
         self.active_counts = dict.fromkeys(self.active_counts, 0)
         self._last_qdd = None
         if self._ext is not None:
             self._ext.warm_start(np.zeros(self.n), np.zeros(self.n_rows))
+
+
+def _active_guess(y: np.ndarray) -> np.ndarray:
+    """OSQP's active set from its multipliers y (m,): +1 upper, −1 lower, 0 inactive, where
+    ``|y_i| > 1e-9 max(1, ‖y‖∞)`` (ADMM leaves y_i at round-off on inactive rows)."""
+    ay = np.abs(y)
+    side = np.sign(y)
+    side[ay <= 1e-9 * max(1.0, _max(ay, initial=0.0))] = 0.0
+    return side
 
 
 _OSQP_STATUS = {

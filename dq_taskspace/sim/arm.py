@@ -51,6 +51,7 @@ from dq_taskspace._checks import nonnegative, positive
 from dq_taskspace.control.base import Controller
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
+from dq_taskspace.qp.torque_qp import INACCURATE
 from dq_taskspace.robot.model import Robot
 
 __all__ = ["SimLog", "Simulator", "fault_models"]
@@ -102,6 +103,9 @@ class SimLog(NamedTuple):
     """QP fallbacks over the run."""
     control_steps: int
     """Control steps over the run."""
+    qp_inaccurate_count: int = 0
+    """Control steps whose QP answer was used unverified (status ``"inaccurate"``: OSQP's
+    answer, its refinement did not verify) over the run."""
 
 
 def fault_models(
@@ -271,7 +275,7 @@ class Simulator:
         ref = None
         res = None
         lsw = 0
-        fallback_count = 0
+        fallback_count = inaccurate_count = 0
         control_steps = 0
         perf = time.perf_counter_ns
         _sum = np.add.reduce
@@ -321,8 +325,11 @@ class Simulator:
                 else:
                     raise _bad_torque(t, cmd)
                 res = ctrl.last_qp
-                if res is not None and res.fallback:
-                    fallback_count += 1
+                if res is not None:
+                    if res.fallback:
+                        fallback_count += 1
+                    elif res.status == INACCURATE:
+                        inaccurate_count += 1
                 ref = ctrl.last_ref
                 lsw = ctrl.lambda_switches
                 if k % every == 0:
@@ -390,6 +397,7 @@ class Simulator:
             L_sat[:row],
             fallback_count,
             control_steps,
+            inaccurate_count,
         )
 
 

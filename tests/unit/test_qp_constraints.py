@@ -16,7 +16,7 @@ from dq_taskspace.qp.constraints import (
     TorqueLimits,
     default_constraints,
 )
-from dq_taskspace.qp.torque_qp import OSQP_SETTINGS, TorqueQP
+from dq_taskspace.qp.torque_qp import INACCURATE, OSQP_SETTINGS, TorqueQP
 from dq_taskspace.robot.model import Robot, State
 
 
@@ -257,3 +257,79 @@ def test_rows_at_gives_a_constraints_rows_alone() -> None:
     rows = jl.rows_at(s)
     assert rows.A.shape == (r.nv, r.nv) and np.all(rows.lower <= 0) and np.all(rows.upper >= 0)
     np.testing.assert_array_equal(rows.upper, TorqueQP(r).problem(s, np.zeros(6)).upper[r.nv :])
+
+
+# --------------------------------------------------------------------------------------------
+# an honest status (issue 12 item 4): a refinement that does not verify is never "solved"
+# --------------------------------------------------------------------------------------------
+
+
+class TaskAccelCap(Constraint):
+    """``copies`` identical rows: the EE's body-frame x acceleration (paper order index 3)
+    ``J₃ q̈ + (J̇q̇)₃ ≤ cap`` [m/s²]. More copies than joints make the active set degenerate
+    (more active rows than variables, ADMM spreads the multiplier over all of them): OSQP
+    solves it, its refinement cannot verify. (Two copies it still resolves: the near-singular
+    KKT solve gives opposite multipliers and the wrongly signed one is dropped.)"""
+
+    name = "task_accel_cap"
+
+    def __init__(self, cap: float, copies: int) -> None:
+        self.cap, self.copies = cap, copies
+
+    def setup(self, robot: Robot, dt: float) -> int:
+        return self.copies
+
+    def compute(self, state: State, out: ConstraintRows) -> ConstraintRows:
+        out.A[...] = state.J[3]
+        out.lower[...] = -np.inf
+        out.upper[...] = self.cap - state.Jdot_qdot[3]
+        return out
+
+
+def test_an_unverified_refinement_is_reported_inaccurate_and_counted() -> None:
+    r = robot("panda")
+    s = r.state(r.q_home, np.zeros(r.nv))
+    a = np.array([0.0, 0.0, 0.0, 5.0, 0.0, 0.0])  # the cap (1 m/s²) binds
+    one = TorqueQP(r, constraints=[*default_constraints(), TaskAccelCap(1.0, 1)])
+    two = TorqueQP(r, constraints=[*default_constraints(), TaskAccelCap(1.0, r.nv + 1)])
+    exact = one.solve(s, a)
+    assert exact.status == "solved"
+    assert (s.J @ exact.qdd + s.Jdot_qdot)[3] == pytest.approx(1.0, abs=1e-9)
+    for k in range(1, 4):
+        res = two.solve(s, a)
+        assert res.status == INACCURATE and not res.fallback
+        assert two.inaccurate_count == k and two.fallback_count == 0
+        assert "task_accel_cap" in res.active_constraints
+        # OSQP's own answer: within its tolerances of the exact one, not equal to it
+        np.testing.assert_allclose(res.qdd, exact.qdd, atol=1e-2 * np.abs(exact.qdd).max())
+        assert (s.J @ res.qdd + s.Jdot_qdot)[3] == pytest.approx(1.0, abs=1e-3)
+        assert np.all(np.abs(res.tau) <= r.tau_limit)
+        np.testing.assert_allclose(res.tau, s.M @ res.qdd + s.h, rtol=1e-10, atol=1e-8)
+    assert one.inaccurate_count == 0
+    two.reset()
+    assert two.inaccurate_count == 0
+
+
+def test_inaccurate_steps_are_counted_in_the_log_and_the_metrics() -> None:
+    from dq_taskspace.analysis.metrics import summarize_log
+    from dq_taskspace.control.controller import TaskSpaceController
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.reference.trajectory import make_trajectory
+    from dq_taskspace.sim.arm import Simulator
+
+    r = robot("panda")
+    traj = make_trajectory("circle", r.ee_pose(r.q_home), radius=0.05, period=1.0)
+    runs = {}
+    for copies in (1, r.nv + 1):
+        qp = TorqueQP(r, constraints=[*default_constraints(), TaskAccelCap(-0.5, copies)])
+        c = TaskSpaceController(r, make_law("dq", r.config.kp, r.config.kd), traj, qp)
+        log = Simulator(r, c).run(r.q_home, None, 0.3)
+        runs[copies] = (log, qp)
+    log, qp = runs[r.nv + 1]
+    assert log.qp_inaccurate_count == qp.inaccurate_count > 200
+    inaccurate_rows = (log.qp_status == INACCURATE) & log.control_step
+    assert np.count_nonzero(inaccurate_rows) == log.qp_inaccurate_count
+    assert summarize_log(log, r.tau_limit).qp_inaccurate == log.qp_inaccurate_count
+    assert log.fallback_count == 0
+    single, qp1 = runs[1]  # the same cap as one row: every step verifies
+    assert single.qp_inaccurate_count == 0 and qp1.active_counts["task_accel_cap"] > 200
