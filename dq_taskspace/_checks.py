@@ -16,6 +16,7 @@ from dq_taskspace.errors import InvalidInput
 
 __all__ = [
     "MAX_GAIN",
+    "boolean",
     "finite_number",
     "integer",
     "nonnegative",
@@ -28,6 +29,13 @@ __all__ = [
 #: a 1 kHz loop with kp = 1e6 1/s² is already at its stability limit (kp dt² ≈ 1), and the
 #: numbers beyond overflow.
 MAX_GAIN = 1e6
+
+
+def boolean(value: Any, name: str) -> bool:
+    """True or False (a bool, not a truthy value)."""
+    if not isinstance(value, bool):
+        raise InvalidInput(f"{name} must be True or False, got {value!r}", name=name, value=value)
+    return value
 
 
 def integer(value: Any, name: str, minimum: int = 0) -> int:

@@ -59,15 +59,20 @@ class ConfigError(InvalidInput):
 
 
 class QPFailure(DQTaskspaceError, RuntimeError):
-    """The torque QP could not be solved (raised only where no fallback is wanted).
+    """The torque QP could not be solved, raised where no fallback is wanted: by
+    ``TorqueQP.solve`` when the QP was built with ``raise_on_failure=True`` (by default the
+    step returns the safe torque instead, and the control loop never sees this error).
 
     Attributes:
-        status: the solver's status string.
+        status: the step's status string (``"fallback:<reason>"``).
+        result: the step's ``QPResult`` with the safe torque (finite, within the limits), for
+            a caller that wants to apply it after all; None when there is none.
     """
 
-    def __init__(self, message: str, *, status: str | None = None) -> None:
+    def __init__(self, message: str, *, status: str | None = None, result: Any = None) -> None:
         super().__init__(message)
         self.status = status
+        self.result = result
 
 
 class SimulationError(DQTaskspaceError, RuntimeError):

@@ -64,7 +64,9 @@ solution, or a limit violation above that threshold yields the safe torque
 ``τ = clip(h(q, v) − c M v)`` (computed-torque damping, ``c = fallback_damping`` [1/s]: within
 the limits it gives ``q̈ = −c v``, every joint slowing down, none pushed past its velocity
 limit; an earlier ``g(q) − c·diag(M)·v`` ignored the Coriolis terms and the coupling of M and
-could speed a joint up); it is counted in :attr:`TorqueQP.fallback_count`. No non-finite
+could speed a joint up); it is counted in :attr:`TorqueQP.fallback_count` (and, with
+``TorqueQP(raise_on_failure=True)``, raised as :class:`~dq_taskspace.errors.QPFailure`
+carrying that safe step instead of returned). No non-finite
 torque is ever returned (if h or M is not finite: gravity compensation alone, last resort:
 zeros). After a fallback the warm start is
 reset to zero.
@@ -86,8 +88,8 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from dq_taskspace._checks import nonnegative, positive
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace._checks import boolean, nonnegative, positive
+from dq_taskspace.errors import InvalidInput, QPFailure
 from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.robot.model import Robot, State
 
@@ -268,6 +270,11 @@ class TorqueQP:
             steps, OSQP warm-started from the last solution when a constraint becomes active.
             Off by default (DESIGN.md §5 runs OSQP every step); about 13 µs less per step on
             the Panda when no limit is active.
+        raise_on_failure: when True, a step that would return the safe torque raises
+            :class:`~dq_taskspace.errors.QPFailure` instead (its ``status`` the fallback
+            status, its ``result`` that safe step; still counted in ``fallback_count``), for
+            callers that handle a failed step themselves. Default False: the safe torque is
+            returned and the loop goes on.
 
     Attributes:
         constraints: the bound constraints, in stacking order.
@@ -296,6 +303,7 @@ class TorqueQP:
         solver: str = "osqp",
         osqp_settings: dict[str, Any] | None = None,
         unconstrained_first: bool = False,
+        raise_on_failure: bool = False,
     ) -> None:
         cfg = robot.config.qp
         n = robot.nv
@@ -323,13 +331,8 @@ class TorqueQP:
             cfg.posture_kd if posture_kd is None else posture_kd, "posture_kd"
         )
         self.dt = positive(dt, "dt")
-        if not isinstance(unconstrained_first, bool):
-            raise InvalidInput(
-                f"unconstrained_first must be True or False, got {unconstrained_first!r}",
-                name="unconstrained_first",
-                value=unconstrained_first,
-            )
-        self.unconstrained_first = unconstrained_first
+        self.unconstrained_first = boolean(unconstrained_first, "unconstrained_first")
+        self.raise_on_failure = boolean(raise_on_failure, "raise_on_failure")
         self.fallback_count = 0
         self.solve_count = 0
         self.skipped_count = 0  # solves answered by the closed form without OSQP
@@ -610,7 +613,9 @@ class TorqueQP:
         """Joint torques for the desired body-twist derivative ``accel_des`` (6,) [rad/s²,
         m/s², EE frame, paper order] at ``state``; ``posture_scale`` multiplies ``w_posture``
         for this step (the controller raises it while its reference governor saturates).
-        Never raises on numerical trouble: see the fallback in the module docstring."""
+        Never raises on numerical trouble (see the fallback in the module docstring), unless
+        built with ``raise_on_failure=True``: then a failed step raises
+        :class:`~dq_taskspace.errors.QPFailure`."""
         self.solve_count += 1
         if self.solver != "osqp":
             return self._solve_qpsolvers(state, accel_des, posture_scale)
@@ -811,7 +816,14 @@ class TorqueQP:
         if self._ext is not None:  # do not warm-start the next step from a bad iterate
             self._ext.warm_start(np.zeros(self.n), np.zeros(self.n_rows))
         active = np.abs(tau) >= lim * (1 - 1e-6)
-        return QPResult(tau, qdd, f"fallback:{reason}", int(iters), dt_s, True, active)
+        res = QPResult(tau, qdd, f"fallback:{reason}", int(iters), dt_s, True, active)
+        if self.raise_on_failure:
+            raise QPFailure(
+                f"torque QP step failed ({reason}); the safe torque is in .result",
+                status=res.status,
+                result=res,
+            )
+        return res
 
     def _solve_qpsolvers(
         self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0

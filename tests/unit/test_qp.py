@@ -349,3 +349,36 @@ def test_unconstrained_first_gives_the_same_torques(angle: float) -> None:
 def test_unconstrained_first_must_be_a_bool() -> None:
     with pytest.raises(InvalidInput, match="unconstrained_first"):
         TorqueQP(robot("z1"), unconstrained_first="yes")
+
+
+# --------------------------------------------------------------------------------------------
+# QPFailure: raised where a caller asked for it
+# --------------------------------------------------------------------------------------------
+
+
+def test_raise_on_failure_raises_qpfailure_with_the_safe_step() -> None:
+    from dq_taskspace import DQTaskspaceError, QPFailure
+
+    r = robot("panda")
+    s, _ = next(states(r, 6, 1))
+    bad = np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0])
+    qp = TorqueQP(r, raise_on_failure=True)
+    assert not qp.solve(s, np.zeros(6)).fallback  # a good step returns as usual
+    with pytest.raises(QPFailure, match="nonfinite_input") as ei:
+        qp.solve(s, bad)
+    err = ei.value
+    assert isinstance(err, DQTaskspaceError) and isinstance(err, RuntimeError)
+    assert err.status == "fallback:nonfinite_input" and err.result.fallback
+    np.testing.assert_array_equal(err.result.tau, TorqueQP(r).solve(s, bad).tau)
+    assert qp.fallback_count == 1
+    # an infeasible step (see test_infeasible_limits_fall_back_and_are_counted) too
+    weak = r.variant(torque_scale=0.05)
+    q = weak.q_home.copy()
+    q[0] = weak.q_upper[0] + 0.05
+    v = np.zeros(weak.nv)
+    v[0] = weak.v_limit[0]
+    with pytest.raises(QPFailure, match="infeasible") as ei:
+        TorqueQP(weak, raise_on_failure=True).solve(weak.state(q, v), np.zeros(6))
+    assert np.all(np.abs(ei.value.result.tau) <= weak.tau_limit * (1 + 1e-12))
+    with pytest.raises(InvalidInput, match="raise_on_failure"):
+        TorqueQP(r, raise_on_failure="yes")
