@@ -20,8 +20,12 @@ holds the joint accelerations at ``q̈ = 0`` and ``J̇q̇`` comes without a seco
 ``forwardKinematics`` (``tests/unit/test_robot.py`` checks this against
 ``forwardKinematics(q, v, 0)``).
 
-Robot descriptions live in ``<repo>/robots/*.toml``, found from this file's location (never
-the working directory). Every key is checked: unknown keys, missing keys and wrong types raise
+Robot descriptions live in the repository's top-level ``robots/*.toml``, shipped inside the
+wheel as the package data ``dq_taskspace.robot.data`` (pyproject maps that package to
+``robots/``) and found through :mod:`importlib.resources`, never from the working directory
+or the source tree. A TOML names its model either by an example-robot-data ``loader`` or by a
+``urdf`` file (relative to the TOML, or absolute) with optional mesh ``package_dirs``. Every key
+is checked: unknown keys, missing keys and wrong types raise
 :class:`~dq_taskspace.errors.ConfigError` naming the file and the key.
 """
 
@@ -31,8 +35,10 @@ import math
 import stat
 import sys
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -61,8 +67,19 @@ __all__ = [
     "load_robot",
 ]
 
-#: Directory holding one TOML per robot, located from the package, not the cwd.
-ROBOTS_DIR: Path = Path(__file__).resolve().parents[2] / "robots"
+
+def _robots_dir() -> Path:
+    """The folder of the shipped robot TOMLs: the package ``dq_taskspace.robot.data`` (the
+    repository's ``robots/`` in a source or editable install, ``site-packages/dq_taskspace/
+    robot/data`` in a wheel install)."""
+    folder = resources.files("dq_taskspace.robot.data")
+    if not isinstance(folder, Path):  # pragma: no cover - a zipped install, not supported
+        raise ConfigError(f"the robot TOMLs are not in a folder on disk ({folder!r})")
+    return folder
+
+
+#: Directory holding one TOML per robot (package data, located by importlib.resources).
+ROBOTS_DIR: Path = _robots_dir()
 
 # Paper order [angular; linear] from Pinocchio's [linear; angular].
 _SWAP = np.array([3, 4, 5, 0, 1, 2])
@@ -119,9 +136,11 @@ class QPConfig:
 class RobotConfig:
     """One robot description, parsed from ``robots/<name>.toml``.
 
+    Exactly one of ``loader`` and ``urdf`` names the model.
+
     Attributes:
         name: robot name (the TOML's ``name``).
-        loader: ``example_robot_data.load`` name.
+        loader: ``example_robot_data.load`` name, or ``None`` for a URDF robot.
         ee_frame: end-effector frame name in the model.
         lock_joints: joints removed from the model (fixed at ``lock_positions``).
         lock_positions: positions [rad or m] of the locked joints.
@@ -132,10 +151,14 @@ class RobotConfig:
         qp: default torque-QP settings.
         description: free text.
         path: the TOML file.
+        urdf: the URDF file (absolute; the TOML gives it relative to itself or absolute), or
+            ``None`` for an example-robot-data robot.
+        package_dirs: folders in which the URDF's ``package://`` mesh paths are looked up
+            (absolute; default: the URDF's folder).
     """
 
     name: str
-    loader: str
+    loader: str | None
     ee_frame: str
     home: tuple[float, ...]
     kp: tuple[float, ...]
@@ -147,11 +170,15 @@ class RobotConfig:
     qp: QPConfig = field(default_factory=QPConfig)
     description: str = ""
     path: Path | None = None
+    urdf: Path | None = None
+    package_dirs: tuple[Path, ...] = ()
 
 
 _TOP_KEYS = {
     "name",
     "loader",
+    "urdf",
+    "package_dirs",
     "ee_frame",
     "home",
     "lock_joints",
@@ -162,7 +189,7 @@ _TOP_KEYS = {
     "gains",
     "qp",
 }
-_REQUIRED_TOP = ("name", "loader", "ee_frame", "home", "gains")
+_REQUIRED_TOP = ("name", "ee_frame", "home", "gains")
 _GEOM_KEYS = {"collision", "box", "box_offset"}
 _GAIN_KEYS = {"kp", "kd"}
 _QP_KEYS = {
@@ -283,6 +310,7 @@ def load_config(path: str | Path) -> RobotConfig:
     for k in _REQUIRED_TOP:
         if k not in raw:
             raise _err(path, k, "missing required key")
+    loader, urdf, package_dirs = _model_source(path, raw)
 
     gains = raw["gains"]
     if not isinstance(gains, dict):
@@ -345,7 +373,7 @@ def load_config(path: str | Path) -> RobotConfig:
         raise _err(path, "description", "expected a string", desc)
     return RobotConfig(
         name=_label(path, "name", raw["name"]),
-        loader=_str(path, "loader", raw["loader"]),
+        loader=loader,
         ee_frame=_str(path, "ee_frame", raw["ee_frame"]),
         home=_nums(path, "home", raw["home"]),
         kp=_nums(path, "gains.kp", gains["kp"], 6, positive=True, hi=MAX_GAIN),
@@ -357,11 +385,60 @@ def load_config(path: str | Path) -> RobotConfig:
         qp=qp,
         description=desc,
         path=path,
+        urdf=urdf,
+        package_dirs=package_dirs,
     )
 
 
+def _model_source(path: Path, raw: dict) -> tuple[str | None, Path | None, tuple[Path, ...]]:
+    """``(loader, urdf, package_dirs)`` of a TOML: exactly one of ``loader`` and ``urdf``;
+    relative ``urdf`` and ``package_dirs`` are taken from the TOML's folder (not the cwd)."""
+    if ("loader" in raw) == ("urdf" in raw):
+        which = "both" if "loader" in raw else "neither"
+        raise _err(path, "loader", f"give exactly one of 'loader' and 'urdf' (got {which})")
+    if "package_dirs" in raw and "urdf" not in raw:
+        raise _err(path, "package_dirs", "only for a 'urdf' robot", raw["package_dirs"])
+    if "loader" in raw:
+        return _str(path, "loader", raw["loader"]), None, ()
+    base = path.resolve().parent
+    urdf = base / Path(_str(path, "urdf", raw["urdf"]))
+    dirs = tuple(base / Path(d) for d in _strs(path, "package_dirs", raw.get("package_dirs", [])))
+    return None, urdf, dirs
+
+
+def _build_source(
+    config: RobotConfig, path: Path
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """(full model, visual, collision) from the config's example-robot-data loader or URDF."""
+    if config.urdf is None:
+        import example_robot_data as erd
+
+        try:
+            wrapper = erd.load(config.loader)
+        except Exception as e:  # example-robot-data raises plain exceptions
+            raise _err(
+                path, "loader", f"example_robot_data cannot load it: {e}", config.loader
+            ) from None
+        return wrapper.model, wrapper.visual_model, wrapper.collision_model
+    urdf = config.urdf
+    if not urdf.is_file():
+        raise _err(path, "urdf", f"no such URDF file {str(urdf)!r}", str(urdf))
+    try:  # malformed XML: a clear error here, not urdfdom's multi-line message on stderr
+        ElementTree.parse(urdf)
+    except (ElementTree.ParseError, OSError) as e:
+        raise _err(path, "urdf", f"{str(urdf)!r} is not valid XML: {e}", str(urdf)) from None
+    dirs = [str(d) for d in config.package_dirs] or [str(urdf.parent)]
+    try:
+        wrapper = pin.RobotWrapper.BuildFromURDF(str(urdf), dirs)
+    except Exception as e:  # Pinocchio raises ValueError/RuntimeError for a bad URDF or mesh
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        msg = f"Pinocchio cannot build {str(urdf)!r}: {msg}"
+        raise _err(path, "urdf", msg, str(urdf)) from None
+    return wrapper.model, wrapper.visual_model, wrapper.collision_model
+
+
 def available_robots() -> list[str]:
-    """Names of the robots described in ``<repo>/robots/*.toml``, sorted."""
+    """Names of the shipped robots (``ROBOTS_DIR/*.toml``, the package data), sorted."""
     return sorted(p.stem for p in ROBOTS_DIR.glob("*.toml"))
 
 
@@ -377,7 +454,8 @@ def _resolve(name_or_path: str | Path) -> Path:
 
 
 def load_robot(name_or_path: str | Path, **variant: Any) -> Robot:
-    """Load a robot by name (``robots/<name>.toml``) or by TOML path.
+    """Load a shipped robot by name (``robots/<name>.toml``, see :data:`ROBOTS_DIR`) or any
+    robot by TOML path (a name ends in ``.toml`` or holds a path separator to count as a path).
 
     ``variant`` keywords (``mass_scale``, ``torque_scale``, ``payload``) are passed to
     :meth:`Robot.variant`; unknown robots raise :class:`InvalidInput` naming them.
@@ -450,15 +528,8 @@ class Robot:
     ) -> None:
         path = config.path or Path(config.name)
         if _source is None:  # (full model, visual, collision) as loaded; never modified
-            import example_robot_data as erd
-
-            try:
-                wrapper = erd.load(config.loader)
-            except Exception as e:  # example-robot-data raises plain exceptions
-                raise _err(
-                    path, "loader", f"example_robot_data cannot load it: {e}", config.loader
-                ) from None
-            _source = (wrapper.model, wrapper.visual_model, wrapper.collision_model)
+            _source = _build_source(config, path)
+        src_key = "loader" if config.urdf is None else "urdf"  # the key a model error names
         self._source = _source
         full = _source[0]
         lock_ids = []
@@ -484,7 +555,7 @@ class Robot:
             model, visual, collision = full.copy(), geoms[0].copy(), geoms[1].copy()
         if model.nq != model.nv:
             raise _err(
-                path, "loader", f"only arms with nq == nv are supported (nq={model.nq})", model.nq
+                path, src_key, f"only arms with nq == nv are supported (nq={model.nq})", model.nq
             )
         if not model.existFrame(config.ee_frame):
             raise _err(path, "ee_frame", f"no frame {config.ee_frame!r} in the model")
@@ -564,7 +635,7 @@ class Robot:
         if np.any(self.q_home < self.q_lower) or np.any(self.q_home > self.q_upper):
             raise _err(path, "home", "home posture outside the joint limits", config.home)
         if not np.all(self.tau_limit > 0) or not np.all(self.v_limit > 0):
-            raise _err(path, "loader", "model has non-positive torque or velocity limits")
+            raise _err(path, src_key, "model has non-positive torque or velocity limits")
         # Does computeAllTerms fill the whole mass matrix? (Pinocchio documents the upper
         # triangle only; check once and symmetrise in the hot path only if needed.)
         pin.computeAllTerms(model, self.data, self.q_home, np.zeros(n))

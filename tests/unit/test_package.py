@@ -5,8 +5,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import dq_taskspace
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_every_public_name_resolves():
@@ -92,3 +100,15 @@ def test_no_module_outside_the_cli_imports_the_cli():
                     names = [".".join([*base, a.name]) for a in node.names]
             bad += [f"{rel}: {n}" for n in names if n.split(".")[:2] == ["dq_taskspace", "cli"]]
     assert not bad, bad
+
+
+def test_pyproject_lists_every_package_and_ships_the_robots():
+    """pyproject.toml lists the packages (the robots/ mapping cannot be found by a search):
+    the list is every folder of dq_taskspace/ with an __init__.py, plus the robot data."""
+    tool = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    inits = (REPO / "dq_taskspace").rglob("__init__.py")
+    found = {".".join(p.parent.relative_to(REPO).parts) for p in inits}
+    assert set(tool["packages"]) == found | {"dq_taskspace.robot.data"}
+    assert tool["package-dir"] == {"dq_taskspace.robot.data": "robots"}
+    assert tool["package-data"]["dq_taskspace.robot.data"] == ["*.toml"]
+    assert (REPO / "robots" / "__init__.py").is_file()

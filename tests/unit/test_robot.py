@@ -42,7 +42,11 @@ def random_qv(r: Robot, seed: int, vscale: float = 1.0) -> tuple[np.ndarray, np.
 
 def test_available_robots_lists_the_shipped_arms() -> None:
     assert {"panda", "ur5", "xarm7", "z1"} <= set(ROBOTS)
-    assert ROBOTS_DIR == Path(__file__).resolve().parents[2] / "robots"
+    # the package data is the repository's robots/ folder (a copy of it in a wheel install)
+    shipped = sorted((Path(__file__).resolve().parents[2] / "robots").glob("*.toml"))
+    assert [p.stem for p in shipped] == ROBOTS
+    for p in shipped:
+        assert (ROBOTS_DIR / p.name).read_bytes() == p.read_bytes(), p.name
 
 
 def test_robots_are_found_from_the_package_not_the_cwd(tmp_path, monkeypatch) -> None:
