@@ -19,7 +19,6 @@ from dq_taskspace.analysis.statistics import sign_test_p
 from dq_taskspace.cli import main
 from dq_taskspace.jobs.compare import LAWS, POS_TOL, ROT_TOL, TIMING_FIELDS, run_study
 from dq_taskspace.reference.tasks import SamplingBounds
-from dq_taskspace.robot.model import load_robot
 
 N_TASKS = 3
 DURATION = 1.5
@@ -38,11 +37,6 @@ def studies():
             "panda", N_TASKS, seed=SEED, duration=DURATION, executor=pool, progress=False
         )
     return serial, parallel
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return load_robot("panda")
 
 
 def test_same_numbers_with_one_and_two_workers(studies):

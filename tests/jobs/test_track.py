@@ -14,12 +14,6 @@ import pytest
 from dq_taskspace.cli import main
 from dq_taskspace.jobs.track import ARM_LAWS, TrackSpec, run_track, track_json
 from dq_taskspace.laws import SE3Law
-from dq_taskspace.robot.model import load_robot
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return load_robot("panda")
 
 
 @pytest.mark.slow

@@ -23,7 +23,6 @@ from dq_taskspace.jobs.track import TrackSpec, WorkspaceWarning, run_track, trac
 from dq_taskspace.laws import make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
 from dq_taskspace.reference.trajectory import make_trajectory
-from dq_taskspace.robot.model import load_robot
 from dq_taskspace.sim.arm import Simulator, fault_models
 
 CIRCLE = {"trajectory": "circle", "radius": 0.1, "period": 2.0, "ramp": 0.5, "duration": 2.0}
@@ -41,11 +40,6 @@ BOUNDS: dict[str, tuple[dict, float, float]] = {
     "delay=5": ({"delay": 5}, 5e-3, 0.02),
     "torque_scale=0.3": ({"torque_scale": 0.3}, 2e-3, 0.01),
 }
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return load_robot("panda")
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@ on the configuration manifold (pin.integrate), and the LOCAL vs classical accele
 
 from __future__ import annotations
 
-import functools
 import shutil
 from pathlib import Path
 
@@ -23,11 +22,6 @@ from dq_taskspace.robot.model import (
 
 ROBOTS = available_robots()
 SWAP = [3, 4, 5, 0, 1, 2]  # Pinocchio [lin, ang] <-> paper [ang, lin]
-
-
-@functools.cache
-def robot(name: str) -> Robot:
-    return load_robot(name)
 
 
 def random_qv(r: Robot, seed: int, vscale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -52,13 +46,12 @@ def test_available_robots_lists_the_shipped_arms() -> None:
 def test_robots_are_found_from_the_package_not_the_cwd(tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     assert load_config(ROBOTS_DIR / "panda.toml").ee_frame == "panda_hand_tcp"
-    assert robot("panda").config.path == ROBOTS_DIR / "panda.toml"
+    assert load_robot("panda").config.path == ROBOTS_DIR / "panda.toml"
     assert "panda" in available_robots()
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_every_robot_loads_with_consistent_sizes(name: str) -> None:
-    r = robot(name)
+def test_every_robot_loads_with_consistent_sizes(robot: Robot) -> None:
+    r = robot
     n = r.nv
     assert r.nq == n and r.model.nv == n
     for a in (r.q_home, r.q_lower, r.q_upper):
@@ -77,8 +70,8 @@ def test_every_robot_loads_with_consistent_sizes(name: str) -> None:
     assert geoms or r.ee_geometry.box is not None
 
 
-def test_panda_locks_the_fingers() -> None:
-    r = robot("panda")
+def test_panda_locks_the_fingers(panda: Robot) -> None:
+    r = panda
     assert r.nv == 7
     assert not r.model.existJointName("panda_finger_joint1")
     assert r.config.lock_joints == ("panda_finger_joint1", "panda_finger_joint2")
@@ -180,10 +173,9 @@ def test_a_copied_toml_loads_by_path(tmp_path) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("seed", range(5))
-def test_state_pose_equals_oMf(name: str, seed: int) -> None:
-    r = robot(name)
+def test_state_pose_equals_oMf(robot: Robot, seed: int) -> None:
+    r = robot
     q, v = random_qv(r, seed)
     s = r.state(q, v)
     d = r.model.createData()
@@ -197,9 +189,8 @@ def test_state_pose_equals_oMf(name: str, seed: int) -> None:
     np.testing.assert_allclose(r.ee_pose(q), s.x, atol=1e-14)
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_state_dynamics_and_jacobian_match_pinocchio(name: str) -> None:
-    r = robot(name)
+def test_state_dynamics_and_jacobian_match_pinocchio(robot: Robot) -> None:
+    r = robot
     q, v = random_qv(r, 11)
     s = r.state(q, v)
     m, d = r.model, r.model.createData()
@@ -215,8 +206,8 @@ def test_state_dynamics_and_jacobian_match_pinocchio(name: str) -> None:
     np.testing.assert_allclose(s.Jdot_qdot, a0[SWAP], atol=1e-12)
 
 
-def test_state_arrays_are_not_shared_between_calls() -> None:
-    r = robot("panda")
+def test_state_arrays_are_not_shared_between_calls(panda: Robot) -> None:
+    r = panda
     q1, v1 = random_qv(r, 1)
     q2, v2 = random_qv(r, 2)
     s1 = r.state(q1, v1)
@@ -239,10 +230,9 @@ def _T(r: Robot, q: np.ndarray) -> pin.SE3:
     return d.oMf[r.frame_id].copy()
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_jacobian_by_finite_differences(name: str) -> None:
+def test_jacobian_by_finite_differences(robot: Robot) -> None:
     """J dq = log6(T(q)⁻¹ T(q ⊕ ε dq)) / ε (body frame), central on the manifold."""
-    r = robot(name)
+    r = robot
     q, dqv = random_qv(r, 3)
     s = r.state(q, np.zeros(r.nv))
     eps = 1e-6
@@ -252,12 +242,11 @@ def test_jacobian_by_finite_differences(name: str) -> None:
     np.testing.assert_allclose(fd, s.J @ dqv, atol=1e-7 * (1 + np.abs(fd).max()))
 
 
-@pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("seed", range(3))
-def test_local_acceleration_is_the_derivative_of_the_body_twist(name: str, seed: int) -> None:
+def test_local_acceleration_is_the_derivative_of_the_body_twist(robot: Robot, seed: int) -> None:
     """d/dt twist(q(t), v(t)) = J q̈ + J̇q̇ = LOCAL spatial acceleration; the classical
     acceleration differs by ω × v."""
-    r = robot(name)
+    r = robot
     rng = np.random.default_rng(100 + seed)
     q, v = random_qv(r, seed)
     a = rng.normal(size=r.nv)
@@ -284,10 +273,9 @@ def test_local_acceleration_is_the_derivative_of_the_body_twist(name: str, seed:
     assert np.abs(cla - fd).max() > 100 * tol
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_pose_derivative_is_half_x_twist(name: str) -> None:
+def test_pose_derivative_is_half_x_twist(robot: Robot) -> None:
     """ẋ = ½ x ω̂ (paper eq. 11) for the State's pose and body twist, by finite differences."""
-    r = robot(name)
+    r = robot
     q, v = random_qv(r, 7)
     s = r.state(q, v)
     eps = 1e-6
@@ -302,8 +290,8 @@ def test_pose_derivative_is_half_x_twist(name: str) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def test_variants_scale_mass_limits_and_add_payload() -> None:
-    r = robot("panda")
+def test_variants_scale_mass_limits_and_add_payload(panda: Robot) -> None:
+    r = panda
     q, v = random_qv(r, 5)
     heavy = r.variant(mass_scale=1.2)
     np.testing.assert_allclose(heavy.state(q, v).M, 1.2 * r.state(q, v).M, rtol=1e-12)
@@ -325,15 +313,15 @@ def test_variants_scale_mass_limits_and_add_payload() -> None:
             r.variant(**bad)
 
 
-def test_check_qv_rejects_bad_input() -> None:
-    r = robot("panda")
+def test_check_qv_rejects_bad_input(panda: Robot) -> None:
+    r = panda
     with pytest.raises(InvalidInput, match="shape"):
         r.check_qv(np.zeros(6), np.zeros(7))
     with pytest.raises(InvalidInput, match="finite"):
         r.check_qv(np.full(7, np.nan), np.zeros(7))
 
 
-def test_hostile_toml_is_a_config_error(tmp_path) -> None:
+def test_hostile_toml_is_a_config_error(tmp_path, panda: Robot) -> None:
     """Regressions found by the fuzz tests: huge integers, deep nesting, NUL in the path."""
     p = _write(
         tmp_path,
@@ -347,4 +335,4 @@ def test_hostile_toml_is_a_config_error(tmp_path) -> None:
     with pytest.raises(ConfigError, match="cannot read"):
         load_robot("/tmp/pan\x00da.toml")
     with pytest.raises(InvalidInput):
-        robot("panda").check_qv("abcdefg", np.zeros(7))
+        panda.check_qv("abcdefg", np.zeros(7))

@@ -214,14 +214,13 @@ def test_result_is_read_only_and_mesh_encloses_the_volume():
     assert np.all(v >= lo) and np.all(v <= hi)
 
 
-def test_panda_hand_and_fingers():
+def test_panda_hand_and_fingers(panda):
     """The Panda's EE collision geometry (hand mesh + finger boxes) from the robot's TOML: the
     static volume is within 3 % of the hand mesh's own volume plus the finger boxes (which
     barely overlap the hand), and moving it sweeps more."""
     from dq_taskspace.analysis.sweep import Mesh, geometry_from_robot
-    from dq_taskspace.robot.model import load_robot
 
-    geom = geometry_from_robot(load_robot("panda"))
+    geom = geometry_from_robot(panda)
     meshes = [p for p in geom.parts if isinstance(p, Mesh)]
     assert len(meshes) == 1 and len(geom.parts) == 9
     hand_only = swept_volume(meshes[0], dq_from_rt(Q_TILT, [0.3, 0.0, 0.4]))

@@ -127,17 +127,16 @@ def load_png(path: Path) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def scenes(tmp_path_factory):
+def scenes(tmp_path_factory, panda):
     """scene.html of a short Panda run (robot, paths, target, swept volume) and the same scene
     with the runs layer hidden."""
     import pinocchio as pin
 
     from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
     from dq_taskspace.geometry.dualquat import dq_from_se3
-    from dq_taskspace.robot.model import load_robot
     from dq_taskspace.viz.meshcat import build_scene, recording_visualizer, write_scene_html
 
-    robot = load_robot("panda")
+    robot = panda
     t = np.arange(0.0, 1.0, 1e-3)
     q = robot.q_home + 0.4 * np.sin(np.pi * t)[:, None] * np.array([1, 0.3, 0, 0.3, 0, 0.3, 0])
     data = robot.model.createData()
@@ -187,14 +186,13 @@ def test_console_check_catches_errors(tmp_path):
     assert any("boom" in e for e in errors) and any("Uncaught" in e for e in errors), console
 
 
-def test_live_server_scene_reaches_a_real_browser(tmp_path):
+def test_live_server_scene_reaches_a_real_browser(tmp_path, panda):
     """Headless Chromium opens the live server's URL (127.0.0.1) and the scene streamed over
     its websocket shows up: two robots in their law colours (small collision meshes, so they
     arrive before the screenshot) against the same server with the runs layer hidden."""
-    from dq_taskspace.robot.model import load_robot
     from dq_taskspace.viz.meshcat import MeshcatServer, build_scene
 
-    robot = load_robot("panda")
+    robot = panda
     home = robot.q_home[None]
     runs = [{"name": "dq", "q": home}, {"name": "se3", "q": home + 0.3}]
     shots = []

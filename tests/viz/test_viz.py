@@ -16,10 +16,9 @@ from dq_taskspace.viz import meshcat as viz
 
 
 @pytest.fixture(scope="module")
-def robot():
-    from dq_taskspace.robot.model import load_robot
-
-    return load_robot("panda")
+def robot(panda):
+    """The Panda (the scenes of this module are drawn for it); overrides conftest's ``robot``."""
+    return panda
 
 
 def fk_poses(robot, q):

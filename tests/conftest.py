@@ -1,0 +1,47 @@
+"""Shared fixtures: the shipped robots, each loaded once per test session.
+
+- ``panda``: the Panda (``robots/panda.toml``).
+- ``robot``: parametrised over every shipped robot (``available_robots()``); a test taking it
+  runs once per robot, with ids such as ``[ur5]``.
+- ``shipped_robot``: ``shipped_robot(name) -> Robot`` for tests that pick robots by name.
+
+A :class:`~dq_taskspace.robot.model.Robot` keeps Pinocchio work buffers but no state between
+calls (``Robot.state`` fills them afresh), so one instance serves every test; a test that
+needs a changed model builds one with :meth:`Robot.variant`, which never modifies the shared
+robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import pytest
+
+from dq_taskspace.robot.model import Robot, available_robots, load_robot
+
+SHIPPED_ROBOTS = tuple(available_robots())
+
+
+@pytest.fixture(scope="session")
+def shipped_robot() -> Callable[[str], Robot]:
+    """``get(name)``: the shipped robot ``name``, loaded on first use, then the same object."""
+    loaded: dict[str, Robot] = {}
+
+    def get(name: str) -> Robot:
+        if name not in loaded:
+            loaded[name] = load_robot(name)
+        return loaded[name]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def panda(shipped_robot) -> Robot:
+    """The Panda, loaded once per session."""
+    return shipped_robot("panda")
+
+
+@pytest.fixture(scope="session", params=SHIPPED_ROBOTS)
+def robot(request, shipped_robot) -> Robot:
+    """Each shipped robot in turn (a parametrised fixture)."""
+    return shipped_robot(request.param)
