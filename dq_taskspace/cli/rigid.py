@@ -3,7 +3,7 @@
 Regulates to ``--target`` (8 numbers, default Ô) or tracks ``--reference line`` (the paper's
 q̂_dl(t), a line at 0.2 m/s per axis along (1,1,1) with constant rotation), from ``--x0`` with
 body twist ``--twist0``, integrated by the geometric Crouch–Grossman step of
-:mod:`dq_taskspace.sim.rigid_body`.
+:mod:`dq_taskspace.sim.rigid_body` (the job: :mod:`dq_taskspace.jobs.rigid`).
 
 Defaults: ``--x0`` is the paper's Fig. 1 start projected onto the unit dual quaternions
 (regulation) or its Fig. 2 start (1,0,0,0) + ε(0,−2,0,0) (``--reference line``);
@@ -32,19 +32,14 @@ from dq_taskspace.cli._common import (
     write_json,
 )
 from dq_taskspace.errors import InvalidInput
+from dq_taskspace.jobs.rigid import RigidSpec, run_rigid
+from dq_taskspace.laws import LAWS
+from dq_taskspace.sim.rigid_body import project_unit
 
 __all__ = ["add_parser", "run"]
 
-#: Below this final double-cover log norm the run counts as converged.
-CONVERGED_TOL = 1e-6
-#: Largest number of samples in the JSON trace.
-TRACE_POINTS = 501
-_FIG2_START = "1,0,0,0,0,-2,0,0"
-
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    from dq_taskspace.laws import LAWS
-
     p = subparsers.add_parser(
         "rigid",
         help="simulate the paper's free rigid body under a law",
@@ -74,91 +69,46 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _parse_dq(text: str, flag: str) -> np.ndarray:
-    from dq_taskspace.sim.rigid_body import project_unit
-
+def _parse_dq(text: str, flag: str) -> tuple[np.ndarray, str | None]:
+    """8 numbers -> the nearest unit dual quaternion, and a warning when it had to move."""
     raw = parse_floats(text, flag=flag, count=8)
     unit, dist = project_unit(raw, name=flag)
-    if dist > 1e-6:
-        sys.stderr.write(
-            f"dq-taskspace rigid: warning: {flag} {raw.tolist()} is not a unit dual quaternion "
-            f"(off by {dist:.3g}); projected to {np.round(unit, 6).tolist()}\n"
-        )
-    return unit
-
-
-def summarize(result, law_name: str) -> dict:
-    """The JSON figures of a :class:`~dq_taskspace.sim.rigid_body.RigidBodyResult`."""
-    from dq_taskspace.sim.rigid_body import path_length, rotation_turned
-
-    final_norm = float(result.log_error_norm[-1])
-    converged = final_norm < CONVERGED_TOL
-    equilibrium = None
-    if converged:
-        equilibrium = "+" if result.error[-1, 0] >= 0 else "-"
-    n = len(result.t)
-    keep = np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
-    return {
-        "law": law_name,
-        "final_dq": result.x[-1],
-        "final_error_dq": result.error[-1],
-        "final_log_norm": final_norm,
-        "final_twist_norm": float(np.linalg.norm(result.twist[-1])),
-        "equilibrium": equilibrium,
-        "converged": bool(converged),
-        "path_length_m": path_length(result.x),
-        "rotation_angle_rad": rotation_turned(result.x),
-        "lambda_switches": int(result.lambda_switches),
-        "duration_s": float(result.t[-1]),
-        "dt_s": result.dt,
-        "t": result.t[keep],
-        "dq": result.x[keep],
-    }
-
-
-#: Largest number of integration steps a ``rigid`` run may take (the traces are in memory).
-MAX_STEPS = 20_000_000
+    if dist <= 1e-6:
+        return unit, None
+    return unit, (
+        f"dq-taskspace rigid: warning: {flag} {raw.tolist()} is not a unit dual quaternion "
+        f"(off by {dist:.3g}); projected to {np.round(unit, 6).tolist()}\n"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from dq_taskspace.laws import make_law
-    from dq_taskspace.sim.rigid_body import paper_fig1_start, paper_line_reference, simulate
-
-    if args.dt > args.duration:
-        raise InvalidInput(
-            f"--dt {args.dt} is larger than --duration {args.duration}", name="--dt", value=args.dt
-        )
-    steps = args.duration / args.dt
-    if steps > MAX_STEPS:
-        raise InvalidInput(
-            f"--duration {args.duration:g} s at --dt {args.dt:g} s needs {steps:.3g} steps, "
-            f"more than {MAX_STEPS:,} (the traces are kept in memory)",
-            name="--duration",
-            value=args.duration,
-        )
     kp = parse_gain(args.kp, flag="--kp")
     kd = parse_gain(args.kd, flag="--kd")
     check_writable(json_path=args.json)
     twist0 = parse_floats(args.twist0, flag="--twist0", count=6)
+    x0 = target = None
+    notes = []
     if args.x0 is not None:
-        x0 = _parse_dq(args.x0, "--x0")
-    elif args.reference == "line":
-        x0 = _parse_dq(_FIG2_START, "--x0")
-    else:
-        x0 = paper_fig1_start()[1]
-    target = _parse_dq(args.target, "--target") if args.target is not None else None
-    reference = paper_line_reference() if args.reference == "line" else None
-    law = make_law(args.law, kp, kd)
-    result = simulate(
-        law,
-        x0,
-        twist0,
+        x0, note = _parse_dq(args.x0, "--x0")
+        notes.append(note)
+    if args.target is not None:
+        target, note = _parse_dq(args.target, "--target")
+        notes.append(note)
+    spec = RigidSpec(
+        law=args.law,
+        kp=kp,
+        kd=kd,
+        x0=None if x0 is None else tuple(x0),
+        twist0=tuple(twist0),
+        target=None if target is None else tuple(target),
+        reference=args.reference,
         duration=args.duration,
         dt=args.dt,
-        target=target,
-        reference=reference,
     )
-    out = summarize(result, args.law)
+    for note in notes:
+        if note:
+            sys.stderr.write(note)
+    out = run_rigid(spec).summary
     try:
         write_json(out, args.json)
     except OSError as exc:

@@ -1,0 +1,588 @@
+"""The paper reproduction's outputs: the figures (Fig. 1–3), ``paper.json`` and the Markdown
+report that sets every claim of the paper beside what the run found.
+
+:func:`write_report` takes a :class:`~dq_taskspace.jobs.paper.PaperResult` and writes into
+``out_dir``: ``fig1_regulation.png``, ``fig1_printed_sign.png``, ``fig2_tracking.png``,
+``fig3_se2_paths.png``, ``fig3_swept.png``, ``paper.json`` (the numbers behind them), and the
+report (default ``out_dir/paper.md``) with the figures embedded by relative links.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+
+from dq_taskspace.geometry import dualquat as dq
+from dq_taskspace.report.jsonio import write_json, write_text_atomic
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dq_taskspace.jobs.paper import PaperResult
+
+__all__ = ["FIGURES", "paper_markdown", "write_figures", "write_report"]
+
+#: Figure key -> file name in the output folder (the ``figures`` of ``paper.json``).
+FIGURES = {
+    "fig1": "fig1_regulation.png",
+    "fig1_printed_sign": "fig1_printed_sign.png",
+    "fig2": "fig2_tracking.png",
+    "fig3": "fig3_se2_paths.png",
+    "fig3_swept": "fig3_swept.png",
+}
+
+
+def write_figures(result: PaperResult, out_dir: str | os.PathLike) -> dict[str, str]:
+    """Draw the five figures of ``result`` into ``out_dir``; returns :data:`FIGURES`."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig1(result.fig1, out / FIGURES["fig1"])
+    fig1_printed(result.fig1, out / FIGURES["fig1_printed_sign"])
+    fig2(result.fig2, out / FIGURES["fig2"])
+    fig3(result.fig3, out / FIGURES["fig3"])
+    fig3_swept(result.fig3, out / FIGURES["fig3_swept"])
+    return dict(FIGURES)
+
+
+def write_report(
+    result: PaperResult,
+    out_dir: str | os.PathLike,
+    *,
+    md_path: str | os.PathLike | None = None,
+    log: TextIO | None = None,
+) -> dict[str, Any]:
+    """Write the figures, ``paper.json`` and the Markdown report of ``result``; returns the
+    JSON data. ``log`` (a text stream) gets progress lines."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    md = Path(md_path) if md_path is not None else out / "paper.md"
+    if log is not None:
+        log.write("paper: figures\n")
+        log.flush()
+    figures = write_figures(result, out)
+    data = {"quick": result.spec.quick, "figures": figures, **result.json_sections()}
+    write_json(data, str(out / "paper.json"))
+    rel = os.path.relpath(out, md.parent)
+    write_text_atomic(md, paper_markdown(data, rel))
+    if log is not None:
+        log.write(f"paper: wrote {md}\n")
+        log.flush()
+    return data
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def fig1(d: dict[str, Any], path: Path) -> None:
+    plt = _plt()
+    res = d["_res"]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for i, lab in enumerate(("$q_s$", "$q_x$", "$q_y$", "$q_z$")):
+        ax[0].plot(res.t, res.x[:, i], label=lab)
+    ax[0].axhline(-1, color="k", lw=0.5, ls=":")
+    if d["qs_rebound_t_s"] is not None:
+        ax[0].annotate(
+            f"$q_s$ rebounds to {d['qs_rebound_max']:.3f}",
+            (d["qs_rebound_t_s"], d["qs_rebound_max"]),
+            xytext=(8, -0.6),
+            arrowprops={"arrowstyle": "->"},
+        )
+    ax[0].set(title="(a) quaternion part q(t)", xlabel="t [s]", xlim=(0, 15))
+    ax[0].legend(loc="right")
+    p = np.asarray(dq.dq_translation_body(res.x), dtype=float)
+    tb = np.asarray(dq.dq_translation(res.x), dtype=float)
+    for i, lab in enumerate("xyz"):
+        (line,) = ax[1].plot(res.t, p[:, i], label=f"$p_{lab}$ (body, eq. 9)")
+        ax[1].plot(res.t, tb[:, i], ls="--", color=line.get_color(), lw=0.8,
+                   label=f"$t_{lab}=2q^o q^*$ (base, caption)")  # fmt: skip
+    ax[1].set(title="(b) translation part [m]", xlabel="t [s]", xlim=(0, 15))
+    ax[1].legend(fontsize=7, ncol=2)
+    fig.suptitle(
+        f"Fig. 1: regulation by (35) with the corrected sign, $k_p$={d['kp']}, $k_d$={d['kd']}, "
+        "from the projected $\\hat q(0)$"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig1_printed(d: dict[str, Any], path: Path) -> None:
+    plt = _plt()
+    good, bad, resc = d["_res"], d["printed_sign"]["_res"], d["printed_sign_hysteresis"]["_res"]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for r, lab, st in ((good, "corrected $-2k_p\\log(\\lambda\\hat q)$", "-"),
+                       (bad, "printed, $\\lambda$ fixed (eq. 28)", "--"),
+                       (resc, "printed + hysteresis $\\delta$=0.2", ":")):  # fmt: skip
+        ax[0].plot(r.t, r.x[:, 0], st, label=lab)
+        dist = np.linalg.norm(np.asarray(dq.dq_translation(r.x), dtype=float), axis=1)
+        ax[1].semilogy(r.t, np.maximum(dist, 1e-9), st, label=lab)
+    ax[0].set(title="$q_s(t)$", xlabel="t [s]", xlim=(0, 20))
+    ax[1].set(title="distance to the goal $\\|t\\|$ [m]", xlabel="t [s]", xlim=(0, 20))
+    ax[0].legend(fontsize=8)
+    fig.suptitle("The sign of eq. (35): only the corrected law reaches $-\\hat O$")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig2(d: dict[str, Any], path: Path) -> None:
+    plt = _plt()
+    res = d["_res"]
+    e = res.error
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4))
+    for i, lab in enumerate(("$q_s$", "$q_x$", "$q_y$", "$q_z$")):
+        ax[0].plot(res.t, e[:, i], label=lab)
+        ax[1].plot(res.t, e[:, 4 + i], label=lab.replace("q", "q^o"))
+    ax[0].set(title="error, quaternion part", xlabel="t [s]")
+    ax[1].set(title="error, dual part $q^o$", xlabel="t [s]")
+    ax[0].legend()
+    ax[1].legend()
+    ax[2].semilogy(res.t, np.maximum(res.log_error_norm, 1e-16))
+    ax[2].set(title="$\\|\\log \\hat q_e\\|$", xlabel="t [s]")
+    fig.suptitle(
+        f"Fig. 2: tracking error of (41) for the line $\\hat q_{{dl}}(t)$, "
+        f"$k_p$={d['kp']}, $k_d$={d['kd']}, from (1,0,0,0)+ε(0,−2,0,0)"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _draw_frames(ax, c: np.ndarray, spacing: float, size: float) -> None:
+    """Two perpendicular bars (body x red, body y green) every ``spacing`` of motion, where
+    motion = path length + 0.1 m per radian turned, so frames appear both along the path and
+    while the body turns in place; frames closer than 2 cm to the goal are skipped."""
+    move = np.hypot(np.diff(c[:, 0]), np.diff(c[:, 1])) + 0.1 * np.abs(np.diff(c[:, 2]))
+    s = np.concatenate([[0.0], np.cumsum(move)])
+    idx = np.searchsorted(s, np.arange(0.0, s[-1], spacing))
+    for x, y, th in c[np.unique(idx)]:
+        if math.hypot(x, y) < 0.02:
+            continue
+        ax.plot([x, x + size * math.cos(th)], [y, y + size * math.sin(th)], "r-", lw=0.8)
+        ax.plot([x, x - size * math.sin(th)], [y, y + size * math.cos(th)], "g-", lw=0.8)
+
+
+_FIG3_TITLES = {
+    "dq": "(a) dual-quaternion law (35)",
+    "decoupled": "(b) conventional: drops ω × p",
+    "geodesic": "(c) double geodesic (base-frame t)",
+    "se3": "(d) Bullo–Murray SE(3) log6",
+}
+
+
+def _panels(plt, n: int):
+    """n square panels, in one row up to 3, else 2 × 2."""
+    rows, cols = (1, n) if n <= 3 else (2, math.ceil(n / 2))
+    fig, ax = plt.subplots(rows, cols, figsize=(5.2 * cols, 5.4 * rows), squeeze=False)
+    return fig, list(ax.ravel())[:n]
+
+
+def fig3(d: dict[str, Any], path: Path) -> None:
+    plt = _plt()
+    names = [n for n in _FIG3_TITLES if n in d["runs"]]
+    fig, ax = _panels(plt, len(names))
+    for a, name in zip(ax, names, strict=True):
+        for r in d["runs"][name]:
+            c = r["_c"]
+            a.plot(c[:, 0], c[:, 1], "k-", lw=1)
+            _draw_frames(a, c, 0.12, 0.07)
+            a.plot(*c[0, :2], "bo", ms=4)
+        a.set(title=_FIG3_TITLES[name], xlabel="x [m]", ylabel="y [m]", aspect="equal")
+        a.set(xlim=(-1.2, 1.2), ylim=(-1.2, 1.2))
+        a.plot(0, 0, "k+", ms=10)
+        a.grid(alpha=0.3)
+    fig.suptitle(
+        "Fig. 3: SE(2) regulation from (±1,0), (0,±1), heading π/2 "
+        "(frames: red = body x, green = body y)"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def fig3_swept(d: dict[str, Any], path: Path) -> None:
+    plt = _plt()
+    names = [n for n in _FIG3_TITLES if n in d["runs"]]
+    fig, ax = _panels(plt, len(names))
+    cell = d["cell_m"]
+    for a, name in zip(ax, names, strict=True):
+        for k, r in enumerate(d["runs"][name]):
+            m = r["_mask"]
+            x0, y0 = r["_origin"]
+            ext = (x0, x0 + m.shape[1] * cell, y0, y0 + m.shape[0] * cell)
+            rgba = np.zeros((*m.shape, 4))
+            rgba[m] = (*plt.cm.tab10(k)[:3], 0.45)
+            a.imshow(rgba, origin="lower", extent=ext, interpolation="nearest")
+            a.plot(r["_c"][:, 0], r["_c"][:, 1], "k-", lw=0.5)
+        total = d["summary"][name]["swept_area_m2_total"]
+        a.set(title=f"{name}: {total:.4f} m² (4 starts)", xlabel="x [m]", ylabel="y [m]")
+        a.set(xlim=(-1.35, 1.35), ylim=(-1.35, 1.35), aspect="equal")
+    fig.suptitle(
+        f"Area swept by a {d['footprint_m'][0]} m × {d['footprint_m'][1]} m footprint "
+        f"({cell * 1e3:g} mm raster, ScLERP between samples)"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------
+# Markdown
+# --------------------------------------------------------------------------------------------
+
+
+def _f(v: Any, fmt: str = ".3g") -> str:
+    return "—" if v is None else format(v, fmt)
+
+
+def _eq(sign: str) -> str:
+    return "Ô" if sign == "+" else "−Ô"
+
+
+def paper_markdown(d: dict[str, Any], rel: str) -> str:
+    """The markdown report: each claim of the paper beside what this run found."""
+    f1, f2, f3 = d["fig1"], d["fig2"], d["fig3"]
+    dl, dk, dr, dw = d["lambda_tracking"], d["small_kp"], d["random_starts"], d["kinematic_w"]
+    fig = {k: (v if rel == "." else f"{rel}/{v}") for k, v in d["figures"].items()}
+    ps, ph = f1["printed_sign"], f1["printed_sign_hysteresis"]
+    sm = f3["summary"]
+    out: list[str] = []
+
+    def para(*parts: str) -> None:
+        out.append("".join(parts))
+        out.append("")
+
+    a_dq, a_dc = sm["dq"]["swept_area_m2_total"], sm["decoupled"]["swept_area_m2_total"]
+    w_dq, w_dc = sm["dq"]["winding_rad_total"], sm["decoupled"]["winding_rad_total"]
+    h_dq, h_dc = sm["dq"]["winding_1cm_rad_total"], sm["decoupled"]["winding_1cm_rad_total"]
+    dev_dq, dev_dc = sm["dq"]["max_deviation_m"], sm["decoupled"]["max_deviation_m"]
+    geo = sm.get("geodesic")
+    se3 = sm.get("se3")
+    r_far, r_near = f3["wind_radii_m"]
+    kp_min = min(r["kp"] for r in dk["runs"])
+    dq_ok = all(r["converged"] for r in dk["runs"] if r["law"].startswith("dq"))
+    se3_ok = all(r["converged"] for r in dk["runs"] if r["law"] == "se3")
+
+    para("# Reproducing Han, Wei & Li (2008), §4: what holds and what does not")
+    para(
+        "*Written by `dq-taskspace paper --out docs/paper --md docs/paper.md`",
+        " (**QUICK mode**: short runs, coarse raster; not the reference numbers)" if d["quick"]
+        else "",
+        ". Every number below comes from that run; the raw figures are in `paper.json` next to",
+        " the PNGs.*",
+    )  # fmt: skip
+    para(
+        "Model: the free rigid body of eq. (22) with the body-twist derivative as input (the ",
+        "arm's convention; f of eq. 24 cancels), integrated on the group by an order-2 ",
+        "Crouch–Grossman scheme (products of `x ∘ exp(½hω̂)` only, no renormalisation; ‖x‖ = 1 ",
+        "and q·q° = 0 hold to 1e-12 over 10⁵ steps, `tests/unit/test_rigid_body.py`). Laws from ",
+        "`dq_taskspace.laws`, the code the arm uses: `dq` = eq. (41)/(35) with the corrected ",
+        "sign and a λ hysteresis δ = 0.2; `decoupled` = the paper's Fig. 3 conventional law ",
+        "(drops ω × p, PD on the body-frame p); `geodesic` = double geodesic (SO(3) rotation, ",
+        "base-frame translation); `se3` = Bullo–Murray log6. Gains are 6-vectors in the paper's ",
+        "order (rotation, translation).",
+    )
+    # ---------------------------------------------------------------- summary table
+    out.append("## Summary")
+    out.append("")
+    out.append("| claim of the paper | verdict | evidence |")
+    out.append("|---|---|---|")
+
+    def row(claim: str, verdict: str, evidence: str) -> None:
+        out.append(f"| {claim} | {verdict} | {evidence} |")
+
+    row(
+        "(35) drives the body to ±Ô from any start but −Ô",
+        "**holds with the corrected sign; fails as printed**",
+        f"corrected: {dr['n']} random starts (pose and twist) all reach ‖log‖ ≤ "
+        f"{_f(dr['max_final_log_norm'])}; printed, λ fixed: distance to the goal "
+        f"{_f(ps['initial_distance_m'])} → {_f(ps['final_distance_m'])} m in "
+        f"{ps['duration_s']:g} s",
+    )
+    row(
+        "Fig. 1: q_s → −1 monotonically",
+        "holds" if f1["qs_monotone"] else "**does not reproduce**",
+        f"q_s reaches {_f(f1['qs_first_min'], '.6f')} at {_f(f1['qs_first_min_t_s'])} s, then "
+        f"rebounds to {_f(f1['qs_rebound_max'], '.4f')} at {_f(f1['qs_rebound_t_s'])} s "
+        f"(ζ = {f1['damping_ratio_rotation']:.2f}); it does converge to −1",
+    )
+    row(
+        "Fig. 2: (41) tracks the line",
+        "**holds**" if f2["converged"] else "not converged in the run",
+        f"‖log ê‖ = {_f(f2['final_log_norm'])} at {f2['duration_s']:g} s, ê → "
+        f"{_eq(f2['equilibrium'])}; position error < 1 cm after {_f(f2['time_to_1cm_s'])} s",
+    )
+    area_v = "holds, by a small margin" if f3["dq_less_area_every_start"] else "**mixed**"
+    row(
+        "Fig. 3: less swept area than the conventional law",
+        area_v,
+        f"4 starts: {a_dq:.4f} vs {a_dc:.4f} m² ({100 * (a_dq / a_dc - 1):+.1f} %)"
+        + (f"; double geodesic {geo['swept_area_m2_total']:.4f} m²" if geo else ""),
+    )
+    spiral_ok = f3["dq_less_winding_every_start"] and f3["dq_less_deviation_every_start"]
+    row(
+        "Fig. 3: the conventional law spirals, dq does not",
+        "holds" if spiral_ok else "**does not reproduce as stated**",
+        f"neither spirals: winding about the goal (r > {r_far:g} m) {w_dq:.2f} (dq) vs "
+        f"{w_dc:.2f} rad (conventional), 4 starts; dq deviates less from the straight line "
+        f"({dev_dq:.3f} vs {dev_dc:.3f} m) but hooks round the goal (r > {r_near:g} m: "
+        f"{h_dq:.2f} vs {h_dc:.2f} rad)"
+        + (f"; the true double geodesic winds {geo['winding_rad_total']:.2f} rad" if geo else "")
+        + (
+            f"; the one that does spiral is se3 (log6): {se3['winding_rad_total']:.2f} rad, "
+            f"deviation {se3['max_deviation_m']:.3f} m"
+            if se3 and se3["winding_rad_total"] > 2 * max(w_dq, w_dc)
+            else ""
+        ),
+    )
+    row(
+        "no lower bound on k_p (Bullo–Murray need one)",
+        ("dq: holds; **but se3 needs none either here**" if dq_ok and se3_ok
+         else "see the table below"),
+        f"k_p down to {kp_min:g}, start 170° away with a twist across 180°: every run converges"
+        if dq_ok and se3_ok else "some runs did not converge",
+    )  # fmt: skip
+    row(
+        "Ẇ = −k_p W under (26)",
+        "**rate is 2k_p** (exponential: holds)",
+        f"fitted rate {dw['measured_rate_1_s']:.4f} 1/s for k_p = {dw['kp']}; "
+        "W = ½(φ² + ‖p‖²), φ and ‖p‖ ∝ e^(−k_p t)",
+    )
+    out.append("")
+    # ---------------------------------------------------------------- pitfalls
+    out.append("## Errors in the paper's text, verified")
+    out.append("")
+    pq = f1["x0_printed_p_quaternion"]
+    fx, hy = dl["fixed"], dl["hysteresis"]
+    items = [
+        (
+            "**Sign of eq. (29)/(35).** λx obeys the same kinematics as x, 2(λx)˙ = (λx)ω̂, so ",
+            "the law that drives λx to Ô is ω̂̇ = −2K_p log(λx) − K_d ω̂, without the extra λ. ",
+            "The printed −2k_p λ log(λx) with λ = −1 is a positive feedback on log(−x): the ",
+            "rotation goes the long way and the translation obeys p̈ = +k_p p − …, which ",
+            "diverges. From the paper's start (q_s0 < 0, so λ = −1): corrected → q_s = ",
+            f"{f1['final_qs']:.6f} ({_eq(f1['equilibrium'])}), ‖log‖ = ",
+            f"{_f(f1['final_log_norm'])} at {f1['duration_s']:g} s; printed with λ fixed ",
+            f"(eq. 28) → q_s = {ps['final_qs']:.4f} and a distance of ",
+            f"{_f(ps['final_distance_m'])} m at {ps['duration_s']:g} s. The printed sign with the ",
+            f"hysteresis switch is rescued after {ph['lambda_switches']} flip and reaches q_s = ",
+            f"{ph['final_qs']:.4f} (Ô, the long way: turns {ph['rotation_turned_rad']:.2f} rad ",
+            f"instead of {ph['rotation_turned_corrected_rad']:.2f}, with an excursion to ",
+            f"{ph['max_distance_m']:.2f} m). The paper's own Fig. 1 (q_s → −1) is consistent ",
+            f"only with the corrected sign. ![printed sign]({fig['fig1_printed_sign']})",
+        ),
+        (
+            "**The initial pose of §4 is not a unit dual quaternion**: ‖q‖ = ",
+            f"{f1['x0_printed_q_norm']:.5f} but q·q° = {f1['x0_printed_q_dot_qo']:.4f} ",
+            f"(0 for a pose), i.e. p = 2q*q° = ({pq[0]:.4f}; {pq[1]:.4f}, {pq[2]:.4f}, ",
+            f"{pq[3]:.4f}) has a scalar part. It is projected with `dualquat.dq_normalize`: ",
+            "q ← q/‖q‖, q° ← (q° − (q·q°)q)/‖q‖, which keeps the rotation and the vector part ",
+            "of p and drops its scalar part (distance moved ",
+            f"{f1['x0_projection_distance']:.4f}). Projected start: p (body) = ",
+            f"{np.round(f1['x0_p_body_m'], 4).tolist()} m, t (base) = ",
+            f"{np.round(f1['x0_t_base_m'], 4).tolist()} m.",
+        ),
+        (
+            "**Fig. 1 caption** writes p = 2q°q*, which is the base-frame translation t; eq. (9) ",
+            "(q° = ½ q∘p) makes p body-frame, p = 2q*q°. Fig. 1(b) shows both (solid p, ",
+            "dashed t); this project keeps eq. (9).",
+        ),
+        (
+            "**λ chosen once (eq. 28) is not enough for tracking.** (41) has no λ at all and ",
+            "(28) fixes it from the initial error. Tracking a spin about z at ",
+            f"{dl['omega_d_rad_s']:g} rad/s from rest (k_p = {dl['kp']}, k_d = {dl['kd']}) ",
+            f"carries the error past the half turn (min ê_s = {fx['min_error_qs']:.3f}). With λ ",
+            "fixed the law pulls it back the long way: ∫angle dt = ",
+            f"{fx['error_angle_integral_rad_s']:.2f} rad·s, error below 0.05 rad after ",
+            f"{_f(fx['time_to_0p05rad_s'])} s. With the hysteresis switch (Kussaba, Figueredo, ",
+            "Ishihara, Adorno, J. Franklin Inst. 2017; flip λ when λê_s < −δ, ",
+            f"δ = {hy['delta']}): {hy['lambda_switches']} flip, ∫angle dt = ",
+            f"{hy['error_angle_integral_rad_s']:.2f} rad·s, below 0.05 rad after ",
+            f"{_f(hy['time_to_0p05rad_s'])} s, ê → {_eq(hy['equilibrium'])}. δ > 0 prevents ",
+            "chattering where ê_s hovers at 0; δ = 0.2 keeps λ up to 203° on the current sheet.",
+        ),
+        (
+            "**The tracking reference** (0.7775, 0.3631, 0.3631, 0.3631) + ε(−0.1089, 0.0777, ",
+            "0.0777, 0.0777)t is the line x = y = z = 0.2t in the base frame (speed ",
+            f"{f2['reference_speed_m_s']:.3f} m/s along (1,1,1)) at the constant rotation ",
+            f"2 log q = {np.round(f2['reference_rotation_vector'], 4).tolist()} (π/4 each, as ",
+            "printed). Built as `trajectory.Line`, it matches the printed coefficients to ",
+            f"{f2['reference_max_coeff_mismatch']:.1e}; as t ∥ the rotation axis, body p = base t.",
+        ),
+        (
+            "**The decay rate of W (eq. 27).** Lemma 1's constants do not match its own inner ",
+            "product. Directly, under (26) φ̇ = −k_p φ and d‖p‖/dt = −k_p‖p‖, so W = ½R² decays ",
+            "as e^(−2k_p t), not e^(−k_p t) (fitted ",
+            f"{dw['measured_rate_1_s']:.4f} 1/s for k_p = {dw['kp']}; asserted in ",
+            "`test_kinematic_law_26_w_decays_exponentially`). Exponential stability holds.",
+        ),
+    ]
+    for i, parts in enumerate(items, 1):
+        out.append(f"{i}. " + "".join(parts))
+    out.append("")
+    # ---------------------------------------------------------------- Fig. 1
+    out.append("## Fig. 1: regulation by (35)")
+    out.append("")
+    out.append(f"![Fig. 1]({fig['fig1']})")
+    out.append("")
+    para(
+        f"k_p = {f1['kp']}, k_d = {f1['kd']}, zero initial twist, {f1['duration_s']:g} s at ",
+        f"dt = {f1['dt_s']:g} s. Final q_s = {f1['final_qs']:.8f}, ‖log(λx)‖ = ",
+        f"{_f(f1['final_log_norm'])}, λ switches {f1['lambda_switches']}, path length ",
+        f"{f1['path_length_m']:.3f} m.",
+    )
+    para(
+        "**q_s is not monotone.** With ω̂(0) = 0 the rotation stays about its initial axis and ",
+        "its angle obeys φ̈ = −k_p φ − k_d φ̇: damping ratio ζ = k_d/(2√k_p) = ",
+        f"{f1['damping_ratio_rotation']:.3f}, so φ overshoots through 0 by ",
+        f"{100 * f1['predicted_overshoot_ratio']:.0f} % and q_s = −cos(φ/2) comes back up: ",
+        f"{f1['qs_first_min']:.6f} at {f1['qs_first_min_t_s']:.2f} s, then ",
+        f"{_f(f1['qs_rebound_max'], '.4f')} at {_f(f1['qs_rebound_t_s'])} s ",
+        f"({f1['qs_local_maxima']} local maxima in the run). Monotone q_s needs an overdamped ",
+        "rotation loop, k_d ≥ 2√k_p ≈ 2.45 for k_p = 1.5, so the claim cannot hold with the ",
+        "printed gains.",
+    )
+    # ---------------------------------------------------------------- Fig. 2
+    out.append("## Fig. 2: tracking the line by (41)")
+    out.append("")
+    out.append(f"![Fig. 2]({fig['fig2']})")
+    out.append("")
+    para(
+        f"Start (1,0,0,0) + ε(0,−2,0,0), i.e. p = {np.round(f2['x0_p_body_m'], 3).tolist()} m, ",
+        "at rest. The paper gives no gains for Fig. 2; the §4 ones are used ",
+        f"(k_p = {f2['kp']}, k_d = {f2['kd']}). Final ‖log ê‖ = {_f(f2['final_log_norm'])}, ",
+        f"position error {_f(f2['final_position_error_m'])} m, ê → {_eq(f2['equilibrium'])}, ",
+        f"λ switches {f2['lambda_switches']}.",
+    )
+    # ---------------------------------------------------------------- Fig. 3
+    out.append("## Fig. 3: SE(2), dq vs the conventional law")
+    out.append("")
+    out.append(f"![Fig. 3]({fig['fig3']})")
+    out.append("")
+    out.append(f"![swept area]({fig['fig3_swept']})")
+    out.append("")
+    para(
+        f"k_p = {list(f3['kp'])}, k_d = {list(f3['kd'])}, heading π/2, {f3['duration_s']:g} s ",
+        f"at dt = {f3['dt_s']:g} s, motion kept in SE(2). Swept area: a ",
+        f"{f3['footprint_m'][0]} m × {f3['footprint_m'][1]} m footprint (long side along the ",
+        f"heading) rasterised at {f3['cell_m'] * 1e3:g} mm, with ScLERP poses between samples ",
+        "so that no point moves more than half a cell (the footprint alone is 0.02 m²). ",
+        "Winding: angle swept by the position vector about the goal while farther than ",
+        f"{r_far:g} m (or {r_near:g} m). Deviation: largest distance from the straight ",
+        "start–goal segment.",
+    )
+    out.append(
+        "| law | start | swept area [m²] | path [m] | winding [rad] | winding r>1cm [rad] "
+        "| max deviation [m] | final ‖log‖ |"
+    )
+    out.append("|---|---|---|---|---|---|---|---|")
+    for name in f3["laws"]:
+        for r in f3["runs"][name]:
+            out.append(
+                f"| {name} | ({r['start'][0]:g}, {r['start'][1]:g}) | {r['swept_area_m2']:.4f} "
+                f"| {r['path_length_m']:.3f} | {r['winding_rad']:.2f} | "
+                f"{r['winding_1cm_rad']:.2f} | {r['max_deviation_m']:.3f} | "
+                f"{_f(r['final_log_norm'])} |"
+            )
+    out.append("")
+    out.append("| law | swept area, 4 starts [m²] | path [m] | winding [rad] | max deviation [m] |")
+    out.append("|---|---|---|---|---|")
+    for name in f3["laws"]:
+        v = sm[name]
+        out.append(
+            f"| {name} | {v['swept_area_m2_total']:.4f} | {v['path_length_m_total']:.3f} | "
+            f"{v['winding_rad_total']:.2f} | {v['max_deviation_m']:.3f} |"
+        )
+    out.append("")
+    para(
+        "Reading. The rotation loops are the same in every law (the heading goes from 90° to 0 ",
+        "with the same underdamped response, ζ = 0.25), so the laws differ only in how the ",
+        "translation reacts to the turning frame. The conventional law closes a PD on the ",
+        "body-frame p, which goes straight to 0 in body coordinates while the body turns by ",
+        "90°: the base-frame path bows sideways. The dq law's dual part damps the true body ",
+        "velocity v = ṗ + ω × p: it bows less but circles the goal at the end, while the ",
+        "heading still oscillates. Neither makes a spiral at the scale of the motion. The ",
+        f"differences in swept area ({100 * (a_dq / a_dc - 1):+.1f} %) are small. The real ",
+        "double-geodesic law of Bullo & Murray (base-frame translation error) goes straight to ",
+        "the goal from rest, so the paper's description of the double geodesic as spiralling ",
+        "does not fit it; the body-frame reading (`decoupled`, the paper's 'drops ω × p') bows ",
+        "sideways but does not spiral either. The (±1, 0) and (0, ±1) ",
+        "runs are mirror pairs. With heading π/2 the set of starts {(±1, 0), (0, ±1)} is the ",
+        "same whether (x, y) is read in the body frame (the paper's p of eq. 9) or the base ",
+        "frame (used here).",
+        (
+            f" The geometric SE(3) law (`se3`, log6) sweeps {se3['swept_area_m2_total']:.4f} m² "
+            f"and winds {se3['winding_rad_total'] / 4:.2f} rad per start (r > {r_far:g} m), "
+            f"largest deviation {se3['max_deviation_m']:.3f} m: its translation error follows "
+            "the screw motion, an arc about the goal"
+            + (
+                ", so of the laws run here it is the one that spirals."
+                if se3["winding_rad_total"] >= max(v["winding_rad_total"] for v in sm.values())
+                else "."
+            )
+        )
+        if se3
+        else "",
+    )
+    # ---------------------------------------------------------------- small k_p
+    out.append("## No lower bound on k_p")
+    out.append("")
+    para(
+        "Bullo & Murray's SE(3) PD needs k_p large enough that the motion never reaches a ",
+        "rotation of π, where log6 is discontinuous. Test: rotation 170° about (1,2,2)/3, ",
+        "translation (0.5, −0.3, 0.2) m, body twist 1 rad/s about the same axis (towards ",
+        "180°), k_d = 2√k_p (critically damped), so only k_p changes.",
+    )
+    out.append(
+        "| law | k_p | duration [s] | crossed 180° | turned [rad] | λ switches | final ‖log‖ "
+        "| converged | equilibrium |"
+    )
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    for r in dk["runs"]:
+        out.append(
+            f"| {r['law']} | {r['kp']:g} | {r['duration_s']:.0f} | {r['crossed_pi']} | "
+            f"{r['rotation_turned_rad']:.2f} | {r['lambda_switches']} | "
+            f"{_f(r['final_log_norm'])} | {r['converged']} | {_eq(r['equilibrium'])} |"
+        )
+    out.append("")
+    para(
+        "The dq law needs no bound on k_p. But in simulation se3 does not need one either: at ",
+        "the cut locus (180°) log6 jumps to the other side and the feedback keeps pointing to ",
+        "the nearer identity, so the motion crosses the cut instead of sticking to it (it ",
+        "ends at −Ô, like dq once its λ switch flips). The bound is a condition of Bullo & ",
+        "Murray's proof; this experiment shows no practical advantage of dq. Where dq crosses ",
+        "180° by less than the hysteresis (203°), or with λ fixed (δ = 1, eq. 28), its ",
+        "feedback is continuous across 180° and it turns back: it unwinds the way it came.",
+    )
+    # ---------------------------------------------------------------- random starts
+    out.append("## Random starts")
+    out.append("")
+    para(
+        f"{dr['n']} seeded random poses (uniform rotation, translation in [−2, 2]³ m) with ",
+        f"random twists, k_p = {dr['kp']}, k_d = {dr['kd']}, {dr['duration_s']:g} s: largest ",
+        f"final ‖log‖ = {_f(dr['max_final_log_norm'])}; reached Ô ",
+        f"{dr['equilibria'].count('+')} times and −Ô {dr['equilibria'].count('-')} times.",
+    )
+    para(
+        "The exception the paper names, −Ô, is an equilibrium of (26)/(30) only because ",
+        "log(−Ô) is defined as 0: every neighbour of −Ô has φ ≈ 2π, ‖log q‖ ≈ π, and is ",
+        "driven to Ô the long way, turning by φ0 > π instead of 2π − φ0 ",
+        "(`test_kinematic_law_26_from_negative_scalar_takes_the_long_way`). The feedback of ",
+        "(26)/(30) is discontinuous there. λ chosen once (eq. 28) keeps that point (now at ",
+        "λx = −Ô); a memoryless λ = sign(q_s) would move the discontinuity to q_s = 0, where it ",
+        "chatters; the hysteresis switches at λq_s = −δ instead.",
+    )
+    return "\n".join(out)
