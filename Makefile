@@ -21,16 +21,16 @@ demo: $(VENV)/.installed
 	$(BIN)/dq-taskspace demo
 
 test: $(VENV)/.installed-test
-	$(BIN)/ruff check dq_taskspace tests scripts
+	$(BIN)/ruff check dq_taskspace tests scripts examples
 	$(BIN)/python -m pytest -q
 
 lint: $(VENV)/.installed-test
-	$(BIN)/ruff check dq_taskspace tests scripts
-	$(BIN)/ruff format --check dq_taskspace tests scripts
+	$(BIN)/ruff check dq_taskspace tests scripts examples
+	$(BIN)/ruff format --check dq_taskspace tests scripts examples
 
 format: $(VENV)/.installed-test
-	$(BIN)/ruff format dq_taskspace tests scripts
-	$(BIN)/ruff check --fix dq_taskspace tests scripts
+	$(BIN)/ruff format dq_taskspace tests scripts examples
+	$(BIN)/ruff check --fix dq_taskspace tests scripts examples
 
 bench: $(VENV)/.installed
 	$(BIN)/dq-taskspace bench
