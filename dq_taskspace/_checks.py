@@ -18,6 +18,7 @@ __all__ = [
     "MAX_GAIN",
     "boolean",
     "finite_number",
+    "gain",
     "integer",
     "nonnegative",
     "number_in",
@@ -38,6 +39,42 @@ def boolean(value: Any, name: str) -> bool:
     return value
 
 
+def gain(value: Any, name: str, *, text: str | None = None) -> tuple[float, ...]:
+    """A PD gain as six floats in the paper's order [rot x3, trans x3]: one number means six
+    equal ones; each finite and in (0, :data:`MAX_GAIN`] [1/s², 1/s].
+
+    The one gain check (laws, specs, the study, the command line). ``text``: the value as the
+    user typed it, shown in the message instead of the parsed numbers.
+    """
+    shown = repr(text) if text is not None else None
+    if isinstance(value, bool):
+        raise InvalidInput(
+            f"{name}: expected a number or 6 numbers, got {value!r}", name=name, value=value
+        )
+    try:
+        a = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name}: expected a number or 6 numbers, got {value!r}", name=name, value=value
+        ) from None
+    if a.size == 1:
+        a = np.full(6, a[0])
+    if a.size != 6:
+        raise InvalidInput(
+            f"{name}: expected 1 or 6 gains (paper order: 3 rotation, 3 translation), "
+            f"got {a.size}: {shown or repr(value)}",
+            name=name,
+            value=value,
+        )
+    if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
+        raise InvalidInput(f"{name}: gains must be finite and > 0, got {shown or a.tolist()}",
+                           name=name, value=value)  # fmt: skip
+    if np.any(a > MAX_GAIN):
+        raise InvalidInput(f"{name}: gains must be in (0, {MAX_GAIN:g}], got {shown or a.tolist()}",
+                           name=name, value=value)  # fmt: skip
+    return tuple(float(k) for k in a)
+
+
 def integer(value: Any, name: str, minimum: int = 0) -> int:
     """An integer >= ``minimum`` (a Python or numpy integer; not a bool, not a float)."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
@@ -52,12 +89,15 @@ def number_in(
 ) -> float:
     """A real number (int, float or numpy scalar; not a bool, string or array), finite, in
     ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``): the check of a spec's fields."""
-    rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    if math.isinf(hi):
+        rng = f"{'>' if lo_open else '>='} {lo:g}"
+    else:
+        rng = f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
     ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
     v = float(value) if ok else math.nan
     if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi):
         raise InvalidInput(
-            f"{name}: expected a finite number in {rng}, got {value!r}", name=name, value=value
+            f"{name}: expected a finite number {rng}, got {value!r}", name=name, value=value
         )
     return v
 

@@ -8,18 +8,20 @@ stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from dq_taskspace._checks import MAX_GAIN
+from dq_taskspace._checks import gain
 from dq_taskspace.errors import InvalidInput, InvalidPose
 from dq_taskspace.report.jsonio import write_json
 
 __all__ = [
     "add_json_flag",
     "check_writable",
+    "flag_errors",
     "integer",
     "parse_floats",
     "parse_gain",
@@ -53,14 +55,10 @@ def parse_floats(text: str, *, flag: str, count: int | tuple[int, ...] | None = 
 
 def parse_gain(text: str, *, flag: str) -> np.ndarray:
     """``--kp``/``--kd``: one number (all six equal) or six in the paper's order, all in
-    (0, :data:`~dq_taskspace._checks.MAX_GAIN`]."""
+    (0, :data:`~dq_taskspace._checks.MAX_GAIN`] (the one gain check,
+    :func:`dq_taskspace._checks.gain`)."""
     values = parse_floats(text, flag=flag, count=(1, 6))
-    if np.any(values <= 0.0):
-        raise InvalidInput(f"{flag}: gains must be positive, got {text!r}", name=flag, value=text)
-    if np.any(values > MAX_GAIN):
-        raise InvalidInput(f"{flag}: gains must be in (0, {MAX_GAIN:g}], got {text!r}",
-                           name=flag, value=text)  # fmt: skip
-    return np.full(6, values[0]) if values.size == 1 else values
+    return np.array(gain(values, flag, text=text))
 
 
 def parse_pose(text: str, *, flag: str = "--target") -> np.ndarray:
@@ -104,6 +102,23 @@ def check_writable(*, out_dir: str | None = None, json_path: str | None = None,
 
     flags = {"--json": json_path, **{f"--{k.replace('_', '-')}": v for k, v in files.items()}}
     check_outputs(out_dir=out_dir, names=names, files=flags)
+
+
+@contextlib.contextmanager
+def flag_errors() -> Iterator[None]:
+    """Re-raise a spec's :class:`~dq_taskspace.errors.InvalidInput` under the command line's
+    name for the field: ``torque_scale: ...`` becomes ``--torque-scale: ...`` (the spec
+    validates; the command line only renames)."""
+    try:
+        yield
+    except InvalidInput as exc:
+        name, msg = exc.name, str(exc)
+        if type(exc) not in (InvalidInput, InvalidPose) or not isinstance(name, str):
+            raise
+        if not (name.isidentifier() and msg.startswith(f"{name}:")):
+            raise
+        flag = "--" + name.replace("_", "-")
+        raise type(exc)(flag + msg[len(name) :], name=flag, value=exc.value) from None
 
 
 def integer(minimum: int):

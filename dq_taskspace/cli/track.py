@@ -16,6 +16,7 @@ from dq_taskspace._checks import printable
 from dq_taskspace.cli._common import (
     add_json_flag,
     check_writable,
+    flag_errors,
     parse_floats,
     parse_gain,
     parse_pose,
@@ -155,13 +156,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def spec_from_args(args: argparse.Namespace):
-    """A :class:`~dq_taskspace.jobs.track.TrackSpec` from parsed flags (validates them)."""
+    """A :class:`~dq_taskspace.jobs.track.TrackSpec` from parsed flags (the spec validates
+    them; its errors name the flag)."""
     from dq_taskspace.errors import InvalidInput
     from dq_taskspace.jobs.track import TrackSpec
 
-    if args.delay < 0:
-        raise InvalidInput(f"--delay: must be >= 0 control steps, got {args.delay}",
-                           name="--delay", value=args.delay)  # fmt: skip
     target = None if args.target is None else parse_pose(args.target, flag="--target")
     if target is not None and args.trajectory != "pose":
         raise InvalidInput(
@@ -169,39 +168,37 @@ def spec_from_args(args: argparse.Namespace):
             name="--target",
             value=args.target,
         )
-    if args.torque_scale > 1.0:
-        raise InvalidInput(
-            f"--torque-scale: must be in (0, 1] (limits are only ever reduced), "
-            f"got {args.torque_scale}",
-            name="--torque-scale",
-            value=args.torque_scale,
+    kp = None if args.kp is None else tuple(parse_gain(args.kp, flag="--kp").tolist())
+    kd = None if args.kd is None else tuple(parse_gain(args.kd, flag="--kd").tolist())
+    velocity = tuple(float(v) for v in parse_floats(args.velocity, flag="--velocity", count=3))
+    q0 = None if args.q0 is None else tuple(parse_floats(args.q0, flag="--q0").tolist())
+    with flag_errors():
+        return TrackSpec(
+            robot=args.robot,
+            law=args.law,
+            trajectory=args.trajectory,
+            target=None if target is None else tuple(float(v) for v in target),
+            radius=args.radius,
+            period=args.period,
+            tilt=args.tilt,
+            ramp=args.ramp,
+            velocity=velocity,
+            duration=args.duration,
+            dt=args.dt,
+            kp=kp,
+            kd=kd,
+            q0=q0,
+            solver=args.solver,
+            seed=args.seed,
+            noise_q=args.noise_q,
+            noise_v=args.noise_v,
+            mass_error=args.mass_error,
+            payload=args.payload,
+            delay=args.delay,
+            torque_scale=args.torque_scale,
+            governor=not args.no_governor,
+            log_every=args.log_every,
         )
-    return TrackSpec(
-        robot=args.robot,
-        law=args.law,
-        trajectory=args.trajectory,
-        target=None if target is None else tuple(float(v) for v in target),
-        radius=args.radius,
-        period=args.period,
-        tilt=args.tilt,
-        ramp=args.ramp,
-        velocity=tuple(float(v) for v in parse_floats(args.velocity, flag="--velocity", count=3)),
-        duration=args.duration,
-        dt=args.dt,
-        kp=None if args.kp is None else tuple(parse_gain(args.kp, flag="--kp").tolist()),
-        kd=None if args.kd is None else tuple(parse_gain(args.kd, flag="--kd").tolist()),
-        q0=None if args.q0 is None else tuple(parse_floats(args.q0, flag="--q0").tolist()),
-        solver=args.solver,
-        seed=args.seed,
-        noise_q=args.noise_q,
-        noise_v=args.noise_v,
-        mass_error=args.mass_error,
-        payload=args.payload,
-        delay=args.delay,
-        torque_scale=args.torque_scale,
-        governor=not args.no_governor,
-        log_every=args.log_every,
-    )
 
 
 def execute(args: argparse.Namespace) -> int:

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from dq_taskspace._checks import number_in
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws.base import Law
 from dq_taskspace.qp.torque_qp import QPResult, TorqueQP
@@ -67,24 +68,22 @@ class TaskSpaceController:
             )
         if qp is not None and not isinstance(qp, TorqueQP):
             raise InvalidInput(f"qp must be a TorqueQP, got {qp!r}", name="qp")
-        for nm, val in (
-            ("max_position_error", max_position_error),
-            ("max_rotation_error", max_rotation_error),
-        ):
-            if val is not None and not (
-                isinstance(val, int | float) and math.isfinite(val) and val > 0
-            ):
-                raise InvalidInput(f"{nm} must be > 0 (or None), got {val!r}", name=nm, value=val)
-        for nm, val, lo in (
-            ("governed_posture_scale", governed_posture_scale, 1.0),
-            ("governor_time_constant", governor_time_constant, 0.0),
-        ):
-            if not (isinstance(val, int | float) and math.isfinite(val) and val >= lo):
-                raise InvalidInput(f"{nm} must be >= {lo}, got {val!r}", name=nm, value=val)
-        self.governed_posture_scale = float(governed_posture_scale)
-        self.governor_time_constant = float(governor_time_constant)
-        self.max_position_error = max_position_error
-        self.max_rotation_error = max_rotation_error
+        self.governed_posture_scale = number_in(
+            governed_posture_scale, "governed_posture_scale", 1.0
+        )
+        self.governor_time_constant = number_in(
+            governor_time_constant, "governor_time_constant", 0.0
+        )
+        self.max_position_error = (
+            None
+            if max_position_error is None
+            else number_in(max_position_error, "max_position_error", 0.0, lo_open=True)
+        )
+        self.max_rotation_error = (
+            None
+            if max_rotation_error is None
+            else number_in(max_rotation_error, "max_rotation_error", 0.0, lo_open=True)
+        )
         self.robot = robot
         self.law = law
         self.trajectory = trajectory

@@ -31,7 +31,6 @@ set (see :mod:`dq_taskspace.cli.bench`).
 
 from __future__ import annotations
 
-import math
 import os
 import time
 import warnings
@@ -39,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace._checks import integer, number_in
 
 __all__ = ["TARGETS", "run_bench"]
 
@@ -69,23 +68,10 @@ def run_bench(
     """Run the benchmark on ``robot_name`` (any robot of ``robots/`` or a TOML path) and return
     its figures (the JSON of ``dq-taskspace bench``). ``sim_duration = 0`` skips the real-time
     factor and swept-volume runs (their fields are then None)."""
-    for name, val, lo in (
-        ("steps", steps, 1),
-        ("warmup", warmup, 0),
-        ("naive_steps", naive_steps, 1),
-    ):
-        if isinstance(val, bool) or not isinstance(val, int) or val < lo:
-            raise InvalidInput(
-                f"{name} must be an integer >= {lo}, got {val!r}", name=name, value=val
-            )
-    if not (
-        isinstance(sim_duration, int | float) and math.isfinite(sim_duration) and sim_duration >= 0
-    ):
-        raise InvalidInput(
-            f"sim_duration must be >= 0 s, got {sim_duration!r}",
-            name="sim_duration",
-            value=sim_duration,
-        )
+    steps = integer(steps, "steps", 1)
+    warmup = integer(warmup, "warmup", 0)
+    naive_steps = integer(naive_steps, "naive_steps", 1)
+    sim_duration = number_in(sim_duration, "sim_duration", 0.0)
     import pinocchio as pin
 
     from dq_taskspace.jobs.loop import LoopSpec, build_loop

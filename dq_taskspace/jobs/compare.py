@@ -72,6 +72,7 @@ from dq_taskspace.analysis.statistics import (
 )
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import quat_conj, quat_mul, rotation_angle
+from dq_taskspace.laws.base import validate_gain
 from dq_taskspace.laws.registry import ARM_LAWS as _ARM_LAWS
 from dq_taskspace.reference.tasks import SamplingBounds, Task, _readonly, sample_task
 
@@ -518,16 +519,6 @@ def paired_differences(study: StudyResult, a: str, b: str) -> dict[str, PairedSt
 # --------------------------------------------------------------------------------------------
 
 
-def _gains(value, default, name: str) -> tuple[float, ...]:
-    v = np.asarray(default if value is None else value, dtype=float).reshape(-1)
-    if v.size == 1:
-        v = np.full(6, float(v[0]))
-    if v.shape != (6,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise InvalidInput(f"{name}: expected one or six positive gains, got {value!r}",
-                           name=name, value=value)  # fmt: skip
-    return tuple(float(a) for a in v)
-
-
 def _execute(
     jobs: list[_Job], pool: Executor | None, bar, n_workers: int
 ) -> dict[int, tuple[list, list]]:
@@ -656,8 +647,8 @@ def run_study(
     ):
         importlib.import_module(f"dq_taskspace.{mod}")
     rob = load_robot(robot)
-    kp_t = _gains(kp, rob.config.kp, "kp")
-    kd_t = _gains(kd, rob.config.kd, "kd")
+    kp_t = validate_gain(rob.config.kp if kp is None else kp, "kp")
+    kd_t = validate_gain(rob.config.kd if kd is None else kd, "kd")
 
     def job(i: int) -> _Job:
         task = sample_task(rob, seed, i, bounds)

@@ -40,6 +40,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from dq_taskspace._checks import integer, number_in
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.laws import ARM_LAWS, Law, law_class
 
@@ -95,6 +96,25 @@ class SoakSpec:
     """A target counts as reached when the final position error is below this [m] ..."""
     reach_tol_rad: float = 0.05
     """... and the final orientation error below this [rad]."""
+
+    def __post_init__(self) -> None:
+        """Check every field (InvalidInput naming it)."""
+        for name in ("minutes", "hold", "dt", "memory_limit_mb", "reach_tol_m", "reach_tol_rad"):
+            number_in(getattr(self, name), name, 0.0, lo_open=True)
+        for name in ("ramp", "margin", "min_height", "min_radius"):
+            number_in(getattr(self, name), name, 0.0)
+        if self.ramp >= self.hold:
+            raise InvalidInput(
+                f"ramp ({self.ramp!r} s) must be shorter than hold ({self.hold!r} s)",
+                name="ramp",
+                value=self.ramp,
+            )
+        if self.dt > self.hold:
+            raise InvalidInput(f"dt ({self.dt!r} s) is longer than hold ({self.hold!r} s)",
+                               name="dt", value=self.dt)  # fmt: skip
+        law_class(self.law, choices=ARM_LAWS)
+        for name in ("seed", "warmup_targets"):
+            integer(getattr(self, name), name, 0)
 
     @property
     def law_name(self) -> str:
@@ -173,34 +193,6 @@ class SoakResult:
         return not self.failures
 
 
-def _validate(spec: SoakSpec) -> None:
-
-    def pos(name: str, allow_zero: bool = False) -> float:
-        v = getattr(spec, name)
-        ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-        if not ok or v < 0 or (v == 0 and not allow_zero):
-            kind = ">= 0" if allow_zero else "> 0"
-            raise InvalidInput(f"{name}: must be a finite number {kind}, got {v!r}",
-                               name=name, value=v)  # fmt: skip
-        return float(v)
-
-    for name in ("minutes", "hold", "dt", "memory_limit_mb", "reach_tol_m", "reach_tol_rad"):
-        pos(name)
-    for name in ("ramp", "margin", "min_height", "min_radius"):
-        pos(name, allow_zero=True)
-    if spec.ramp >= spec.hold:
-        raise InvalidInput(f"ramp ({spec.ramp!r} s) must be shorter than hold ({spec.hold!r} s)",
-                           name="ramp", value=spec.ramp)  # fmt: skip
-    if spec.dt > spec.hold:
-        raise InvalidInput(f"dt ({spec.dt!r} s) is longer than hold ({spec.hold!r} s)",
-                           name="dt", value=spec.dt)  # fmt: skip
-    law_class(spec.law, choices=ARM_LAWS)
-    for name in ("seed", "warmup_targets"):
-        v = getattr(spec, name)
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise InvalidInput(f"{name}: must be an integer >= 0, got {v!r}", name=name, value=v)
-
-
 def _sample_target(robot: Any, rng: np.random.Generator, spec: SoakSpec) -> np.ndarray:
     """(8,) FK of a random configuration, redrawn until it is above the table and clear of
     the base (at most 200 draws; then the home pose)."""
@@ -219,7 +211,8 @@ def run_soak(
     spec: SoakSpec, *, progress: Callable[[TargetRecord], None] | None = None
 ) -> SoakResult:
     """Run the soak of ``spec``; ``progress`` is called with each target's record."""
-    _validate(spec)
+    if not isinstance(spec, SoakSpec):
+        raise InvalidInput(f"spec: expected a SoakSpec, got {spec!r}", name="spec", value=spec)
     from dq_taskspace.geometry.dualquat import dq_to_xyzquat
     from dq_taskspace.jobs.loop import Loop, LoopSpec, build_loop
     from dq_taskspace.reference.trajectory import PoseTarget

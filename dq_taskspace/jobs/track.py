@@ -14,7 +14,6 @@ Frames: poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); ``TrackSp
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,13 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from dq_taskspace._checks import printable
+from dq_taskspace._checks import integer, number_in, printable
 from dq_taskspace.analysis.metrics import TrackMetrics, summarize_log
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import dq_from_pose7, dq_translation
 from dq_taskspace.jobs.loop import Faults, LoopSpec, ReferenceSpec, build_loop
 from dq_taskspace.laws import ARM_LAWS, Law, law_class
-from dq_taskspace.reference.trajectory import KINDS, Trajectory
+from dq_taskspace.reference.trajectory import Trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog
 
@@ -104,9 +103,64 @@ class TrackSpec:
     extra: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
 
-    def loop_spec(self, target: tuple[float, ...] | None = None) -> LoopSpec:
-        """The closed loop of this run; ``target``: the pose target as a unit dual quaternion
-        (8,) (default: :attr:`target` itself)."""
+    def __post_init__(self) -> None:
+        """Check every field (InvalidInput naming it) before any model is loaded: the run's
+        own here, the loop's by building :meth:`loop_spec`."""
+        law_class(self.law, choices=ARM_LAWS)
+        number_in(self.duration, "duration", 0.0, lo_open=True)
+        number_in(self.dt, "dt", 0.0, lo_open=True)
+        if self.dt > self.duration:
+            raise InvalidInput(
+                f"dt ({self.dt!r} s) is longer than duration ({self.duration!r} s)",
+                name="dt",
+                value=self.dt,
+            )
+        self.faults  # noqa: B018 - validates the faults before the target
+        integer(self.log_every, "log_every", 1)
+        if isinstance(self.trajectory, str) and self.trajectory == "pose" and self.target is None:
+            raise InvalidInput("target: --trajectory pose needs --target x,y,z,qw,qx,qy,qz",
+                               name="target")  # fmt: skip
+        if self.target is not None:
+            try:
+                t = np.asarray(self.target, dtype=float)
+            except (TypeError, ValueError):
+                t = np.full(1, np.nan)
+            if t.shape != (7,) or not np.all(np.isfinite(t)):
+                raise InvalidInput(
+                    f"target: expected 7 finite numbers x,y,z,qw,qx,qy,qz, got {self.target!r}",
+                    name="target",
+                    value=self.target,
+                )
+            if np.linalg.norm(t[3:]) < 1e-9:
+                raise InvalidInput(f"target: the quaternion of {self.target!r} is zero",
+                                   name="target", value=self.target)  # fmt: skip
+        self.loop_spec()
+
+    @property
+    def faults(self) -> Faults:
+        """The run's faults."""
+        return Faults(
+            noise_q=self.noise_q,
+            noise_v=self.noise_v,
+            delay=self.delay,
+            seed=self.seed,
+            mass_error=self.mass_error,
+            payload=self.payload,
+            torque_scale=self.torque_scale,
+        )
+
+    def target7(self) -> np.ndarray | None:
+        """The target ``[x, y, z, qw, qx, qy, qz]`` with its quaternion normalised (None: no
+        target)."""
+        if self.target is None:
+            return None
+        t7 = np.asarray(self.target, dtype=float).copy()
+        t7[3:] /= np.linalg.norm(t7[3:])
+        return t7
+
+    def loop_spec(self) -> LoopSpec:
+        """The closed loop of this run (the target as a unit dual quaternion)."""
+        t7 = self.target7()
         return LoopSpec(
             robot=self.robot,
             law=self.law,
@@ -115,7 +169,7 @@ class TrackSpec:
             law_options=self.extra,
             reference=ReferenceSpec(
                 self.trajectory,
-                target=self.target if target is None else target,
+                target=None if t7 is None else tuple(dq_from_pose7(t7).tolist()),
                 radius=self.radius,
                 period=self.period,
                 tilt=self.tilt,
@@ -126,15 +180,7 @@ class TrackSpec:
             dt=self.dt,
             solver=self.solver,
             governor=self.governor,
-            faults=Faults(
-                noise_q=self.noise_q,
-                noise_v=self.noise_v,
-                delay=self.delay,
-                seed=self.seed,
-                mass_error=self.mass_error,
-                payload=self.payload,
-                torque_scale=self.torque_scale,
-            ),
+            faults=self.faults,
             log_every=self.log_every,
         )
 
@@ -164,67 +210,6 @@ class TrackResult:
     def swept_volume_m3(self) -> float | None:
         """Volume swept by the end-effector geometry [m³] (None when not computed)."""
         return None if self.swept is None else float(self.swept.volume_m3)
-
-
-def _number(spec: TrackSpec, name: str, lo: float, hi: float = math.inf, *,
-            lo_open: bool = False) -> None:  # fmt: skip
-    v = getattr(spec, name)
-    ok = isinstance(v, int | float | np.floating | np.integer) and not isinstance(v, bool)
-    ok = ok and math.isfinite(float(v)) and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-        raise InvalidInput(f"{name}: expected a finite number in {rng}, got {v!r}",
-                           name=name, value=v)  # fmt: skip
-
-
-def _integer(spec: TrackSpec, name: str, lo: int) -> None:
-    v = getattr(spec, name)
-    if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-        raise InvalidInput(f"{name}: expected an integer >= {lo}, got {v!r}", name=name, value=v)
-
-
-def _validate(spec: TrackSpec) -> None:
-    """Check every field before any model is loaded (InvalidInput naming the field)."""
-    law_class(spec.law, choices=ARM_LAWS)
-    if not isinstance(spec.trajectory, str) or spec.trajectory not in KINDS:
-        raise InvalidInput(
-            f"trajectory: unknown kind {spec.trajectory!r}; expected one of {', '.join(KINDS)}",
-            name="trajectory",
-            value=spec.trajectory,
-        )
-    _number(spec, "duration", 0.0, lo_open=True)
-    _number(spec, "dt", 0.0, lo_open=True)
-    if spec.dt > spec.duration:
-        raise InvalidInput(
-            f"dt ({spec.dt!r} s) is longer than duration ({spec.duration!r} s)",
-            name="dt",
-            value=spec.dt,
-        )
-    _number(spec, "noise_q", 0.0)
-    _number(spec, "noise_v", 0.0)
-    _number(spec, "mass_error", 0.0, lo_open=True)
-    _number(spec, "payload", 0.0)
-    _number(spec, "torque_scale", 0.0, 1.0, lo_open=True)
-    _integer(spec, "delay", 0)
-    _integer(spec, "seed", 0)
-    _integer(spec, "log_every", 1)
-    if spec.trajectory == "pose" and spec.target is None:
-        raise InvalidInput("target: --trajectory pose needs --target x,y,z,qw,qx,qy,qz",
-                           name="target")  # fmt: skip
-    if spec.target is not None:
-        try:
-            t = np.asarray(spec.target, dtype=float)
-        except (TypeError, ValueError):
-            t = np.full(1, np.nan)
-        if t.shape != (7,) or not np.all(np.isfinite(t)):
-            raise InvalidInput(
-                f"target: expected 7 finite numbers x,y,z,qw,qx,qy,qz, got {spec.target!r}",
-                name="target",
-                value=spec.target,
-            )
-        if np.linalg.norm(t[3:]) < 1e-9:
-            raise InvalidInput(f"target: the quaternion of {spec.target!r} is zero",
-                               name="target", value=spec.target)  # fmt: skip
 
 
 def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
@@ -325,20 +310,18 @@ def run_track(
         viewer: an object with ``callback(t, q)`` (a live Meshcat stream,
             :class:`dq_taskspace.viz.meshcat.LiveView`), or None.
     """
-    _validate(spec)
+    if not isinstance(spec, TrackSpec):
+        raise InvalidInput(f"spec: expected a TrackSpec, got {spec!r}", name="spec", value=spec)
     base = robot if robot is not None else load_robot(spec.robot)
     notes: list[str] = []
-    target = None
-    if spec.target is not None:
-        t7 = np.asarray(spec.target, dtype=float).copy()
-        t7[3:] /= np.linalg.norm(t7[3:])
-        target = tuple(dq_from_pose7(t7).tolist())
+    t7 = spec.target7()
+    if t7 is not None:
         msg = _check_workspace(base, t7)
         if msg:
             warnings.warn(msg, WorkspaceWarning, stacklevel=2)
             notes.append(msg)
     loop = build_loop(
-        spec.loop_spec(target),
+        spec.loop_spec(),
         robot=base,
         on_control_step=None if viewer is None else viewer.callback,
     )

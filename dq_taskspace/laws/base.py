@@ -19,8 +19,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dq_taskspace._checks import MAX_GAIN
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace._checks import gain
 
 __all__ = ["Law", "LawOutput", "Reference", "validate_gain"]
 
@@ -56,35 +55,10 @@ def validate_gain(value: ArrayLike, name: str) -> tuple[float, ...]:
 
     Raises :class:`~dq_taskspace.errors.InvalidInput` naming ``name`` and the value unless the
     gain is one or six finite numbers, all in (0, :data:`~dq_taskspace._checks.MAX_GAIN`]
-    (1e6: beyond it no sampled loop is stable and the numbers overflow).
+    (1e6: beyond it no sampled loop is stable and the numbers overflow). The one gain check
+    (:func:`dq_taskspace._checks.gain`).
     """
-    if isinstance(value, bool):
-        raise InvalidInput(
-            f"{name}: expected a number or 6 numbers, got {value!r}", name=name, value=value
-        )
-    try:
-        a = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name}: expected a number or 6 numbers, got {value!r}", name=name, value=value
-        ) from None
-    if a.size == 1:
-        a = np.full(6, a[0])
-    if a.size != 6:
-        raise InvalidInput(
-            f"{name}: expected 1 or 6 gains (paper order: 3 rotation, 3 translation), "
-            f"got {a.size}: {value!r}",
-            name=name,
-            value=value,
-        )
-    if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-        raise InvalidInput(
-            f"{name}: gains must be finite and > 0, got {a.tolist()}", name=name, value=value
-        )
-    if np.any(a > MAX_GAIN):
-        raise InvalidInput(f"{name}: gains must be in (0, {MAX_GAIN:g}], got {a.tolist()}",
-                           name=name, value=value)  # fmt: skip
-    return tuple(float(k) for k in a)
+    return gain(value, name)
 
 
 class Law(ABC):

@@ -43,7 +43,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from dq_taskspace._checks import MAX_GAIN
+from dq_taskspace._checks import MAX_GAIN, number_in
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 
@@ -588,21 +588,9 @@ class Robot:
                     name,
                 )
 
-        for key, val in (("mass_scale", mass_scale), ("torque_scale", torque_scale)):
-            if not (isinstance(val, int | float) and math.isfinite(val) and val > 0):
-                raise InvalidInput(
-                    f"{key} must be a positive finite number, got {val!r}", name=key, value=val
-                )
-        if not (isinstance(payload, int | float) and math.isfinite(payload) and payload >= 0):
-            raise InvalidInput(
-                f"payload must be >= 0 kg, got {payload!r}", name="payload", value=payload
-            )
-        if torque_scale > 1.0:
-            raise InvalidInput(
-                f"torque_scale must be in (0, 1], got {torque_scale!r}",
-                name="torque_scale",
-                value=torque_scale,
-            )
+        mass_scale = number_in(mass_scale, "mass_scale", 0.0, lo_open=True)
+        torque_scale = number_in(torque_scale, "torque_scale", 0.0, 1.0, lo_open=True)
+        payload = number_in(payload, "payload", 0.0)
         if mass_scale != 1.0:
             for i in range(1, model.njoints):
                 I = model.inertias[i]

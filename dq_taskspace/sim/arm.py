@@ -47,7 +47,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from dq_taskspace._checks import nonnegative, positive
+from dq_taskspace._checks import integer, nonnegative, positive
 from dq_taskspace.control.base import Controller
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
@@ -178,33 +178,16 @@ class Simulator:
         self.control_every = k
         self.noise_q = nonnegative(noise_q, "noise_q")
         self.noise_v = nonnegative(noise_v, "noise_v")
-        if isinstance(delay, bool) or not isinstance(delay, int | np.integer) or delay < 0:
-            raise InvalidInput(
-                f"delay must be an integer >= 0 (control steps), got {delay!r}",
-                name="delay",
-                value=delay,
-            )
-        self.delay = int(delay)
-        if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
-            raise InvalidInput(
-                f"log_every must be an integer >= 1, got {log_every!r}",
-                name="log_every",
-                value=log_every,
-            )
-        self.log_every = log_every
-        for nm, val, lo in (("max_steps", max_steps, 1), ("seed", seed, 0)):
-            if isinstance(val, bool) or not isinstance(val, int | np.integer) or val < lo:
-                raise InvalidInput(
-                    f"{nm} must be an integer >= {lo}, got {val!r}", name=nm, value=val
-                )
-        self.max_steps = int(max_steps)
+        self.delay = integer(delay, "delay", 0)
+        self.log_every = integer(log_every, "log_every", 1)
+        self.max_steps = integer(max_steps, "max_steps", 1)
+        self.seed = integer(seed, "seed", 0)
         if on_control_step is not None and not callable(on_control_step):
             raise InvalidInput(
                 f"on_control_step must be callable f(t, q) or None, got {on_control_step!r}",
                 name="on_control_step",
             )
         self.on_control_step = on_control_step
-        self.seed = int(seed)
         self.ctrl_robot: Robot = controller.robot
         if self.ctrl_robot.nq != robot.nq or self.ctrl_robot.nv != robot.nv:
             raise InvalidInput(
