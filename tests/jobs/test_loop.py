@@ -12,13 +12,12 @@ from dq_taskspace.jobs.loop import Faults, LoopSpec, ReferenceSpec, build_loop, 
 from dq_taskspace.laws import SE3Law, make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
 from dq_taskspace.reference.trajectory import PoseTarget, make_trajectory
-from dq_taskspace.robot.model import load_robot
 from dq_taskspace.sim.arm import Simulator
 
 
 @pytest.fixture(scope="module")
-def z1():
-    return load_robot("z1")
+def z1(shipped_robot):
+    return shipped_robot("z1")
 
 
 def test_build_loop_assembles_what_the_spec_says(z1) -> None:
@@ -113,3 +112,20 @@ def test_build_loop_refuses_what_needs_the_robot_to_check(z1) -> None:
         build_loop(LoopSpec(q0=(9.0,) + (0.0,) * 5), robot=z1)
     with pytest.raises(InvalidInput, match="spec: expected a LoopSpec"):
         build_loop({"robot": "z1"})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("flags", "line"),
+    [
+        (["--delay", "-1"], "--delay: expected an integer >= 0, got -1"),
+        (["--torque-scale", "1.5"], "--torque-scale: expected a finite number in (0, 1], got 1.5"),
+        (["--log-every", "0"], "--log-every: expected an integer >= 1, got 0"),
+        (["--kp", "0"], "--kp: gains must be finite and > 0, got '0'"),
+    ],
+)
+def test_the_command_line_names_the_flag_of_a_spec_error(capsys, flags, line) -> None:
+    """The spec validates; the command line only renames its field to the flag."""
+    from dq_taskspace.cli import main
+
+    assert main(["track", "--duration", "0.01", "--quiet", *flags]) == 2
+    assert capsys.readouterr().err == f"dq-taskspace track: error: {line}\n"
