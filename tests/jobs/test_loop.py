@@ -129,3 +129,27 @@ def test_the_command_line_names_the_flag_of_a_spec_error(capsys, flags, line) ->
 
     assert main(["track", "--duration", "0.01", "--quiet", *flags]) == 2
     assert capsys.readouterr().err == f"dq-taskspace track: error: {line}\n"
+
+
+def test_the_loop_is_assembled_in_one_place() -> None:
+    """No module of the package but jobs/loop.py wires a TaskSpaceController or a Simulator
+    (static check of the calls): every job goes through build_loop."""
+    import ast
+    from pathlib import Path
+
+    import dq_taskspace
+
+    root = Path(dq_taskspace.__file__).parent
+    wired = {"TaskSpaceController", "Simulator"}
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel == "jobs/loop.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call):
+                f = node.func
+                name = f.id if isinstance(f, ast.Name) else getattr(f, "attr", None)
+                if name in wired:
+                    found.append(f"{rel}:{node.lineno} {name}(...)")
+    assert not found, "assemble the loop with jobs.loop.build_loop: " + ", ".join(found)
