@@ -19,6 +19,7 @@ from dq_taskspace.errors import InvalidInput, InvalidPose
 from dq_taskspace.report.jsonio import write_json
 
 __all__ = [
+    "add_backend_flag",
     "add_json_flag",
     "check_writable",
     "flag_errors",
@@ -139,4 +140,16 @@ def integer(minimum: int):
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--json", metavar="PATH", default=None, help="write the figures as JSON ('-' for stdout)"
+    )
+
+
+def add_backend_flag(parser: argparse.ArgumentParser) -> None:
+    """``--backend {native,python}``: the compiled control step (default, when built) or the
+    Python reference path (:mod:`dq_taskspace.native`); None when not given."""
+    parser.add_argument(
+        "--backend",
+        choices=("native", "python"),
+        default=None,
+        help="control step: native (compiled, the default when built) or python (the "
+        "reference implementation)",
     )

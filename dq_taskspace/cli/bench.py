@@ -14,7 +14,7 @@ import subprocess
 import sys
 from typing import Any
 
-from dq_taskspace.cli._common import add_json_flag, positive
+from dq_taskspace.cli._common import add_backend_flag, add_json_flag, positive
 
 __all__ = ["add_parser", "run"]
 
@@ -36,6 +36,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                    help="qpsolvers per-call solves timed (default 1000)")  # fmt: skip
     p.add_argument("--sim-duration", type=positive("--sim-duration"), default=10.0,
                    help="simulated seconds for the real-time factor (default 10)")  # fmt: skip
+    add_backend_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -71,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         warmup=args.warmup,
         naive_steps=args.naive_steps,
         sim_duration=args.sim_duration,
+        backend=args.backend,
     )
     text = sys.stderr if args.json == "-" else sys.stdout
     text.write(bench_table(out) + "\n")

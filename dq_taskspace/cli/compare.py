@@ -16,6 +16,7 @@ import sys
 from typing import Any
 
 from dq_taskspace.cli._common import (
+    add_backend_flag,
     add_json_flag,
     check_writable,
     integer,
@@ -84,6 +85,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -115,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         kd=kd,
         rigid=args.rigid,
         governor=args.governor,
+        backend=args.backend,
         workers=args.workers,
         progress=not args.no_progress,
     )

@@ -14,6 +14,7 @@ from typing import Any
 
 from dq_taskspace._checks import printable
 from dq_taskspace.cli._common import (
+    add_backend_flag,
     add_json_flag,
     check_writable,
     flag_errors,
@@ -83,6 +84,7 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         default="osqp",
         help="QP solver: osqp (native) or a qpsolvers backend (daqp, quadprog, ...)",
     )
+    add_backend_flag(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
     p.add_argument(
         "--log-every",
@@ -198,6 +200,7 @@ def spec_from_args(args: argparse.Namespace):
             torque_scale=args.torque_scale,
             governor=not args.no_governor,
             log_every=args.log_every,
+            backend=args.backend,
         )
 
 

@@ -10,17 +10,30 @@ sees the states it sees in use:
   the solution of the same problem the whole step has just solved;
 * ``osqp_update_solve_us``: the OSQP ``update`` + ``solve`` part of those solves alone
   (``QPResult.solve_time_s``), with ``qp_iterations_median`` and ``qp_fallbacks``;
-* ``step_us``: the whole control step (State + reference + law + QP), timed as one block;
+* ``step_us``: the whole control step (State + reference + law + QP) of the ``backend`` as
+  the jobs run it, timed as one block: ``native`` (the default when built,
+  :mod:`dq_taskspace.native`: one call, OSQP only on the steps where the closed-form optimum
+  violates a constraint, DESIGN.md §5) or ``python`` (the reference path, OSQP every step);
+  measured in the same run on the same states: ``python_step_us``,
+  ``python_step_unconstrained_first_us``, ``native_step_us`` and
+  ``native_step_osqp_every_step_us`` (the Python path's QP configuration), with
+  ``speedup_native_over_python`` the ratio of the two OSQP-every-step steps;
+  ``native_osqp_update_solve_us`` and ``native_qp_iterations_median`` are the OSQP part of the
+  latter;
 * ``naive_qpsolvers_osqp_us``: the same QP by ``qpsolvers.solve_qp(..., solver="osqp")`` per
   call (sparse conversion and OSQP set-up every call), with ``speedup_native_qp_vs_qpsolvers``
   (qpsolvers per call / ``qp_us``) and ``qpsolvers_max_rel_diff_task_accel`` (how far the
   per-call solution's task acceleration ``J q̈`` is from the native one, every 50th call);
 * ``step_unconstrained_first_us``: the whole step with ``TorqueQP(unconstrained_first=True)``
-  (OSQP skipped when the closed form is feasible; not the default), with its ratio to the
-  floor and the share of steps it skipped OSQP on;
+  (OSQP skipped when the closed form is feasible) of the backend, with its ratio to the floor
+  and the share of steps it skipped OSQP on;
 * ``pinocchio_floor_us``: ``computeAllTerms`` + ``updateFramePlacements`` + frame Jacobian +
   frame acceleration alone (what Pinocchio itself costs);
-* ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz;
+* ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz
+  (``run_track`` of the backend: with ``native`` the whole closed loop is compiled), and
+  ``python_sim_realtime_factor`` the same run on the Python path; ``sim_realtime_factor_cpu``
+  is the first per second of process CPU time (what the run costs when other processes share
+  the cores; ``load_average_1min`` says how loaded the machine was);
 * ``swept_volume_s``: the swept volume of the end effector along that run (5 mm voxels).
 
 Timings are wall-clock ``time.perf_counter_ns`` medians and 99th percentiles after a warm-up.
@@ -45,9 +58,9 @@ __all__ = ["TARGETS", "run_bench"]
 #: Targets on the 2-core development machine (issue 7).
 TARGETS = {
     "step_us.median": ("<=", 100.0),
-    "ratio_naive_over_step": (">=", 10.0),
-    "ratio_step_over_floor": ("<=", 6.0),
-    "sim_realtime_factor": (">=", 10.0),
+    "ratio_naive_over_step": (">=", 20.0),
+    "ratio_step_over_floor": ("<=", 3.0),
+    "sim_realtime_factor": (">=", 100.0),
     "swept_volume_s": ("<=", 1.0),
 }
 
@@ -64,15 +77,21 @@ def run_bench(
     warmup: int = 500,
     naive_steps: int = 1000,
     sim_duration: float = 10.0,
+    backend: str | None = None,
 ) -> dict[str, Any]:
     """Run the benchmark on ``robot_name`` (any robot of ``robots/`` or a TOML path) and return
     its figures (the JSON of ``dq-taskspace bench``). ``sim_duration = 0`` skips the real-time
-    factor and swept-volume runs (their fields are then None)."""
+    factor and swept-volume runs (their fields are then None). ``backend``: ``native`` (None:
+    the default, the Python path with a warning when the module is missing) or ``python``."""
     steps = integer(steps, "steps", 1)
     warmup = integer(warmup, "warmup", 0)
     naive_steps = integer(naive_steps, "naive_steps", 1)
     sim_duration = number_in(sim_duration, "sim_duration", 0.0)
     import pinocchio as pin
+
+    from dq_taskspace.native import native_controller, resolve_backend
+
+    backend = resolve_backend(backend)
 
     from dq_taskspace.jobs.loop import LoopSpec, build_loop
     from dq_taskspace.jobs.track import TrackSpec, run_track
@@ -83,7 +102,7 @@ def run_bench(
     robot = load_robot(robot_name)
     # the closed loop of the dq law on the default circle: its run gives the (q, v) samples
     # every piece is timed on, its reference and QP are the timed step's
-    loop = build_loop(LoopSpec(robot=str(robot_name), law="dq"), robot=robot)
+    loop = build_loop(LoopSpec(robot=str(robot_name), law="dq", backend=backend), robot=robot)
     traj, qp = loop.trajectory, loop.qp
     kp, kd = robot.config.kp, robot.config.kd
     laws = {name: make_law(name, kp, kd) for name in ARM_LAWS}
@@ -113,6 +132,20 @@ def run_bench(
     for law in laws.values():
         law.reset()
     dq_law = laws["dq"]
+    nat = nat_first = None
+    n_native = np.zeros(total, dtype=np.int64)
+    n_native_first = np.zeros(total, dtype=np.int64)
+    n_native_osqp = np.zeros(total)
+    native_iters = np.zeros(total, dtype=np.int64)
+    if backend == "native":  # each on its own QP: its own warm-start sequence
+
+        def twin(first: bool):
+            py_loop = build_loop(LoopSpec(robot=str(robot_name), law="dq", backend="python"),
+                                 robot=robot)  # fmt: skip
+            return native_controller(py_loop.controller, unconstrained_first=first)
+
+        nat, nat_first = twin(False), twin(True)
+        nat_step, nat_first_step = nat.step_raw, nat_first.step_raw
     for i in range(total):
         q, v, t = qs[i], vs[i], float(ts[i])
         a = perf()
@@ -151,6 +184,16 @@ def run_bench(
         out = dq_law.compute(st.x, st.twist, traj(t))
         qp_first.solve(st, out.accel)
         n_first[i] = perf() - a
+        if nat is not None:  # the native step: one call
+            a = perf()
+            nat_step(t, q, v)
+            b = perf()
+            n_native[i] = b - a
+            a = perf()
+            nat_first_step(t, q, v)
+            n_native_first[i] = perf() - a
+            n_native_osqp[i], native_iters[i] = nat.osqp_solve_time_s, nat.iterations
+            fallbacks += int(i >= warmup and nat.last_fallback)
 
     # the same QP through qpsolvers, per call
     import qpsolvers
@@ -175,13 +218,26 @@ def run_bench(
             agree_task = max(agree_task, float(np.abs(ja - jb).max() / (1 + np.abs(jb).max())))
 
     # real-time factor and swept volume of a full run (sim_duration 0: skipped, None)
-    rtf = sv_s = sv_m3 = None
+    rtf = rtf_cpu = py_rtf = sv_s = sv_m3 = None
     if sim_duration > 0:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = run_track(
-            TrackSpec(robot=robot_name, duration=sim_duration), robot=robot, swept=False
+            TrackSpec(robot=robot_name, duration=sim_duration, backend=backend),
+            robot=robot,
+            swept=False,
         )
         rtf = sim_duration / (time.perf_counter() - t0)
+        rtf_cpu = sim_duration / max(time.process_time() - c0, 1e-9)
+        if backend == "native":
+            t0 = time.perf_counter()
+            run_track(
+                TrackSpec(robot=robot_name, duration=sim_duration, backend="python"),
+                robot=robot,
+                swept=False,
+            )
+            py_rtf = sim_duration / (time.perf_counter() - t0)
+        else:
+            py_rtf = rtf
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
         geom = geometry_from_robot(robot)
@@ -190,12 +246,18 @@ def run_bench(
         sv_s = time.perf_counter() - t0
 
     sl = slice(warmup, total)
-    step = _stats(n_step[sl])
+    py_step = _stats(n_step[sl])
+    # the native backend runs as the jobs run it: OSQP only when a constraint is active
+    step = py_step if nat is None else _stats(n_native_first[sl])
+    first = n_first[sl] if nat is None else n_native_first[sl]
+    first_qp = qp_first if nat_first is None else nat_first
+    first_skipped = first_qp.skipped_count / max(1, first_qp.solve_count)
     floor = _stats(n_floor[sl])
     naive_s = _stats(naive)
     qp_s = _stats(n_qp[sl])
     out: dict[str, Any] = {
         "robot": robot.name,
+        "backend": backend,
         "steps": steps,
         "warmup": warmup,
         "state_us": _stats(n_state[sl]),
@@ -205,21 +267,34 @@ def run_bench(
         "qp_iterations_median": float(np.median(iters[sl])),
         "qp_fallbacks": fallbacks,
         "step_us": step,
+        "python_step_us": py_step,
+        "python_step_unconstrained_first_us": _stats(n_first[sl]),
+        "native_step_us": None if nat is None else step,
+        "native_step_osqp_every_step_us": None if nat is None else _stats(n_native[sl]),
+        "speedup_native_over_python": None if nat is None
+        else py_step["median"] / float(np.median(n_native[sl]) / 1e3),
+        "native_osqp_update_solve_us": None if nat is None
+        else _stats(n_native_osqp[sl] * 1e9),
+        "native_qp_iterations_median": None if nat is None
+        else float(np.median(native_iters[sl])),
         "naive_qpsolvers_osqp_us": naive_s,
         "naive_steps": int(naive.size),
         "speedup_native_qp_vs_qpsolvers": naive_s["median"] / qp_s["median"],
         "qpsolvers_max_rel_diff_task_accel": agree_task,
-        "step_unconstrained_first_us": _stats(n_first[sl]),
-        "unconstrained_first_skipped": qp_first.skipped_count / max(1, qp_first.solve_count),
-        "ratio_step_unconstrained_first_over_floor": float(np.median(n_first[sl]) / 1e3)
+        "step_unconstrained_first_us": _stats(first),
+        "unconstrained_first_skipped": first_skipped,
+        "ratio_step_unconstrained_first_over_floor": float(np.median(first) / 1e3)
         / floor["median"],
         "pinocchio_floor_us": floor,
         "ratio_naive_over_step": naive_s["median"] / step["median"],
         "ratio_step_over_floor": step["median"] / floor["median"],
         "sim_realtime_factor": rtf,
+        "sim_realtime_factor_cpu": rtf_cpu,
+        "python_sim_realtime_factor": py_rtf,
         "sim_duration_s": sim_duration,
         "swept_volume_s": sv_s,
         "swept_volume_m3": sv_m3,
+        "load_average_1min": os.getloadavg()[0],
         "blas_threads": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS",
                                                           "OMP_NUM_THREADS")},
     }  # fmt: skip
@@ -250,7 +325,16 @@ def bench_table(out: dict[str, Any]) -> str:
         *[(f"law {k}", ms(v)) for k, v in out["law_us"].items()],
         ("QP (native OSQP)", ms(out["qp_us"])),
         ("  of which OSQP update+solve", ms(out["osqp_update_solve_us"])),
-        ("whole control step", ms(out["step_us"])),
+        ("whole control step, python", ms(out["python_step_us"])),
+        *([("whole control step, native, OSQP every step",
+            ms(out["native_step_osqp_every_step_us"])),
+           ("  of which OSQP update+solve", ms(out["native_osqp_update_solve_us"])),
+           ("native / python, OSQP every step", f"{out['speedup_native_over_python']:.1f}x "
+                                                "faster"),
+           ("whole control step, native (OSQP when a limit is active)",
+            ms(out["native_step_us"]))]
+          if out["native_step_us"] is not None else []),
+        (f"whole control step ({out['backend']})", ms(out["step_us"])),
         ("qpsolvers.solve_qp osqp/call", ms(out["naive_qpsolvers_osqp_us"])),
         ("Pinocchio floor", ms(out["pinocchio_floor_us"])),
         ("naive / step", f"{out['ratio_naive_over_step']:.1f}x"),
@@ -263,7 +347,10 @@ def bench_table(out: dict[str, Any]) -> str:
     if out["sim_realtime_factor"] is not None:
         rows += [
             ("simulation real-time factor", f"{out['sim_realtime_factor']:.1f}x "
-                                            f"({out['sim_duration_s']:g} s at 1 kHz)"),
+                                            f"({out['sim_duration_s']:g} s at 1 kHz, "
+                                            f"{out['backend']}; python "
+                                            f"{out['python_sim_realtime_factor']:.1f}x; per CPU "
+                                            f"second {out['sim_realtime_factor_cpu']:.1f}x)"),
             ("swept volume of that run", f"{out['swept_volume_s']:.3f} s"),
         ]  # fmt: skip
     w = max(len(k) for k, _ in rows)

@@ -319,6 +319,7 @@ class _Job(NamedTuple):
     rigid: bool
     trace_every: int
     governor: bool = False
+    backend: str = "python"
 
 
 def _rotation_path(x: np.ndarray) -> float:
@@ -367,6 +368,7 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
         reference=ReferenceSpec("pose", target=task.x_target, ramp=0.0),
         dt=job.dt,
         governor=job.governor,
+        backend=job.backend,
     )
     log = build_loop(spec, robot=robot).run(job.duration)
     m = summarize_log(log, robot.tau_limit)
@@ -569,6 +571,7 @@ def run_study(
     progress: bool = True,
     trace_every: int = 10,
     governor: bool = False,
+    backend: str | None = None,
 ) -> StudyResult:
     """Run the comparison study (module docstring).
 
@@ -599,6 +602,10 @@ def run_study(
         governor: keep the controller's reference governor (which replaces a far target by
             a pose on the screw path from the arm toward it); off by default, so that each
             law sees the step itself.
+        backend: ``native`` (the arm runs compiled, :mod:`dq_taskspace.native`; None: the
+            default, the Python path with a warning when the module is missing) or
+            ``python``; the same runs to round-off (the native runs skip OSQP where no limit
+            is active, so their ``qp_solve_us`` is mostly 0).
     """
     import importlib
 
@@ -646,6 +653,11 @@ def run_study(
         "reference.trajectory",
     ):
         importlib.import_module(f"dq_taskspace.{mod}")
+    from dq_taskspace.native import resolve_backend
+
+    backend = "python" if rigid else resolve_backend(backend)
+    if backend == "native":
+        importlib.import_module("dq_taskspace.native")
     rob = load_robot(robot)
     kp_t = validate_gain(rob.config.kp if kp is None else kp, "kp")
     kd_t = validate_gain(rob.config.kd if kd is None else kd, "kd")
@@ -653,7 +665,7 @@ def run_study(
     def job(i: int) -> _Job:
         task = sample_task(rob, seed, i, bounds)
         return _Job(str(robot), task, laws, float(duration), float(dt), kp_t, kd_t,
-                    bool(rigid), int(trace_every), bool(governor))  # fmt: skip
+                    bool(rigid), int(trace_every), bool(governor), backend)  # fmt: skip
 
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
     own = executor is None and n_workers > 1

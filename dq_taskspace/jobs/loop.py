@@ -10,7 +10,10 @@ wire it up::
     law        make_law(spec.law, kp, kd, **law_options)   (gains: the robot's TOML by default)
     qp         TorqueQP(controller model, dt=control period, solver)
     controller TaskSpaceController(controller model, law, reference, qp, governor on/off)
+               backend "native": its compiled twin (dq_taskspace.native), OSQP only on the
+               steps where a constraint is active (the same torques to round-off)
     simulator  Simulator(plant, controller, dt, control period, noise, delay, seed, log_every)
+               backend "native", no measurement faults, no hook: the whole loop compiled
 
 A spec validates itself when it is built (:class:`~dq_taskspace.errors.InvalidInput` naming
 the field); :func:`build_loop` adds the check that needs the robot (``q0``: nq numbers within
@@ -184,9 +187,17 @@ class LoopSpec:
     """Injected faults."""
     log_every: int = 1
     """Log one row every this many simulation steps, integer >= 1."""
+    backend: str | None = None
+    """``native`` (the compiled control step and closed loop, :mod:`dq_taskspace.native`),
+    ``python`` (the reference implementation) or None (native when built; the Python path
+    with a :class:`~dq_taskspace.native.NativeUnavailableWarning` when the module is missing,
+    and silently for what the native step does not implement, a qpsolvers backend)."""
 
     def __post_init__(self) -> None:
         law_class(self.law)
+        if self.backend is not None and self.backend not in ("native", "python"):
+            raise InvalidInput(f"backend: expected native or python, got {self.backend!r}",
+                               name="backend", value=self.backend)  # fmt: skip
         if self.kp is not None:
             _set(self, "kp", validate_gain(self.kp, "kp"))
         if self.kd is not None:
@@ -229,21 +240,34 @@ class Loop:
     law: Law
     trajectory: Trajectory
     qp: TorqueQP
-    controller: TaskSpaceController
+    controller: Any
+    """The :class:`~dq_taskspace.control.controller.TaskSpaceController`, or its native twin
+    (:class:`~dq_taskspace.native.NativeController`) when ``backend`` is ``native``."""
     simulator: Simulator
     q0: np.ndarray
     """(nq,) initial joint positions [rad] (read-only)."""
     v0: np.ndarray
     """(nv,) initial joint velocities [rad/s] (zero, read-only)."""
+    backend: str = "python"
+    """The backend the loop runs: ``native`` or ``python``."""
 
     def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
 
         The controller is not reset: a freshly built or :meth:`retarget` ed loop starts clean.
+        With the native backend the whole loop is compiled unless the simulator has
+        measurement faults or a hook (then the Python loop calls the native step).
         """
-        return self.simulator.run(
-            self.q0 if q0 is None else q0, self.v0 if v0 is None else v0, duration
-        )
+        q0 = self.q0 if q0 is None else q0
+        v0 = self.v0 if v0 is None else v0
+        sim = self.simulator
+        if self.backend == "native" and not (
+            sim.noise_q or sim.noise_v or sim.delay or sim.on_control_step is not None
+        ):
+            from dq_taskspace.native import simulate
+
+            return simulate(sim, self.controller, q0, v0, duration)
+        return sim.run(q0, v0, duration)
 
     def retarget(self, trajectory: Trajectory) -> Loop:
         """The same loop (robots, law, QP, simulator settings) tracking ``trajectory``, with a
@@ -251,11 +275,12 @@ class Loop:
         if not isinstance(trajectory, Trajectory):
             raise InvalidInput(f"trajectory: expected a Trajectory, got {trajectory!r}",
                                name="trajectory", value=trajectory)  # fmt: skip
-        controller, simulator = _control(
+        controller, simulator, backend = _control(
             self.spec, self.plant, self.robot, self.law, trajectory, self.qp,
             self.simulator.on_control_step,
         )  # fmt: skip
-        return replace(self, trajectory=trajectory, controller=controller, simulator=simulator)
+        return replace(self, trajectory=trajectory, controller=controller, simulator=simulator,
+                       backend=backend)  # fmt: skip
 
 
 def _check_q0(robot: Robot, q: tuple[float, ...]) -> np.ndarray:
@@ -286,9 +311,10 @@ def _control(
     trajectory: Trajectory,
     qp: TorqueQP,
     on_control_step: Callable[[float, np.ndarray], None] | None,
-) -> tuple[TaskSpaceController, Simulator]:
+) -> tuple[Any, Simulator, str]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
-    controller = TaskSpaceController(robot, law, trajectory, qp, **off)
+    controller, backend = _backend(TaskSpaceController(robot, law, trajectory, qp, **off),
+                                   spec.backend)  # fmt: skip
     f = spec.faults
     simulator = Simulator(
         plant,
@@ -302,7 +328,28 @@ def _control(
         log_every=spec.log_every,
         on_control_step=on_control_step,
     )
-    return controller, simulator
+    return controller, simulator, backend
+
+
+def _backend(controller: TaskSpaceController, backend: str | None) -> tuple[Any, str]:
+    """The controller of the backend and its name (see :attr:`LoopSpec.backend`)."""
+    import warnings
+
+    from dq_taskspace.native import (
+        NativeUnavailableWarning,
+        NativeUnsupported,
+        native_controller,
+        resolve_backend,
+    )
+
+    if resolve_backend(backend) == "python":
+        return controller, "python"
+    try:  # OSQP only on the steps with an active constraint (the same τ, DESIGN.md §5)
+        return native_controller(controller, unconstrained_first=True), "native"
+    except NativeUnsupported as e:  # asked for explicitly: say why it is not used
+        if backend is not None:
+            warnings.warn(f"{e}; using the Python backend", NativeUnavailableWarning, stacklevel=4)
+        return controller, "python"
 
 
 def build_loop(
@@ -337,11 +384,12 @@ def build_loop(
     kd = base.config.kd if spec.kd is None else spec.kd
     law = make_law(spec.law, kp, kd, **spec.law_options)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver)
-    controller, simulator = _control(spec, plant, ctrl_robot, law, trajectory, qp,
-                                     on_control_step)  # fmt: skip
+    controller, simulator, backend = _control(spec, plant, ctrl_robot, law, trajectory, qp,
+                                              on_control_step)  # fmt: skip
     q0.setflags(write=False)
     v0.setflags(write=False)
-    return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0)
+    return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0,
+                backend)  # fmt: skip
 
 
 def run_loop(spec: LoopSpec, duration: float, *, robot: Robot | None = None) -> SimLog:

@@ -102,6 +102,10 @@ class TrackSpec:
     :class:`~dq_taskspace.TaskSpaceController`). Off: each law sees the raw error."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
+    backend: str | None = None
+    """``native`` (the compiled step and closed loop, :mod:`dq_taskspace.native`; the default,
+    None, when built), or ``python`` (the reference implementation); see
+    :attr:`~dq_taskspace.jobs.loop.LoopSpec.backend`."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it) before any model is loaded: the run's
@@ -182,6 +186,7 @@ class TrackSpec:
             governor=self.governor,
             faults=self.faults,
             log_every=self.log_every,
+            backend=self.backend,
         )
 
     @property
@@ -205,6 +210,8 @@ class TrackResult:
     or None when not computed."""
     warnings: tuple[str, ...] = ()
     """Warnings raised during the run (e.g. a target outside the workspace)."""
+    backend: str = "python"
+    """The backend that ran the control steps (``native`` or ``python``)."""
 
     @property
     def swept_volume_m3(self) -> float | None:
@@ -338,7 +345,7 @@ def run_track(
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
         sv = swept_volume(geometry_from_robot(base), log.x)
-    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes))
+    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend)
 
 
 def track_json(result: TrackResult) -> dict[str, Any]:
@@ -348,6 +355,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
     pe, oe = m.position_error_m, m.orientation_error_rad
     return {
         "robot": result.robot.name,
+        "backend": result.backend,
         "law": s.law_name,
         "trajectory": s.trajectory,
         "duration_s": s.duration,

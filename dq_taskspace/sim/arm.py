@@ -195,14 +195,15 @@ class Simulator:
                 name="controller",
             )
 
-    def run(self, q0: Any, v0: Any = None, duration: float = 1.0) -> SimLog:
-        """Simulate from ``(q0, v0)`` (v0 defaults to zero) for ``duration`` seconds."""
+    def plan(
+        self, q0: Any, v0: Any, duration: float
+    ) -> tuple[np.ndarray, np.ndarray, int, int]:
+        """Checked ``(q0, v0)`` (copies; v0 None is zero), the number of steps and of log rows
+        of a run of ``duration`` seconds (the memory guard of ``max_steps`` applied)."""
         robot = self.robot
         if v0 is None:
             v0 = np.zeros(robot.nv)
         q, v = robot.check_qv(q0, v0)
-        q = q.copy()
-        v = v.copy()
         duration = positive(duration, "duration")
         dt = self.dt
         n = round(duration / dt)
@@ -219,6 +220,14 @@ class Simulator:
                 name="duration",
                 value=duration,
             )
+        return q.copy(), v.copy(), n, rows
+
+    def run(self, q0: Any, v0: Any = None, duration: float = 1.0) -> SimLog:
+        """Simulate from ``(q0, v0)`` (v0 defaults to zero) for ``duration`` seconds."""
+        robot = self.robot
+        q, v, n, rows = self.plan(q0, v0, duration)
+        dt = self.dt
+        every = self.log_every
         nq, nv = robot.nq, robot.nv
         L_t = np.zeros(rows)
         L_q = np.zeros((rows, nq))

@@ -8,6 +8,8 @@ import subprocess
 import sys
 
 FIELDS = (
+    "backend",
+    "python_step_us",
     "state_us",
     "law_us",
     "qp_us",
@@ -41,6 +43,13 @@ def test_bench_json_has_every_field():
     assert data["speedup_native_qp_vs_qpsolvers"] > 0
     # the child process ran with single-threaded BLAS
     assert data["blas_threads"] == {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    from dq_taskspace.native import native_available
+
+    assert data["backend"] == ("native" if native_available() else "python")
+    if data["backend"] == "native":
+        for key in ("native_step_us", "native_step_osqp_every_step_us"):
+            assert data[key]["median"] > 0
+        assert data["speedup_native_over_python"] > 0
     assert "whole control step" in proc.stderr  # the table goes to stderr when JSON is stdout
 
 

@@ -46,11 +46,12 @@ def test_build_loop_assembles_what_the_spec_says(z1) -> None:
 
 
 def test_run_loop_is_the_hand_wired_loop(z1) -> None:
-    """Bit for bit: the builder adds nothing to the loop it wires."""
+    """Bit for bit: the builder adds nothing to the loop it wires (the Python backend; the
+    native one agrees to round-off, tests/unit/test_native.py)."""
     q0 = tuple(np.asarray(z1.q_home) + 0.05)
     spec = LoopSpec(robot="z1", law="dq", q0=q0,
                     reference=ReferenceSpec("circle", radius=0.05, period=2.0, ramp=0.2),
-                    faults=Faults(noise_q=1e-4, seed=3))  # fmt: skip
+                    faults=Faults(noise_q=1e-4, seed=3), backend="python")  # fmt: skip
     log = run_loop(spec, 0.3, robot=z1)
     x0 = z1.state(np.array(q0), np.zeros(z1.nv)).x
     traj = make_trajectory("circle", x0, radius=0.05, period=2.0, ramp=0.2)

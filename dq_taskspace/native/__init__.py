@@ -1,0 +1,598 @@
+"""The compiled backend: the whole control step, and the closed loop, in one native call.
+
+``dq_taskspace.native._core`` (C++, ``native/src``) transcribes the Python reference path:
+:meth:`Robot.state <dq_taskspace.robot.model.Robot.state>` (Pinocchio's C++ API),
+the sign continuity and reference governor of
+:class:`~dq_taskspace.control.controller.TaskSpaceController`, the four trajectory kinds of
+:mod:`dq_taskspace.reference.trajectory`, the four laws of :mod:`dq_taskspace.laws` and the
+torque QP of :mod:`dq_taskspace.qp.torque_qp` (the same data, bounds, OSQP settings, exact
+refinement, torque check and safe-torque fallback; OSQP is the osqp wheel's own C library,
+set up once and updated per step). The Python modules stay the readable reference and the
+fallback; ``tests/unit/test_native.py`` runs both on the same states.
+
+:func:`native_controller` turns a ``TaskSpaceController`` into a :class:`NativeController`
+(same parameters, read from its objects); :func:`simulate` runs a
+:class:`~dq_taskspace.sim.arm.Simulator`'s closed loop natively (Pinocchio ABA, semi-implicit
+Euler on the manifold, zero-order hold, the plant's torque saturation) when its faults are
+off. :func:`resolve_backend` picks the backend of a job: ``"native"`` by default when the
+module is built, else the Python path with a :class:`NativeUnavailableWarning`.
+
+The Pinocchio model crosses the boundary as ``Model.saveToString()`` text (Pinocchio's own
+serialisation): the Python bindings' objects are not handed to C++.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import importlib.metadata
+import math
+import warnings
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import DQTaskspaceError, InvalidInput
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..control.controller import TaskSpaceController
+    from ..laws.base import LawOutput, Reference
+    from ..qp.torque_qp import QPResult
+    from ..robot.model import State
+    from ..sim.arm import SimLog, Simulator
+
+__all__ = [
+    "BACKENDS",
+    "NativeController",
+    "NativeUnavailableWarning",
+    "NativeUnsupported",
+    "native_available",
+    "native_controller",
+    "resolve_backend",
+    "simulate",
+    "unavailable_reason",
+]
+
+#: Backends of ``--backend``: the compiled step or the Python reference path.
+BACKENDS: tuple[str, ...] = ("native", "python")
+
+_LAW_KINDS = {"dq": 0, "se3": 1, "geodesic": 2, "decoupled": 3}
+_TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3}
+# status codes of core.cpp (enum Status) -> QPResult.status
+(_SOLVED, _REFINED, _FB_NONFINITE, _FB_TORQUE_SOLVED, _FB_TORQUE_REFINED, _FB_OSQP, _INACCURATE,
+ _FB_TORQUE_INACCURATE) = range(8)  # fmt: skip
+# scalar block indices (core.cpp enum Scalar)
+(_S_STATUS, _S_OSQP_STATUS, _S_ITERATIONS, _S_SOLVE_TIME, _S_FALLBACK, _S_POS_ERR, _S_ROT_ERR,
+ _S_GOVERNED, _S_LAMBDA, _S_SWITCHES, _S_STEPS, _S_FALLBACKS, _S_SOLVES, _S_SKIPPED,
+ _S_GOVERNED_STEPS, _S_GOV_FILTER, _S_ACTIVE_TORQUE, _S_ACTIVE_JOINT, _S_INACCURATES
+ ) = range(19)  # fmt: skip
+
+
+class NativeUnavailableWarning(UserWarning):
+    """The native module is missing or does not match the installed Pinocchio/OSQP; the Python
+    reference path runs instead."""
+
+
+class NativeUnsupported(DQTaskspaceError):
+    """The controller uses something the native step does not implement (a custom law or
+    trajectory, a qpsolvers backend); the message names it."""
+
+
+@functools.lru_cache(maxsize=1)
+def _load() -> tuple[Any, str | None]:
+    """(the ``_core`` module or None, the reason it is unavailable or None)."""
+    try:
+        import pinocchio  # noqa: F401  (loads libpinocchio_default before the extension)
+    except ImportError as e:  # pragma: no cover - pin is a dependency
+        return None, f"pinocchio cannot be imported: {e}"
+    try:
+        core = importlib.import_module("dq_taskspace.native._core")
+    except ImportError as e:
+        return None, f"the native module is not built ({e})"
+    for dist, built in (("pin", core.BUILD_PIN_VERSION), ("osqp", core.BUILD_OSQP_VERSION)):
+        try:
+            have = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+            have = "none"
+        if have != built:
+            return None, f"the native module was built against {dist} {built}, {have} is installed"
+    return core, None
+
+
+def native_available() -> bool:
+    """True when the compiled module is built and matches the installed pin and osqp."""
+    return _load()[0] is not None
+
+
+def unavailable_reason() -> str | None:
+    """Why the native module cannot be used (None when it can)."""
+    return _load()[1]
+
+
+def resolve_backend(backend: str | None) -> str:
+    """The backend a job runs: ``"python"`` when asked, or when the native module is missing
+    (with a :class:`NativeUnavailableWarning` naming the reason); ``"native"`` otherwise
+    (``None`` means the default, native)."""
+    if backend is None:
+        backend = "native"
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        raise InvalidInput(
+            f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}",
+            name="backend",
+            value=backend,
+        )
+    if backend == "native" and not native_available():
+        warnings.warn(
+            f"native backend unavailable: {unavailable_reason()}; using the Python backend",
+            NativeUnavailableWarning,
+            stacklevel=2,
+        )
+        return "python"
+    return backend
+
+
+def _floats(a: Any) -> list[float]:
+    return [float(v) for v in np.asarray(a, dtype=float).reshape(-1)]
+
+
+def _law_config(law: Any) -> dict[str, Any]:
+    from ..laws import DecoupledLaw, DQLaw, GeodesicLaw, SE3Law
+
+    kind = {DQLaw: "dq", SE3Law: "se3", GeodesicLaw: "geodesic", DecoupledLaw: "decoupled"}.get(
+        type(law)
+    )
+    if kind is None:
+        raise NativeUnsupported(f"the native step has no law {type(law).__name__}")
+    return {
+        "law_kind": _LAW_KINDS[kind],
+        "kp": list(law._kp),
+        "kd": list(law._kd),
+        "delta": float(getattr(law, "_delta", 0.2)),
+        "paper_sign": int(bool(getattr(law, "_paper_sign", False))),
+        "iso": int(bool(getattr(law, "_iso", True))),
+    }
+
+
+def _trajectory_config(traj: Any) -> dict[str, Any]:
+    from ..reference.trajectory import Circle, Figure8, Line, PoseTarget
+
+    if type(traj) is PoseTarget:
+        return {
+            "traj_kind": _TRAJ_KINDS["pose"],
+            "ramp": traj.ramp,
+            "xs": list(traj._xs_t),
+            "xt": list(traj._xt_t),
+            "xend": list(traj._xend_t),
+            "xi": list(traj._xi),
+        }
+    if type(traj) is Line:
+        return {
+            "traj_kind": _TRAJ_KINDS["line"],
+            "ramp": traj._ramp,
+            "q0": list(traj._q),
+            "t0": list(traj._t0),
+            "u": list(traj._u),
+            "ub": list(traj._ub),
+        }
+    if type(traj) in (Circle, Figure8):
+        return {
+            "traj_kind": _TRAJ_KINDS[traj.kind],
+            "ramp": traj._ramp,
+            "q0": list(traj._q),
+            "t0": list(traj._t0),
+            "e1": list(traj._e1),
+            "e2": list(traj._e2),
+            "radius": traj.radius,
+            "w0": traj._w0,
+            "tilt": traj.tilt,
+        }
+    raise NativeUnsupported(f"the native step has no trajectory {type(traj).__name__}")
+
+
+def _osqp_settings(qp: Any) -> dict[str, Any]:
+    """Every OSQP setting of the Python TorqueQP's solver, as the C library reads them."""
+    ext = qp._ext if qp._ext is not None else getattr(qp._prob, "_solver", None)
+    if ext is None:  # pragma: no cover - osqp 1.x always has it
+        raise NativeUnsupported("cannot read the OSQP settings of the Python TorqueQP")
+    s = ext.get_settings()
+    out: dict[str, Any] = {}
+    for name in dir(s):
+        if name.startswith("_"):
+            continue
+        val = getattr(s, name)
+        if isinstance(val, bool | int | float):
+            out[name] = val
+        elif hasattr(val, "value"):  # pybind11 enums
+            out[name] = int(val.value)
+        else:
+            out[name] = int(val)
+    return out
+
+
+def _qp_config(qp: Any) -> dict[str, Any]:
+    from ..qp.constraints import JointLimits, TorqueLimits
+
+    if qp.solver != "osqp":
+        raise NativeUnsupported(f"the native step solves with OSQP only, not {qp.solver!r}")
+    kinds = tuple(type(c) for c in qp.constraints)
+    if kinds != (TorqueLimits, JointLimits):
+        names = ", ".join(type(c).__name__ for c in qp.constraints) or "none"
+        raise NativeUnsupported(
+            f"the native step implements the default constraints (TorqueLimits, JointLimits), "
+            f"not {names}"
+        )
+    joint = qp.constraints[1]
+    r = qp.robot
+    return {
+        "tau_limit": _floats(qp._tau_lim),
+        "q_home": _floats(qp._q_home),
+        "v_limit": _floats(r.v_limit),
+        "accel_limit": _floats(r.accel_limit),
+        "q_lower": _floats(r.q_lower),
+        "q_upper": _floats(r.q_upper),
+        "task_weight": _floats(qp.task_weight),
+        "w_posture": qp.w_posture,
+        "w_tau": qp.w_tau,
+        "posture_kp": qp.posture_kp,
+        "posture_kd": qp.posture_kd,
+        "dt": qp.dt,
+        "position_margin": joint.position_margin,
+        "max_braking": joint.max_braking,
+        "fallback_damping": qp._damp,
+        "braking_fraction": r.config.qp.braking_fraction,
+        "unconstrained_first": int(qp.unconstrained_first),
+        "osqp_settings": _osqp_settings(qp),
+    }
+
+
+def _osqp_library() -> str:
+    import osqp.ext_builtin
+
+    return osqp.ext_builtin.__file__
+
+
+class NativeController:
+    """A :class:`~dq_taskspace.control.controller.TaskSpaceController` whose whole step runs
+    natively: ``step(t, q, v) -> τ`` (nv,) [N·m], or ``__call__(t, state)`` (only ``state.q``
+    and ``state.v`` are read: the native step computes its own State).
+
+    Build it with :func:`native_controller`. The attributes of the Python controller are
+    mirrored (``robot``, ``law``, ``trajectory``, ``qp``, ``last_law``, ``last_qp``,
+    ``last_ref``, ``last_governed_ref``, ``steps``, ``governed_steps``, ``fallback_count``,
+    ``lambda_switches``); the ``last_*`` values are built from the native output block when
+    read. The Python objects are not stepped: their state (the law's λ, the QP's counters) is
+    the native one's, read through this object.
+    """
+
+    def __init__(
+        self, ctrl: TaskSpaceController, *, unconstrained_first: bool | None = None
+    ) -> None:
+        core, reason = _load()
+        if core is None:
+            raise NativeUnsupported(f"native backend unavailable: {reason}")
+        self.robot = ctrl.robot
+        self.law = _LawView(ctrl.law, self)
+        self.trajectory = ctrl.trajectory
+        self.qp = ctrl.qp
+        qp_cfg = _qp_config(ctrl.qp)
+        if unconstrained_first is not None:
+            qp_cfg["unconstrained_first"] = int(bool(unconstrained_first))
+        self.unconstrained_first = bool(qp_cfg["unconstrained_first"])
+        cfg: dict[str, Any] = {
+            **qp_cfg,
+            **_law_config(ctrl.law),
+            **_trajectory_config(ctrl.trajectory),
+            "max_position_error": math.inf
+            if ctrl.max_position_error is None
+            else float(ctrl.max_position_error),
+            "max_rotation_error": math.inf
+            if ctrl.max_rotation_error is None
+            else float(ctrl.max_rotation_error),
+            "governed_posture_scale": ctrl.governed_posture_scale,
+            "governor_time_constant": ctrl.governor_time_constant,
+        }
+        #: the governor's parameters, as the Python controller has them (read-only copies)
+        self.max_position_error = ctrl.max_position_error
+        self.max_rotation_error = ctrl.max_rotation_error
+        self.governed_posture_scale = ctrl.governed_posture_scale
+        self.governor_time_constant = ctrl.governor_time_constant
+        robot = ctrl.robot
+        self._core = core.Controller(
+            robot.model.saveToString().encode(), int(robot.frame_id), _osqp_library(), cfg
+        )
+        self.n = n = robot.nv
+        lay = self._core.layout
+        out = self._core.out
+        self._out = out
+        self._tau = out[lay["tau"] : lay["tau"] + n]
+        self._qdd = out[lay["qdd"] : lay["qdd"] + n]
+        self._accel = out[lay["accel"] : lay["accel"] + 6]
+        self._x = out[lay["x"] : lay["x"] + 8]
+        self._xd = out[lay["x_d"] : lay["x_d"] + 8]
+        self._twd = out[lay["twist_d"] : lay["twist_d"] + 6]
+        self._dtwd = out[lay["dtwist_d"] : lay["dtwist_d"] + 6]
+        self._xg = out[lay["x_gov"] : lay["x_gov"] + 8]
+        self._active = out[lay["active"] : lay["active"] + n]
+        self._sc = out[lay["scalars"] : lay["scalars"] + 19]
+        # QPResult.active_constraints names, in the QP's order (torque rows, then joint rows)
+        self._names = tuple(c.name for c in ctrl.qp.constraints)
+        self.step_raw = self._core.step  # (t, q, v) -> status code; outputs in the views
+
+    # ------------------------------------------------------------------ stepping
+    def reset(self) -> None:
+        """Forget the sign memory, the law's λ, the governor and the QP's warm start."""
+        self._core.reset()
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """τ (nv,) [N·m] for the measurement (q, v) at time t (a new array)."""
+        self._core.step(t, q, v)
+        return self._tau.copy()
+
+    def __call__(self, t: float, state: State) -> np.ndarray:
+        self._core.step(t, state.q, state.v)
+        return self._tau.copy()
+
+    def reference(self, t: float) -> Reference:
+        """The trajectory's reference at ``t`` [s] (the Python trajectory object)."""
+        return self.trajectory(t)
+
+    def state_terms(self, q: Any, v: Any) -> tuple[np.ndarray, ...]:
+        """The native State ``(x, twist, J, Jdot_qdot, M, h)`` at (q, v) (for tests)."""
+        return self._core.state(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+
+    # ------------------------------------------------------------------ diagnostics
+    @property
+    def steps(self) -> int:
+        return int(self._sc[_S_STEPS])
+
+    @property
+    def governed_steps(self) -> int:
+        return int(self._sc[_S_GOVERNED_STEPS])
+
+    @property
+    def fallback_count(self) -> int:
+        """QP fallbacks (safe torque used) since the last reset."""
+        return int(self._sc[_S_FALLBACKS])
+
+    @property
+    def solve_count(self) -> int:
+        return int(self._sc[_S_SOLVES])
+
+    @property
+    def inaccurate_count(self) -> int:
+        """Steps returned with status ``"inaccurate"`` (OSQP's answer, refinement not
+        verified) since the last reset."""
+        return int(self._sc[_S_INACCURATES])
+
+    @property
+    def skipped_count(self) -> int:
+        """Solves answered by the closed form without OSQP (``unconstrained_first``)."""
+        return int(self._sc[_S_SKIPPED])
+
+    @property
+    def lambda_switches(self) -> int:
+        return int(self._sc[_S_SWITCHES])
+
+    @property
+    def iterations(self) -> int:
+        """OSQP iterations of the last step (0 when OSQP did not run)."""
+        return int(self._sc[_S_ITERATIONS])
+
+    @property
+    def osqp_solve_time_s(self) -> float:
+        """Wall time of the last step's OSQP update + solve [s] (``QPResult.solve_time_s``)."""
+        return float(self._sc[_S_SOLVE_TIME])
+
+    @property
+    def last_fallback(self) -> bool:
+        """The last step returned the safe torque."""
+        return bool(self._sc[_S_FALLBACK])
+
+    @property
+    def lam(self) -> int:
+        """The dq law's current λ (0 before the first step)."""
+        return int(self._sc[_S_LAMBDA])
+
+    @property
+    def status(self) -> str:
+        """The last step's QPResult status string."""
+        return status_string(int(self._sc[_S_STATUS]), int(self._sc[_S_OSQP_STATUS]))
+
+    @property
+    def last_qp(self) -> QPResult | None:
+        if self.steps == 0:
+            return None
+        from ..qp.torque_qp import QPResult
+
+        sc = self._sc
+        return QPResult(
+            self._tau.copy(),
+            self._qdd.copy(),
+            self.status,
+            int(sc[_S_ITERATIONS]),
+            float(sc[_S_SOLVE_TIME]),
+            bool(sc[_S_FALLBACK]),
+            self._active != 0.0,
+            tuple(
+                name
+                for name, flag in zip(
+                    self._names, (sc[_S_ACTIVE_TORQUE], sc[_S_ACTIVE_JOINT]), strict=True
+                )
+                if flag
+            ),
+        )
+
+    @property
+    def last_law(self) -> LawOutput | None:
+        if self.steps == 0:
+            return None
+        from ..laws.base import LawOutput
+
+        sc = self._sc
+        return LawOutput(self._accel.copy(), float(sc[_S_POS_ERR]), float(sc[_S_ROT_ERR]))
+
+    @property
+    def last_ref(self) -> Reference | None:
+        if self.steps == 0:
+            return None
+        from ..laws.base import Reference
+
+        return Reference(self._xd.copy(), self._twd.copy(), self._dtwd.copy())
+
+    @property
+    def last_governed_ref(self) -> Reference | None:
+        if self.steps == 0 or not self._sc[_S_GOVERNED]:
+            return None
+        from ..laws.base import Reference
+
+        return Reference(self._xg.copy(), np.zeros(6), np.zeros(6))
+
+    @property
+    def last_pose(self) -> np.ndarray:
+        """(8,) the last step's EE pose, sign kept continuous along the run."""
+        return self._x.copy()
+
+
+class _LawView:
+    """The Python law object as a NativeController's ``law``: its parameters, with the state
+    kept between steps (λ, its switch count) read from the native step."""
+
+    def __init__(self, law: Any, ctrl: NativeController) -> None:
+        self._law = law
+        self._ctrl = ctrl
+
+    @property
+    def lambda_switches(self) -> int:
+        return self._ctrl.lambda_switches
+
+    @property
+    def lam(self) -> int:
+        return self._ctrl.lam
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._law, name)
+
+    def __repr__(self) -> str:
+        return f"native {self._law!r}"
+
+
+def status_string(code: int, osqp_status: int) -> str:
+    """The QPResult status of a native status code (core.cpp ``enum Status``)."""
+    if code == _SOLVED:
+        return "solved"
+    if code == _REFINED:
+        return "solved_refined"
+    if code == _FB_NONFINITE:
+        return "fallback:nonfinite_input"
+    if code == _FB_TORQUE_SOLVED:
+        return "fallback:torque_violation:solved"
+    if code == _FB_TORQUE_REFINED:
+        return "fallback:torque_violation:solved_refined"
+    if code == _INACCURATE:
+        from ..qp.torque_qp import INACCURATE
+
+        return INACCURATE
+    if code == _FB_TORQUE_INACCURATE:
+        return "fallback:torque_violation:inaccurate"
+    if code == _FB_OSQP:
+        from ..qp.torque_qp import _OSQP_STATUS
+
+        return "fallback:" + _OSQP_STATUS.get(osqp_status, str(osqp_status))
+    return ""
+
+
+def native_controller(
+    ctrl: TaskSpaceController, *, unconstrained_first: bool | None = None
+) -> NativeController:
+    """The native twin of ``ctrl`` (same robot, law, trajectory, QP settings, governor).
+
+    ``unconstrained_first`` overrides the QP's option of that name (None: keep it): True skips
+    OSQP on the steps whose closed-form optimum ``−P⁻¹p`` meets every constraint (it is then
+    the exact solution of the strictly convex QP, the one OSQP + refinement returns, to
+    round-off) and runs OSQP, warm-started from the last solution, on the others; the jobs'
+    native backend uses it (DESIGN.md §5). Raises :class:`NativeUnsupported` naming what it
+    does not implement (or why the module is unavailable)."""
+    from ..control.controller import TaskSpaceController
+
+    if isinstance(ctrl, NativeController):
+        return ctrl
+    if not isinstance(ctrl, TaskSpaceController):
+        raise NativeUnsupported(f"the native step replaces a TaskSpaceController, not {ctrl!r}")
+    return NativeController(ctrl, unconstrained_first=unconstrained_first)
+
+
+def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration: float) -> SimLog:
+    """:meth:`Simulator.run <dq_taskspace.sim.arm.Simulator.run>` with the whole loop native.
+
+    The same loop (control every ``control_every`` steps, zero-order hold, the plant's torque
+    saturation, ``q̈ = ABA(q, v, τ)``, ``v⁺ = v + dt q̈``, ``q⁺ = integrate(q, dt v⁺)``, a row
+    every ``log_every`` steps plus the final state) and the same :class:`SimLog`. Faults of the
+    measurement (noise, delay) are not implemented natively: :class:`NativeUnsupported`.
+    Model errors are: the plant is ``sim.robot``, the controller's model ``ctrl.robot``.
+    """
+    from ..errors import SimulationError
+    from ..sim.arm import SimLog, _continuous_sign, _errors, _same_kinematics
+
+    if sim.noise_q or sim.noise_v or sim.delay:
+        raise NativeUnsupported("the native simulation has no measurement noise or delay")
+    if sim.on_control_step is not None:
+        raise NativeUnsupported("the native simulation calls no on_control_step hook")
+    robot = sim.robot
+    if ctrl.robot.nv != robot.nv:
+        raise InvalidInput(f"controller robot {ctrl.robot!r} does not match plant {robot!r}")
+    q, v, n, rows = sim.plan(q0, v0, duration)
+    dt = sim.dt
+    every = sim.log_every
+    nv = robot.nv
+    logs = {
+        "t": np.zeros(rows),
+        "q": np.zeros((rows, robot.nq)),
+        "v": np.zeros((rows, nv)),
+        "tau": np.zeros((rows, nv)),
+        "x": np.zeros((rows, 8)),
+        "x_ref": np.zeros((rows, 8)),
+        "fb": np.zeros(rows, dtype=np.uint8),
+        "status": np.zeros(rows, dtype=np.int32),
+        "iterations": np.zeros(rows, dtype=np.int64),
+        "control_step": np.zeros(rows, dtype=np.uint8),
+        "control_us": np.full(rows, np.nan),
+        "qp_solve_us": np.full(rows, np.nan),
+        "lambda_switches": np.zeros(rows, dtype=np.int64),
+        "saturated": np.zeros(rows, dtype=np.uint8),
+        "noref": np.zeros(rows, dtype=np.uint8),
+        "osqp_status": np.zeros(rows, dtype=np.int64),
+    }
+    core = ctrl._core
+    core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
+    reuse = _same_kinematics(ctrl.robot, robot)
+    fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
+    r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)
+    if r < 0:
+        raise SimulationError(f"simulation left the finite numbers at t={(-r) * dt:.6f} s")
+    L = {k: a[:r] for k, a in logs.items()}
+    _continuous_sign(L["x"])
+    pos_err, rot_err = _errors(L["x"], L["x_ref"])
+    pairs = list(zip(L["status"].tolist(), L["osqp_status"].tolist(), strict=True))
+    names = {p: status_string(*p) for p in set(pairs)}
+    st = np.array([names[p] for p in pairs], dtype="<U40")
+    return SimLog(
+        L["t"],
+        L["q"],
+        L["v"],
+        L["tau"],
+        L["x"],
+        L["x_ref"],
+        pos_err,
+        rot_err,
+        L["fb"].astype(bool),
+        st,
+        L["iterations"],
+        L["control_step"].astype(bool),
+        L["control_us"],
+        L["qp_solve_us"],
+        L["lambda_switches"],
+        L["saturated"].astype(bool),
+        ctrl.fallback_count - fb0,
+        ctrl.steps - cs0,
+        qp_inaccurate_count=ctrl.inaccurate_count - ia0,
+    )

@@ -1,0 +1,117 @@
+// Pinocchio calls of the compiled step: see robot.hpp.
+#include "robot.hpp"
+
+#include <stdexcept>
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/serialization.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+namespace dqt {
+
+using Vec = Eigen::VectorXd;
+
+struct RobotTerms::Impl {
+  pinocchio::Model model;
+  pinocchio::Data data, gdata;
+  pinocchio::FrameIndex fid = 0;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> Jp;
+};
+
+namespace {
+// SE3ToXYZQUAT then dq_from_xyzquat_list (robot/model.py): q_w >= 0
+void dq_of(const pinocchio::SE3& T, double* x) {
+  const Eigen::Quaterniond quat(T.rotation());
+  double qx = quat.x(), qy = quat.y(), qz = quat.z(), qw = quat.w();
+  if (qw < 0.0) {
+    qx = -qx;
+    qy = -qy;
+    qz = -qz;
+    qw = -qw;
+  }
+  const double tx = T.translation()[0], ty = T.translation()[1], tz = T.translation()[2];
+  x[0] = qw;
+  x[1] = qx;
+  x[2] = qy;
+  x[3] = qz;
+  x[4] = -0.5 * (tx * qx + ty * qy + tz * qz);
+  x[5] = 0.5 * (qw * tx + ty * qz - tz * qy);
+  x[6] = 0.5 * (qw * ty + tz * qx - tx * qz);
+  x[7] = 0.5 * (qw * tz + tx * qy - ty * qx);
+}
+}  // namespace
+
+RobotTerms::RobotTerms(const std::string& model_text, int frame_id) : impl_(new Impl) {
+  impl_->model.loadFromString(model_text);
+  if (frame_id < 0 || frame_id >= static_cast<int>(impl_->model.nframes))
+    throw std::invalid_argument("frame id " + std::to_string(frame_id) + " out of range");
+  impl_->fid = static_cast<pinocchio::FrameIndex>(frame_id);
+  impl_->data = pinocchio::Data(impl_->model);
+  impl_->gdata = pinocchio::Data(impl_->model);
+  impl_->Jp = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, impl_->model.nv);
+}
+
+RobotTerms::~RobotTerms() = default;
+
+int RobotTerms::nq() const { return impl_->model.nq; }
+int RobotTerms::nv() const { return impl_->model.nv; }
+
+void RobotTerms::state(const double* q, const double* v, double* x, double* twist, double* jdqd,
+                       Eigen::MatrixXd& J, Eigen::MatrixXd& M, Eigen::VectorXd& h) {
+  auto& m = impl_->model;
+  auto& d = impl_->data;
+  const auto fid = impl_->fid;
+  Eigen::Map<const Vec> qm(q, m.nq), vm(v, m.nv);
+  pinocchio::computeAllTerms(m, d, qm, vm);
+  dq_of(pinocchio::updateFramePlacement(m, d, fid), x);
+  auto& Jp = impl_->Jp;
+  pinocchio::getFrameJacobian(m, d, fid, pinocchio::LOCAL, Jp);
+  J.topRows(3) = Jp.bottomRows(3);
+  J.bottomRows(3) = Jp.topRows(3);
+  const pinocchio::Motion vel = pinocchio::getFrameVelocity(m, d, fid, pinocchio::LOCAL);
+  const pinocchio::Motion acc = pinocchio::getFrameAcceleration(m, d, fid, pinocchio::LOCAL);
+  for (int i = 0; i < 3; ++i) {
+    twist[i] = vel.angular()[i];
+    twist[3 + i] = vel.linear()[i];
+    jdqd[i] = acc.angular()[i];
+    jdqd[3 + i] = acc.linear()[i];
+  }
+  M = d.M;  // Pinocchio fills the upper triangle
+  M.triangularView<Eigen::StrictlyLower>() = d.M.transpose();
+  h = d.nle;
+}
+
+void RobotTerms::gravity(const double* q, Eigen::VectorXd& g) {
+  Eigen::Map<const Vec> qm(q, impl_->model.nq);
+  g = pinocchio::computeGeneralizedGravity(impl_->model, impl_->gdata, qm);
+}
+
+void RobotTerms::pose(const double* q, double* x) {
+  auto& m = impl_->model;
+  auto& d = impl_->gdata;
+  Eigen::Map<const Vec> qm(q, m.nq);
+  pinocchio::forwardKinematics(m, d, qm);
+  dq_of(pinocchio::updateFramePlacement(m, d, impl_->fid), x);
+}
+
+void RobotTerms::aba(const double* q, const double* v, const double* tau, double* a) {
+  auto& m = impl_->model;
+  auto& d = impl_->data;
+  Eigen::Map<const Vec> qm(q, m.nq), vm(v, m.nv), tm(tau, m.nv);
+  pinocchio::aba(m, d, qm, vm, tm);
+  Eigen::Map<Vec>(a, m.nv) = d.ddq;
+}
+
+void RobotTerms::integrate(const double* q, const double* dv, double* q_out) {
+  auto& m = impl_->model;
+  Eigen::Map<const Vec> qm(q, m.nq), dm(dv, m.nv);
+  Eigen::Map<Vec> out(q_out, m.nq);
+  pinocchio::integrate(m, qm, dm, out);
+}
+
+}  // namespace dqt

@@ -1,0 +1,43 @@
+// The Pinocchio side of the compiled step (robot.cpp): one arm model and its data, behind a
+// narrow interface so that the rest of the extension compiles without Pinocchio's headers.
+//
+// Conventions (robot/model.py, DESIGN.md §3): the pose is the unit dual quaternion of
+// T_base_ee with q_w >= 0, twists and Jacobian rows are [angular; linear] (Pinocchio's
+// [linear; angular] swapped here), the body twist and J̇q̇ are LOCAL, M is symmetric.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+namespace dqt {
+
+class RobotTerms {
+ public:
+  // model_text: pinocchio::Model::saveToString() (Python: model.saveToString())
+  RobotTerms(const std::string& model_text, int frame_id);
+  ~RobotTerms();
+  RobotTerms(const RobotTerms&) = delete;
+  RobotTerms& operator=(const RobotTerms&) = delete;
+
+  int nq() const;
+  int nv() const;
+
+  // computeAllTerms + updateFramePlacement + LOCAL frame Jacobian, velocity, acceleration
+  void state(const double* q, const double* v, double* x8, double* twist6, double* jdqd6, Eigen::MatrixXd& J,
+             Eigen::MatrixXd& M, Eigen::VectorXd& h);
+  // generalised gravity g(q) (own data)
+  void gravity(const double* q, Eigen::VectorXd& g);
+  // forward kinematics only: the EE pose at q
+  void pose(const double* q, double* x8);
+  // q̈ = ABA(q, v, τ)
+  void aba(const double* q, const double* v, const double* tau, double* a);
+  // q ⊕ dv on the configuration manifold
+  void integrate(const double* q, const double* dv, double* q_out);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dqt

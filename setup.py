@@ -1,0 +1,92 @@
+"""Build of the compiled control step ``dq_taskspace.native._core`` (issue 14).
+
+Everything comes from the build requirements of pyproject.toml, nothing is downloaded:
+
+- Pinocchio's headers and ``libpinocchio_default`` from the ``pin`` wheel (its ``cmeel.prefix``),
+  Eigen's headers from ``cmeel-eigen``, Boost's from ``cmeel-boost`` (a dependency of ``pin``);
+- OSQP's public C headers from the ``osqp`` wheel (``osqp/codegen/codegen_src/inc/public``);
+  the library itself is the wheel's ``ext_builtin``, loaded at run time (core.cpp);
+- pybind11 for the module.
+
+The ``pin`` and ``osqp`` of the build must be the ones installed at run time (the same pinned
+versions in ``[build-system] requires`` and ``dependencies``): the extension uses Pinocchio's C++
+ABI and OSQP's struct layouts. At run time ``libpinocchio_default`` is found through the rpath
+``$ORIGIN/../../cmeel.prefix/lib`` (a regular install) or as the library ``import pinocchio``
+has already loaded (an editable install; the wrapper imports pinocchio first).
+
+``DQ_TASKSPACE_NO_NATIVE=1`` skips the extension (a pure-Python install: the Python backend,
+with a warning when the native one is asked for).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+from setuptools import setup
+
+
+def _cmeel_prefix() -> Path:
+    for entry in sys.path:
+        prefix = Path(entry) / "cmeel.prefix"
+        if (prefix / "include" / "pinocchio").is_dir() and (prefix / "include" / "eigen3").is_dir():
+            return prefix
+    raise RuntimeError(
+        "dq-taskspace native build: no cmeel.prefix with Pinocchio and Eigen headers on sys.path "
+        "(the build requires pin and cmeel-eigen; set DQ_TASKSPACE_NO_NATIVE=1 to skip it)"
+    )
+
+
+def _osqp_include() -> Path:
+    spec = importlib.util.find_spec("osqp")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("dq-taskspace native build: the osqp package is not installed")
+    inc = Path(next(iter(spec.submodule_search_locations))) / "codegen" / "codegen_src" / "inc"
+    if not (inc / "public" / "osqp.h").is_file():
+        raise RuntimeError(f"dq-taskspace native build: no OSQP headers in {inc}")
+    return inc
+
+
+def _extensions() -> list:
+    if os.environ.get("DQ_TASKSPACE_NO_NATIVE", "") not in ("", "0"):
+        return []
+    from pybind11.setup_helpers import ParallelCompile, Pybind11Extension
+
+    ParallelCompile("NPY_NUM_BUILD_JOBS", default=2).install()  # the two sources side by side
+
+    prefix = _cmeel_prefix()
+    osqp_inc = _osqp_include()
+    src = Path("dq_taskspace") / "native" / "src"
+    return [
+        Pybind11Extension(
+            "dq_taskspace.native._core",
+            [str(src / "core.cpp"), str(src / "robot.cpp")],
+            include_dirs=[
+                str(src),  # osqp_configure.h
+                str(osqp_inc / "public"),
+                str(prefix / "include"),
+                str(prefix / "include" / "eigen3"),
+            ],
+            define_macros=[
+                ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None),
+                ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+                ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+                ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+                ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+                # the versions built against, checked at import (dq_taskspace.native)
+                ("DQ_BUILD_PIN_VERSION", f'"{importlib.metadata.version("pin")}"'),
+                ("DQ_BUILD_OSQP_VERSION", f'"{importlib.metadata.version("osqp")}"'),
+            ],
+            library_dirs=[str(prefix / "lib")],
+            libraries=["pinocchio_default", "boost_serialization", "dl"],
+            runtime_library_dirs=["$ORIGIN/../../cmeel.prefix/lib"],
+            extra_compile_args=["-O3", "-Wno-deprecated-declarations"],
+            cxx_std=17,
+        )
+    ]
+
+
+setup(ext_modules=_extensions())
