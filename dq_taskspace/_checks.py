@@ -24,6 +24,7 @@ __all__ = [
     "number_in",
     "positive",
     "printable",
+    "vector3",
 ]
 
 #: Largest PD gain accepted anywhere (law gains, robot files, the command line) [1/s², 1/s]:
@@ -141,3 +142,20 @@ def printable(text: Any) -> str:
     if s.isprintable():
         return s
     return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in s)
+
+
+def vector3(value: Any, name: str) -> tuple[float, float, float]:
+    """Three finite numbers (a 3-vector, e.g. a position [m] or a velocity [m/s])."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name}: expected 3 numbers, got {value!r}", name=name, value=value
+        ) from None
+    if a.shape != (3,):
+        raise InvalidInput(
+            f"{name}: expected 3 numbers, got shape {a.shape}: {value!r}", name=name, value=value
+        )
+    if not np.all(np.isfinite(a)):
+        raise InvalidInput(f"{name}: must be finite, got {a.tolist()}", name=name, value=value)
+    return (float(a[0]), float(a[1]), float(a[2]))

@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dq_taskspace._checks import finite_number, nonnegative, positive
+from dq_taskspace._checks import finite_number, nonnegative, positive, vector3
 from dq_taskspace.errors import InvalidInput, InvalidPose
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry._fast import cross, dq_mul, exp_screw, pose8, qmul, rot_t
@@ -92,22 +92,6 @@ def _ramp_time(value: Any) -> float:
             value=value,
         )
     return r
-
-
-def _vector3(value: Any, name: str) -> tuple[float, float, float]:
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name}: expected 3 numbers, got {value!r}", name=name, value=value
-        ) from None
-    if a.shape != (3,):
-        raise InvalidInput(
-            f"{name}: expected 3 numbers, got shape {a.shape}: {value!r}", name=name, value=value
-        )
-    if not np.all(np.isfinite(a)):
-        raise InvalidInput(f"{name}: must be finite, got {a.tolist()}", name=name, value=value)
-    return (float(a[0]), float(a[1]), float(a[2]))
 
 
 def _unit_pose(value: Any, name: str) -> Array:
@@ -302,7 +286,7 @@ class Line(Trajectory):
 
     def __init__(self, x0: ArrayLike, velocity: ArrayLike, ramp: float = 0.0) -> None:
         self._x0 = _unit_pose(x0, "x0")
-        self._u = _vector3(velocity, "velocity")
+        self._u = vector3(velocity, "velocity")
         self._ramp = _ramp_time(ramp)
         self._q = tuple(self._x0[:4].tolist())
         self._t0 = tuple(dq.dq_translation(self._x0).tolist())

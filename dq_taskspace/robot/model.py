@@ -57,12 +57,14 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "ROBOTS_DIR",
+    "CollisionSphere",
     "EEGeometry",
     "QPConfig",
     "Robot",
     "RobotConfig",
     "State",
     "available_robots",
+    "frame_id",
     "load_config",
     "load_robot",
 ]
@@ -102,6 +104,22 @@ class EEGeometry:
     collision: tuple[str, ...] = ()
     box: tuple[float, float, float] | None = None
     box_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class CollisionSphere:
+    """A sphere rigidly attached to a frame of the model, for the obstacle constraints.
+
+    ``center`` [m] is expressed in the frame ``frame`` (a frame name of the reduced model, e.g.
+    a link); ``radius`` [m]; ``name`` labels it in messages (default ``<frame>#<index>``).
+    The spheres of a robot TOML (``[[collision_sphere]]`` tables) should cover the links that
+    can come near an obstacle (hand, fingers, wrist, forearm).
+    """
+
+    frame: str
+    center: tuple[float, float, float]
+    radius: float
+    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -150,6 +168,7 @@ class RobotConfig:
         kp, kd: (6,) default law gains, paper order ``[rot, trans]`` [1/s², 1/s].
         qp: default torque-QP settings.
         description: free text.
+        collision_spheres: spheres attached to links, for the obstacle constraints.
         path: the TOML file.
         urdf: the URDF file (absolute; the TOML gives it relative to itself or absolute), or
             ``None`` for an example-robot-data robot.
@@ -169,12 +188,14 @@ class RobotConfig:
     ee_geometry: EEGeometry = field(default_factory=EEGeometry)
     qp: QPConfig = field(default_factory=QPConfig)
     description: str = ""
+    collision_spheres: tuple[CollisionSphere, ...] = ()
     path: Path | None = None
     urdf: Path | None = None
     package_dirs: tuple[Path, ...] = ()
 
 
 _TOP_KEYS = {
+    "collision_sphere",
     "name",
     "loader",
     "urdf",
@@ -191,6 +212,7 @@ _TOP_KEYS = {
 }
 _REQUIRED_TOP = ("name", "ee_frame", "home", "gains")
 _GEOM_KEYS = {"collision", "box", "box_offset"}
+_SPHERE_KEYS = {"frame", "center", "radius", "name"}
 _GAIN_KEYS = {"kp", "kd"}
 _QP_KEYS = {
     "task_weight",
@@ -371,6 +393,28 @@ def load_config(path: str | Path) -> RobotConfig:
     desc = raw.get("description", "")
     if not isinstance(desc, str):
         raise _err(path, "description", "expected a string", desc)
+    spheres_raw = raw.get("collision_sphere", [])
+    if not isinstance(spheres_raw, list):
+        raise _err(path, "collision_sphere", "expected an array of tables [[collision_sphere]]")
+    spheres = []
+    for i, sr in enumerate(spheres_raw):
+        pre = f"collision_sphere[{i}]."
+        if not isinstance(sr, dict):
+            raise _err(path, f"collision_sphere[{i}]", "expected a table", sr)
+        _check_keys(path, sr, _SPHERE_KEYS, pre)
+        for k in ("frame", "center", "radius"):
+            if k not in sr:
+                raise _err(path, pre + k, "missing required key")
+        frame = _str(path, pre + "frame", sr["frame"])
+        c = _nums(path, pre + "center", sr["center"], 3)
+        spheres.append(
+            CollisionSphere(
+                frame=frame,
+                center=(c[0], c[1], c[2]),
+                radius=_num(path, pre + "radius", sr["radius"], lo=0.0),
+                name=_str(path, pre + "name", sr.get("name", f"{frame}#{i}")),
+            )
+        )
     return RobotConfig(
         name=_label(path, "name", raw["name"]),
         loader=loader,
@@ -384,6 +428,7 @@ def load_config(path: str | Path) -> RobotConfig:
         ee_geometry=geom,
         qp=qp,
         description=desc,
+        collision_spheres=tuple(spheres),
         path=path,
         urdf=urdf,
         package_dirs=package_dirs,
@@ -467,6 +512,18 @@ def load_robot(name_or_path: str | Path, **variant: Any) -> Robot:
 # --------------------------------------------------------------------------------------------
 # State and Robot
 # --------------------------------------------------------------------------------------------
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """Index of the frame ``name`` in ``model``, the BODY frame when several share the name
+    (a link and its joint's frame, as in the Z1's URDF)."""
+    try:
+        fid = model.getFrameId(name, pin.BODY)
+    except Exception:
+        fid = model.getFrameId(name)
+    if fid >= model.nframes:
+        fid = model.getFrameId(name)
+    return fid
 
 
 class State(NamedTuple):
@@ -559,12 +616,7 @@ class Robot:
             )
         if not model.existFrame(config.ee_frame):
             raise _err(path, "ee_frame", f"no frame {config.ee_frame!r} in the model")
-        try:
-            fid = model.getFrameId(config.ee_frame, pin.BODY)
-        except Exception:
-            fid = model.getFrameId(config.ee_frame)
-        if fid >= model.nframes:
-            fid = model.getFrameId(config.ee_frame)
+        fid = frame_id(model, config.ee_frame)
         n = model.nv
         if len(config.home) != n:
             raise _err(
@@ -586,6 +638,11 @@ class Robot:
                     "ee_geometry.collision",
                     f"{name!r} is not attached to the EE frame's joint",
                     name,
+                )
+        for i, cs in enumerate(config.collision_spheres):
+            if not model.existFrame(cs.frame):
+                raise _err(
+                    path, f"collision_sphere[{i}].frame", f"no frame {cs.frame!r} in the model"
                 )
 
         mass_scale = number_in(mass_scale, "mass_scale", 0.0, lo_open=True)
