@@ -33,6 +33,7 @@ SUBCOMMANDS: dict[str, str] = {
     "bench": ".bench",
     "view": ".view",
     "soak": ".soak",
+    "run": ".run",
 }
 
 

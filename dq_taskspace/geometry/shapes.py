@@ -8,7 +8,8 @@ the sphere gets free fastest) and its Hessian ``H = ∂²d/∂p²`` (3, 3), so t
 
     ḋ = nᵀ ṗ,        d̈ = nᵀ p̈ + ṗᵀ H ṗ
 
-which is what the obstacle constraint of the torque QP needs (:mod:`dq_taskspace.qp.obstacles`).
+which is what the obstacle constraint of the torque QP needs
+(:mod:`dq_taskspace.qp.constraints.obstacles`).
 
 Shapes (all fixed in the base frame):
 

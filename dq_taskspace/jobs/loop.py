@@ -8,7 +8,8 @@ wire it up::
     faults     plant, controller model = fault_models(robot, mass_error, payload, torque_scale)
     reference  spec.reference.build(x0), x0 = FK(q0)   (or the Trajectory given)
     law        make_law(spec.law, kp, kd, **law_options)   (gains: the robot's TOML by default)
-    qp         TorqueQP(controller model, dt=control period, solver)
+    qp         TorqueQP(controller model, dt=control period, solver); with obstacles the
+               default constraints plus ObstacleAvoidance(obstacles)
     controller TaskSpaceController(controller model, law, reference, qp, governor on/off)
                backend "native": its compiled twin (dq_taskspace.native), OSQP only on the
                steps where a constraint is active (the same torques to round-off)
@@ -37,6 +38,7 @@ from dq_taskspace.control.controller import TaskSpaceController
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws import Law, make_law, validate_gain
 from dq_taskspace.laws.registry import law_class
+from dq_taskspace.qp.constraints import Obstacle, ObstacleAvoidance, default_constraints
 from dq_taskspace.qp.torque_qp import TorqueQP
 from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
 from dq_taskspace.robot.model import Robot, load_robot
@@ -192,6 +194,13 @@ class LoopSpec:
     ``python`` (the reference implementation) or None (native when built; the Python path
     with a :class:`~dq_taskspace.native.NativeUnavailableWarning` when the module is missing,
     and silently for what the native step does not implement, a qpsolvers backend)."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """Obstacles the robot's collision spheres keep their margin from (the QP then has the
+    rows of :class:`~dq_taskspace.qp.constraints.ObstacleAvoidance` after the default ones)."""
+    avoidance_kp: float = 100.0
+    """Stiffness of the obstacle inequality [1/s²], > 0."""
+    avoidance_kd: float | None = None
+    """Its damping [1/s], >= 0; None = 2 √avoidance_kp (critical)."""
 
     def __post_init__(self) -> None:
         law_class(self.law)
@@ -221,6 +230,15 @@ class LoopSpec:
             raise InvalidInput(f"faults: expected a Faults, got {self.faults!r}",
                                name="faults", value=self.faults)  # fmt: skip
         _set(self, "log_every", integer(self.log_every, "log_every", 1))
+        _set(self, "obstacles", tuple(self.obstacles))
+        for i, ob in enumerate(self.obstacles):
+            if not isinstance(ob, Obstacle):
+                raise InvalidInput(f"obstacles[{i}]: expected an Obstacle, got {ob!r}",
+                                   name="obstacles", value=ob)  # fmt: skip
+        _set(self, "avoidance_kp", number_in(self.avoidance_kp, "avoidance_kp", 0.0,
+                                             lo_open=True))  # fmt: skip
+        if self.avoidance_kd is not None:
+            _set(self, "avoidance_kd", number_in(self.avoidance_kd, "avoidance_kd", 0.0))
 
     @property
     def period(self) -> float:
@@ -383,7 +401,11 @@ def build_loop(
     kp = base.config.kp if spec.kp is None else spec.kp
     kd = base.config.kd if spec.kd is None else spec.kd
     law = make_law(spec.law, kp, kd, **spec.law_options)
-    qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver)
+    constraints = None
+    if spec.obstacles:  # the native step has the default constraints only: Python backend
+        avoid = ObstacleAvoidance(spec.obstacles, kp=spec.avoidance_kp, kd=spec.avoidance_kd)
+        constraints = (*default_constraints(), avoid)
+    qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)
     controller, simulator, backend = _control(spec, plant, ctrl_robot, law, trajectory, qp,
                                               on_control_step)  # fmt: skip
     q0.setflags(write=False)

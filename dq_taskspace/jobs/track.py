@@ -38,6 +38,7 @@ __all__ = [
     "run_track",
     "track_json",
     "write_outputs",
+    "write_run_files",
 ]
 
 
@@ -432,12 +433,30 @@ def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
     removed.
     """
 
+    return write_run_files(result, out, track_json(result), plots=plots,
+                           scene=write_track_scene if scene else None)  # fmt: skip
+
+
+def write_run_files(
+    result: TrackResult,
+    out: str | Path,
+    document: dict[str, Any],
+    *,
+    plots: bool = True,
+    scene: Any = None,
+    title: str | None = None,
+    marks: tuple[float, ...] = (),
+) -> list[Path]:
+    """The files of :func:`write_outputs` with a given JSON ``document`` (``metrics.json``),
+    plot ``title`` and time ``marks`` [s] (dotted lines on the time plots), and ``scene`` a
+    function ``(result, path)`` writing ``scene.html`` (None: no scene); shared with the
+    scenario runner."""
     from dq_taskspace.report.jsonio import json_text
     from dq_taskspace.report.outputs import OutputDir
 
     log = result.log
     with OutputDir(out, stale=OUTPUT_NAMES) as d:
-        d.write_text("metrics.json", json_text(track_json(result)))
+        d.write_text("metrics.json", json_text(document))
         np.savez_compressed(
             d.path("run.npz"), t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
             pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
@@ -447,12 +466,14 @@ def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
         if plots:
             from dq_taskspace.viz.plots import plot_errors, plot_path, plot_torques
 
-            title = f"{result.robot.name}: {result.spec.law_name} law, {result.spec.trajectory}"
-            plot_errors(d.path("errors.png"), log.t, log.pos_err, log.rot_err, title)
-            plot_torques(d.path("torques.png"), log.t, log.tau, result.robot.tau_limit, title)
+            if title is None:
+                title = f"{result.robot.name}: {result.spec.law_name} law, {result.spec.trajectory}"
+            plot_errors(d.path("errors.png"), log.t, log.pos_err, log.rot_err, title, marks=marks)
+            plot_torques(d.path("torques.png"), log.t, log.tau, result.robot.tau_limit, title,
+                         marks=marks)  # fmt: skip
             plot_path(d.path("path.png"), log.x, log.x_ref, title)
-        if scene:
-            write_track_scene(result, d.path("scene.html"))
+        if scene is not None:
+            scene(result, d.path("scene.html"))
     return d.written
 
 

@@ -344,6 +344,7 @@ class _Planar(Trajectory):
         *,
         plane: str = "xy",
         ramp: float = 0.0,
+        cycles: float | None = None,
     ) -> None:
         self._x0 = _unit_pose(x0, "x0")
         self._r = positive(radius, "radius")
@@ -369,6 +370,18 @@ class _Planar(Trajectory):
         self._e1, self._e2 = PLANES[plane]
         self._ramp = _ramp_time(ramp)
         self._w0 = 2.0 * math.pi / self._period
+        # cycles: ramp down symmetrically and stop after that many periods (segments)
+        self._cycles = None if cycles is None else positive(cycles, "cycles")
+        self._stop = math.inf
+        if self._cycles is not None:
+            span = self._cycles * self._period  # time warp at the stop
+            if self._ramp > span:
+                raise InvalidInput(
+                    f"ramp: {ramp!r} s is longer than the {span:g} s of {cycles!r} cycles",
+                    name="ramp",
+                    value=ramp,
+                )
+            self._stop = span + self._ramp
         self._q = tuple(self._x0[:4].tolist())
         self._t0 = tuple(dq.dq_translation(self._x0).tolist())
 
@@ -392,6 +405,37 @@ class _Planar(Trajectory):
     def plane(self) -> str:
         return self._plane
 
+    @property
+    def duration(self) -> float:
+        """Time at which the curve stops (``cycles · period + ramp``) [s]; inf without
+        ``cycles``."""
+        return self._stop
+
+    def _time(self, t: float) -> tuple[float, float, float]:
+        """The time warp ``(g, ġ, g̈)``: ramped in; with ``cycles``, ramped out over the last
+        ``ramp`` seconds (mirror image of the ramp-in) and constant after ``duration``."""
+        stop = self._stop
+        if t <= stop - self._ramp:
+            return _warp(t, self._ramp)
+        if t >= stop:
+            return stop - self._ramp, 0.0, 0.0
+        g, gd, gdd = _warp(stop - t, self._ramp)
+        return stop - self._ramp - g, gd, -gdd
+
+    def _time_np(self, ts: Array) -> tuple[Array, Array, Array]:
+        g, gd, gdd = _warp_np(ts, self._ramp)
+        stop = self._stop
+        if math.isfinite(stop):
+            tail = ts > stop - self._ramp
+            if np.any(tail):
+                u = np.minimum(stop - ts[tail], self._ramp)
+                u = np.maximum(u, 0.0)
+                g2, gd2, gdd2 = _warp_np(u, self._ramp)
+                g[tail] = stop - self._ramp - g2
+                gd[tail] = gd2
+                gdd[tail] = -gdd2
+        return g, gd, gdd
+
     @abstractmethod
     def _shape(self, th: float) -> tuple[float, float, float, float, float, float]:
         """In-plane offset ``(d1, d2)``, ``d'`` and ``d''`` w.r.t. θ (units of radius):
@@ -402,7 +446,7 @@ class _Planar(Trajectory):
         """Batched :meth:`_shape`."""
 
     def __call__(self, t: float) -> Reference:
-        g, gd, gdd = _warp(t, self._ramp)
+        g, gd, gdd = self._time(t)
         w0 = self._w0
         th, thd, thdd = w0 * g, w0 * gd, w0 * gdd
         a, b, da, db, dda, ddb = self._shape(th)
@@ -446,7 +490,7 @@ class _Planar(Trajectory):
 
     def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
         ts = np.asarray(ts, dtype=float).reshape(-1)
-        g, gd, gdd = _warp_np(ts, self._ramp)
+        g, gd, gdd = self._time_np(ts)
         th, thd, thdd = self._w0 * g, self._w0 * gd, self._w0 * gdd
         a, b, da, db, dda, ddb = self._shape_np(th)
         e1, e2 = np.asarray(self._e1), np.asarray(self._e2)
@@ -527,6 +571,7 @@ def make_trajectory(
     ramp: float = 1.0,
     velocity: ArrayLike = (0.02, 0.0, 0.0),
     plane: str = "xy",
+    cycles: float | None = None,
 ) -> Trajectory:
     """A trajectory of ``kind`` (one of :data:`KINDS`) starting at ``x0`` (8,).
 
@@ -534,7 +579,9 @@ def make_trajectory(
     uses ``ramp`` (0 = step); ``line`` uses ``velocity``
     (base frame, m/s; default 2 cm/s along base x, so a 10 s run stays in reach) and ``ramp``;
     ``circle``/``figure8`` use ``radius`` (m), ``period`` (s), ``tilt`` (rad), ``plane``
-    and ``ramp``. Bad values raise :class:`~dq_taskspace.errors.InvalidInput` naming them.
+    and ``ramp``, and stop at rest after ``cycles`` periods when it is given (ramped out over
+    the last ``ramp`` seconds). Bad values raise :class:`~dq_taskspace.errors.InvalidInput`
+    naming them.
     """
     if kind == "pose":
         if target is None:
@@ -543,9 +590,9 @@ def make_trajectory(
     if kind == "line":
         return Line(x0, velocity, ramp)
     if kind == "circle":
-        return Circle(x0, radius, period, tilt, plane=plane, ramp=ramp)
+        return Circle(x0, radius, period, tilt, plane=plane, ramp=ramp, cycles=cycles)
     if kind == "figure8":
-        return Figure8(x0, radius, period, tilt, plane=plane, ramp=ramp)
+        return Figure8(x0, radius, period, tilt, plane=plane, ramp=ramp, cycles=cycles)
     raise InvalidInput(
         f"trajectory: unknown kind {kind!r}; expected one of {', '.join(KINDS)}",
         name="trajectory",

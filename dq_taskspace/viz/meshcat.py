@@ -8,6 +8,9 @@ Scene tree (every node can be toggled in Meshcat's control panel)::
     /meshcat/runs/<name>/ee             EE frame triad (animated)
     /meshcat/runs/<name>/swept_volume   swept-volume surface (translucent, the run's colour)
     /meshcat/runs/<name>/target         target frame (triad at the last reference pose)
+    /meshcat/scenario/obstacles/<i>     a scenario's obstacles (translucent red; a plane as a
+                                        1.2 m square slab whose top is the plane)
+    /meshcat/scenario/waypoints/<i>     a scenario's segment end poses (dot and small triad)
 
 One run shows the robot with example-robot-data's visual meshes; with several runs (one per
 law) each robot is drawn with its collision meshes in the run's colour, translucent, so the
@@ -374,6 +377,8 @@ def build_scene(
     fps: float = 30.0,
     animate: bool = True,
     background: str = "white",
+    obstacles: Sequence[Any] = (),
+    waypoints: Sequence[Any] = (),
 ) -> None:
     """Fill a ``meshcat.Visualizer`` (live or :func:`recording_visualizer`) with the robot and
     the runs (tree in the module doc) and set one playback animation.
@@ -388,6 +393,8 @@ def build_scene(
             SweptVolume, ``color`` (3 floats), ``target`` (8,) pose (default: last x_ref).
             An empty list shows the robot at its home posture (or neutral).
         fps: animation frame rate (frames are the samples nearest to k / fps).
+        obstacles: :class:`~dq_taskspace.qp.constraints.Obstacle` s (or shapes) to draw.
+        waypoints: (8,) poses to mark (a scenario's segment ends).
     """
     import meshcat.animation as anim
     import meshcat.geometry as g
@@ -406,6 +413,7 @@ def build_scene(
         vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
     vis["/Grid"].set_property("visible", True)
     set_camera(vis)
+    _draw_scenario(vis, obstacles, waypoints)
     if not rs:
         q_home = getattr(robot, "q_home", None)
         q0 = np.asarray(q_home if q_home is not None else pin.neutral(model), dtype=float)
@@ -467,6 +475,47 @@ def build_scene(
         vis.set_animation(animation, play=True, repetitions=1)
 
 
+def _draw_scenario(vis: Any, obstacles: Sequence[Any], waypoints: Sequence[Any]) -> None:
+    """Obstacles (translucent red) and waypoints (orange dots with triads) of a scenario."""
+    import meshcat.geometry as g
+
+    from dq_taskspace.geometry.dualquat import dq_to_matrix
+
+    red = g.MeshLambertMaterial(color=0xD43A2F, opacity=0.45, transparent=True)
+    for i, ob in enumerate(obstacles):
+        shape = getattr(ob, "shape", ob)
+        node = vis[f"scenario/obstacles/{i}"]
+        T = np.eye(4)
+        if shape.kind == "plane":
+            n = np.asarray(shape.normal)
+            # slab centre: the point of the plane nearest to (0.4, 0, z0), 5 mm below it
+            c0 = np.array([0.4, 0.0, float(shape.point[2])])
+            c = c0 - float(n @ (c0 - shape.point)) * n - 0.005 * n
+            a = np.cross([0.0, 0.0, 1.0], n)
+            s_, cth = float(np.linalg.norm(a)), float(n[2])
+            if s_ > 1e-9:
+                k = a / s_
+                K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+                T[:3, :3] = np.eye(3) + s_ * K + (1 - cth) * K @ K
+            elif cth < 0:
+                T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+            T[:3, 3] = c
+            node.set_object(g.Box([1.2, 1.2, 0.01]), red)
+        elif shape.kind == "sphere":
+            T[:3, 3] = shape.center
+            node.set_object(g.Sphere(float(shape.radius)), red)
+        else:
+            T[:3, 3] = shape.center
+            node.set_object(g.Box([float(v) for v in shape.size]), red)
+        node.set_transform(T)
+    orange = g.MeshLambertMaterial(color=0xF28E2B)
+    for i, x in enumerate(waypoints):
+        node = vis[f"scenario/waypoints/{i}"]
+        node["dot"].set_object(g.Sphere(0.01), orange)
+        node["frame"].set_object(g.triad(0.04))
+        node.set_transform(dq_to_matrix(np.asarray(x, dtype=float)))
+
+
 def write_scene_html(
     path: str | os.PathLike[str],
     robot: Any,
@@ -474,12 +523,14 @@ def write_scene_html(
     *,
     fps: float = 30.0,
     title: str = "dq-taskspace",
+    obstacles: Sequence[Any] = (),
+    waypoints: Sequence[Any] = (),
 ) -> Path:
     """Write a self-contained ``scene.html`` (no server needed; see :func:`build_scene` for
-    ``robot`` and ``runs``). Returns the path written."""
+    ``robot``, ``runs``, ``obstacles`` and ``waypoints``). Returns the path written."""
     vis = recording_visualizer()
     with contextlib.redirect_stdout(io.StringIO()):
-        build_scene(vis, robot, runs, fps=fps)
+        build_scene(vis, robot, runs, fps=fps, obstacles=obstacles, waypoints=waypoints)
     from dq_taskspace.report.jsonio import write_text_atomic
 
     out = Path(path)

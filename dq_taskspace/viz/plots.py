@@ -7,7 +7,9 @@ its path.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -28,10 +30,24 @@ def _save(fig: Figure, path: str | Path, title: str) -> Path:
     return path
 
 
+def _mark(axes: Any, marks: Sequence[float]) -> None:
+    """Dotted vertical lines at the times ``marks`` [s] (segment boundaries)."""
+    for ax in axes:
+        for m in marks:
+            ax.axvline(m, color="0.45", ls=":", lw=0.9)
+
+
 def plot_errors(
-    path: str | Path, t: ArrayLike, pos_err: ArrayLike, rot_err: ArrayLike, title: str = ""
+    path: str | Path,
+    t: ArrayLike,
+    pos_err: ArrayLike,
+    rot_err: ArrayLike,
+    title: str = "",
+    *,
+    marks: Sequence[float] = (),
 ) -> Path:
-    """Position error (mm) and orientation error (rad) over time, log scale."""
+    """Position error (mm) and orientation error (rad) over time, log scale; dotted vertical
+    lines at the times ``marks`` [s] (a scenario's segment boundaries)."""
     t = np.asarray(t)
     fig = Figure(figsize=(8, 5.5))
     axes = fig.subplots(2, 1, sharex=True)
@@ -47,13 +63,21 @@ def plot_errors(
     axes[1].legend(loc="upper right")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
+    _mark(axes, marks)
     return _save(fig, path, title)
 
 
 def plot_torques(
-    path: str | Path, t: ArrayLike, tau: ArrayLike, tau_limit: ArrayLike, title: str = ""
+    path: str | Path,
+    t: ArrayLike,
+    tau: ArrayLike,
+    tau_limit: ArrayLike,
+    title: str = "",
+    *,
+    marks: Sequence[float] = (),
 ) -> Path:
-    """Each joint's torque (N·m) with its ± limit dashed."""
+    """Each joint's torque (N·m) with its ± limit dashed; dotted vertical lines at ``marks``
+    [s]."""
     t = np.asarray(t)
     tau = np.asarray(tau)
     lim = np.asarray(tau_limit)
@@ -72,6 +96,7 @@ def plot_torques(
         ax.axhline(-lim[j], color="C3", ls="--", lw=1)
         ax.set_ylabel(f"τ{j + 1} [N·m]")
         ax.grid(True, alpha=0.3)
+        _mark([ax], marks)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     return _save(fig, path, title)

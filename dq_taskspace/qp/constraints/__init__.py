@@ -9,9 +9,18 @@ from __future__ import annotations
 
 from dq_taskspace.qp.constraints.base import Constraint, ConstraintRows
 from dq_taskspace.qp.constraints.joint_limits import JointLimits
+from dq_taskspace.qp.constraints.obstacles import Obstacle, ObstacleAvoidance
 from dq_taskspace.qp.constraints.torque import TorqueLimits
 
-__all__ = ["Constraint", "ConstraintRows", "JointLimits", "TorqueLimits", "default_constraints"]
+__all__ = [
+    "Constraint",
+    "ConstraintRows",
+    "JointLimits",
+    "Obstacle",
+    "ObstacleAvoidance",
+    "TorqueLimits",
+    "default_constraints",
+]
 
 
 def default_constraints(

@@ -1,0 +1,81 @@
+"""``dq-taskspace run FILE``: run a scenario file (segments, obstacles) in closed loop.
+
+Prints the summary table with one line per segment (on stderr when ``--json -`` takes stdout),
+warnings for targets the arm cannot reach safely, writes the JSON of
+:func:`dq_taskspace.jobs.run.scenario_json` with ``--json`` and the outputs into ``--out``
+(default ``results/<scenario name>``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from typing import Any
+
+from dq_taskspace.cli._common import add_json_flag, check_writable, write_json
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "run",
+        help="run a scenario file (segments, obstacles)",
+        description="Run a scenario file: segments (move, hold, line, circle, figure8) joined "
+        "in pose and velocity, obstacles kept at their margin by the torque QP; print the "
+        "figures per segment and write metrics.json, plots, run.npz and scene.html.",
+    )
+    p.add_argument("file", metavar="FILE", help="scenario TOML (see examples/scenarios/)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output directory (default results/<scenario name>)")  # fmt: skip
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
+    p.add_argument("--quiet", action="store_true", help="no summary table")
+    p.add_argument("--view", action="store_true",
+                   help="stream to a live Meshcat (127.0.0.1) while simulating")  # fmt: skip
+    add_json_flag(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from dq_taskspace.jobs.run import (
+        ScenarioWarning,
+        load_scenario,
+        run_scenario,
+        scenario_json,
+        summary_table,
+        write_outputs,
+    )
+
+    spec = load_scenario(args.file)
+    out = args.out if args.out is not None else f"results/{spec.name}"
+    check_writable(out_dir=out, json_path=args.json)
+    from dq_taskspace.robot.model import load_robot
+
+    robot = load_robot(spec.robot)
+    viewer = None
+    if args.view:
+        from dq_taskspace.viz.meshcat import LiveView
+
+        viewer = LiveView(robot)
+        sys.stderr.write(f"Meshcat (live, 127.0.0.1): {viewer.url}\n")
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ScenarioWarning)
+            result = run_scenario(spec, robot=robot, viewer=viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
+    for w in caught:
+        if issubclass(w.category, ScenarioWarning):
+            sys.stderr.write(f"dq-taskspace run: warning: {w.message}\n")
+    text_out = sys.stderr if args.json == "-" else sys.stdout
+    if not args.quiet:
+        text_out.write(summary_table(result) + "\n")
+    paths = write_outputs(result, out, plots=not args.no_plots, scene=not args.no_scene)
+    if not args.quiet:
+        text_out.write(f"wrote {', '.join(str(p) for p in paths)}\n")
+    write_json(scenario_json(result), args.json)
+    return 0

@@ -1,0 +1,595 @@
+"""Scenario files: a scripted demo (segments, obstacles) parsed from TOML and run in closed loop.
+
+``load_scenario(path)`` parses and validates a file into a :class:`ScenarioSpec` (every key
+checked: an unknown key, a wrong type, NaN, a non-positive duration, an unknown kind or a
+target without orientation raise :class:`~dq_taskspace.errors.ConfigError` naming the file, the
+segment or obstacle and the key); ``run_scenario(spec)`` runs it and returns a
+:class:`ScenarioResult`; ``scenario_json`` is the JSON of ``dq-taskspace run`` (every field of
+``track``'s JSON plus ``segments`` and ``min_obstacle_distance_m``); ``write_outputs`` writes
+``metrics.json``, the plots (segment boundaries marked), ``run.npz`` and ``scene.html``
+(waypoints and obstacles drawn).
+
+The file format (segments numbered from 1 in messages and in the JSON)::
+
+    robot = "panda"        # name or TOML path; optional: law, kp, kd, dt, q0, observer, name,
+                           # description, settle, position_tolerance, orientation_tolerance,
+                           # avoidance_kp, avoidance_kd
+    [[obstacle]]           # kind = plane (point, normal) | sphere (center, radius)
+    kind = "plane"         #        | box (center, size: axis-aligned); margin (default 0.01 m)
+    point = [0.0, 0.0, 0.10]
+    normal = [0.0, 0.0, 1.0]
+    [[segment]]            # kind = move | line (duration, target or offset; move: route)
+    kind = "move"          #        | hold (duration) | circle | figure8 (radius, period,
+    target = [0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]   # cycles, plane, tilt, ramp)
+    duration = 2.5
+
+Frames: targets are ``[x, y, z, qw, qx, qy, qz]`` in the base frame, offsets base-frame
+translations [m]; obstacles are fixed in the base frame.
+
+Safety: a target (or a sampled point of a circle's path) where the robot's hand spheres would
+be closer than the margin to an obstacle, or beyond the arm's reach, gives a
+:class:`ScenarioWarning`; the obstacle constraints of the torque QP
+(:mod:`dq_taskspace.qp.constraints.obstacles`) then stop the arm at the obstacle's margin and
+the segment is reported as not reached.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from dq_taskspace.errors import ConfigError, InvalidInput
+from dq_taskspace.geometry import dualquat as dq
+from dq_taskspace.geometry.shapes import SHAPES, make_shape
+from dq_taskspace.jobs.track import TrackResult, WorkspaceWarning
+from dq_taskspace.laws import ARM_LAWS
+from dq_taskspace.qp.constraints.obstacles import DEFAULT_MARGIN, Obstacle, ObstacleAvoidance
+from dq_taskspace.reference.segments import (
+    ROUTES,
+    SEGMENT_KINDS,
+    SegmentedTrajectory,
+    SegmentSpec,
+    build_segments,
+)
+from dq_taskspace.reference.trajectory import PLANES
+from dq_taskspace.robot.model import _check_keys, _err, _num, _nums, _str
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "ObstacleSpec",
+    "RunSpec",
+    "ScenarioResult",
+    "ScenarioSpec",
+    "ScenarioWarning",
+    "SegmentResult",
+    "load_scenario",
+    "parse_scenario",
+    "run_scenario",
+    "scenario_json",
+    "summary_table",
+    "write_outputs",
+]
+
+
+class ScenarioWarning(WorkspaceWarning):
+    """A segment asks for a pose the arm cannot reach safely (inside an obstacle's margin or
+    beyond its reach): the arm stops at the boundary instead."""
+
+
+@dataclass(frozen=True)
+class ObstacleSpec:
+    """One ``[[obstacle]]`` table."""
+
+    kind: str
+    """``plane`` | ``sphere`` | ``box``."""
+    params: dict[str, Any]
+    """plane: ``point``, ``normal``; sphere: ``center``, ``radius``; box: ``center``, ``size``
+    (base frame, m)."""
+    margin: float = DEFAULT_MARGIN
+    """Clearance the robot keeps [m]."""
+    name: str = ""
+
+    def obstacle(self) -> Obstacle:
+        return Obstacle(make_shape(self.kind, **self.params), self.margin, self.name)
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A parsed scenario file (see the module docstring)."""
+
+    segments: tuple[SegmentSpec, ...]
+    obstacles: tuple[ObstacleSpec, ...] = ()
+    robot: str = "panda"
+    law: str = "dq"
+    kp: tuple[float, ...] | None = None
+    kd: tuple[float, ...] | None = None
+    dt: float = 1e-3
+    q0: tuple[float, ...] | None = None
+    observer: bool = False
+    """Disturbance observer (not in this version: only ``false`` is accepted)."""
+    name: str = "scenario"
+    description: str = ""
+    settle: float = 0.5
+    """Simulated time after the last segment [s]."""
+    position_tolerance: float = 0.005
+    """A segment is reached when its final position error is at most this [m] ..."""
+    orientation_tolerance: float = 0.05
+    """... and its final orientation error at most this [rad]."""
+    avoidance_kp: float = 100.0
+    """Stiffness of the obstacle inequality [1/s²]."""
+    avoidance_kd: float | None = None
+    """Damping of the obstacle inequality [1/s] (default 2 √kp)."""
+    path: Path | None = None
+
+    @property
+    def duration(self) -> float:
+        """Simulated time: the segments plus ``settle`` [s]."""
+        return sum(s.duration_s for s in self.segments) + self.settle
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A scenario run seen as a ``track`` run: the fields of
+    :class:`~dq_taskspace.jobs.track.TrackSpec` that ``track``'s JSON, table and output files
+    read (the scenario has no faults and keeps the reference governor)."""
+
+    robot: str
+    law: str
+    duration: float
+    dt: float
+    trajectory: str = "scenario"
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    mass_error: float = 1.0
+    payload: float = 0.0
+    delay: int = 0
+    torque_scale: float = 1.0
+    governor: bool = True
+
+    @property
+    def law_name(self) -> str:
+        return self.law
+
+
+class SegmentResult(NamedTuple):
+    """How one segment went (errors of the executed pose against the reference)."""
+
+    index: int
+    kind: str
+    start_s: float
+    end_s: float
+    position_error_max_m: float
+    position_error_final_m: float
+    orientation_error_max_rad: float
+    orientation_error_final_rad: float
+    reached: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "kind": self.kind,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "position_error_m": {"max": self.position_error_max_m,
+                                 "final": self.position_error_final_m},
+            "orientation_error_rad": {"max": self.orientation_error_max_rad,
+                                      "final": self.orientation_error_final_rad},
+            "reached": self.reached,
+        }  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """The outcome of :func:`run_scenario`."""
+
+    spec: ScenarioSpec
+    track: TrackResult
+    """The run as a tracking result (log, metrics, swept volume, warnings)."""
+    segments: tuple[SegmentResult, ...]
+    min_obstacle_distance_m: float | None
+    """Smallest signed sphere–obstacle distance over the logged run [m] (forward kinematics of
+    the logged joint positions; None without obstacles)."""
+    obstacle_distances: np.ndarray | None = field(default=None, repr=False)
+    """(N,) smallest distance at each log row [m] (None without obstacles)."""
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        return self.track.warnings
+
+    @property
+    def trajectory(self) -> SegmentedTrajectory:
+        return self.track.trajectory  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------------------------
+# parsing
+# --------------------------------------------------------------------------------------------
+
+_TOP = {
+    "robot", "law", "kp", "kd", "dt", "q0", "observer", "name", "description", "settle",
+    "position_tolerance", "orientation_tolerance", "avoidance_kp", "avoidance_kd", "obstacle",
+    "segment",
+}  # fmt: skip
+_OBSTACLE_KEYS = {
+    "plane": ({"point", "normal"}, set()),
+    "sphere": ({"center", "radius"}, set()),
+    "box": ({"center", "size"}, set()),
+}
+_SEGMENT_KEYS = {
+    "move": ({"duration"}, {"target", "offset", "route"}),
+    "line": ({"duration"}, {"target", "offset"}),
+    "hold": ({"duration"}, set()),
+    "circle": (set(), {"radius", "period", "cycles", "plane", "tilt", "ramp"}),
+    "figure8": (set(), {"radius", "period", "cycles", "plane", "tilt", "ramp"}),
+}
+
+
+def _kind(path: Path, key: str, table: dict, kinds: tuple[str, ...]) -> str:
+    if "kind" not in table:
+        raise _err(path, key + "kind", f"missing required key (one of {', '.join(kinds)})")
+    k = table["kind"]
+    if not isinstance(k, str) or k not in kinds:
+        raise _err(path, key + "kind", f"unknown kind {k!r}; expected one of {', '.join(kinds)}",
+                   k)  # fmt: skip
+    return k
+
+
+def _table_keys(path: Path, pre: str, table: Any, required: set[str], optional: set[str],
+                what: str) -> None:  # fmt: skip
+    if not isinstance(table, dict):
+        raise _err(path, pre.rstrip("."), "expected a table", table)
+    allowed = required | optional | {"kind", "name"}
+    for k in table:
+        if k not in allowed:
+            raise _err(path, pre + k, f"unknown key for {what} (allowed: "
+                       f"{', '.join(sorted(allowed))})", k)  # fmt: skip
+    for k in sorted(required):
+        if k not in table:
+            raise _err(path, pre + k, f"missing required key for {what}")
+
+
+def _pose7(path: Path, key: str, v: Any) -> tuple[float, ...]:
+    if isinstance(v, list) and len(v) == 3:
+        raise _err(path, key, "a target needs an orientation: x, y, z, qw, qx, qy, qz (7 "
+                   "numbers); use offset = [dx, dy, dz] for a translation", v)  # fmt: skip
+    t = _nums(path, key, v, 7)
+    if math.sqrt(sum(c * c for c in t[3:])) < 1e-9:
+        raise _err(path, key, "the quaternion qw, qx, qy, qz is zero", v)
+    return t
+
+
+def _bool(path: Path, key: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise _err(path, key, f"expected true or false, got {v!r}", v)
+    return v
+
+
+def _parse_obstacle(path: Path, i: int, raw: Any) -> ObstacleSpec:
+    pre = f"obstacle[{i}]."
+    if not isinstance(raw, dict):
+        raise _err(path, f"obstacle[{i}]", "expected a table", raw)
+    kind = _kind(path, pre, raw, SHAPES)
+    req, opt = _OBSTACLE_KEYS[kind]
+    _table_keys(path, pre, raw, req, opt | {"margin"}, f"a {kind} obstacle")
+    params: dict[str, Any] = {}
+    for k in sorted(req):
+        if k == "radius":
+            params[k] = _num(path, pre + k, raw[k], lo=0.0)
+        elif k == "size":
+            params[k] = _nums(path, pre + k, raw[k], 3, positive=True)
+        else:
+            params[k] = _nums(path, pre + k, raw[k], 3)
+    margin = _num(path, pre + "margin", raw.get("margin", DEFAULT_MARGIN), lo=0.0, lo_open=False)
+    name = _str(path, pre + "name", raw.get("name", f"{kind} {i}"))
+    spec = ObstacleSpec(kind, params, margin, name)
+    try:
+        spec.obstacle()
+    except InvalidInput as e:
+        raise _err(path, pre + (e.name or "kind"), str(e), e.value) from None
+    return spec
+
+
+def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
+    pre = f"segment[{i}]."
+    if not isinstance(raw, dict):
+        raise _err(path, f"segment[{i}]", "expected a table", raw)
+    kind = _kind(path, pre, raw, SEGMENT_KINDS)
+    req, opt = _SEGMENT_KEYS[kind]
+    _table_keys(path, pre, raw, req, opt, f"a {kind} segment")
+    kw: dict[str, Any] = {"kind": kind, "name": _str(path, pre + "name", raw.get("name", kind))}
+    if "duration" in raw:
+        kw["duration"] = _num(path, pre + "duration", raw["duration"], lo=0.0)
+    if kind in ("move", "line"):
+        has_t, has_o = "target" in raw, "offset" in raw
+        if has_t == has_o:
+            raise _err(path, pre + "target", f"a {kind} segment takes exactly one of target "
+                       "[x, y, z, qw, qx, qy, qz] or offset [dx, dy, dz]")  # fmt: skip
+        if has_t:
+            kw["target"] = _pose7(path, pre + "target", raw["target"])
+        else:
+            o = _nums(path, pre + "offset", raw["offset"], 3)
+            kw["offset"] = (o[0], o[1], o[2])
+    if "route" in raw:
+        r = raw["route"]
+        if not isinstance(r, str) or r not in ROUTES:
+            raise _err(path, pre + "route", f"unknown route {r!r}; expected one of "
+                       f"{', '.join(ROUTES)}", r)  # fmt: skip
+        kw["route"] = r
+    for k in ("radius", "period", "cycles"):
+        if k in raw:
+            kw[k] = _num(path, pre + k, raw[k], lo=0.0)
+    if "tilt" in raw:
+        kw["tilt"] = _num(path, pre + "tilt", raw["tilt"])
+        if abs(kw["tilt"]) > math.pi:
+            raise _err(path, pre + "tilt", f"must be in [-π, π] rad, got {kw['tilt']!r}")
+    if "ramp" in raw:
+        kw["ramp"] = _num(path, pre + "ramp", raw["ramp"], lo=0.0, lo_open=False)
+    if "plane" in raw:
+        p = raw["plane"]
+        if not isinstance(p, str) or p not in PLANES:
+            raise _err(path, pre + "plane", f"expected one of {', '.join(PLANES)}, got {p!r}", p)
+        kw["plane"] = p
+    seg = SegmentSpec(**kw)
+    if kind in ("circle", "figure8") and seg.ramp_s > seg.cycles * seg.period:
+        raise _err(path, pre + "ramp", f"{seg.ramp_s:g} s is longer than cycles × period = "
+                   f"{seg.cycles * seg.period:g} s", seg.ramp)  # fmt: skip
+    return seg
+
+
+def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
+    """A :class:`ScenarioSpec` from TOML text (``path`` names it in messages)."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: malformed TOML: {e}", path=path) from None
+    except RecursionError:
+        raise ConfigError(f"{path}: malformed TOML: nested too deeply", path=path) from None
+    _check_keys(path, raw, _TOP, "")
+    segs_raw = raw.get("segment")
+    if not isinstance(segs_raw, list) or not segs_raw:
+        raise _err(path, "segment", "a scenario needs at least one [[segment]] table", segs_raw)
+    obs_raw = raw.get("obstacle", [])
+    if not isinstance(obs_raw, list):
+        raise _err(path, "obstacle", "expected [[obstacle]] tables", obs_raw)
+    kw: dict[str, Any] = {
+        "segments": tuple(_parse_segment(path, i + 1, s) for i, s in enumerate(segs_raw)),
+        "obstacles": tuple(_parse_obstacle(path, i + 1, o) for i, o in enumerate(obs_raw)),
+        "path": path,
+        "name": _str(path, "name", raw.get("name", path.stem)),
+    }
+    if "robot" in raw:
+        kw["robot"] = _str(path, "robot", raw["robot"])
+    if "law" in raw:
+        law = raw["law"]
+        if not isinstance(law, str) or law not in ARM_LAWS:
+            raise _err(path, "law", f"unknown law {law!r}; expected one of {', '.join(ARM_LAWS)}",
+                       law)  # fmt: skip
+        kw["law"] = law
+    for k in ("kp", "kd"):
+        if k in raw:
+            kw[k] = _nums(path, k, raw[k], 6, positive=True)
+    if "q0" in raw:
+        kw["q0"] = _nums(path, "q0", raw["q0"])
+    for k, lo, lo_open in (("dt", 0.0, True), ("settle", 0.0, False),
+                           ("position_tolerance", 0.0, True),
+                           ("orientation_tolerance", 0.0, True), ("avoidance_kp", 0.0, True),
+                           ("avoidance_kd", 0.0, False)):  # fmt: skip
+        if k in raw:
+            kw[k] = _num(path, k, raw[k], lo=lo, lo_open=lo_open)
+    if "dt" in kw and kw["dt"] > 0.01:
+        raise _err(path, "dt", f"must be at most 0.01 s (the control period), got {kw['dt']!r}")
+    if "observer" in raw:
+        kw["observer"] = _bool(path, "observer", raw["observer"])
+        if kw["observer"]:
+            raise _err(path, "observer", "this version has no disturbance observer; use false")
+    if "description" in raw:
+        d = raw["description"]
+        if not isinstance(d, str):
+            raise _err(path, "description", "expected a string", d)
+        kw["description"] = d
+    return ScenarioSpec(**kw)
+
+
+def load_scenario(path: str | Path) -> ScenarioSpec:
+    """Read and validate a scenario file (:func:`parse_scenario`)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such scenario file", path=path) from None
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{str(path)!r}: cannot read: {e}", path=path) from None
+    return parse_scenario(text, path)
+
+
+# --------------------------------------------------------------------------------------------
+# running
+# --------------------------------------------------------------------------------------------
+
+
+def _hand_spheres(robot: Any, spheres: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (k, 3) in the EE frame and radii (k,) of the spheres rigid with the EE frame
+    (same parent joint): where they are follows from an EE pose alone."""
+    m = spheres.model
+    ee = m.frames[robot.frame_id]
+    c, r = [], []
+    for fid, rad in zip(spheres.frame_ids, spheres.radius, strict=True):
+        f = m.frames[fid]
+        if f.parentJoint == ee.parentJoint:
+            c.append((ee.placement.inverse() * f.placement).translation)
+            r.append(rad)
+    return np.array(c).reshape(-1, 3), np.array(r)
+
+
+def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
+                  obstacles: list[Obstacle]) -> list[str]:  # fmt: skip
+    """Warnings for segments whose reference puts a hand sphere inside an obstacle's margin or
+    goes beyond the arm's reach (sampled every 10 ms)."""
+    from dq_taskspace.jobs.track import reach_radius
+
+    notes = []
+    origin = np.asarray(robot.model.jointPlacements[1].translation)
+    reach = reach_radius(robot)
+    hand_c = hand_r = None
+    if obstacles:
+        from dq_taskspace.robot.collision import SphereSet
+
+        hand_c, hand_r = _hand_spheres(robot, SphereSet(robot))
+    for i, p in enumerate(traj.pieces):
+        if p.spec.kind == "hold":
+            continue
+        ts = np.linspace(p.start, p.end, max(2, int((p.end - p.start) / 0.01) + 1))
+        x, _, _ = traj.sample(ts)
+        pos = dq.dq_translation(x)
+        far = np.linalg.norm(pos - origin, axis=1)
+        k = int(np.argmax(far))
+        label = f"segment {i + 1} ({p.spec.kind})"
+        if far[k] > reach:
+            notes.append(f"{label}: the reference goes {far[k]:.3f} m from the arm's base at "
+                         f"t = {ts[k]:.2f} s, beyond its reach of {reach:.3f} m; the arm stops "
+                         "short")  # fmt: skip
+        if hand_c is None or not len(hand_c):
+            continue
+        worst = (math.inf, "", 0.0)
+        for j in range(0, len(ts), 5):
+            cs = dq.dq_transform_points(x[j], hand_c)
+            for ob in obstacles:
+                for c, r in zip(cs, hand_r, strict=True):
+                    gap = ob.shape.distance(c, float(r)).d - ob.margin
+                    if gap < worst[0]:
+                        worst = (gap, ob.name, ts[j])
+        if worst[0] < -1e-3:
+            notes.append(f"{label}: the reference brings the hand {-worst[0] * 1e3:.0f} mm "
+                         f"inside the margin of obstacle {worst[1]!r} at t = {worst[2]:.2f} s; "
+                         "the arm stops at the margin")  # fmt: skip
+    return notes
+
+
+def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
+                 viewer: Any = None) -> ScenarioResult:  # fmt: skip
+    """Run ``spec`` in closed loop (the same loop as ``track``: law, torque QP with the
+    obstacle rows when there are obstacles, controller with its reference governor, simulator)
+    and compute its figures."""
+    from dq_taskspace.analysis.metrics import summarize_log
+    from dq_taskspace.jobs.loop import LoopSpec, _check_q0, build_loop
+    from dq_taskspace.robot.model import load_robot
+
+    base = robot if robot is not None else load_robot(spec.robot)
+    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+    traj = build_segments(base.ee_pose(q0), spec.segments)
+    obstacles = [o.obstacle() for o in spec.obstacles]
+    loop = build_loop(
+        LoopSpec(robot=spec.robot, law=spec.law, kp=spec.kp, kd=spec.kd, reference=traj,
+                 q0=None if spec.q0 is None else spec.q0, dt=spec.dt,
+                 obstacles=tuple(obstacles), avoidance_kp=spec.avoidance_kp,
+                 avoidance_kd=spec.avoidance_kd),
+        robot=base,
+        on_control_step=None if viewer is None else viewer.callback,
+    )  # fmt: skip
+    notes = _safety_notes(base, spec, traj, obstacles)
+    for msg in notes:
+        warnings.warn(msg, ScenarioWarning, stacklevel=2)
+    log = loop.run(spec.duration)
+    metrics = summarize_log(log, loop.plant.tau_limit)
+    sv = None
+    if swept:
+        from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
+
+        sv = swept_volume(geometry_from_robot(base), log.x)
+    tspec = RunSpec(robot=spec.robot, law=spec.law, duration=spec.duration, dt=spec.dt)
+    track = TrackResult(tspec, base, traj, log, metrics, sv, tuple(notes))
+    dists = None
+    dmin = None
+    if obstacles:
+        constraint = next(c for c in loop.qp.constraints if isinstance(c, ObstacleAvoidance))
+        dists = np.array([constraint.distances(q).min() for q in log.q])
+        dmin = float(dists.min())
+    segs = _segment_results(spec, traj, log)
+    return ScenarioResult(spec, track, segs, dmin, dists)
+
+
+def _segment_results(spec: ScenarioSpec, traj: SegmentedTrajectory, log: Any
+                     ) -> tuple[SegmentResult, ...]:  # fmt: skip
+    out = []
+    t = log.t
+    for i, p in enumerate(traj.pieces):
+        sel = (t >= p.start - 1e-9) & (t <= p.end + 1e-9)
+        k = int(np.argmin(np.abs(t - p.end)))
+        pe, re = log.pos_err[sel], log.rot_err[sel]
+        pf, rf = float(log.pos_err[k]), float(log.rot_err[k])
+        reached = pf <= spec.position_tolerance and rf <= spec.orientation_tolerance
+        out.append(SegmentResult(i + 1, p.spec.kind, p.start, p.end, float(pe.max()), pf,
+                                 float(re.max()), rf, bool(reached)))  # fmt: skip
+    return tuple(out)
+
+
+def scenario_json(result: ScenarioResult) -> dict[str, Any]:
+    """The JSON of ``dq-taskspace run``: every field of ``track``'s JSON (``trajectory`` is
+    ``"scenario"``) plus ``scenario``, ``segments``, ``obstacles`` and
+    ``min_obstacle_distance_m`` (null without obstacles)."""
+    from dq_taskspace.jobs.track import track_json
+
+    out = track_json(result.track)
+    out["scenario"] = result.spec.name
+    out["segments"] = [s.as_dict() for s in result.segments]
+    out["obstacles"] = [{"name": o.name, "kind": o.kind, "margin_m": o.margin,
+                         **{k: list(v) if isinstance(v, tuple) else v
+                            for k, v in o.params.items()}}
+                        for o in result.spec.obstacles]  # fmt: skip
+    out["min_obstacle_distance_m"] = result.min_obstacle_distance_m
+    return out
+
+
+def summary_table(result: ScenarioResult) -> str:
+    """The track table plus one line per segment."""
+    from dq_taskspace.jobs.track import summary_table as track_table
+
+    lines = [track_table(result.track)]
+    d = result.min_obstacle_distance_m
+    lines.append(f"min obstacle distance{'':18}{'n/a' if d is None else f'{d * 1e3:.1f} mm'}")
+    lines.append("segment  kind     start–end [s]   pos err max/final [mm]   rot final [rad]  "
+                 "reached")  # fmt: skip
+    for s in result.segments:
+        lines.append(
+            f"{s.index:>7}  {s.kind:<8} {s.start_s:6.2f}–{s.end_s:<6.2f}   "
+            f"{s.position_error_max_m * 1e3:8.2f} / {s.position_error_final_m * 1e3:<8.2f}"
+            f"   {s.orientation_error_final_rad:13.4f}  {'yes' if s.reached else 'NO'}"
+        )
+    return "\n".join(lines)
+
+
+def write_outputs(result: ScenarioResult, out: str | Path, *, plots: bool = True,
+                  scene: bool = True) -> list[Path]:  # fmt: skip
+    """``metrics.json`` (:func:`scenario_json`), ``run.npz``, the plots (segment boundaries
+    dotted) and ``scene.html`` (obstacles and waypoints drawn) into ``out``, all together or
+    none (as ``track``'s outputs)."""
+    from dq_taskspace.jobs.track import run_for_viz, write_run_files
+
+    def write_scene(track: TrackResult, path: Path) -> Path:
+        from dq_taskspace.viz import meshcat as viz
+
+        run = run_for_viz(track, name=result.spec.law)
+        run["target"] = result.trajectory.pieces[-1].x_end
+        return viz.write_scene_html(
+            path, track.robot, [run],
+            obstacles=[o.obstacle() for o in result.spec.obstacles],
+            waypoints=[p.x_end for p in result.trajectory.pieces if p.spec.kind != "hold"],
+        )  # fmt: skip
+
+    title = f"{result.track.robot.name}: {result.spec.law} law, scenario {result.spec.name}"
+    return write_run_files(
+        result.track, out, scenario_json(result), plots=plots,
+        scene=write_scene if scene else None, title=title,
+        marks=tuple(p.end for p in result.trajectory.pieces[:-1]),
+    )  # fmt: skip

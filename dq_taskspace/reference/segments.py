@@ -1,0 +1,287 @@
+"""Scripted references: segments (move, hold, line, circle, figure8) joined end to end.
+
+A :class:`SegmentedTrajectory` is a :class:`~dq_taskspace.reference.trajectory.Trajectory`
+made of pieces, each a trajectory of its own local time ``t − start``, each starting at the
+pose where the previous one ended and every one starting and ending at rest, so the joined
+reference is continuous in pose and in body twist (``Ω̂_d`` may jump at a joint: from a
+minimum-jerk deceleration to the next piece's acceleration, both of bounded size). Kinds
+(:data:`SEGMENT_KINDS`):
+
+* ``move`` — to ``target`` (or the previous end pose translated by ``offset``, base frame)
+  along the shortest screw (:class:`~dq_taskspace.reference.trajectory.PoseTarget`), minimum
+  jerk over ``duration``;
+* ``line`` — to the target with the position on the straight segment and the orientation
+  slerped (:class:`StraightLine`), minimum jerk over ``duration``: unlike ``move`` the path
+  of the tool point is straight even when the orientation turns;
+* ``hold`` — stay at the previous end pose for ``duration``;
+* ``circle`` / ``figure8`` — :class:`~dq_taskspace.reference.trajectory.Circle` /
+  :class:`~dq_taskspace.reference.trajectory.Figure8` through the previous end pose in a
+  base-frame ``plane``, ``cycles`` periods of ``period`` seconds, speed ramped in and out over
+  ``ramp`` seconds (``duration = cycles · period + ramp``), orientation turning by ``tilt``.
+
+Before ``t = 0`` the reference is the start pose at rest; after the last segment it holds the
+last end pose at rest.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dq_taskspace._checks import positive
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.geometry import dualquat as dq
+from dq_taskspace.laws.base import Reference
+from dq_taskspace.reference.trajectory import (
+    Array,
+    PoseTarget,
+    Trajectory,
+    _unit_pose,
+    make_trajectory,
+    min_jerk,
+)
+
+__all__ = [
+    "ROUTES",
+    "SEGMENT_KINDS",
+    "Piece",
+    "SegmentSpec",
+    "SegmentedTrajectory",
+    "StraightLine",
+    "build_segments",
+]
+
+#: Segment kinds of a scenario.
+SEGMENT_KINDS: tuple[str, ...] = ("move", "hold", "line", "circle", "figure8")
+#: Routes of a ``move`` (``auto`` is the screw in this version).
+ROUTES: tuple[str, ...] = ("auto", "screw", "joint")
+
+
+class StraightLine(Trajectory):
+    """Rest to rest from ``x_start`` to ``x_target``: the position on the straight segment,
+    the orientation on the shortest slerp, both with one minimum-jerk timing over ``duration``.
+
+    ``t(s) = t₀ + s Δ``, ``q(s) = q₀ ∘ exp(½ s φ)`` (φ the body rotation vector of ``q₀* q_T``,
+    ``|φ| ≤ π``), ``s = s(t/duration)``: body twist ``ω = ṡ φ``, ``v = R(s)ᵀ Δ ṡ``; derivative
+    ``ω̇ = s̈ φ``, ``v̇ = R(s)ᵀ Δ s̈ − ω × v``.
+    """
+
+    kind: ClassVar[str] = "line"
+
+    def __init__(self, x_start: ArrayLike, x_target: ArrayLike, duration: float) -> None:
+        self._xs = _unit_pose(x_start, "x_start")
+        xt = _unit_pose(x_target, "target")
+        self._T = positive(duration, "duration")
+        self._q0 = self._xs[:4].copy()
+        qt = xt[:4] if float(self._q0 @ xt[:4]) >= 0.0 else -xt[:4]
+        self._phi = 2.0 * dq.quat_log(dq.quat_mul(dq.quat_conj(self._q0), qt))
+        self._t0 = dq.dq_translation(self._xs)
+        self._delta = dq.dq_translation(xt) - self._t0
+
+    @property
+    def x0(self) -> Array:
+        return self._xs
+
+    def __call__(self, t: float) -> Reference:
+        x, tw, dtw = self.sample(np.array([t]))
+        return Reference(x[0], tw[0], dtw[0])
+
+    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
+        ts = np.asarray(ts, dtype=float).reshape(-1)
+        T = self._T
+        s, ds, dds = min_jerk(ts / T)
+        ds = ds / T
+        dds = dds / (T * T)
+        q = dq.quat_mul(self._q0, dq.quat_exp(0.5 * s[:, None] * self._phi))
+        pos = self._t0 + s[:, None] * self._delta
+        qc = dq.quat_conj(q)
+        om = ds[:, None] * self._phi
+        v = dq.quat_rotate(qc, ds[:, None] * self._delta)
+        dom = dds[:, None] * self._phi
+        dv = dq.quat_rotate(qc, dds[:, None] * self._delta) - np.cross(om, v)
+        x = dq.dq_from_rt(q, pos)
+        return x, np.concatenate([om, v], axis=1), np.concatenate([dom, dv], axis=1)
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """One segment of a scenario (the keys of a ``[[segment]]`` table).
+
+    ``target`` is ``[x, y, z, qw, qx, qy, qz]`` (base frame) and ``offset`` ``[dx, dy, dz]``
+    (base-frame translation from the previous segment's end pose, orientation kept); a
+    ``move`` or ``line`` takes one of the two.
+    """
+
+    kind: str
+    duration: float | None = None
+    """[s]; move, hold, line (circle and figure8 derive it)."""
+    target: tuple[float, ...] | None = None
+    offset: tuple[float, float, float] | None = None
+    route: str = "auto"
+    """move: ``auto`` | ``screw`` | ``joint``."""
+    radius: float = 0.05
+    """circle / figure8 [m]."""
+    period: float = 4.0
+    """circle / figure8 [s]."""
+    cycles: float = 1.0
+    """circle / figure8: number of periods."""
+    plane: str = "xy"
+    tilt: float = 0.0
+    """circle / figure8 orientation oscillation amplitude [rad]."""
+    ramp: float | None = None
+    """circle / figure8 speed ramp in and out [s] (default ``min(1, cycles · period / 2)``)."""
+    name: str = ""
+
+    @property
+    def ramp_s(self) -> float:
+        """The ramp actually used [s]."""
+        return min(1.0, 0.5 * self.cycles * self.period) if self.ramp is None else self.ramp
+
+    @property
+    def duration_s(self) -> float:
+        """The segment's length [s]."""
+        if self.kind in ("circle", "figure8"):
+            return self.cycles * self.period + self.ramp_s
+        assert self.duration is not None
+        return self.duration
+
+
+class Piece:
+    """One placed segment: its reference of local time, start/end times and end pose."""
+
+    def __init__(self, spec: SegmentSpec, start: float, traj: Trajectory) -> None:
+        self.spec = spec
+        self.start = start
+        self.end = start + spec.duration_s
+        self.trajectory = traj
+        x_end = traj(self.end - start).x_d
+        self.x_end = np.array(x_end)
+        self.x_end.setflags(write=False)
+
+    @property
+    def target(self) -> np.ndarray:
+        """(8,) the pose this piece ends at (its goal)."""
+        return self.x_end
+
+
+def _piece_trajectory(spec: SegmentSpec, x: np.ndarray) -> Trajectory:
+    kind = spec.kind
+    if kind == "hold":
+        return PoseTarget(x, x, 0.0)
+    if kind in ("move", "line"):
+        if spec.target is not None:
+            t7 = np.asarray(spec.target, dtype=float).copy()
+            t7[3:] /= np.linalg.norm(t7[3:])
+            goal = dq.dq_from_pose7(t7)
+        else:
+            assert spec.offset is not None
+            goal = dq.dq_from_rt(x[:4], dq.dq_translation(x) + np.asarray(spec.offset))
+        if float(goal[:4] @ x[:4]) < 0.0:  # the representative on the start's hemisphere
+            goal = -goal
+        if kind == "line":
+            return StraightLine(x, goal, spec.duration_s)
+        if spec.route == "joint":
+            raise InvalidInput(
+                "route: 'joint' needs the joint-space route of reference/joint_route.py, "
+                "which this version does not have; use 'screw' or 'auto'",
+                name="route",
+                value=spec.route,
+            )
+        return PoseTarget(x, goal, spec.duration_s)
+    if kind in ("circle", "figure8"):
+        return make_trajectory(
+            kind,
+            x,
+            radius=spec.radius,
+            period=spec.period,
+            tilt=spec.tilt,
+            ramp=spec.ramp_s,
+            plane=spec.plane,
+            cycles=spec.cycles,
+        )
+    raise InvalidInput(
+        f"kind: unknown segment kind {kind!r}; expected one of {', '.join(SEGMENT_KINDS)}",
+        name="kind",
+        value=kind,
+    )
+
+
+class SegmentedTrajectory(Trajectory):
+    """Pieces joined end to end (module docstring); ``pieces[i]`` covers
+    ``[pieces[i].start, pieces[i].end]``."""
+
+    kind: ClassVar[str] = "scenario"
+
+    def __init__(self, x0: ArrayLike, pieces: Sequence[Piece]) -> None:
+        self._x0 = _unit_pose(x0, "x0")
+        if not pieces:
+            raise InvalidInput("segments: a scenario needs at least one segment",
+                               name="segments")  # fmt: skip
+        self.pieces = tuple(pieces)
+        self._starts = [p.start for p in self.pieces]
+        self._last = self.pieces[-1]
+        z = np.zeros(6)
+        self._before = Reference(np.array(self._x0), z, z.copy())
+        self._after = Reference(np.array(self._last.x_end), z.copy(), z.copy())
+
+    @property
+    def x0(self) -> Array:
+        return self._x0
+
+    @property
+    def duration(self) -> float:
+        """End of the last segment [s]."""
+        return self._last.end
+
+    def index(self, t: float) -> int:
+        """The segment active at ``t`` (the first at ``t <= 0``, the last after the end)."""
+        return max(0, bisect.bisect_right(self._starts, t) - 1)
+
+    def __call__(self, t: float) -> Reference:
+        if t <= 0.0:
+            return self._before
+        if t >= self._last.end:
+            return self._after
+        p = self.pieces[self.index(t)]
+        return p.trajectory(t - p.start)
+
+    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
+        ts = np.asarray(ts, dtype=float).reshape(-1)
+        n = ts.size
+        x, tw, dtw = np.empty((n, 8)), np.zeros((n, 6)), np.zeros((n, 6))
+        x[:] = self._x0
+        idx = np.array([self.index(t) for t in ts], dtype=int)
+        for i, p in enumerate(self.pieces):
+            sel = (idx == i) & (ts > 0.0)
+            if np.any(sel):
+                local = np.minimum(ts[sel] - p.start, p.end - p.start)
+                x[sel], tw[sel], dtw[sel] = p.trajectory.sample(local)
+        after = ts >= self._last.end
+        x[after], tw[after], dtw[after] = self._last.x_end, 0.0, 0.0
+        return x, tw, dtw
+
+
+def build_segments(x0: ArrayLike, specs: Sequence[SegmentSpec]) -> SegmentedTrajectory:
+    """Place ``specs`` one after the other from the pose ``x0`` (8,) at ``t = 0``."""
+    x = _unit_pose(x0, "x0")
+    t = 0.0
+    pieces = []
+    for i, spec in enumerate(specs):
+        try:
+            traj = _piece_trajectory(spec, np.asarray(x))
+        except InvalidInput as e:
+            raise InvalidInput(f"segment {i + 1} ({spec.kind}): {e}", name=e.name,
+                               value=e.value) from None  # fmt: skip
+        piece = Piece(spec, t, traj)
+        if not math.isfinite(piece.end):
+            raise InvalidInput(f"segment {i + 1}: not a finite duration", name="duration")
+        pieces.append(piece)
+        t = piece.end
+        x = piece.x_end
+    return SegmentedTrajectory(x0, pieces)

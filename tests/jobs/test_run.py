@@ -1,0 +1,233 @@
+"""Scenario files: parsing (every malformed file is exit 2 with one line naming the segment or
+obstacle and the key), the shipped examples (every non-hold segment reached, no torque-limit
+violation, the obstacles' margins kept) and the two unsafe requests (through the table, through
+a ball), checked from the joint log with an independent forward kinematics."""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from dq_taskspace.cli import main
+from dq_taskspace.jobs.run import (
+    ScenarioWarning,
+    load_scenario,
+    parse_scenario,
+    run_scenario,
+    scenario_json,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = sorted((ROOT / "examples" / "scenarios").glob("*.toml"))
+HERE = Path(__file__).parent / "scenarios"
+
+GOOD = """
+[[obstacle]]
+kind = "plane"
+point = [0.0, 0.0, 0.1]
+normal = [0.0, 0.0, 1.0]
+[[segment]]
+kind = "move"
+target = [0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]
+duration = 2.5
+[[segment]]
+kind = "circle"
+radius = 0.05
+period = 3.0
+"""
+
+BAD = [
+    ("speed = 1\n" + GOOD, "'speed'"),
+    (GOOD.replace("duration = 2.5", "durration = 2.5"), "segment[1].durration"),
+    (GOOD.replace("duration = 2.5", 'duration = "2.5"'), "segment[1].duration"),
+    (GOOD.replace("duration = 2.5", "duration = nan"), "segment[1].duration"),
+    (GOOD.replace("duration = 2.5", "duration = 0"), "segment[1].duration"),
+    (GOOD.replace("duration = 2.5", "duration = -1.0"), "segment[1].duration"),
+    (GOOD.replace('kind = "move"', 'kind = "jump"'), "segment[1].kind"),
+    (GOOD.replace("[0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]", "[0.45, -0.15, 0.25]"),
+     "segment[1].target"),
+    (GOOD.replace("0.25, 0.0, 1.0, 0.0, 0.0]", "0.25, 0.0, 0.0, 0.0, 0.0]"), "segment[1].target"),
+    (GOOD.replace('kind = "plane"', 'kind = "cone"'), "obstacle[1].kind"),
+    (GOOD.replace("normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 0.0]"), "obstacle[1].normal"),
+    (GOOD.replace("normal = [0.0, 0.0, 1.0]", "radius = 0.1"), "obstacle[1].radius"),
+    (GOOD.replace("period = 3.0", "period = 3.0\nduration = 4.0"), "segment[2].duration"),
+    (GOOD.replace("radius = 0.05", "radius = inf"), "segment[2].radius"),
+    (GOOD.replace("duration = 2.5", "duration = 2.5\noffset = [0, 0, 0.1]"), "segment[1].target"),
+    ('law = "pid"\n' + GOOD, "'law'"),
+    ("observer = 1\n" + GOOD, "'observer'"),
+    (GOOD.split("[[segment]]")[0], "'segment'"),
+    ("[[segment]\nkind = 1", "malformed TOML"),
+]
+
+
+@pytest.mark.parametrize("text, key", BAD, ids=[f"bad{i}" for i in range(len(BAD))])
+def test_bad_scenario_file_is_exit_2_with_one_line(tmp_path, capsys, text, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert key in lines[0] and str(path) in lines[0], lines[0]
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_good_file_parses():
+    spec = parse_scenario(GOOD, "good.toml")
+    assert [s.kind for s in spec.segments] == ["move", "circle"]
+    assert spec.segments[1].duration_s == pytest.approx(3.0 + 1.0)
+    assert spec.obstacles[0].margin == 0.01
+    assert spec.duration == pytest.approx(2.5 + 4.0 + 0.5)
+
+
+# ---------------------------------------------------------------- independent kinematics
+
+
+def sphere_table(robot_name: str) -> list[dict]:
+    """The robot TOML's collision spheres, read here directly (not through the package)."""
+    text = (ROOT / "robots" / f"{robot_name}.toml").read_text()
+    return tomllib.loads(text)["collision_sphere"]
+
+
+def independent_distances(result, spheres: list[dict]) -> np.ndarray:
+    """(N,) smallest sphere–obstacle distance per log row: pin.forwardKinematics, the frame
+    placements, the spheres' centres from the TOML and the distances written out here."""
+    robot = result.track.robot
+    model = robot.model
+    data = model.createData()
+    fids = [model.getFrameId(s["frame"], pin.BODY) if model.existFrame(s["frame"], pin.BODY)
+            else model.getFrameId(s["frame"]) for s in spheres]  # fmt: skip
+    out = np.empty(len(result.track.log.q))
+    for k, q in enumerate(result.track.log.q):
+        pin.forwardKinematics(model, data, q)
+        best = np.inf
+        for s, f in zip(spheres, fids, strict=True):
+            T = pin.updateFramePlacement(model, data, f)
+            c = T.rotation @ np.asarray(s["center"]) + T.translation
+            for ob in result.spec.obstacles:
+                if ob.kind == "plane":
+                    n = np.asarray(ob.params["normal"]) / np.linalg.norm(ob.params["normal"])
+                    d = float(n @ (c - np.asarray(ob.params["point"])))
+                else:
+                    d = float(np.linalg.norm(c - np.asarray(ob.params["center"])))
+                    d -= ob.params["radius"]
+                best = min(best, d - s["radius"] - ob.margin)
+        out[k] = best
+    return out
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_example_scenario_reaches_every_segment_safely(path):
+    spec = load_scenario(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)  # the examples are all safe
+        result = run_scenario(spec, swept=False)
+    m = result.track.metrics
+    assert m.torque_limit_violations == 0
+    assert m.qp_failures == 0
+    for s in result.segments:
+        if s.kind != "hold":
+            assert s.reached, s
+    assert result.warnings == ()
+    if spec.obstacles:
+        margin = min(o.margin for o in spec.obstacles)
+        assert result.min_obstacle_distance_m >= margin - 1e-3
+        gap = independent_distances(result, sphere_table(spec.robot))
+        assert gap.min() >= -1e-3, gap.min()
+        if len(spec.obstacles) == 1:  # the controller's figure agrees with the independent one
+            assert result.min_obstacle_distance_m == pytest.approx(gap.min() + margin, abs=1e-9)
+
+
+def test_examples_exist():
+    assert {p.stem for p in EXAMPLES} >= {"pick_and_place", "draw_on_table", "reach_around_ball"}
+
+
+@pytest.fixture(scope="module")
+def through_table():
+    spec = load_scenario(HERE / "through_table.toml")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ScenarioWarning)
+        result = run_scenario(spec, swept=False)
+    return result, [str(w.message) for w in caught if issubclass(w.category, ScenarioWarning)]
+
+
+def test_through_the_table_warns_and_stops_above_it(through_table):
+    result, msgs = through_table
+    assert any("segment 2" in m and "'table'" in m for m in msgs), msgs
+    assert any("segment 2" in m for m in result.warnings)
+    gap = independent_distances(result, sphere_table("panda"))
+    assert gap.min() >= -1e-3, gap.min()
+    # it stopped at the table: the tool point ends about 10 cm + margin + fingertip above
+    # z = 0 of the table's plane, not at the requested 0 m, and the segment is not reached
+    from dq_taskspace.geometry.dualquat import dq_translation
+
+    z = dq_translation(result.track.log.x)[:, 2]
+    assert z.min() > 0.10
+    assert abs(gap[-1]) < 3e-3  # resting on the margin
+    seg = result.segments[1]
+    assert not seg.reached and seg.position_error_final_m > 0.1
+    assert result.track.metrics.torque_limit_violations == 0
+    assert np.all(np.isfinite(result.track.log.tau))
+
+
+def test_through_a_ball_leaves_it_untouched():
+    spec = load_scenario(HERE / "through_ball.toml")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ScenarioWarning)
+        result = run_scenario(spec, swept=False)
+    assert any("'ball'" in str(w.message) for w in caught)
+    gap = independent_distances(result, sphere_table("panda"))
+    assert gap.min() >= -1e-3, gap.min()
+    assert result.min_obstacle_distance_m >= 0.02 - 1e-3
+    # and the straight line really does cross the ball: the reference goes through it
+    from dq_taskspace.geometry.dualquat import dq_translation
+
+    ref = dq_translation(result.track.log.x_ref)
+    assert np.linalg.norm(ref - [0.5, 0.0, 0.3], axis=1).min() < 0.06
+    assert result.track.metrics.torque_limit_violations == 0
+
+
+def test_json_has_every_track_field_and_the_segments(through_table, tmp_path):
+    from dq_taskspace.jobs.run import write_outputs
+    from dq_taskspace.jobs.track import track_json
+
+    result, _ = through_table
+    js = scenario_json(result)
+    assert set(track_json(result.track)) <= set(js)
+    assert js["trajectory"] == "scenario"
+    assert js["min_obstacle_distance_m"] == pytest.approx(result.min_obstacle_distance_m)
+    assert [s["index"] for s in js["segments"]] == [1, 2, 3]
+    s = js["segments"][1]
+    assert set(s) == {"index", "kind", "start_s", "end_s", "position_error_m",
+                      "orientation_error_rad", "reached"}  # fmt: skip
+    assert set(s["position_error_m"]) == {"max", "final"}
+    assert s["reached"] is False
+    paths = write_outputs(result, tmp_path, plots=True, scene=True)
+    names = {p.name for p in paths}
+    assert {"metrics.json", "errors.png", "torques.png", "scene.html"} <= names
+    assert json.loads((tmp_path / "metrics.json").read_text())["segments"][0]["reached"] is True
+
+
+def test_json_without_obstacles_has_null_distance(tmp_path, capsys):
+    path = tmp_path / "free.toml"
+    path.write_text('[[segment]]\nkind = "line"\noffset = [0.0, 0.05, 0.0]\nduration = 1.0\n')
+    rc = main(["run", str(path), "--out", str(tmp_path / "o"), "--json", "-", "--no-plots",
+               "--no-scene"])  # fmt: skip
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    js = json.loads(cap.out)
+    assert js["min_obstacle_distance_m"] is None
+    assert js["segments"][0]["reached"] is True
