@@ -14,8 +14,17 @@ This module is that reading, written for tracking with the error ``ê = x_d* x``
     ω̂̇*  = U_tr + [ω̇_e*, p̈_e* + ω̇_e* × p_e + ω_e × ṗ_e]    (eq. 23 for ê, eq. 39)
 
 so the closed loop is exactly ``p̈_e = −K_p p_e − K_d ṗ_e``: the body-frame p goes straight to 0
-in body coordinates while the body turns, and the origin spirals in the base frame. In
-regulation (``ω̂_d = Ω̂_d = 0``) this is ``ω̇ = −K_p θ − K_d ω``, ``p̈ = −K_p p − K_d ṗ``.
+in body coordinates while the body turns. In regulation (``ω̂_d = Ω̂_d = 0``) this is
+``ω̇ = −K_p θ − K_d ω``, ``p̈ = −K_p p − K_d ṗ``; from rest with equal translation gains
+``p(t) = s(t) p(0)`` with a scalar ``s`` falling from 1 to 0, and the base-frame offset of the
+origin from the target is ``t − t_d = R(t) p(t)``: the shrinking body-frame offset carried
+round by the body's own rotation. The origin's path therefore bows to the side the body turns
+toward, by at most the rotation still to go, and ends straight at the target once the rotation
+has settled; it does not spiral. Measured on the paper's Fig. 3 task (SE(2), heading π/2 → 0
+from 1 m at rest, rotation gains 1/0.5 and translation gains 8/4; ``dq-taskspace paper``,
+docs/paper.md): the offset turns by 0.55 rad about the target while farther than 0.1 m from it
+(1.86 rad down to 1 cm) and the path strays at most 0.096 m from the straight line; the
+base-frame :mod:`.geodesic` law turns 0.00 rad on the same task.
 
 It differs from :mod:`.geodesic` (translation error in the BASE frame, which gives a straight
 path from rest) and from :mod:`.dq` (whose dual part ``v̇ = −K_p p − K_d v`` uses the true
