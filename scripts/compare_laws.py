@@ -1,5 +1,5 @@
-"""Write docs/comparison.md: the dq, se3 and geodesic laws on the same sampled tasks, on the
-Panda (torque QP, limits) and on the paper's free rigid body (the laws alone).
+"""Write docs/comparison.md: the dq, se3 and geodesic laws on the same tasks (steps at three
+gain levels, tracking), on the Panda (torque QP, limits) and on the paper's free rigid body.
 
     .venv/bin/python scripts/compare_laws.py [--tasks 50] [--duration 3] [--seed 0] [--workers N]
 
@@ -33,9 +33,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--soft-kp", type=float, default=d.soft_kp)
     ap.add_argument("--soft-kd", type=float, default=d.soft_kd)
     ap.add_argument("--soft-duration", type=float, default=d.soft_duration)
+    ap.add_argument("--gentle-tasks", type=int, default=d.gentle_tasks,
+                    help="tasks of the study where the limits do not bind")  # fmt: skip
+    ap.add_argument("--gentle-kp", type=float, default=d.gentle_kp)
+    ap.add_argument("--gentle-kd", type=float, default=d.gentle_kd)
+    ap.add_argument("--gentle-duration", type=float, default=d.gentle_duration)
+    ap.add_argument("--gentle-spread", type=float, default=d.gentle_spread,
+                    help="start-posture spread of the gentle study [rad]")  # fmt: skip
+    ap.add_argument("--gentle-pos-tol", type=float, default=d.gentle_pos_tol,
+                    help="position tolerance of the gentle study [m]")  # fmt: skip
+    ap.add_argument("--track-starts", type=int, default=d.track_starts)
+    ap.add_argument("--track-periods", default=",".join(f"{p:g}" for p in d.track_periods),
+                    help="tracking periods [s], comma-separated")  # fmt: skip
     ap.add_argument("--docs", default=str(REPO / "docs"), help="docs directory")
     args = ap.parse_args(argv)
-    spec = DocsSpec(**vars(args))
+    kw = vars(args)
+    kw["track_periods"] = tuple(float(v) for v in kw["track_periods"].split(","))
+    spec = DocsSpec(**kw)
     path = write_comparison_docs(spec)
     sys.stdout.write(f"wrote {path}\n")
     return 0

@@ -20,6 +20,7 @@ from dq_taskspace.cli._common import (
     add_json_flag,
     check_writable,
     integer,
+    parse_floats,
     parse_gain,
     positive,
     write_json,
@@ -44,11 +45,19 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--tasks", type=integer(1), default=50, help="number of reachable tasks (default 50)"
     )
     p.add_argument("--seed", type=integer(0), default=0, help="study seed (default 0)")
-    p.add_argument(
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
         "--workers",
         type=integer(1),
         default=None,
-        help=f"worker processes (default: all cores, {os.cpu_count()} here)",
+        help=f"local worker processes (default: all cores, {os.cpu_count()} here)",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the tasks on a Dask distributed cluster (e.g. tcp://127.0.0.1:8786; "
+        "pip install 'dq-taskspace[cluster]'); the runs are the same as with --workers",
     )
     p.add_argument(
         "--duration",
@@ -62,6 +71,25 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--rigid",
         action="store_true",
         help="the same study on the paper's free rigid body (no arm, QP or limits)",
+    )
+    p.add_argument(
+        "--start-spread",
+        type=positive("--start-spread", allow_zero=True),
+        default=0.0,
+        metavar="RAD",
+        help="start each task at q_home + U(-RAD, RAD) per joint instead of the home posture "
+        "(several start postures; default 0)",
+    )
+    p.add_argument(
+        "--tracking",
+        action="store_true",
+        help="tracking tasks instead of steps: circle and figure-eight from --starts start "
+        "postures at each of --periods (one loop after a 1 s ramp; --tasks and --duration "
+        "do not apply)",
+    )
+    p.add_argument("--periods", default="8,4,2", help="tracking periods, s (default 8,4,2)")
+    p.add_argument(
+        "--starts", type=integer(1), default=4, help="tracking start postures (default 4)"
     )
     p.add_argument(
         "--governor",
@@ -94,6 +122,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     from dq_taskspace.errors import InvalidInput
     from dq_taskspace.jobs.compare import candidate_cap, run_study
+    from dq_taskspace.reference.tasks import SamplingBounds, TrackingDesign
     from dq_taskspace.report.comparison import output_names, summary_table, write_outputs
 
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
@@ -106,6 +135,12 @@ def run(args: argparse.Namespace) -> int:
             name="--scene-task",
             value=args.scene_task,
         )
+    tracking = None
+    if args.tracking:
+        periods = parse_floats(args.periods, flag="--periods")
+        tracking = TrackingDesign(periods_s=tuple(float(v) for v in periods), starts=args.starts,
+                                  start_spread_rad=args.start_spread or 0.4)  # fmt: skip
+    bounds = SamplingBounds(start_spread_rad=args.start_spread)
     check_writable(out_dir=args.out, json_path=args.json,
                    names=output_names())  # fmt: skip
     study = run_study(
@@ -119,6 +154,9 @@ def run(args: argparse.Namespace) -> int:
         governor=args.governor,
         backend=args.backend,
         workers=args.workers,
+        scheduler=args.scheduler,
+        bounds=bounds,
+        tracking=tracking,
         progress=not args.no_progress,
     )
     table = sys.stderr if args.json == "-" else sys.stdout

@@ -74,7 +74,14 @@ from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import quat_conj, quat_mul, rotation_angle
 from dq_taskspace.laws.base import validate_gain
 from dq_taskspace.laws.registry import ARM_LAWS as _ARM_LAWS
-from dq_taskspace.reference.tasks import SamplingBounds, Task, _readonly, sample_task
+from dq_taskspace.reference.tasks import (
+    SamplingBounds,
+    Task,
+    TrackingDesign,
+    _readonly,
+    sample_task,
+    tracking_tasks,
+)
 
 __all__ = [
     "LAWS",
@@ -84,6 +91,7 @@ __all__ = [
     "ROT_TOL",
     "RUN_FIELDS",
     "TIMING_FIELDS",
+    "TRACKING_PAIRED_METRICS",
     "VOXEL",
     "RunRecord",
     "StudyResult",
@@ -115,6 +123,12 @@ METRICS: dict[str, tuple[str, str, float]] = {
     "swept_volume_m3": ("EE swept volume", "cm³", 1e6),
     "line_deviation_m": ("max deviation from the straight line", "mm", 1e3),
     "screw_deviation_m": ("max deviation from the screw path", "mm", 1e3),
+    "rms_position_error_m": ("RMS position error", "mm", 1e3),
+    "max_position_error_m": ("max position error", "mm", 1e3),
+    "rms_orientation_error_rad": ("RMS orientation error", "mrad", 1e3),
+    "active_bound_fraction": ("steps with an active QP bound", "%", 100.0),
+    "accel_miss_50ms": ("task-acceleration miss, first 50 ms", "%", 100.0),
+    "accel_miss": ("task-acceleration miss, whole run", "%", 100.0),
     "torque_ratio_max": ("max |τ|/τ_limit", "-", 1.0),
     "torque_saturated_s": ("time at a torque limit", "s", 1.0),
     "qp_solve_us": ("QP solve time (median per run)", "µs", 1.0),
@@ -136,16 +150,35 @@ class RunRecord:
     final_orientation_error_rad: float
     path_length_m: float
     """Length of the TCP path [m]."""
-    path_ratio: float
-    """path_length_m / |t_target − t_start|."""
+    path_ratio: float | None
+    """path_length_m / |t_target − t_start| (None: tracking)."""
     rotation_path_rad: float
     """Total rotation turned: Σ angle(q_i* q_{i+1}) [rad] (the geodesic needs rotation_rad)."""
     swept_volume_m3: float
     """Volume swept by the EE geometry (5 mm voxels) [m³]."""
-    line_deviation_m: float
-    """Largest distance of the TCP from the segment start → target [m]."""
-    screw_deviation_m: float
-    """Largest distance of the TCP from the ScLERP screw path start → target [m]."""
+    line_deviation_m: float | None
+    """Largest distance of the TCP from the segment start → target [m] (None: tracking)."""
+    screw_deviation_m: float | None
+    """Largest distance of the TCP from the ScLERP screw path start → target [m] (None:
+    tracking)."""
+    rms_position_error_m: float
+    """RMS over the logged rows of ``|t − t_ref|`` [m] (tracking error; for a step it is
+    dominated by the transient)."""
+    max_position_error_m: float
+    """Largest ``|t − t_ref|`` [m]."""
+    rms_orientation_error_rad: float
+    """RMS of the angle of ``q_ref* q`` [rad]."""
+    active_bound_fraction: float | None
+    """Arm: fraction of the control steps whose QP solution had an active constraint row
+    (torque, joint position/velocity/acceleration bounds) or fell back to the safe torque;
+    None on the rigid body."""
+    accel_miss_50ms: float | None
+    """Arm: ``Σ‖a − a*‖ / Σ‖a*‖`` over the control steps of the first 50 ms, ``a* = ω̂̇*``
+    the law's demanded body-twist derivative and ``a = J q̈ + J̇ q̇`` the one the QP's
+    q̈ realises (6-vectors [rad/s², m/s²], Euclidean norm); 0 = the arm does what the law
+    asks. None on the rigid body (a = a* exactly)."""
+    accel_miss: float | None
+    """Arm: the same over the whole run."""
     torque_ratio_max: float | None
     """max over time and joints of |τ_i|/τ_limit_i (None on the rigid body)."""
     torque_saturated_s: float | None
@@ -202,6 +235,21 @@ class StudyResult:
     """Candidates on which no law converged (replaced by later candidates)."""
     governor: bool = False
     """The controller's reference governor was on (arm only)."""
+    tolerance: tuple[float, float] = (POS_TOL, ROT_TOL)
+    """Success tolerances (position [m], orientation [rad])."""
+    tracking: TrackingDesign | None = None
+    """The tracking design (None: regulation tasks)."""
+    backend: str = "python"
+    """The arm's backend (``python`` or ``native``)."""
+    executor: str = "local"
+    """What ran the tasks: ``local`` (this process or local worker processes), ``executor``
+    (a caller's Executor) or ``dask <address>``."""
+
+    @property
+    def paired_metrics(self) -> tuple[str, ...]:
+        """The metrics compared pair-wise (:data:`PAIRED_METRICS` or
+        :data:`TRACKING_PAIRED_METRICS`)."""
+        return TRACKING_PAIRED_METRICS if self.tracking is not None else PAIRED_METRICS
 
     def run(self, task: int, law: str) -> RunRecord:
         """The run of ``law`` on the task of index ``task``."""
@@ -259,11 +307,29 @@ class StudyResult:
             "seed": self.seed,
             "duration_s": self.duration_s,
             "dt_s": self.dt_s,
-            "reference": "step (PoseTarget, ramp 0)",
+            "reference": (
+                "step (PoseTarget, ramp 0)"
+                if self.tracking is None
+                else "tracking (circle / figure8 after a min-jerk ramp)"
+            ),
+            "tracking": None if self.tracking is None else asdict(self.tracking),
             "reference_governor": self.governor,
+            "controller": None
+            if self.rigid
+            else {
+                "route": "screw: the law's task-space acceleration through the torque QP "
+                "(no joint-space IK route)",
+                "disturbance_observer": False,
+                "reference_governor": self.governor,
+                "backend": self.backend,
+            },
+            "executor": self.executor,
             "kp": list(self.kp),
             "kd": list(self.kd),
-            "success_tolerance": {"position_m": POS_TOL, "orientation_rad": ROT_TOL},
+            "success_tolerance": {
+                "position_m": self.tolerance[0],
+                "orientation_rad": self.tolerance[1],
+            },
             "voxel_m": VOXEL,
             "sampling": asdict(self.bounds),
             "laws": self.summary(),
@@ -296,6 +362,10 @@ class StudyResult:
                     "translation_m": t.translation_m,
                     "sigma_min": t.sigma_min,
                     "attempts": t.attempts,
+                    "q_start": None if t.q_start is None else t.q_start.tolist(),
+                    "reference": t.reference,
+                    "period_s": t.period_s,
+                    "start": t.start,
                 }
                 for t in self.tasks
             ],
@@ -320,6 +390,7 @@ class _Job(NamedTuple):
     trace_every: int
     governor: bool = False
     backend: str = "python"
+    tolerance: tuple[float, float] = (POS_TOL, ROT_TOL)
 
 
 def _rotation_path(x: np.ndarray) -> float:
@@ -327,57 +398,163 @@ def _rotation_path(x: np.ndarray) -> float:
     return float(np.sum(rotation_angle(quat_mul(quat_conj(q[:-1]), q[1:]))))
 
 
-def _geometry_figures(x: np.ndarray, task: Task, geometry) -> dict[str, float]:
+def _geometry_figures(x: np.ndarray, task: Task, geometry) -> dict[str, float | None]:
     from dq_taskspace.analysis.metrics import path_length, screw_deviation, straight_line_deviation
     from dq_taskspace.analysis.sweep import swept_volume
 
-    # the segment start -> target: append the target (it adds no deviation of its own)
-    line = straight_line_deviation(np.vstack([x, task.x_target]))
     length = path_length(x)
-    return {
+    out: dict[str, float | None] = {
         "path_length_m": length,
-        "path_ratio": length / task.translation_m,
         "rotation_path_rad": _rotation_path(x),
         "swept_volume_m3": swept_volume(geometry, x, VOXEL).volume_m3,
-        "line_deviation_m": line,
-        "screw_deviation_m": screw_deviation(x, task.x_start, task.x_target),
     }
+    if task.tracking:  # a closed curve: no straight line or screw path to deviate from
+        out.update(path_ratio=None, line_deviation_m=None, screw_deviation_m=None)
+    else:
+        out.update(
+            path_ratio=length / task.translation_m,
+            # the segment start -> target: append the target (it adds no deviation of its own)
+            line_deviation_m=straight_line_deviation(np.vstack([x, task.x_target])),
+            screw_deviation_m=screw_deviation(x, task.x_start, task.x_target),
+        )
+    return out
 
 
-def _convergence(t, pos, rot) -> dict[str, Any]:
+def _convergence(task: Task, t, pos, rot, qp_failures: int | None,
+                 tolerance: tuple[float, float]) -> dict[str, Any]:  # fmt: skip
+    """Regulation: success = converged (within ``tolerance``, default :data:`POS_TOL`,
+    :data:`ROT_TOL`); tracking: success = the run never fell back on the QP's safe torque
+    (time to converge: None)."""
     from dq_taskspace.analysis.metrics import time_to_converge
 
-    tc = time_to_converge(t, pos, rot, POS_TOL, ROT_TOL)
+    if task.tracking:
+        tc, ok = None, not qp_failures
+    else:
+        tc = time_to_converge(t, pos, rot, *tolerance)
+        ok = tc is not None
     return {
-        "success": tc is not None,
+        "success": ok,
         "time_to_converge_s": tc,
         "final_position_error_m": float(pos[-1]),
         "final_orientation_error_rad": float(rot[-1]),
+        "rms_position_error_m": float(np.sqrt(np.mean(np.square(pos)))),
+        "max_position_error_m": float(np.max(pos)),
+        "rms_orientation_error_rad": float(np.sqrt(np.mean(np.square(rot)))),
     }
+
+
+class _StepProbe:
+    """A :class:`~dq_taskspace.control.base.Controller` around the study's controller that
+    records, per control step, whether the QP had an active constraint (or fell back) and the
+    demanded and realised body-twist derivatives: ``a* = law.accel``, ``a = J q̈ + J̇ q̇``
+    (LOCAL, [rad/s², m/s²]) with the QP's q̈ (the plant is the controller's model here, so
+    this is the acceleration the arm gets). Composition, not a subclass: torques, references
+    and logs are the inner controller's, bit for bit."""
+
+    def __init__(self, inner, n: int) -> None:
+        self._inner = inner
+        self.t = np.full(n, np.nan)
+        self.active = np.zeros(n, dtype=bool)
+        self.demand = np.zeros(n)
+        self.miss = np.zeros(n)
+        self.k = 0
+
+    @property
+    def robot(self):
+        return self._inner.robot
+
+    @property
+    def last_qp(self):
+        return self._inner.last_qp
+
+    @property
+    def last_ref(self):
+        return self._inner.last_ref
+
+    @property
+    def lambda_switches(self) -> int:
+        return self._inner.lambda_switches
+
+    def reference(self, t: float):
+        return self._inner.reference(t)
+
+    def reset(self) -> None:
+        self._inner.reset()
+        self.k = 0
+
+    def __call__(self, t: float, state) -> np.ndarray:
+        tau = self._inner(t, state)
+        k = self.k
+        if k < self.t.size:
+            res = self._inner.last_qp
+            demand = self._inner.last_law.accel
+            self.t[k] = t
+            self.active[k] = res.fallback or bool(res.active_constraints)
+            self.demand[k] = math.sqrt(float(demand @ demand))
+            d = state.J @ res.qdd + state.Jdot_qdot - demand
+            self.miss[k] = math.sqrt(float(d @ d))
+        self.k = k + 1
+        return tau
+
+    def figures(self, window: float = 0.05) -> dict[str, float | None]:
+        """``active_bound_fraction``, ``accel_miss_50ms``, ``accel_miss`` (RunRecord)."""
+        k = min(self.k, self.t.size)
+        if k == 0:
+            return {"active_bound_fraction": None, "accel_miss_50ms": None, "accel_miss": None}
+        t, dem, miss = self.t[:k], self.demand[:k], self.miss[:k]
+        early = t < t[0] + window - 1e-12
+
+        def ratio(m: np.ndarray) -> float | None:
+            den = float(dem[m].sum())
+            return float(miss[m].sum()) / den if den > 0 else None
+
+        return {
+            "active_bound_fraction": float(self.active[:k].mean()),
+            "accel_miss_50ms": ratio(early),
+            "accel_miss": ratio(np.ones(k, dtype=bool)),
+        }
+
+
+def _duration(job: _Job) -> float:
+    return job.task.duration_s if job.task.tracking else job.duration
 
 
 def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
     from dq_taskspace.analysis.metrics import summarize_log
-    from dq_taskspace.jobs.loop import LoopSpec, ReferenceSpec, build_loop
+    from dq_taskspace.jobs.loop import LoopSpec, build_loop
 
     task = job.task
+    duration = _duration(job)
     spec = LoopSpec(
         law=law_name,
         kp=job.kp,
         kd=job.kd,
-        reference=ReferenceSpec("pose", target=task.x_target, ramp=0.0),
+        reference=task.trajectory(),
+        q0=None if task.q_start is None else tuple(task.q_start),
         dt=job.dt,
         governor=job.governor,
         backend=job.backend,
     )
-    log = build_loop(spec, robot=robot).run(job.duration)
+    # on the python backend the loop's controller (task-space route, no observer) runs inside
+    # a probe that records the QP bounds and the realised task acceleration of every step
+    probes: list[_StepProbe] = []
+
+    def probe(inner) -> _StepProbe:
+        probes.append(_StepProbe(inner, round(duration / job.dt) + 1))
+        return probes[-1]
+
+    wrap = probe if job.backend == "python" else None
+    log = build_loop(spec, robot=robot, wrap=wrap).run(duration)
+    none = dict.fromkeys(("active_bound_fraction", "accel_miss_50ms", "accel_miss"))
+    figures = probes[0].figures() if probes else none
     m = summarize_log(log, robot.tau_limit)
     solve = log.qp_solve_us[np.isfinite(log.qp_solve_us)]
     rec = RunRecord(
         task=task.index,
         law=law_name,
-        **_convergence(log.t, log.pos_err, log.rot_err),
+        **_convergence(task, log.t, log.pos_err, log.rot_err, m.qp_failures, job.tolerance),
         **_geometry_figures(log.x, task, geometry),
+        **figures,
         torque_ratio_max=m.torque_ratio_max,
         torque_saturated_s=m.torque_saturated_s,
         qp_solve_us=float(np.median(solve)) if solve.size else None,
@@ -400,13 +577,20 @@ def _rigid_run(job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
 
     task = job.task
     law = make_law(law_name, job.kp, job.kd)
-    res = simulate(law, task.x_start, duration=job.duration, dt=job.dt, target=task.x_target)
+    if task.tracking:
+        res = simulate(law, task.x_start, duration=_duration(job), dt=job.dt,
+                       reference=task.trajectory())  # fmt: skip
+    else:
+        res = simulate(law, task.x_start, duration=job.duration, dt=job.dt, target=task.x_target)
     pos, rot = pose_errors(res.x, res.x_ref)
     rec = RunRecord(
         task=task.index,
         law=law_name,
-        **_convergence(res.t, pos, rot),
+        **_convergence(task, res.t, pos, rot, None, job.tolerance),
         **_geometry_figures(res.x, task, geometry),
+        active_bound_fraction=None,
+        accel_miss_50ms=None,
+        accel_miss=None,
         torque_ratio_max=None,
         torque_saturated_s=None,
         qp_solve_us=None,
@@ -500,6 +684,16 @@ PAIRED_METRICS = (
     "time_to_converge_s",
 )
 
+#: Metrics compared pair-wise per tracking task (no straight line, screw path or convergence
+#: time on a closed curve).
+TRACKING_PAIRED_METRICS = (
+    "swept_volume_m3",
+    "path_length_m",
+    "rms_position_error_m",
+    "max_position_error_m",
+    "rms_orientation_error_rad",
+)
+
 
 def paired_differences(study: StudyResult, a: str, b: str) -> dict[str, PairedStat]:
     """Per-task comparisons ``a`` against ``b`` over the tasks where both laws succeed, one
@@ -509,7 +703,7 @@ def paired_differences(study: StudyResult, a: str, b: str) -> dict[str, PairedSt
     both = [t.index for t in study.tasks if study.run(t.index, a).success
             and study.run(t.index, b).success]  # fmt: skip
     out: dict[str, PairedStat] = {}
-    for key in PAIRED_METRICS:
+    for key in study.paired_metrics:
         va = [getattr(study.run(i, a), key) for i in both]
         vb = [getattr(study.run(i, b), key) for i in both]
         out[key] = paired_stat(a, b, key, va, vb)
@@ -572,6 +766,9 @@ def run_study(
     trace_every: int = 10,
     governor: bool = False,
     backend: str | None = None,
+    tracking: TrackingDesign | None = None,
+    scheduler: str | None = None,
+    tolerance: tuple[float, float] = (POS_TOL, ROT_TOL),
 ) -> StudyResult:
     """Run the comparison study (module docstring).
 
@@ -605,7 +802,21 @@ def run_study(
         backend: ``native`` (the arm runs compiled, :mod:`dq_taskspace.native`; None: the
             default, the Python path with a warning when the module is missing) or
             ``python``; the same runs to round-off (the native runs skip OSQP where no limit
-            is active, so their ``qp_solve_us`` is mostly 0).
+            is active, so their ``qp_solve_us`` is mostly 0). The per-step probe of the QP
+            bounds and of the realised task acceleration needs the Python controller: on the
+            native backend ``active_bound_fraction`` and ``accel_miss*`` are None.
+        tracking: run the tracking tasks of this design instead of sampled regulation tasks
+            (``n_tasks``, ``duration`` and the reachability replacement do not apply; each
+            task runs for its ramp + period; ``task_indices`` selects among them).
+        tolerance: success tolerances of a regulation run (position [m], orientation
+            [rad]), both > 0; default 1 mm and 0.01 rad.
+        scheduler: the address of a Dask distributed scheduler (``tcp://host:port``): the
+            tasks run on its workers (``pip install 'dq-taskspace[cluster]'``), chunked by
+            their total thread count; exclusive with ``executor`` and ``workers``.
+
+    Whatever runs the tasks (this process, local processes, a caller's executor, a Dask
+    cluster) every task's figures are the same: each depends only on its task and the
+    settings, and results are put back in task order.
     """
     import importlib
 
@@ -640,6 +851,19 @@ def run_study(
                                 or workers < 1):  # fmt: skip
         raise InvalidInput(f"workers: must be an integer >= 1, got {workers!r}",
                            name="workers", value=workers)  # fmt: skip
+    if scheduler is not None and (executor is not None or workers is not None):
+        raise InvalidInput("scheduler: give a Dask scheduler or an executor / a worker count, "
+                           "not both", name="scheduler", value=scheduler)  # fmt: skip
+    try:
+        tol = (float(tolerance[0]), float(tolerance[1]))
+    except (TypeError, ValueError, IndexError):
+        tol = (math.nan, math.nan)
+    if len(tolerance) != 2 or not all(math.isfinite(v) and v > 0 for v in tol):
+        raise InvalidInput(f"tolerance: expected (position m, orientation rad) > 0, got "
+                           f"{tolerance!r}", name="tolerance", value=tolerance)  # fmt: skip
+    if tracking is not None and not isinstance(tracking, TrackingDesign):
+        raise InvalidInput(f"tracking: expected a TrackingDesign, got {tracking!r}",
+                           name="tracking", value=tracking)  # fmt: skip
     cap = candidate_cap(n_tasks) if max_candidates is None else int(max_candidates)
     bounds = bounds or SamplingBounds()
     # import everything the workers use before they are forked, so that every worker runs
@@ -662,12 +886,28 @@ def run_study(
     kp_t = validate_gain(rob.config.kp if kp is None else kp, "kp")
     kd_t = validate_gain(rob.config.kd if kd is None else kd, "kd")
 
-    def job(i: int) -> _Job:
-        task = sample_task(rob, seed, i, bounds)
-        return _Job(str(robot), task, laws, float(duration), float(dt), kp_t, kd_t,
-                    bool(rigid), int(trace_every), bool(governor), backend)  # fmt: skip
+    design = tracking_tasks(rob, tracking, seed, bounds) if tracking is not None else None
+    if design is not None:
+        if task_indices is None:
+            task_indices = [t.index for t in design]
+        elif max(task_indices) >= len(design):
+            raise InvalidInput(f"task_indices: the tracking design has tasks 0 … "
+                               f"{len(design) - 1}, got {task_indices!r}",
+                               name="task_indices")  # fmt: skip
+        n_tasks = len(task_indices)
 
-    n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    def job(i: int) -> _Job:
+        task = design[i] if design is not None else sample_task(rob, seed, i, bounds)
+        return _Job(str(robot), task, laws, float(duration), float(dt), kp_t, kd_t,
+                    bool(rigid), int(trace_every), bool(governor), backend, tol)  # fmt: skip
+
+    client = None
+    if scheduler is not None:
+        client, executor, n_workers = _dask_executor(scheduler)
+        ran_on = f"dask {scheduler}"
+    else:
+        n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
+        ran_on = "local" if executor is None else "executor"
     own = executor is None and n_workers > 1
     # own workers die with this process (even SIGKILLed) and are terminated, not waited for,
     # when an exception or a signal (Ctrl-C, SIGTERM) unwinds the study
@@ -713,6 +953,9 @@ def run_study(
         bar.close()
         if own:
             shutdown_pool(pool, abort=not finished)
+        if client is not None:
+            pool.shutdown(wait=finished)
+            client.close()
     last = max(chosen)
     rejected = tuple(
         jobs[i].task for i in sorted(results)
@@ -740,4 +983,35 @@ def run_study(
         traces=traces,
         rejected=rejected,
         governor=bool(governor) and not rigid,
+        tolerance=tol,
+        tracking=tracking,
+        backend=backend,
+        executor=ran_on,
     )
+
+
+def _dask_executor(address: str) -> tuple[Any, Executor, int]:
+    """(client, its concurrent.futures executor, total worker threads) of the Dask scheduler at
+    ``address``; InvalidInput naming the address when Dask is missing or the scheduler cannot
+    be reached (10 s) or has no workers."""
+    if not isinstance(address, str) or not address:
+        raise InvalidInput(f"scheduler: expected an address such as tcp://127.0.0.1:8786, got "
+                           f"{address!r}", name="scheduler", value=address)  # fmt: skip
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InvalidInput("scheduler: Dask distributed is not installed (pip install "
+                           "'dq-taskspace[cluster]')", name="scheduler") from None  # fmt: skip
+    try:
+        client = Client(address, timeout=10, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise InvalidInput(f"scheduler: cannot connect to {address!r} ({type(exc).__name__}: "
+                           f"{exc})", name="scheduler", value=address) from None  # fmt: skip
+    try:
+        client.wait_for_workers(1, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        client.close()
+        raise InvalidInput(f"scheduler: {address!r} has no workers ({exc})", name="scheduler",
+                           value=address) from None  # fmt: skip
+    n = sum(client.nthreads().values())
+    return client, client.get_executor(pure=False), max(1, int(n))

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from dq_taskspace._checks import integer, number_in
+from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import TaskSpaceController
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws import Law, make_law, validate_gain
@@ -268,6 +269,8 @@ class Loop:
     """(nv,) initial joint velocities [rad/s] (zero, read-only)."""
     backend: str = "python"
     """The backend the loop runs: ``native`` or ``python``."""
+    wrap: Callable[[TaskSpaceController], Controller] | None = None
+    """The ``wrap`` given to :func:`build_loop` (kept by :meth:`retarget`)."""
 
     def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
@@ -295,7 +298,7 @@ class Loop:
                                name="trajectory", value=trajectory)  # fmt: skip
         controller, simulator, backend = _control(
             self.spec, self.plant, self.robot, self.law, trajectory, self.qp,
-            self.simulator.on_control_step,
+            self.simulator.on_control_step, self.wrap,
         )  # fmt: skip
         return replace(self, trajectory=trajectory, controller=controller, simulator=simulator,
                        backend=backend)  # fmt: skip
@@ -329,14 +332,18 @@ def _control(
     trajectory: Trajectory,
     qp: TorqueQP,
     on_control_step: Callable[[float, np.ndarray], None] | None,
+    wrap: Callable[[TaskSpaceController], Controller] | None = None,
 ) -> tuple[Any, Simulator, str]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
     controller, backend = _backend(TaskSpaceController(robot, law, trajectory, qp, **off),
                                    spec.backend)  # fmt: skip
+    if wrap is not None and backend != "python":
+        raise InvalidInput("wrap: a wrapped controller runs on the python backend only "
+                           "(the native loop never calls it)", name="wrap")  # fmt: skip
     f = spec.faults
     simulator = Simulator(
         plant,
-        controller,
+        controller if wrap is None else wrap(controller),
         dt=spec.dt,
         control_period=spec.period,
         noise_q=f.noise_q,
@@ -375,6 +382,7 @@ def build_loop(
     *,
     robot: Robot | None = None,
     on_control_step: Callable[[float, np.ndarray], None] | None = None,
+    wrap: Callable[[TaskSpaceController], Controller] | None = None,
 ) -> Loop:
     """Assemble the closed loop of ``spec`` (module docstring).
 
@@ -383,6 +391,10 @@ def build_loop(
         robot: a loaded Robot to use instead of loading ``spec.robot`` (the nominal model;
             the faults are applied to it).
         on_control_step: ``f(t, q)`` called before each control step (a live viewer), or None.
+        wrap: ``wrap(controller) -> Controller``: the simulator drives what it returns (a
+            recorder around the loop's controller, e.g. the comparison study's probe of the
+            QP bounds; python backend only); :attr:`Loop.controller` stays the inner
+            controller. None: no wrapper.
     """
     if not isinstance(spec, LoopSpec):
         raise InvalidInput(f"spec: expected a LoopSpec, got {spec!r}", name="spec", value=spec)
@@ -407,11 +419,11 @@ def build_loop(
         constraints = (*default_constraints(), avoid)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)
     controller, simulator, backend = _control(spec, plant, ctrl_robot, law, trajectory, qp,
-                                              on_control_step)  # fmt: skip
+                                              on_control_step, wrap)  # fmt: skip
     q0.setflags(write=False)
     v0.setflags(write=False)
     return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0,
-                backend)  # fmt: skip
+                backend, wrap)  # fmt: skip
 
 
 def run_loop(spec: LoopSpec, duration: float, *, robot: Robot | None = None) -> SimLog:

@@ -82,6 +82,13 @@ def _ci_text(st: PairedStat) -> str:
     return "n/a"
 
 
+def _success_label(study: StudyResult) -> str:
+    if study.tracking is not None:
+        return "success rate (no QP fallback)"
+    pos, rot = study.tolerance
+    return f"success rate ({pos * 1e3:g} mm, {rot:g} rad)"
+
+
 def summary_table(study: StudyResult) -> str:
     """The human-readable summary: medians per law (max for the torque ratio) and the paired
     swept-volume comparisons."""
@@ -89,13 +96,20 @@ def summary_table(study: StudyResult) -> str:
 
     summ = study.summary()
     mode = "free rigid body" if study.rigid else printable(study.robot)
+    if study.tracking is not None:
+        tr = study.tracking
+        what = (f"tracking ({', '.join(tr.shapes)}; periods {list(tr.periods_s)} s; "
+                f"{tr.starts} start postures), each for ramp + period")  # fmt: skip
+    else:
+        what = (f"{len(study.rejected)} unreachable candidates replaced), step targets, "
+                f"{study.duration_s:g} s")  # fmt: skip
     head = (
-        f"{mode}: {len(study.tasks)} tasks (seed {study.seed}; {len(study.rejected)} "
-        f"unreachable candidates replaced), step targets, {study.duration_s:g} s at "
-        f"dt = {study.dt_s * 1e3:g} ms, kp = {list(study.kp)}, kd = {list(study.kd)}"
+        f"{mode}: {len(study.tasks)} tasks (seed {study.seed}"
+        + ("), " if study.tracking is not None else "; ")
+        + f"{what} at dt = {study.dt_s * 1e3:g} ms, kp = {list(study.kp)}, kd = {list(study.kd)}"
     )
     rows: list[tuple[str, list[str]]] = [
-        ("success rate (1 mm, 0.01 rad)",
+        (_success_label(study),
          [f"{summ[law]['success_rate'] * 100:.0f} %" for law in study.laws]),
     ]  # fmt: skip
     for key, (label, unit, scale) in METRICS.items():
@@ -249,7 +263,7 @@ def law_table(study: StudyResult) -> list[str]:
     laws = study.laws
     out = ["| metric | " + " | ".join(laws) + " |", "|---" * (len(laws) + 1) + "|"]
     out.append(
-        "| success rate (1 mm, 0.01 rad) | "
+        f"| {_success_label(study)} | "
         + " | ".join(
             f"{100 * s[law]['success_rate']:.0f} % ({s[law]['successes']})" for law in laws
         )

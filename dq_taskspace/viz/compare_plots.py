@@ -77,7 +77,10 @@ def paired_plot(study: StudyResult, path, a: str = "dq", b: str = "geodesic") ->
 
 def path_plot(study: StudyResult, task: int, path) -> Path:
     """The TCP paths of every law on one task (three projections), with the straight line
-    and the ScLERP screw path."""
+    and the ScLERP screw path (regulation) or the reference curve (tracking); colours from
+    the law registry."""
+    from dq_taskspace.laws.registry import law_color
+
     t = next(tk for tk in study.tasks if tk.index == task)
     s = np.linspace(0.0, 1.0, 200)
     screw = dq_translation(sclerp(np.broadcast_to(t.x_start, (200, 8)),
@@ -86,11 +89,15 @@ def path_plot(study: StudyResult, task: int, path) -> Path:
     fig = Figure(figsize=(10.0, 3.6), dpi=110)
     axes = fig.subplots(1, 3)
     for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2)), strict=True):
-        ax.plot([p0[i], p1[i]], [p0[j], p1[j]], "k--", lw=0.8, label="straight line")
-        ax.plot(screw[:, i], screw[:, j], "k:", lw=1.0, label="screw (ScLERP)")
+        if t.tracking:
+            ref = dq_translation(study.traces[(task, study.laws[0])].x_ref)
+            ax.plot(ref[:, i], ref[:, j], "k--", lw=0.8, label=f"reference ({t.reference})")
+        else:
+            ax.plot([p0[i], p1[i]], [p0[j], p1[j]], "k--", lw=0.8, label="straight line")
+            ax.plot(screw[:, i], screw[:, j], "k:", lw=1.0, label="screw (ScLERP)")
         for law in study.laws:
             pts = dq_translation(study.traces[(task, law)].x)
-            ax.plot(pts[:, i], pts[:, j], lw=1.2, label=law)
+            ax.plot(pts[:, i], pts[:, j], lw=1.2, label=law, color=law_color(law))
         ax.plot(*p0[[i, j]], "ko", ms=4)
         ax.plot(*p1[[i, j]], "k*", ms=8)
         ax.set_xlabel("xyz"[i] + " [m]")
@@ -98,6 +105,10 @@ def path_plot(study: StudyResult, task: int, path) -> Path:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"task {task}: rotation {math.degrees(t.rotation_rad):.0f}°, "
-                 f"translation {t.translation_m:.3f} m", fontsize=9)  # fmt: skip
+    if t.tracking:
+        title = f"task {task}: {t.reference}, period {t.period_s:g} s, start posture {t.start}"
+    else:
+        title = (f"task {task}: rotation {math.degrees(t.rotation_rad):.0f}°, translation "
+                 f"{t.translation_m:.3f} m")  # fmt: skip
+    fig.suptitle(title, fontsize=9)
     return _save(fig, path, "")

@@ -31,11 +31,11 @@ def _without_timings(study) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def studies():
-    serial = run_study("panda", N_TASKS, seed=SEED, duration=DURATION, workers=1, progress=False)
+    # the python backend: the per-step probe of the QP bounds runs there only
+    kw = {"seed": SEED, "duration": DURATION, "progress": False, "backend": "python"}
+    serial = run_study("panda", N_TASKS, workers=1, **kw)
     with ProcessPoolExecutor(max_workers=2) as pool:
-        parallel = run_study(
-            "panda", N_TASKS, seed=SEED, duration=DURATION, executor=pool, progress=False
-        )
+        parallel = run_study("panda", N_TASKS, executor=pool, **kw)
     return serial, parallel
 
 
@@ -238,3 +238,78 @@ def test_paired_statistics_recomputed_with_scipy_from_the_json_runs(studies):
         assert got["measurable"] == (
             h < 0.05 and (got["ci95"][0] > 0 or got["ci95"][1] < 0)
         )
+
+
+def test_the_step_study_reports_that_the_qp_limits_bind(studies):
+    """At the TOML gains (kp = 100) a step asks more than the joint limits allow: the QP has
+    active bounds and the realised task acceleration misses the demand at the start."""
+    study, _ = studies
+    for r in study.runs:
+        assert 0.0 < r.active_bound_fraction <= 1.0
+        assert r.accel_miss_50ms > 0.2, r
+        assert 0.0 <= r.accel_miss < r.accel_miss_50ms  # the start is where the limits bind
+        assert r.rms_position_error_m <= r.max_position_error_m + 1e-15
+    js = study.to_json()
+    assert js["controller"]["disturbance_observer"] is False
+    assert js["controller"]["route"].startswith("screw")
+    assert js["controller"]["reference_governor"] is False
+
+
+def test_slow_tracking_is_what_the_laws_ask(panda):
+    """A slow circle from a drawn start posture: the arm realises the laws' demand (miss below
+    5 %), every run succeeds, and the tracking error stays below 5 mm."""
+    from dq_taskspace.reference.tasks import TrackingDesign, tracking_tasks
+
+    design = TrackingDesign(shapes=("circle",), periods_s=(3.0,), starts=2, ramp_s=0.5)
+    tasks = tracking_tasks(panda, design, seed=SEED)
+    assert [t.start for t in tasks] == [0, 1]
+    np.testing.assert_array_equal(tasks[0].q_start, panda.q_home)
+    d = tasks[1].q_start - panda.q_home
+    assert 0 < np.abs(d).max() <= design.start_spread_rad
+    for t in tasks:
+        assert t.duration_s == pytest.approx(3.5)
+        np.testing.assert_allclose(t.trajectory()(0.0).x_d, t.x_start, atol=1e-12)
+    study = run_study("panda", seed=SEED, tracking=design, task_indices=[1], workers=1,
+                      progress=False, backend="python")  # fmt: skip
+    assert study.paired_metrics[0] == "swept_volume_m3" and len(study.runs) == len(LAWS)
+    for r in study.runs:
+        assert r.success and r.time_to_converge_s is None and r.line_deviation_m is None
+        assert r.accel_miss < 0.05, r
+        assert r.max_position_error_m < 5e-3, r
+    assert "rms_position_error_m" in study.to_json()["paired"]["dq_vs_geodesic"]
+
+
+def test_start_spread_draws_start_postures_within_the_bounds(panda):
+    from dq_taskspace.reference.tasks import sample_task
+
+    b = SamplingBounds(start_spread_rad=0.4)
+    home = sample_task(panda, SEED, 0)
+    np.testing.assert_array_equal(home.q_start, panda.q_home)
+    for i in range(3):
+        t = sample_task(panda, SEED, i, b)
+        d = t.q_start - panda.q_home
+        assert 0 < np.abs(d).max() <= 0.4
+        assert np.all(t.q_start > panda.q_lower) and np.all(t.q_start < panda.q_upper)
+        np.testing.assert_allclose(t.x_start, panda.ee_pose(t.q_start), atol=1e-12)
+    with pytest.raises(ValueError, match="start_spread_rad"):
+        SamplingBounds(start_spread_rad=-1.0)
+
+
+def test_the_scale_section_is_filled_in_when_the_timing_finishes(tmp_path):
+    from dq_taskspace.jobs.compare_docs import _scale_section, update_scale_section
+
+    md, js = tmp_path / "comparison.md", tmp_path / "scale.json"
+    md.write_text("# head\n\n" + "\n".join(_scale_section(js)) + "## after\n")
+    assert "Not measured yet" in md.read_text()
+    res = {"executor": "local", "wall_s": 100.0, "tasks_per_s": 10.0, "runs": 3000,
+           "peak_tree_mb": 900.0, "peak_self_mb": 300.0, "load_at_start": 2.0}  # fmt: skip
+    js.write_text(json.dumps({
+        "spec": {"tasks": 1000, "rigid": True, "duration": 1.0, "seed": 0, "workers": 2},
+        "command": "cmd", "machine": "2 cores", "results": [res, {**res, "executor": "dask"}],
+        "identical": True, "tasks_identical": True,
+    }))  # fmt: skip
+    assert update_scale_section(md, js)
+    text = md.read_text()
+    assert "Not measured yet" not in text and "| dask | 100 | 10.00 | 900 | 300 | 2.0 |" in text
+    assert text.startswith("# head") and text.rstrip().endswith("## after")
+    assert not update_scale_section(tmp_path / "missing.md", js)
