@@ -59,9 +59,18 @@ def _num(x: float | None, scale: float = 1.0, digits: int = 3) -> str:
     return f"{v:.{digits}g}" if abs(v) < 1e-3 and v != 0 else f"{v:,.{digits}f}"
 
 
+def _pct_number(v: float, digits: int = 2) -> str:
+    """``v`` [%] signed, ``digits`` decimals; two significant digits when that would show a
+    non-zero value as 0 (``+0.0012``)."""
+    if v != 0.0 and abs(v) < 0.5 * 10.0**-digits:
+        return f"{v:+.2g}"
+    return f"{v:+.{digits}f}"
+
+
 def fmt_pct(x: float | None, digits: int = 2) -> str:
-    """A relative value as a signed percentage (``+1.26 %``), ``n/a`` for None."""
-    return "n/a" if x is None else f"{100.0 * x:+.{digits}f} %"
+    """A relative value as a signed percentage (``+1.26 %``; ``+0.0012 %`` for values that
+    would round to 0), ``n/a`` for None."""
+    return "n/a" if x is None else f"{_pct_number(100.0 * x, digits)} %"
 
 
 def fmt_p(x: float | None) -> str:
@@ -72,7 +81,7 @@ def fmt_p(x: float | None) -> str:
 def _ci_text(st: PairedStat) -> str:
     if st.ci95 is not None:
         lo, hi = st.ci95
-        return f"[{100 * lo:+.2f}, {100 * hi:+.2f}] %"
+        return f"[{_pct_number(100 * lo)}, {_pct_number(100 * hi)}] %"
     if st.ci95_diff is not None:
         from dq_taskspace.jobs.compare import METRICS
 

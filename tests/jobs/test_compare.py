@@ -313,3 +313,14 @@ def test_the_scale_section_is_filled_in_when_the_timing_finishes(tmp_path):
     assert "Not measured yet" not in text and "| dask | 100 | 10.00 | 900 | 300 | 2.0 |" in text
     assert text.startswith("# head") and text.rstrip().endswith("## after")
     assert not update_scale_section(tmp_path / "missing.md", js)
+
+
+@pytest.mark.parametrize(
+    ("x", "text"),
+    [(None, "n/a"), (0.0126, "+1.26 %"), (-0.5, "-50.00 %"), (0.0, "+0.00 %"),
+     (1.2e-5, "+0.0012 %"), (-3.4e-7, "-3.4e-05 %")],
+)  # fmt: skip
+def test_percentages_never_show_a_nonzero_difference_as_zero(x, text):
+    from dq_taskspace.report.comparison import fmt_pct
+
+    assert fmt_pct(x) == text
