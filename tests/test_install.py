@@ -2,10 +2,10 @@
 then the CLI from another directory. The robot TOMLs must come from the wheel (package data),
 not from the clone or the working directory.
 
-Slow (about a minute with a warm pip cache): it builds the wheel and installs every dependency
-into an empty venv (no ``--system-site-packages``, so a dependency missing from pyproject.toml
-fails here). It tests the committed ``HEAD`` of this checkout (``git clone`` copies commits, not
-the working tree).
+Slow (a few minutes with a warm pip cache: the wheel compiles the native module): it builds the
+wheel and installs every dependency into an empty venv (no ``--system-site-packages``, so a
+dependency missing from pyproject.toml fails here). It tests the committed ``HEAD`` of this
+checkout (``git clone`` copies commits, not the working tree).
 """
 
 from __future__ import annotations
@@ -50,6 +50,8 @@ def test_pip_install_of_a_fresh_clone_runs_from_any_directory(tmp_path) -> None:
     )
     data = json.loads(track.stdout)
     assert data["robot"] == "panda" and data["qp_failures"] == 0
+    # the wheel built the native module and it loads from site-packages (issue 14)
+    assert data["backend"] == "native", track.stderr
     assert data["position_error_m"]["max"] < 1e-3  # [m]; the default circle is tracked to ~0.02 mm
 
     code = (
