@@ -337,7 +337,10 @@ def test_compare_study_backends_give_the_same_runs() -> None:
     a = run_study("panda", backend="python", **kw)
     b = run_study("panda", backend="native", **kw)
     assert len(a.runs) == len(b.runs) > 0
-    timing = {"qp_solve_us", "control_step_us"}
+    # timings are wall clock; the per-step QP diagnostics need the Python controller (None
+    # on the native backend, jobs/compare.py)
+    timing = {"qp_solve_us", "control_step_us", "active_bound_fraction", "accel_miss_50ms",
+              "accel_miss"}  # fmt: skip
     for ra, rb in zip(a.runs, b.runs, strict=True):
         da, db = dataclasses.asdict(ra), dataclasses.asdict(rb)
         for k, va in da.items():
