@@ -143,3 +143,9 @@ def shutdown_pool(pool: Executor, *, abort: bool) -> None:
             if p.is_alive():
                 p.kill()
                 p.join(1.0)
+    # Wait for the executor's manager thread to see the dead workers and close its wake-up
+    # pipe: otherwise concurrent.futures' atexit hook can race that close and print an
+    # "OSError: [Errno 9] Bad file descriptor" traceback on the way out (seen under load).
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(max(0.0, deadline + 1.0 - time.monotonic()))
