@@ -39,6 +39,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                    help="approach time of each target, s, < --hold (default 1.5)")  # fmt: skip
     p.add_argument("--memory-limit-mb", type=positive("--memory-limit-mb"), default=64.0,
                    help="largest RSS growth after the warm-up, MB (default 64)")  # fmt: skip
+    p.add_argument("--route", default="auto", choices=("auto", "screw", "joint"),
+                   help="route to each target (default auto: the screw when it is clear of the "
+                   "joint limits, else a joint-space route)")  # fmt: skip
+    p.add_argument("--no-observer", action="store_true",
+                   help="no disturbance observer (default on; gain in the robot TOML)")  # fmt: skip
     p.add_argument("--verbose", action="store_true", help="one line per target")
     p.add_argument("--quiet", action="store_true", help="no summary")
     add_json_flag(p)
@@ -49,6 +54,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def _summary(res: Any) -> str:
     rows = [
         ("robot / law", f"{printable(res.robot)} / {res.spec.law_name}"),
+        ("disturbance observer", "on" if res.spec.observer else "off"),
+        ("routes (screw / joint)", f"{res.routes['screw']} / {res.routes['joint']}"),
         ("simulated", f"{res.simulated_s:g} s ({res.steps} steps), {res.targets} targets"),
         ("targets reached (5 mm, 0.05 rad)", f"{res.reached} / {res.targets}"),
         ("NaN / non-finite", f"{res.nan_count}"),
@@ -58,6 +65,8 @@ def _summary(res: Any) -> str:
         ("QP fallbacks", f"{res.qp_fallbacks}"),
         ("max |v|/v_max, max |τ|/τ_max", f"{res.max_speed_ratio:.3f}, {res.max_torque_ratio:.3f}"),
         ("largest |v| at the end of a hold", f"{res.max_final_speed:.4f} rad/s"),
+        ("reached targets at rest (≤ 0.05 rad/s)",
+         f"{sum(r.reached and r.final_speed <= 0.05 for r in res.records)} / {res.reached}"),
         ("RSS baseline / final / max growth",
          f"{res.rss_baseline_mb:.1f} / {res.rss_final_mb:.1f} / {res.rss_max_growth_mb:.1f} MB"),
         ("result", "PASSED" if res.passed else f"FAILED ({len(res.failures)} failures)"),
@@ -79,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
         hold=args.hold,
         ramp=args.ramp,
         memory_limit_mb=args.memory_limit_mb,
+        observer=not args.no_observer,
+        route=args.route,
     )
     check_writable(json_path=args.json)
     text_out = sys.stderr if args.json == "-" else sys.stdout
@@ -90,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                 f"target {rec.index:4d}: final error {rec.final_position_error_m * 1e3:8.3f} mm "
                 f"{rec.final_orientation_error_rad:7.4f} rad, max |v|/v_max "
                 f"{rec.max_speed_ratio:.3f}, final |v| {rec.final_speed:.3f} rad/s, "
-                f"fallbacks {rec.qp_fallbacks}, "
+                f"fallbacks {rec.qp_fallbacks}, {rec.route}, "
                 f"RSS {rec.rss_mb:.1f} MB  {flag}\n"
             )
             text_out.flush()

@@ -108,6 +108,20 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         help="let the law see the raw error of a far target (default: a reference "
         "governor caps it at 0.1 m / 0.5 rad along the screw toward the target)",
     )
+    p.add_argument(
+        "--route",
+        default="auto",
+        choices=("auto", "screw", "joint"),
+        help="route to a --trajectory pose target: the straight screw, a joint-space route "
+        "(IK + time-scaled joint path), or auto (default): the screw when it is clear of the "
+        "joint limits, the joint route when it is not",
+    )
+    p.add_argument(
+        "--no-observer",
+        action="store_true",
+        help="no disturbance observer (default: the generalized-momentum observer's estimate "
+        "of the model error enters the QP's dynamics; gain in the robot TOML's [observer])",
+    )
     add_json_flag(p)
     g = p.add_argument_group("faults (off by default)")
     g.add_argument(
@@ -199,6 +213,8 @@ def spec_from_args(args: argparse.Namespace):
             delay=args.delay,
             torque_scale=args.torque_scale,
             governor=not args.no_governor,
+            observer=not args.no_observer,
+            route=args.route,
             log_every=args.log_every,
             backend=args.backend,
         )

@@ -6,6 +6,10 @@ One control step at time ``t`` from a measured :class:`~dq_taskspace.robot.model
     law = law.compute(x, ω̂, ref)              # desired body-twist derivative ω̂̇* (EE frame)
     qp  = TorqueQP.solve(state, law.accel)    # τ, q̈ under torque and joint limits
 
+With a disturbance observer (:class:`~dq_taskspace.control.observer.MomentumObserver`) the QP
+sees the State with ``h − τ̂_ext`` (its dynamics become ``M q̈ + h − τ̂_ext = τ``, the torque
+limits still bound τ), and the observer is told the torque commanded at each step.
+
 The EE pose ``x`` of the State has ``q_w >= 0``; the controller keeps the sign continuous
 along the run (``x`` and ``−x`` are the same pose) by flipping it whenever its real part turns
 against the previous step's, so a law with memory (the dq law's λ hysteresis) never sees a
@@ -22,6 +26,7 @@ import math
 import numpy as np
 
 from dq_taskspace._checks import number_in
+from dq_taskspace.control.observer import MomentumObserver
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws.base import Law
 from dq_taskspace.qp.torque_qp import QPResult, TorqueQP
@@ -41,6 +46,11 @@ class TaskSpaceController:
         trajectory: a :class:`~dq_taskspace.reference.trajectory.Trajectory` (``trajectory(t)`` ->
             Reference).
         qp: the :class:`TorqueQP`.
+        observer: the :class:`~dq_taskspace.control.observer.MomentumObserver` whose
+            estimate enters the QP's dynamics, or None (default: no observer).
+        posture: ``posture(t) -> (q_r, v_r, a_r)`` [rad, rad/s, rad/s²], the QP's posture
+            reference at each step (a joint plan whose forward kinematics is the trajectory:
+            the null space follows the plan), or None (the posture task pulls toward home).
         last_law: LawOutput of the last step (None before the first).
         last_qp: QPResult of the last step.
         last_ref: Reference of the last step.
@@ -58,6 +68,8 @@ class TaskSpaceController:
         max_rotation_error: float | None = 0.5,
         governed_posture_scale: float = 100.0,
         governor_time_constant: float = 0.1,
+        observer: MomentumObserver | None = None,
+        posture=None,
     ) -> None:
         if not isinstance(law, Law):
             raise InvalidInput(f"law must be a Law, got {law!r}", name="law")
@@ -68,6 +80,10 @@ class TaskSpaceController:
             )
         if qp is not None and not isinstance(qp, TorqueQP):
             raise InvalidInput(f"qp must be a TorqueQP, got {qp!r}", name="qp")
+        if observer is not None and not isinstance(observer, MomentumObserver):
+            raise InvalidInput(
+                f"observer must be a MomentumObserver or None, got {observer!r}", name="observer"
+            )
         self.governed_posture_scale = number_in(
             governed_posture_scale, "governed_posture_scale", 1.0
         )
@@ -90,10 +106,26 @@ class TaskSpaceController:
         self.qp = qp if qp is not None else TorqueQP(robot)
         if self.qp.robot.nv != robot.nv or self.qp.robot.name != robot.name:
             raise InvalidInput(f"qp is for {self.qp.robot!r}, controller for {robot!r}", name="qp")
-        self.reset()
+        if observer is not None and observer.robot.nv != robot.nv:
+            raise InvalidInput(
+                f"observer is for {observer.robot!r}, controller for {robot!r}", name="observer"
+            )
+        if posture is not None and not callable(posture):
+            raise InvalidInput(f"posture must be callable t -> (q, v, a), got {posture!r}",
+                               name="posture")  # fmt: skip
+        self.observer = observer
+        self.posture = posture
+        self._reset_own()  # a given observer keeps its estimate (a loop retargeted to a new
+        # reference: the arm and its load are the same); reset() forgets it too
 
     def reset(self) -> None:
-        """Forget the sign memory, the law's state and the QP's warm start."""
+        """Forget the sign memory, the law's state, the QP's warm start and the observer's
+        estimate."""
+        self._reset_own()
+        if self.observer is not None:
+            self.observer.reset()
+
+    def _reset_own(self) -> None:
         self.last_law = None
         self.last_qp: QPResult | None = None
         self.last_ref = None
@@ -125,10 +157,17 @@ class TaskSpaceController:
             g += (flag - g) * (1.0 if tc == 0.0 else min(1.0, self.qp.dt / tc))
             self._g = g = 0.0 if g < 1e-6 else g
         out = self.law.compute(x, state.twist, used)
+        obs = self.observer
+        if obs is not None:
+            state = obs.compensate(state)
+        if self.posture is not None:
+            self.qp.set_posture_reference(*self.posture(t))
         if g:
             res = self.qp.solve(state, out.accel, 1.0 + (self.governed_posture_scale - 1.0) * g)
         else:
             res = self.qp.solve(state, out.accel)
+        if obs is not None:
+            obs.applied(res.tau)
         self.last_ref = ref
         self.last_governed_ref = used if used is not ref else None
         self.last_law = out

@@ -6,13 +6,19 @@ wire it up::
 
     robot      load_robot(spec.robot)                  (or the Robot given)
     faults     plant, controller model = fault_models(robot, mass_error, payload, torque_scale)
-    reference  spec.reference.build(x0), x0 = FK(q0)   (or the Trajectory given)
+    reference  spec.reference.build(x0), x0 = FK(q0)   (or the Trajectory given); a pose
+               target goes by spec.route (choose_route: the screw, or the joint route whose
+               joint path is also the QP's posture reference)
     law        make_law(spec.law, kp, kd, **law_options)   (gains: the robot's TOML by default)
     qp         TorqueQP(controller model, dt=control period, solver); with obstacles the
                default constraints plus ObstacleAvoidance(obstacles)
-    controller TaskSpaceController(controller model, law, reference, qp, governor on/off)
+    observer   MomentumObserver(controller model) when spec.observer (one per loop: its
+               estimate carries over when the loop is retargeted)
+    controller TaskSpaceController(controller model, law, reference, qp, governor on/off,
+               observer, posture)
                backend "native": its compiled twin (dq_taskspace.native), OSQP only on the
-               steps where a constraint is active (the same torques to round-off)
+               steps where a constraint is active (the same torques to round-off); the native
+               step has no observer and no posture reference: those loops run in Python
     simulator  Simulator(plant, controller, dt, control period, noise, delay, seed, log_every)
                backend "native", no measurement faults, no hook: the whole loop compiled
 
@@ -36,11 +42,13 @@ import numpy as np
 from dq_taskspace._checks import integer, number_in
 from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import TaskSpaceController
+from dq_taskspace.control.observer import MomentumObserver
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws import Law, make_law, validate_gain
 from dq_taskspace.laws.registry import law_class
 from dq_taskspace.qp.constraints import Obstacle, ObstacleAvoidance, default_constraints
 from dq_taskspace.qp.torque_qp import TorqueQP
+from dq_taskspace.reference.joint_route import ROUTES, RouteChoice, choose_route
 from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
@@ -203,11 +211,33 @@ class LoopSpec:
     avoidance_kd: float | None = None
     """Its damping [1/s], >= 0; None = 2 √avoidance_kp (critical)."""
 
+    route: str = "screw"
+    """Route to a ``pose`` :class:`ReferenceSpec` target
+    (:func:`~dq_taskspace.reference.joint_route.choose_route`): ``screw`` (the straight screw,
+    as the comparison study runs), ``joint`` or ``auto`` (``track``, ``soak``: the screw when it
+    is clear of the joint limits, else the joint route). Other references: ``screw`` or
+    ``auto`` (no route choice)."""
+    observer: bool = False
+    """Feed the disturbance observer's estimate into the QP's dynamics
+    (:class:`~dq_taskspace.control.observer.MomentumObserver`, the robot TOML's ``[observer]``);
+    ``track``, ``demo`` and ``soak`` turn it on, the comparison study keeps the plain model."""
+
     def __post_init__(self) -> None:
         law_class(self.law)
         if self.backend is not None and self.backend not in ("native", "python"):
             raise InvalidInput(f"backend: expected native or python, got {self.backend!r}",
                                name="backend", value=self.backend)  # fmt: skip
+        if not isinstance(self.route, str) or self.route not in ROUTES:
+            raise InvalidInput(f"route: expected one of {', '.join(ROUTES)}, got {self.route!r}",
+                               name="route", value=self.route)  # fmt: skip
+        if self.route == "joint" and not (
+            isinstance(self.reference, ReferenceSpec) and self.reference.kind == "pose"
+        ):
+            raise InvalidInput("route: the joint route is for pose targets (--trajectory pose)",
+                               name="route", value=self.route)  # fmt: skip
+        if not isinstance(self.observer, bool):
+            raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
+                               name="observer", value=self.observer)  # fmt: skip
         if self.kp is not None:
             _set(self, "kp", validate_gain(self.kp, "kp"))
         if self.kd is not None:
@@ -271,6 +301,13 @@ class Loop:
     """The backend the loop runs: ``native`` or ``python``."""
     wrap: Callable[[TaskSpaceController], Controller] | None = None
     """The ``wrap`` given to :func:`build_loop` (kept by :meth:`retarget`)."""
+    observer: MomentumObserver | None = None
+    """The disturbance observer (None: off); shared by the controllers of retargeted loops."""
+    posture: Any = None
+    """``posture(t) -> (q, q̇, q̈)``, the QP's posture reference (the joint route), or None."""
+    route: RouteChoice | None = None
+    """The route taken to a pose target (None: not routed, e.g. a circle or a given
+    Trajectory)."""
 
     def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
@@ -290,18 +327,30 @@ class Loop:
             return simulate(sim, self.controller, q0, v0, duration)
         return sim.run(q0, v0, duration)
 
-    def retarget(self, trajectory: Trajectory) -> Loop:
-        """The same loop (robots, law, QP, simulator settings) tracking ``trajectory``, with a
-        new controller: the law's memory and the QP's warm start are reset."""
+    def retarget(self, trajectory: Trajectory, posture: Any = None) -> Loop:
+        """The same loop (robots, law, QP, observer, simulator settings) tracking
+        ``trajectory`` (with the QP's posture reference ``posture``, or toward home), with a
+        new controller: the law's memory and the QP's warm start are reset, the observer's
+        estimate is kept (the arm's state carries over)."""
         if not isinstance(trajectory, Trajectory):
             raise InvalidInput(f"trajectory: expected a Trajectory, got {trajectory!r}",
                                name="trajectory", value=trajectory)  # fmt: skip
         controller, simulator, backend = _control(
             self.spec, self.plant, self.robot, self.law, trajectory, self.qp,
-            self.simulator.on_control_step, self.wrap,
+            self.simulator.on_control_step, self.wrap, self.observer, posture,
         )  # fmt: skip
         return replace(self, trajectory=trajectory, controller=controller, simulator=simulator,
-                       backend=backend)  # fmt: skip
+                       backend=backend, posture=posture, route=None)  # fmt: skip
+
+    def route_to(self, q: Any, target: Any, *, ramp: float, route: str | None = None) -> Loop:
+        """:meth:`retarget` to the pose ``target`` (8, or 7 ``[x, y, z, qw, qx, qy, qz]``) from
+        the posture ``q`` along ``route`` (default: the spec's; see
+        :func:`~dq_taskspace.reference.joint_route.choose_route`, ``ramp`` [s])."""
+        q = np.asarray(q, dtype=float)
+        choice = choose_route(self.robot, q, self.robot.ee_pose(q), target,
+                              route=self.spec.route if route is None else route,
+                              ramp=ramp)  # fmt: skip
+        return replace(self.retarget(choice.trajectory, choice.posture), route=choice)
 
 
 def _check_q0(robot: Robot, q: tuple[float, ...]) -> np.ndarray:
@@ -333,10 +382,15 @@ def _control(
     qp: TorqueQP,
     on_control_step: Callable[[float, np.ndarray], None] | None,
     wrap: Callable[[TaskSpaceController], Controller] | None = None,
+    observer: MomentumObserver | None = None,
+    posture: Any = None,
 ) -> tuple[Any, Simulator, str]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
-    controller, backend = _backend(TaskSpaceController(robot, law, trajectory, qp, **off),
-                                   spec.backend)  # fmt: skip
+    controller, backend = _backend(
+        TaskSpaceController(robot, law, trajectory, qp, observer=observer, posture=posture,
+                            **off),
+        spec.backend,
+    )
     if wrap is not None and backend != "python":
         raise InvalidInput("wrap: a wrapped controller runs on the python backend only "
                            "(the native loop never calls it)", name="wrap")  # fmt: skip
@@ -409,7 +463,13 @@ def build_loop(
     q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
     v0 = np.zeros(base.nv)
     ref = spec.reference
-    trajectory = ref.build(base.state(q0, v0).x) if isinstance(ref, ReferenceSpec) else ref
+    x0 = base.state(q0, v0).x
+    posture = choice = None
+    if isinstance(ref, ReferenceSpec) and ref.kind == "pose" and ref.target is not None:
+        choice = choose_route(base, q0, x0, ref.target, route=spec.route, ramp=ref.ramp)
+        trajectory, posture = choice.trajectory, choice.posture
+    else:
+        trajectory = ref.build(x0) if isinstance(ref, ReferenceSpec) else ref
     kp = base.config.kp if spec.kp is None else spec.kp
     kd = base.config.kd if spec.kd is None else spec.kd
     law = make_law(spec.law, kp, kd, **spec.law_options)
@@ -418,12 +478,14 @@ def build_loop(
         avoid = ObstacleAvoidance(spec.obstacles, kp=spec.avoidance_kp, kd=spec.avoidance_kd)
         constraints = (*default_constraints(), avoid)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)
+    observer = MomentumObserver(ctrl_robot, dt=spec.period) if spec.observer else None
     controller, simulator, backend = _control(spec, plant, ctrl_robot, law, trajectory, qp,
-                                              on_control_step, wrap)  # fmt: skip
+                                              on_control_step, wrap, observer,
+                                              posture)  # fmt: skip
     q0.setflags(write=False)
     v0.setflags(write=False)
     return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0,
-                backend, wrap)  # fmt: skip
+                backend, wrap, observer, posture, choice)  # fmt: skip
 
 
 def run_loop(spec: LoopSpec, duration: float, *, robot: Robot | None = None) -> SimLog:

@@ -8,7 +8,10 @@ so it is kinematically reachable; targets whose origin lies below ``min_height``
 ``min_radius`` of the base z axis (under the table, inside the arm's own base) are redrawn.
 Each target is approached along the shortest screw (ScLERP, minimum-jerk timing over ``ramp``
 seconds) from the pose where the previous one left the arm, and held until ``hold`` seconds
-have passed; the state (q, v) carries over from one target to the next.
+have passed; the state (q, v) carries over from one target to the next, and so does the
+controller (:meth:`~dq_taskspace.control.controller.TaskSpaceController.retarget`: the law's
+memory is reset per target, the disturbance observer's estimate and the QP's warm start are
+kept).
 
 After every target the log of every simulation step is checked:
 
@@ -44,7 +47,15 @@ from dq_taskspace._checks import integer, number_in
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.laws import ARM_LAWS, Law, law_class
 
-__all__ = ["SoakResult", "SoakSpec", "TargetRecord", "rss_mb", "run_soak", "soak_json"]
+__all__ = [
+    "SoakResult",
+    "SoakSpec",
+    "TargetRecord",
+    "reachable_configuration",
+    "rss_mb",
+    "run_soak",
+    "soak_json",
+]
 
 #: Relative slack on the torque limits (as in :mod:`dq_taskspace.analysis.metrics`).
 TORQUE_RTOL = 1e-9
@@ -96,6 +107,14 @@ class SoakSpec:
     """A target counts as reached when the final position error is below this [m] ..."""
     reach_tol_rad: float = 0.05
     """... and the final orientation error below this [rad]."""
+    route: str = "auto"
+    """Route to each target: ``auto`` (the straight screw when it is clear of the joint limits,
+    else the joint route), ``screw`` or ``joint``
+    (:func:`~dq_taskspace.reference.joint_route.choose_route`; the joint route takes at least
+    ``ramp``)."""
+    observer: bool = True
+    """Feed the disturbance observer's estimate into the QP's dynamics (one observer for the
+    whole run: its estimate carries over from target to target, like the arm's state)."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it)."""
@@ -115,6 +134,14 @@ class SoakSpec:
         law_class(self.law, choices=ARM_LAWS)
         for name in ("seed", "warmup_targets"):
             integer(getattr(self, name), name, 0)
+        from dq_taskspace.reference.joint_route import ROUTES
+
+        if not isinstance(self.route, str) or self.route not in ROUTES:
+            raise InvalidInput(f"route: expected one of {', '.join(ROUTES)}, got {self.route!r}",
+                               name="route", value=self.route)  # fmt: skip
+        if not isinstance(self.observer, bool):
+            raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
+                               name="observer", value=self.observer)  # fmt: skip
 
     @property
     def law_name(self) -> str:
@@ -149,6 +176,8 @@ class TargetRecord(NamedTuple):
     """Resident set size after the target [MB]."""
     failures: tuple[str, ...]
     """What failed on this target (empty when all checks passed)."""
+    route: str = "screw"
+    """The route taken to it (``"screw"`` or ``"joint"``)."""
 
 
 @dataclass(frozen=True)
@@ -187,24 +216,37 @@ class SoakResult:
     """Targets after which the RSS growth exceeded the limit."""
     failures: tuple[str, ...]
     records: tuple[TargetRecord, ...]
+    routes: dict[str, int] | None = None
+    """Targets approached by each route."""
 
     @property
     def passed(self) -> bool:
         return not self.failures
 
 
-def _sample_target(robot: Any, rng: np.random.Generator, spec: SoakSpec) -> np.ndarray:
-    """(8,) FK of a random configuration, redrawn until it is above the table and clear of
-    the base (at most 200 draws; then the home pose)."""
+def reachable_configuration(
+    robot: Any, rng: np.random.Generator, *, margin: float = 0.2, min_height: float = 0.15,
+    min_radius: float = 0.25, draws: int = 200,
+) -> np.ndarray | None:  # fmt: skip
+    """(nq,) a uniform random configuration within the joint limits less ``margin`` [rad]
+    whose EE origin is at least ``min_height`` [m] above the base and ``min_radius`` [m] from
+    its z axis, redrawn up to ``draws`` times (None when none qualifies). The soak's sampler
+    (and that of the random pose targets of issue 12)."""
     from dq_taskspace.geometry.dualquat import dq_translation
 
-    for _ in range(200):
-        q = robot.random_configuration(rng, margin=spec.margin)
-        x = robot.ee_pose(q)
-        t = dq_translation(x)
-        if t[2] >= spec.min_height and math.hypot(t[0], t[1]) >= spec.min_radius:
-            return x
-    return robot.ee_pose(robot.q_home)  # pragma: no cover - only for odd robots
+    for _ in range(draws):
+        q = robot.random_configuration(rng, margin=margin)
+        t = dq_translation(robot.ee_pose(q))
+        if t[2] >= min_height and math.hypot(t[0], t[1]) >= min_radius:
+            return q
+    return None  # pragma: no cover - only for odd robots
+
+
+def _sample_target(robot: Any, rng: np.random.Generator, spec: SoakSpec) -> np.ndarray:
+    """(8,) FK of a :func:`reachable_configuration` (the home pose if none in 200 draws)."""
+    q = reachable_configuration(robot, rng, margin=spec.margin, min_height=spec.min_height,
+                                min_radius=spec.min_radius)  # fmt: skip
+    return robot.ee_pose(robot.q_home if q is None else q)
 
 
 def run_soak(
@@ -219,8 +261,10 @@ def run_soak(
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
-    loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt)
-    loop: Loop | None = None  # built on the first target, then retargeted (same law and QP)
+    loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
+                         observer=spec.observer)  # fmt: skip
+    loop: Loop | None = None  # built on the first target, then retargeted (same law, QP and
+    # observer: its estimate carries over from target to target, like the arm's state)
     rng = np.random.default_rng(spec.seed)
     lim = robot.tau_limit
     vlim = robot.v_limit
@@ -232,6 +276,7 @@ def run_soak(
     elapsed = 0.0
     steps = 0
     records: list[TargetRecord] = []
+    routes = {"screw": 0, "joint": 0}
     failures: list[str] = []
     nan_count = tau_viol = q_viol = v_viol = fallbacks = mem_fail = 0
     speed_max = torque_max = 0.0
@@ -244,11 +289,13 @@ def run_soak(
         x_target = _sample_target(robot, rng, spec)
         xyzq = dq_to_xyzquat(x_target)
         target7 = (*xyzq[:3].tolist(), float(xyzq[6]), *xyzq[3:6].tolist())
-        traj = PoseTarget(robot.ee_pose(q), x_target, min(spec.ramp, 0.5 * seg))
-        if loop is None:
-            loop = build_loop(replace(loop_spec, reference=traj), robot=robot)
-        else:
-            loop = loop.retarget(traj)
+        ramp = min(spec.ramp, 0.5 * seg)
+        if loop is None:  # the first target: build the loop once
+            first = PoseTarget(robot.ee_pose(q), x_target, ramp)
+            loop = build_loop(replace(loop_spec, reference=first), robot=robot)
+        loop = loop.route_to(q, x_target, ramp=ramp)
+        route = loop.route.route if loop.route is not None else "screw"
+        routes[route] += 1
         fails: list[str] = []
         try:
             log = loop.run(seg, q, v)
@@ -298,7 +345,7 @@ def run_soak(
                 )
         reached = pe <= spec.reach_tol_m and re <= spec.reach_tol_rad
         rec = TargetRecord(index, target7, seg, pe, re, bool(reached), sr, vf, tr, fb, rss,
-                           tuple(fails))  # fmt: skip
+                           tuple(fails), route)  # fmt: skip
         records.append(rec)
         failures.extend(fails)
         speed_max = max(speed_max, sr) if math.isfinite(sr) else speed_max
@@ -333,6 +380,7 @@ def run_soak(
         memory_failures=mem_fail,
         failures=tuple(failures),
         records=tuple(records),
+        routes=routes,
     )
 
 
@@ -346,6 +394,13 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "seed": s.seed,
         "minutes": s.minutes,
         "hold_s": s.hold,
+        "observer": s.observer,
+        "route": s.route,
+        "routes": result.routes,
+        "reached_at_rest": sum(r.reached and r.final_speed <= 0.05 for r in result.records),
+        "max_final_speed_reached_rad_s": max(
+            (r.final_speed for r in result.records if r.reached), default=0.0
+        ),
         "dt_s": s.dt,
         "targets": result.targets,
         "reached": result.reached,

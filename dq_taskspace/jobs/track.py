@@ -101,6 +101,15 @@ class TrackSpec:
     """Keep the controller's reference governor (a reference farther than 0.1 m / 0.5 rad from
     the arm is replaced by the pose that far along the screw toward it; see
     :class:`~dq_taskspace.TaskSpaceController`). Off: each law sees the raw error."""
+    route: str = "auto"
+    """Route to a pose target: ``auto`` (the straight screw when it is clear of the joint
+    limits, else a joint-space route), ``screw`` or ``joint``
+    (:mod:`dq_taskspace.reference.joint_route`); only ``auto`` and ``screw`` for the other
+    trajectory kinds, which have no route choice."""
+    observer: bool = True
+    """Feed the generalized-momentum disturbance observer's estimate into the QP's dynamics
+    (:class:`~dq_taskspace.control.observer.MomentumObserver`, gain and bound from the robot
+    TOML's ``[observer]``); False: the plain model."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the law (e.g. ``delta`` of the dq law's hysteresis)."""
     backend: str | None = None
@@ -185,6 +194,8 @@ class TrackSpec:
             dt=self.dt,
             solver=self.solver,
             governor=self.governor,
+            route=self.route,
+            observer=self.observer,
             faults=self.faults,
             log_every=self.log_every,
             backend=self.backend,
@@ -213,6 +224,13 @@ class TrackResult:
     """Warnings raised during the run (e.g. a target outside the workspace)."""
     backend: str = "python"
     """The backend that ran the control steps (``native`` or ``python``)."""
+    observer: Any = None
+    """The :class:`~dq_taskspace.control.observer.ObserverStats` of the run (None without an
+    observer)."""
+    route: str | None = None
+    """The route to a pose target, ``"screw"`` or ``"joint"`` (None for the other kinds)."""
+    route_reason: str | None = None
+    """Why that route (:func:`~dq_taskspace.reference.joint_route.choose_route`)."""
 
     @property
     def swept_volume_m3(self) -> float | None:
@@ -335,18 +353,33 @@ def run_track(
     )
     traj, plant = loop.trajectory, loop.plant
     _check_holdable(plant, loop.q0, spec)
+    route = route_reason = None
+    if loop.route is not None:
+        route, route_reason = loop.route.route, loop.route.reason
+        if loop.route.fallback:
+            warnings.warn(route_reason, WorkspaceWarning, stacklevel=2)
+            notes.append(route_reason)
+        T = getattr(traj, "duration", 0.0)
+        if route == "joint" and T > spec.duration:
+            msg = (f"the joint route takes {T:.2f} s (joint velocity and acceleration limits), "
+                   f"longer than the run's {spec.duration:g} s: the target is not reached")
+            warnings.warn(msg, WorkspaceWarning, stacklevel=2)
+            notes.append(msg)
     msg = _check_reference(base, traj, spec)
     if msg:
         warnings.warn(msg, WorkspaceWarning, stacklevel=2)
         notes.append(msg)
     log = loop.run(spec.duration)
+    observer = loop.observer
     metrics = summarize_log(log, plant.tau_limit)
     sv = None
     if swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
         sv = swept_volume(geometry_from_robot(base), log.x)
-    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend)
+    stats = None if observer is None else observer.stats()
+    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend, stats,
+                       route, route_reason)  # fmt: skip
 
 
 def track_json(result: TrackResult) -> dict[str, Any]:
@@ -384,8 +417,33 @@ def track_json(result: TrackResult) -> dict[str, Any]:
             "torque_scale": s.torque_scale,
         },
         "reference_governor": s.governor,
+        "route": result.route,
+        "route_reason": result.route_reason,
+        "final_joint_speed_max_rad_s": float(np.max(np.abs(result.log.v[-1]))),
+        "observer": s.observer,
+        "observer_estimate": _observer_json(result.observer),
         "warnings": list(result.warnings),
     }  # fmt: skip
+
+
+def _observer_json(stats: Any) -> dict[str, Any] | None:
+    """The observer's figures (None without an observer)."""
+    if stats is None:
+        return None
+    return {
+        "gain_1_s": stats.gain_1_s,
+        "bound_ratio": stats.max_ratio,
+        "max_ratio": stats.estimate_max_ratio,
+        "bounded_steps": stats.bounded_steps,
+        "final_nm": list(stats.final_estimate_nm),
+    }
+
+
+def _observer_row(stats: Any) -> str:
+    if stats is None:
+        return "off"
+    return (f"on (K_o = {stats.gain_1_s:g}/s), max |τ̂_ext|/τ_max {stats.estimate_max_ratio:.3f}"
+            f" (bound {stats.max_ratio:g})")  # fmt: skip
 
 
 def summary_table(result: TrackResult) -> str:
@@ -413,6 +471,9 @@ def summary_table(result: TrackResult) -> str:
         ("path length", f"{m.path_length_m:.3f} m"),
         ("swept volume (5 mm voxels)", sv),
         ("λ switches", f"{m.lambda_switches}"),
+        ("route to the target", result.route or "n/a (not a pose target)"),
+        ("final max |v_i|", f"{float(np.max(np.abs(result.log.v[-1]))):.4f} rad/s"),
+        ("disturbance observer", _observer_row(result.observer)),
     ]  # fmt: skip
     w = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)

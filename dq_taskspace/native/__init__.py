@@ -518,6 +518,10 @@ def native_controller(
         return ctrl
     if not isinstance(ctrl, TaskSpaceController):
         raise NativeUnsupported(f"the native step replaces a TaskSpaceController, not {ctrl!r}")
+    if ctrl.observer is not None:
+        raise NativeUnsupported("the native step has no disturbance observer")
+    if ctrl.posture is not None:
+        raise NativeUnsupported("the native step has no posture reference (the joint route)")
     return NativeController(ctrl, unconstrained_first=unconstrained_first)
 
 

@@ -12,7 +12,10 @@ Cost (all terms in the EE frame / joint space, paper order ``[rot, trans]``)::
     ⇒  P = Jᵀ W J + w_post I + w_τ M²,   p = Jᵀ W (J̇q̇ − a*) − w_post q̈_post + w_τ M h
 
 with ``W = diag(task_weight)``, ``a*`` the law's desired body-twist derivative and
-``q̈_post = k_p,post (q_home − q) − k_d,post v`` a joint PD toward the home posture.
+``q̈_post = k_p,post (q_home − q) − k_d,post v`` a joint PD toward the home posture, or, after
+:meth:`TorqueQP.set_posture_reference` ``(q_r, v_r, a_r)`` (a planned joint path),
+``q̈_post = a_r + k_p,post (q_r − q) + k_d,post (v_r − v)``: the home PD plus the constant
+offset ``δ = a_r + k_p,post (q_r − q_home) + k_d,post v_r`` (one subtraction in the hot path).
 
 In the loop the cost is formed as one stacked least-squares problem ``½‖G q̈ + r‖²`` with
 ``G = [√W J; √w_τ M; √w_post I]`` and ``r = [√W (J̇q̇ − a*); √w_τ h; −√w_post q̈_post]``:
@@ -362,6 +365,7 @@ class TorqueQP:
         # rows of S and G change only with posture_scale
         self._S = np.zeros((n, 2 * n + 1))
         self._wp = math.nan  # w_post · posture_scale the posture rows of S and G hold
+        self._post_delta: np.ndarray | None = None  # posture reference offset δ [rad/s²]
         self._qv1 = np.zeros(2 * n + 1)
         self._qv1[-1] = 1.0
         self._q_home = robot.q_home.copy()
@@ -560,6 +564,27 @@ class TorqueQP:
         self._G[6 + n :] = swp * np.eye(n)
         self._wp = wp
 
+    def set_posture_reference(
+        self, q_ref: np.ndarray | None, v_ref: np.ndarray | None = None,
+        a_ref: np.ndarray | None = None,
+    ) -> None:  # fmt: skip
+        """The posture task's reference for the next solves: ``q̈_post = a_ref + k_p (q_ref − q)
+        + k_d (v_ref − v)`` [rad, rad/s, rad/s²] (v_ref, a_ref default 0); ``q_ref=None``: back
+        to home at rest. Hot path (called each control step by a controller following a joint
+        plan): no validation beyond the shape."""
+        if q_ref is None:
+            self._post_delta = None
+            return
+        d = self.posture_kp * (np.asarray(q_ref, dtype=float) - self._q_home)
+        if v_ref is not None:
+            d += self.posture_kd * np.asarray(v_ref, dtype=float)
+        if a_ref is not None:
+            d += np.asarray(a_ref, dtype=float)
+        if d.shape != (self.n,):
+            raise InvalidInput(f"posture reference: expected {self.n} numbers, got {d.shape}",
+                               name="q_ref", value=q_ref)  # fmt: skip
+        self._post_delta = d
+
     def _data(
         self, state: State, accel_des: np.ndarray, posture_scale: float
     ) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -572,6 +597,8 @@ class TorqueQP:
         self._qv_q[...] = state.q
         self._qv_v[...] = state.v
         np.matmul(self._S, self._qv1, out=self._r_post)
+        if self._post_delta is not None:  # posture reference: q̈_post += δ
+            self._r_post -= math.sqrt(wp) * self._post_delta
         np.subtract(state.Jdot_qdot, accel_des, out=self._r_task)
         np.multiply(state.h, self._swt, out=self._r_tau)
         np.multiply(state.M, self._swt, out=self._G_tau)
@@ -864,7 +891,8 @@ class TorqueQP:
         return self._finish(state, x, "solved", 0, dt_s, side)
 
     def reset(self) -> None:
-        """Forget the warm start and the counters."""
+        """Forget the warm start, the counters and the posture reference."""
+        self._post_delta = None
         self.fallback_count = 0
         self.solve_count = 0
         self.skipped_count = 0

@@ -59,6 +59,7 @@ __all__ = [
     "ROBOTS_DIR",
     "CollisionSphere",
     "EEGeometry",
+    "ObserverConfig",
     "QPConfig",
     "Robot",
     "RobotConfig",
@@ -151,6 +152,21 @@ class QPConfig:
 
 
 @dataclass(frozen=True)
+class ObserverConfig:
+    """Default settings of the disturbance observer (see ``control.observer.MomentumObserver``).
+
+    Attributes:
+        gain: ``K_o`` [1/s], the observer's bandwidth: its estimate follows the true
+            disturbance torque as a first-order lag of time constant ``1/K_o``.
+        max_ratio: bound of the estimate used by the controller, per joint, as a fraction of
+            the joint's torque limit, in (0, 1].
+    """
+
+    gain: float = 200.0
+    max_ratio: float = 0.3
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """One robot description, parsed from ``robots/<name>.toml``.
 
@@ -167,6 +183,7 @@ class RobotConfig:
         ee_geometry: end-effector geometry for the swept volume.
         kp, kd: (6,) default law gains, paper order ``[rot, trans]`` [1/s², 1/s].
         qp: default torque-QP settings.
+        observer: default disturbance-observer settings.
         description: free text.
         collision_spheres: spheres attached to links, for the obstacle constraints.
         path: the TOML file.
@@ -187,6 +204,7 @@ class RobotConfig:
     torque_limit_scale: float = 1.0
     ee_geometry: EEGeometry = field(default_factory=EEGeometry)
     qp: QPConfig = field(default_factory=QPConfig)
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
     description: str = ""
     collision_spheres: tuple[CollisionSphere, ...] = ()
     path: Path | None = None
@@ -209,10 +227,12 @@ _TOP_KEYS = {
     "ee_geometry",
     "gains",
     "qp",
+    "observer",
 }
 _REQUIRED_TOP = ("name", "ee_frame", "home", "gains")
 _GEOM_KEYS = {"collision", "box", "box_offset"}
 _SPHERE_KEYS = {"frame", "center", "radius", "name"}
+_OBSERVER_KEYS = {"gain", "max_ratio"}
 _GAIN_KEYS = {"kp", "kd"}
 _QP_KEYS = {
     "task_weight",
@@ -235,6 +255,15 @@ def _check_keys(path: Path, table: dict, allowed: set[str], prefix: str) -> None
         if k not in allowed:
             name = f"{prefix}{k}"
             raise _err(path, name, f"unknown key (allowed: {', '.join(sorted(allowed))})", k)
+
+
+def _table(path: Path, raw: dict, key: str, allowed: set[str]) -> dict:
+    """The optional sub-table ``key`` of ``raw`` (empty when absent), its keys checked."""
+    t = raw.get(key, {})
+    if not isinstance(t, dict):
+        raise _err(path, key, "expected a table", t)
+    _check_keys(path, t, allowed, f"{key}.")
+    return t
 
 
 def _str(path: Path, key: str, v: Any) -> str:
@@ -355,10 +384,7 @@ def load_config(path: str | Path) -> RobotConfig:
     if not geom.collision and geom.box is None:
         raise _err(path, "ee_geometry", "give 'collision' names or a 'box' size")
 
-    qp_raw = raw.get("qp", {})
-    if not isinstance(qp_raw, dict):
-        raise _err(path, "qp", "expected a table", qp_raw)
-    _check_keys(path, qp_raw, _QP_KEYS, "qp.")
+    qp_raw = _table(path, raw, "qp", _QP_KEYS)
     d = QPConfig()
     def qnum(key: str, lo: float, hi: float, *, lo_open: bool = True) -> float:
         return _num(path, f"qp.{key}", qp_raw.get(key, getattr(d, key)), lo=lo, hi=hi,
@@ -382,6 +408,14 @@ def load_config(path: str | Path) -> RobotConfig:
     )
     if any(w < 0 for w in qp.task_weight) or not any(w > 0 for w in qp.task_weight):
         raise _err(path, "qp.task_weight", "weights must be >= 0, not all zero", qp.task_weight)
+
+    obs_raw = _table(path, raw, "observer", _OBSERVER_KEYS)
+    od = ObserverConfig()
+    observer = ObserverConfig(
+        gain=_num(path, "observer.gain", obs_raw.get("gain", od.gain), lo=0.0, hi=1e5),
+        max_ratio=_num(path, "observer.max_ratio", obs_raw.get("max_ratio", od.max_ratio),
+                       lo=0.0, hi=1.0),
+    )
 
     lock = _strs(path, "lock_joints", raw.get("lock_joints", []))
     lock_pos = _nums(path, "lock_positions", raw.get("lock_positions", [0.0] * len(lock)))
@@ -427,6 +461,7 @@ def load_config(path: str | Path) -> RobotConfig:
         torque_limit_scale=scale,
         ee_geometry=geom,
         qp=qp,
+        observer=observer,
         description=desc,
         collision_spheres=tuple(spheres),
         path=path,

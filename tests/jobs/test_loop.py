@@ -154,3 +154,29 @@ def test_the_loop_is_assembled_in_one_place() -> None:
                 if name in wired:
                     found.append(f"{rel}:{node.lineno} {name}(...)")
     assert not found, "assemble the loop with jobs.loop.build_loop: " + ", ".join(found)
+
+
+def test_route_and_observer_are_loop_options(shipped_robot) -> None:
+    """issue 12: the route to a pose target and the disturbance observer are options of the
+    loop spec; by default (the comparison study's loop) the screw and no observer."""
+    panda = shipped_robot("panda")
+    spec = LoopSpec()
+    assert spec.route == "screw" and spec.observer is False
+    with pytest.raises(InvalidInput, match="route"):
+        LoopSpec(route="zigzag")
+    with pytest.raises(InvalidInput, match="route"):
+        LoopSpec(route="joint")  # a circle has no joint route
+    with pytest.raises(InvalidInput, match="observer"):
+        LoopSpec(observer=1)
+    x0 = panda.ee_pose(panda.q_home)
+    q1 = panda.q_home + np.array([0.6, 0.0, 0.0, 0.3, 0.0, 0.0, 0.5])
+    ref = ReferenceSpec("pose", target=tuple(panda.ee_pose(q1).tolist()), ramp=1.0)
+    loop = build_loop(LoopSpec(reference=ref, route="joint", observer=True), robot=panda)
+    assert loop.route.route == "joint" and loop.posture is not None
+    assert loop.observer is loop.controller.observer
+    np.testing.assert_allclose(np.abs(loop.trajectory(0.0).x_d), np.abs(x0), atol=1e-12)
+    back = loop.route_to(q1, x0, ramp=1.0, route="screw")
+    assert back.route.route == "screw" and back.posture is None
+    assert back.observer is loop.observer and back.controller is not loop.controller
+    screw = build_loop(LoopSpec(reference=ref), robot=panda)
+    assert screw.route.route == "screw" and screw.observer is None

@@ -59,6 +59,7 @@ def test_json_has_every_field(capsys, tmp_path):
         "robot", "law", "trajectory", "duration_s", "dt_s", "steps", "position_error_m",
         "orientation_error_rad", "torque_ratio_max", "torque_limit_violations", "qp_failures",
         "control_step_us", "path_length_m", "swept_volume_m3", "lambda_switches",
+        "route", "route_reason", "final_joint_speed_max_rad_s", "observer", "observer_estimate",
     ):  # fmt: skip
         assert key in data, key
     for key in ("max", "rms", "final"):
@@ -66,7 +67,35 @@ def test_json_has_every_field(capsys, tmp_path):
         assert math.isfinite(data["orientation_error_rad"][key])
     assert set(data["control_step_us"]) >= {"median", "p99"}
     assert data["robot"] == "panda" and data["law"] == "se3" and data["steps"] == 51
+    assert data["route"] is None and data["observer"] is True  # a circle has no route choice
     assert data["swept_volume_m3"] > 0
+
+
+@pytest.mark.slow
+def test_a_clear_screw_is_taken_and_the_arm_comes_to_rest(capsys):
+    """A pose target near home: the screw is clear of the joint limits (route "screw"); after
+    it the joints settle (the posture task's damping leaves no null-space motion)."""
+    code = main(["track", "--trajectory", "pose", "--target", "0.35,0.1,0.45,0,1,0,0",
+                 "--duration", "3", "--json", "-", "--quiet", "--no-scene"])  # fmt: skip
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["route"] == "screw" and "clear" in data["route_reason"]
+    assert data["position_error_m"]["final"] < 1e-4
+    assert data["final_joint_speed_max_rad_s"] < 1e-3
+
+
+def test_observer_flag_in_the_json(capsys):
+    for argv, on in (([], True), (["--no-observer"], False)):
+        code = main(["track", "--duration", "0.02", "--json", "-", "--quiet", "--no-scene", *argv])
+        assert code == 0
+        data = json.loads(capsys.readouterr().out)
+        assert data["observer"] is on
+        est = data["observer_estimate"]
+        if on:
+            assert est["gain_1_s"] == 200.0 and est["bounded_steps"] == 0
+            assert est["max_ratio"] < 1e-9  # exact model: nothing to estimate
+        else:
+            assert est is None
 
 
 def test_track_json_agrees_with_the_log(panda):

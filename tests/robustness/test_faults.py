@@ -25,7 +25,10 @@ from dq_taskspace.qp.torque_qp import TorqueQP
 from dq_taskspace.reference.trajectory import make_trajectory
 from dq_taskspace.sim.arm import Simulator, fault_models
 
-CIRCLE = {"trajectory": "circle", "radius": 0.1, "period": 2.0, "ramp": 0.5, "duration": 2.0}
+# the PD alone (no disturbance observer): the faults' own degradation; the observer's effect
+# on the model-error faults is tested below (OBSERVER_BOUNDS)
+CIRCLE = {"trajectory": "circle", "radius": 0.1, "period": 2.0, "ramp": 0.5, "duration": 2.0,
+          "observer": False}  # fmt: skip
 
 #: fault -> (TrackSpec fields, bound on the max position error [m], bound on the max
 #: orientation error [rad]). Measured (2 s circle): nominal 0.35 mm / 0.0011 rad;
@@ -82,6 +85,30 @@ def _joint_limit_margin(res) -> float:
     """Smallest distance to a joint position limit over the run [rad] (< 0: violated)."""
     r = res.robot
     return float(min(np.min(res.log.q - r.q_lower), np.min(r.q_upper - res.log.q)))
+
+
+#: the model-error faults with the disturbance observer (on by default): the steady error
+#: (last half) stays below these on this circle [m, rad]. Measured (2 s circle): see README.
+OBSERVER_BOUNDS: dict[str, tuple[dict, float, float]] = {
+    "mass_error=0.8": ({"mass_error": 0.8}, 1e-3, 0.01),
+    "mass_error=1.2": ({"mass_error": 1.2}, 1e-3, 0.01),
+    "payload=2": ({"payload": 2.0}, 1e-3, 0.01),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", list(OBSERVER_BOUNDS))
+def test_the_observer_removes_the_steady_error_of_a_model_error(panda, fault_runs, fault):
+    fields, pos_bound, rot_bound = OBSERVER_BOUNDS[fault]
+    res, _ = _run(panda, **{**fields, "observer": True})
+    _assert_safe(res)
+    m, m0 = res.metrics, fault_runs(fault).metrics
+    assert m.position_error_m.steady_max < pos_bound
+    assert m.orientation_error_rad.steady_max < rot_bound
+    assert m.position_error_m.steady_max < 0.1 * m0.position_error_m.steady_max
+    assert res.observer is not None and res.observer.bounded_steps == 0
+    assert track_json(res)["observer"] is True
+    assert _joint_limit_margin(res) > 0.0
 
 
 def test_fault_free_run_is_the_reference(nominal) -> None:

@@ -298,8 +298,9 @@ def test_native_simulation_with_model_error_and_payload() -> None:
 def test_track_backends_agree() -> None:
     from dq_taskspace.jobs.track import TrackSpec, run_track, track_json
 
-    runs = {
-        b: run_track(TrackSpec(duration=0.5, backend=b), robot=robot(), swept=False)
+    runs = {  # the native step has no disturbance observer (see below)
+        b: run_track(TrackSpec(duration=0.5, backend=b, observer=False), robot=robot(),
+                     swept=False)
         for b in ("native", "python")
     }
     a, b = runs["python"].log, runs["native"].log
@@ -310,6 +311,26 @@ def test_track_backends_agree() -> None:
     np.testing.assert_array_equal(b.qp_status, a.qp_status)
     # the native default skips OSQP on these unconstrained steps; the Python path runs it
     assert np.all(b.qp_iterations == 0) and np.all(a.qp_iterations > 0)
+
+
+def test_the_observer_and_the_joint_route_run_on_the_python_backend() -> None:
+    """The native step implements neither the disturbance observer nor the posture reference
+    of the joint route (issue 12): asked for explicitly it says so and runs Python; by default
+    (track's observer on) it runs Python silently."""
+    import warnings
+
+    import dq_taskspace.native as native
+    from dq_taskspace.jobs.track import TrackSpec, run_track
+
+    with pytest.warns(native.NativeUnavailableWarning, match="disturbance observer"):
+        res = run_track(TrackSpec(duration=0.02, backend="native"), robot=robot(), swept=False)
+    assert res.backend == "python" and res.observer is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", native.NativeUnavailableWarning)
+        res = run_track(TrackSpec(duration=0.02), robot=robot(), swept=False)
+    assert res.backend == "python"
+    assert run_track(TrackSpec(duration=0.02, observer=False), robot=robot(),
+                     swept=False).backend == "native"  # fmt: skip
 
 
 def test_missing_module_warns_and_uses_python(monkeypatch) -> None:

@@ -1,0 +1,169 @@
+"""Disturbance observer: the generalized-momentum observer of De Luca and Mattone (2003, 2005).
+
+The plant obeys ``M(q) q̈ + C(q, v) v + g(q) = τ + τ_ext``, where ``τ_ext`` [N·m] (joint
+space) is everything the controller's model gets wrong: a mass or inertia error, an unknown
+payload, friction, a push. With the generalized momentum ``p = M v`` and ``Ṁ = C + Cᵀ``,
+``ṗ = τ + Cᵀ v − g + τ_ext``, and the observer
+
+    r(t) = K_o ( p(t) − p(0) − ∫₀ᵗ (τ + Cᵀ v − g + r) ds )
+
+obeys ``ṙ = K_o (τ_ext − r)``: ``r`` is ``τ_ext`` through a first-order low-pass of time
+constant ``1/K_o``, with no acceleration measurement and no inversion of M. The model terms are
+the controller's (its :class:`~dq_taskspace.robot.model.State`: ``M``, ``h = C v + g``).
+
+Discrete form, one update per control step of period ``dt`` (``k`` the step). Over a step with
+the torque ``τ_{k−1}`` held, ``p_k − p_{k−1} = M_{k−1} (v_k − v_{k−1}) + (M_k − M_{k−1}) v_k``,
+and ``∫ (Cᵀv − g) = ∫ (Ṁ v − h) ≈ (M_k − M_{k−1}) v_k − dt h_{k−1}``; the ``ΔM v`` terms
+cancel, and with the exact (zero-order-hold) discretisation of the filter::
+
+    d_k = M_{k−1} (v_k − v_{k−1}) / dt + h_{k−1} − τ_{k−1}          [N·m]
+    r_k = r_{k−1} + α (d_k − r_{k−1}),   α = 1 − exp(−K_o dt)
+
+(``r_0 = 0``). ``d_k`` is the torque the model misses over the last step; the simulator's
+semi-implicit Euler step makes it exact (``d_k = τ_ext`` to round-off), so with a perfect model
+the estimate is 0 to round-off and the loop is unchanged. No Coriolis matrix is needed.
+Measurement noise ``σ_v`` on ``v`` reaches the estimate as white torque noise of about
+``K_o M σ_v``.
+
+The controller uses the **bounded** estimate ``τ̂_ext = clip(r, ±max_ratio · τ_max)`` (per joint)
+in the QP's dynamics, ``M q̈ + h − τ̂_ext = τ``: the torque limits still bound the commanded
+``τ``, and a wild estimate (a collision, a wrong model far beyond the expected error) cannot take
+more than ``max_ratio`` of any joint's torque. The filter itself integrates the raw ``r`` (it is a
+stable low-pass, nothing winds up); only its output is clipped.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from dq_taskspace._checks import positive
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.robot.model import Robot, State
+
+__all__ = ["MomentumObserver", "ObserverStats"]
+
+
+class ObserverStats(NamedTuple):
+    """What the observer did since its last reset."""
+
+    gain_1_s: float
+    """``K_o`` [1/s]."""
+    max_ratio: float
+    """The bound of the estimate as a fraction of each joint's torque limit."""
+    estimate_max_ratio: float
+    """``max_k,i |r_i| / τ_max,i`` of the raw estimate (above ``max_ratio``: it was bounded)."""
+    bounded_steps: int
+    """Control steps on which the bound clipped at least one joint."""
+    updates: int
+    """Control steps the observer ran."""
+    final_estimate_nm: tuple[float, ...]
+    """The bounded estimate at the last step [N·m] (nv)."""
+
+
+class MomentumObserver:
+    """Generalized-momentum disturbance observer (module docstring for the math).
+
+    Args:
+        robot: the controller's model (limits; the State it is given is computed with it).
+        gain: ``K_o`` [1/s] (default: the robot TOML's ``[observer] gain``).
+        max_ratio: bound of the estimate per joint, fraction of ``robot.tau_limit`` in (0, 1]
+            (default: the TOML's ``[observer] max_ratio``).
+        dt: control period [s] (the time between two :meth:`compensate` calls).
+
+    Per control step: ``state = obs.compensate(state)`` (the State with ``h − τ̂_ext``), then
+    ``obs.applied(τ)`` with the torque commanded for that step.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        gain: float | None = None,
+        max_ratio: float | None = None,
+        dt: float = 1e-3,
+    ) -> None:
+        cfg = robot.config.observer
+        self.robot = robot
+        self.gain = positive(cfg.gain if gain is None else gain, "observer gain")
+        self.max_ratio = positive(cfg.max_ratio if max_ratio is None else max_ratio,
+                                  "observer max_ratio")  # fmt: skip
+        if self.max_ratio > 1.0:
+            raise InvalidInput(
+                f"observer max_ratio: must be in (0, 1], got {max_ratio!r}",
+                name="max_ratio",
+                value=max_ratio,
+            )
+        self.dt = positive(dt, "dt")
+        self._alpha = -math.expm1(-self.gain * self.dt)
+        self._bound = self.max_ratio * robot.tau_limit
+        self._inv_lim = 1.0 / robot.tau_limit
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the estimate and the previous step (``r = 0``; the next step only records)."""
+        n = self.robot.nv
+        self._r = np.zeros(n)
+        self._est = np.zeros(n)
+        self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (M, h, v)
+        self._tau: np.ndarray | None = None
+        self._max_ratio_seen = 0.0
+        self._bounded = 0
+        self._updates = 0
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """(nv,) the bounded estimate ``τ̂_ext`` of the last step [N·m] (a copy)."""
+        return self._est.copy()
+
+    @property
+    def raw_estimate(self) -> np.ndarray:
+        """(nv,) the unbounded observer state ``r`` [N·m] (a copy)."""
+        return self._r.copy()
+
+    def compensate(self, state: State) -> State:
+        """Update with this step's measurement and return ``state`` with ``h − τ̂_ext``.
+
+        Uses the previous step's ``M``, ``h``, ``v`` (kept from the last call) and the torque
+        given to :meth:`applied`; on the first step (or when no torque was recorded) the
+        estimate is kept. Hot path: a few small numpy calls."""
+        prev, tau = self._prev, self._tau
+        if prev is not None and tau is not None:
+            M0, h0, v0 = prev
+            d = M0 @ (state.v - v0)
+            d *= 1.0 / self.dt
+            d += h0
+            d -= tau
+            if np.all(np.isfinite(d)):  # a non-finite measurement leaves the estimate as is
+                r = self._r
+                r += self._alpha * (d - r)
+                ratio = float(np.max(np.abs(r) * self._inv_lim))
+                if ratio > self._max_ratio_seen:
+                    self._max_ratio_seen = ratio
+                b = self._bound
+                if ratio > self.max_ratio:
+                    self._bounded += 1
+                    self._est = np.minimum(np.maximum(r, -b), b)
+                else:
+                    self._est = r.copy()
+                self._updates += 1
+        self._prev = (state.M, state.h, state.v)
+        self._tau = None
+        return state._replace(h=state.h - self._est)
+
+    def applied(self, tau: Any) -> None:
+        """The torque [N·m] commanded for the step just computed (held until the next)."""
+        self._tau = np.asarray(tau, dtype=float)
+
+    def stats(self) -> ObserverStats:
+        """Counts and extremes since the last :meth:`reset`."""
+        return ObserverStats(
+            self.gain,
+            self.max_ratio,
+            self._max_ratio_seen,
+            self._bounded,
+            self._updates,
+            tuple(float(e) for e in self._est),
+        )
