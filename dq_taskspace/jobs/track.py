@@ -420,7 +420,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "route": result.route,
         "route_reason": result.route_reason,
         "final_joint_speed_max_rad_s": float(np.max(np.abs(result.log.v[-1]))),
-        "observer": s.observer,
+        "observer": result.observer is not None,
         "observer_estimate": _observer_json(result.observer),
         "warnings": list(result.warnings),
     }  # fmt: skip
