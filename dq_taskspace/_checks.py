@@ -20,6 +20,7 @@ __all__ = [
     "finite_number",
     "gain",
     "integer",
+    "is_complex",
     "nonnegative",
     "number_in",
     "positive",
@@ -159,3 +160,14 @@ def vector3(value: Any, name: str) -> tuple[float, float, float]:
     if not np.all(np.isfinite(a)):
         raise InvalidInput(f"{name}: must be finite, got {a.tolist()}", name=name, value=value)
     return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def is_complex(value: Any) -> bool:
+    """Does ``value`` hold complex numbers (a complex scalar, array or nested list)? False for
+    anything numpy cannot read as an array (the caller's own check reports that)."""
+    if isinstance(value, complex | np.complexfloating):
+        return True
+    try:
+        return bool(np.iscomplexobj(value))
+    except Exception:
+        return False

@@ -54,7 +54,8 @@ class TrackMetrics:
     """The figures of one tracking run (the JSON of ``dq-taskspace track``)."""
 
     steps: int
-    """Number of logged control steps."""
+    """Number of simulation steps (every step, logged or not; the logged rows when only the
+    log is known)."""
     position_error_m: ErrorStats
     orientation_error_rad: ErrorStats
     torque_ratio_max: float
@@ -69,7 +70,8 @@ class TrackMetrics:
     """Control steps that used OSQP's answer unverified (QP status ``"inaccurate"``: its
     refinement did not verify)."""
     control_step_us: dict[str, float]
-    """``{"median", "p99"}`` of the measured control-step time (µs)."""
+    """``{"median", "p99"}`` of the measured control-step time (µs), over every control
+    step when the simulator recorded them all (:attr:`SimLog.control_us_all`)."""
     path_length_m: float
     """Length of the executed end-effector path (m)."""
     lambda_switches: int
@@ -164,6 +166,7 @@ def summarize_run(
     lambda_switches: int,
     qp_failures: int | None = None,
     qp_inaccurate: int = 0,
+    steps: int | None = None,
 ) -> TrackMetrics:
     """The :class:`TrackMetrics` of a run from its logs.
 
@@ -172,6 +175,7 @@ def summarize_run(
     ignored); qp_failures, when given, replaces the count of ``qp_fallback`` rows (a logged row
     may span several control steps); qp_inaccurate, the count of control steps with QP
     status ``"inaccurate"``.
+    may span several control steps); steps, when given, replaces the number of rows.
     """
     t = np.asarray(t, dtype=float)
     tau = np.asarray(tau, dtype=float)
@@ -187,7 +191,7 @@ def summarize_run(
         else {"median": float("nan"), "p99": float("nan")}
     )
     return TrackMetrics(
-        steps=int(t.size),
+        steps=int(t.size) if steps is None else int(steps),
         position_error_m=error_stats(pos),
         orientation_error_rad=error_stats(rot),
         torque_ratio_max=float(ratio.max()) if ratio.size else 0.0,
@@ -204,6 +208,7 @@ def summarize_run(
 def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
     """:func:`summarize_run` of a :class:`~dq_taskspace.sim.arm.SimLog` (the plant's torque
     limits ``tau_limit`` (nv,) N·m)."""
+    us = log.control_us if log.control_us_all is None else log.control_us_all
     return summarize_run(
         t=log.t,
         x=log.x,
@@ -211,8 +216,9 @@ def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
         tau=log.tau,
         tau_limit=tau_limit,
         qp_fallback=log.qp_fallback,
-        step_ns=np.nan_to_num(log.control_us, nan=0.0) * 1e3,
+        step_ns=np.nan_to_num(np.asarray(us, dtype=float), nan=0.0) * 1e3,
         lambda_switches=int(log.lambda_switches[-1]) if len(log.lambda_switches) else 0,
         qp_failures=log.fallback_count,
         qp_inaccurate=log.qp_inaccurate_count,
+        steps=log.sim_steps,
     )

@@ -140,7 +140,7 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         "--mass-error",
         type=positive("--mass-error"),
         default=1.0,
-        help="controller-side scale of the link masses (e.g. 0.8, 1.2)",
+        help="controller-side scale of the link masses, in [0.1, 10] (e.g. 0.8, 1.2)",
     )
     g.add_argument(
         "--payload",
@@ -152,8 +152,16 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
     p.add_argument(
         "--view",
         action="store_true",
-        help="stream to a live Meshcat (127.0.0.1) while simulating; the server "
-        "closes when the run ends (replay: dq-taskspace view --run DIR)",
+        help="stream to a live Meshcat (127.0.0.1) while simulating, at real time; the "
+        "server keeps serving after the run until Ctrl-C or --linger (replay: dq-taskspace "
+        "view --run DIR)",
+    )
+    p.add_argument(
+        "--linger",
+        type=positive("--linger", allow_zero=True),
+        default=None,
+        metavar="SECONDS",
+        help="with --view: serve this long after the run, then exit (default: until Ctrl-C)",
     )
     g.add_argument("--torque-scale", type=positive("--torque-scale"), default=1.0,
                    help="scale of the torque limits, (0, 1]")  # fmt: skip
@@ -224,6 +232,7 @@ def execute(args: argparse.Namespace) -> int:
     """Run, print, write: shared by ``track`` and ``demo``."""
     from dq_taskspace.jobs.track import (
         OUTPUT_NAMES,
+        FallbackWarning,
         WorkspaceWarning,
         run_track,
         summary_table,
@@ -240,27 +249,59 @@ def execute(args: argparse.Namespace) -> int:
     if getattr(args, "view", False):
         from dq_taskspace.viz.meshcat import LiveView
 
-        viewer = LiveView(robot)
-        sys.stderr.write(f"Meshcat (live, 127.0.0.1): {viewer.url}\n")
+        viewer = LiveView(robot, realtime=True)
+        sys.stderr.write(f"Meshcat (live, 127.0.0.1, real time): {viewer.url}\n")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", WorkspaceWarning)
+            warnings.simplefilter("always", FallbackWarning)
             result = run_track(spec, robot=robot, viewer=viewer)
+        for w in caught:  # numpy's RuntimeWarnings and library notices are not for the user
+            if issubclass(w.category, WorkspaceWarning | FallbackWarning):
+                sys.stderr.write(f"dq-taskspace {args.command}: warning: "
+                                 f"{printable(w.message)}\n")  # fmt: skip
+        for note in result.notes:
+            sys.stderr.write(f"dq-taskspace {args.command}: note: {printable(note)}\n")
+        text_out = sys.stderr if args.json == "-" else sys.stdout
+        if not args.quiet:
+            text_out.write(summary_table(result) + "\n")
+        if args.out:
+            paths = write_outputs(result, args.out, plots=not args.no_plots,
+                                  scene=not args.no_scene)  # fmt: skip
+            if not args.quiet:
+                text_out.write(f"wrote {', '.join(str(p) for p in paths)}\n")
+        write_json(track_json(result), args.json)
+        if viewer is not None:
+            _linger(viewer, args.linger)
     finally:
         if viewer is not None:
             viewer.close()
-    for w in caught:
-        sys.stderr.write(f"dq-taskspace {args.command}: warning: {printable(w.message)}\n")
-    text_out = sys.stderr if args.json == "-" else sys.stdout
-    if not args.quiet:
-        text_out.write(summary_table(result) + "\n")
-    if args.out:
-        paths = write_outputs(result, args.out, plots=not args.no_plots,
-                              scene=not args.no_scene)  # fmt: skip
-        if not args.quiet:
-            text_out.write(f"wrote {', '.join(str(p) for p in paths)}\n")
-    write_json(track_json(result), args.json)
-    return 0
+    return 1 if result.fell_back else 0
+
+
+def _linger(viewer: Any, seconds: float | None) -> None:
+    """Keep the live Meshcat server up after the run: ``seconds``, or until Ctrl-C (None).
+    SIGTERM / SIGHUP still end the command (exit 128 + N)."""
+    import time
+
+    from dq_taskspace._process import Terminated
+
+    if seconds == 0:
+        return
+    until = "until Ctrl-C" if seconds is None else f"for {seconds:g} s"
+    sys.stderr.write(f"run finished; serving {viewer.url} {until}\n")
+    sys.stderr.flush()
+    deadline = None if seconds is None else time.monotonic() + seconds
+    try:
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2 if deadline is None else min(0.2, max(deadline - time.monotonic(), 0)))
+            if viewer.server.process.poll() is not None:
+                sys.stderr.write("the Meshcat server exited\n")
+                return
+    except Terminated:
+        raise
+    except KeyboardInterrupt:
+        pass
 
 
 def run(args: argparse.Namespace) -> int:

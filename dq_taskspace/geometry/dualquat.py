@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dq_taskspace._checks import is_complex
 from dq_taskspace.errors import InvalidPose
 
 __all__ = [
@@ -572,6 +573,8 @@ def dq_from_pose7(v: ArrayLike) -> Array:
 
 def _as_array(value: Any, n: int, what: str) -> Array:
     """``value`` as a finite float array of shape (..., n), else :class:`InvalidPose`."""
+    if is_complex(value):
+        raise InvalidPose(f"{what}: {value!r} is complex, expected real numbers", value=value)
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
@@ -585,6 +588,8 @@ def _as_array(value: Any, n: int, what: str) -> Array:
 
 
 def _validate(coeffs: ArrayLike, what: str = "dual quaternion") -> Array:
+    if is_complex(coeffs):
+        raise InvalidPose(f"{what}: {coeffs!r} is complex, expected real numbers", value=coeffs)
     try:
         a = np.array(coeffs, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -657,7 +662,12 @@ class DualQuaternion:
 
     @classmethod
     def from_se3(cls, T: Any) -> DualQuaternion:
-        """From a ``pin.SE3``."""
+        """From a ``pin.SE3`` (anything else: InvalidPose)."""
+        import pinocchio as pin
+
+        if not isinstance(T, pin.SE3):
+            raise InvalidPose(f"from_se3: expected a pinocchio.SE3, got {type(T).__name__}",
+                              value=T)  # fmt: skip
         return cls(dq_from_se3(T))
 
     @classmethod
@@ -669,12 +679,18 @@ class DualQuaternion:
     @classmethod
     def exp(cls, v: ArrayLike) -> DualQuaternion:
         """Inverse of :meth:`log` (paper eq. 14): ``v = [½φn, ½p]`` (6,) or (..., 6)."""
-        return cls._finite(dq_exp(_as_array(v, 6, "exp")), "exp", v)
+        a = _as_array(v, 6, "exp")
+        with np.errstate(over="ignore", invalid="ignore"):  # _finite refuses an overflow
+            c = dq_exp(a)
+        return cls._finite(c, "exp", v)
 
     @classmethod
     def exp_screw(cls, xi: ArrayLike) -> DualQuaternion:
         """Group exponential of a twist × time ``[ω, v]`` (see :func:`dq_exp_screw`)."""
-        return cls._finite(dq_exp_screw(_as_array(xi, 6, "exp_screw")), "exp_screw", xi)
+        a = _as_array(xi, 6, "exp_screw")
+        with np.errstate(over="ignore", invalid="ignore"):  # _finite refuses an overflow
+            c = dq_exp_screw(a)
+        return cls._finite(c, "exp_screw", xi)
 
     # --- access -------------------------------------------------------------------------
     @property
@@ -815,7 +831,8 @@ class DualQuaternion:
         return quat_to_matrix(self._c[..., :4])
 
     def matrix(self) -> Array:
-        """Homogeneous matrix (..., 4, 4)."""
+        """Homogeneous matrix (..., 4, 4) (unit dual quaternions only)."""
+        self._require_unit("matrix")
         return dq_to_matrix(self._c)
 
     def transform_points(self, points: ArrayLike) -> Array:
@@ -830,7 +847,8 @@ class DualQuaternion:
         return dq_to_se3(self._c)
 
     def to_xyzquat(self) -> Array:
-        """Pinocchio's XYZQUAT ``[x, y, z, qx, qy, qz, qw]``."""
+        """Pinocchio's XYZQUAT ``[x, y, z, qx, qy, qz, qw]`` (unit dual quaternions only)."""
+        self._require_unit("to_xyzquat")
         return dq_to_xyzquat(self._c)
 
     @staticmethod

@@ -90,7 +90,8 @@ class Faults:
     seed: int = 0
     """Seed of the measurement noise, integer >= 0."""
     mass_error: float = 1.0
-    """Controller-side scale of the link masses and inertias, > 0 (1 = exact model)."""
+    """Controller-side scale of the link masses and inertias, in [0.1, 10] (1 = exact model; a
+    model ten times off is no longer a model error but a different arm)."""
     payload: float = 0.0
     """Point mass at the end effector that only the plant has [kg], >= 0."""
     torque_scale: float = 1.0
@@ -99,7 +100,7 @@ class Faults:
     def __post_init__(self) -> None:
         _set(self, "noise_q", number_in(self.noise_q, "noise_q", 0.0))
         _set(self, "noise_v", number_in(self.noise_v, "noise_v", 0.0))
-        _set(self, "mass_error", number_in(self.mass_error, "mass_error", 0.0, lo_open=True))
+        _set(self, "mass_error", number_in(self.mass_error, "mass_error", 0.1, 10.0))
         _set(self, "payload", number_in(self.payload, "payload", 0.0))
         _set(self, "torque_scale",
              number_in(self.torque_scale, "torque_scale", 0.0, 1.0, lo_open=True))  # fmt: skip

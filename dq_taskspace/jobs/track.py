@@ -32,6 +32,8 @@ from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog
 
 __all__ = [
+    "FALLBACK_LIMIT",
+    "FallbackWarning",
     "TrackResult",
     "TrackSpec",
     "WorkspaceWarning",
@@ -40,6 +42,16 @@ __all__ = [
     "write_outputs",
     "write_run_files",
 ]
+
+
+#: Share of control steps whose QP failed above which a run "mostly fell back": a warning, and
+#: exit status 1 from ``track`` / ``demo``.
+FALLBACK_LIMIT = 0.1
+
+
+class FallbackWarning(UserWarning):
+    """The torque QP failed in more than :data:`FALLBACK_LIMIT` of the control steps: those
+    steps applied the safe torque, so the run did not track the reference."""
 
 
 class WorkspaceWarning(UserWarning):
@@ -232,6 +244,24 @@ class TrackResult:
     route_reason: str | None = None
     """Why that route (:func:`~dq_taskspace.reference.joint_route.choose_route`)."""
 
+    notes: tuple[str, ...] = ()
+    """How to read the figures (e.g. path length from a decimated log)."""
+
+    @property
+    def fallback_share(self) -> float:
+        """Share of the control steps whose QP failed (the safe torque was applied)."""
+        return self.log.fallback_count / max(self.log.control_steps, 1)
+
+    @property
+    def fell_back(self) -> bool:
+        """Did the controller mostly fall back (share above :data:`FALLBACK_LIMIT`)?"""
+        return self.fallback_share > FALLBACK_LIMIT
+
+    @property
+    def simulated_s(self) -> float:
+        """Simulated time [s]: ``round(duration / dt)`` steps of ``dt``."""
+        return float(self.log.t[-1])
+
     @property
     def swept_volume_m3(self) -> float | None:
         """Volume swept by the end-effector geometry [m³] (None when not computed)."""
@@ -338,6 +368,12 @@ def run_track(
     """
     if not isinstance(spec, TrackSpec):
         raise InvalidInput(f"spec: expected a TrackSpec, got {spec!r}", name="spec", value=spec)
+    if robot is not None and not isinstance(robot, Robot):
+        raise InvalidInput(f"robot: expected a Robot (load_robot(name)) or None, got "
+                           f"{type(robot).__name__}; a robot name goes in TrackSpec(robot=...)",
+                           name="robot", value=robot)  # fmt: skip
+    if robot is not None:
+        _check_same_robot(spec, robot)
     base = robot if robot is not None else load_robot(spec.robot)
     notes: list[str] = []
     t7 = spec.target7()
@@ -372,6 +408,13 @@ def run_track(
     log = loop.run(spec.duration)
     observer = loop.observer
     metrics = summarize_log(log, plant.tau_limit)
+    share = log.fallback_count / max(log.control_steps, 1)
+    if share > FALLBACK_LIMIT:
+        msg = (f"the torque QP failed in {log.fallback_count} of {log.control_steps} control "
+               f"steps ({share:.0%}): those steps applied the safe torque (gravity and "
+               "damping), not the task; the run did not track")  # fmt: skip
+        warnings.warn(msg, FallbackWarning, stacklevel=2)
+        notes.append(msg)
     sv = None
     if swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
@@ -379,7 +422,41 @@ def run_track(
         sv = swept_volume(geometry_from_robot(base), log.x)
     stats = None if observer is None else observer.stats()
     return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend, stats,
-                       route, route_reason)  # fmt: skip
+                       route, route_reason, notes=_notes(spec, log))  # fmt: skip
+
+
+def _check_same_robot(spec: TrackSpec, robot: Robot) -> None:
+    """``robot`` is the one ``spec.robot`` names: same packaged name, or same TOML file."""
+    name = str(spec.robot)
+    if name.endswith(".toml") or "/" in name or "\\" in name:
+        path = robot.config.path
+        same = path is not None and Path(path).resolve() == Path(name).resolve()
+    else:
+        same = robot.name == name
+    if not same:
+        raise InvalidInput(f"robot: the given robot is {robot.name!r} "
+                           f"({robot.config.path or 'no file'}) but spec.robot is {name!r}",
+                           name="robot", value=robot.name)  # fmt: skip
+
+
+def _notes(spec: TrackSpec, log: SimLog) -> tuple[str, ...]:
+    """How to read the figures of a run that logged every K-th step or whose duration is not a
+    whole number of steps."""
+    out = []
+    simulated = float(log.t[-1])
+    if abs(simulated - spec.duration) > 1e-9 * max(1.0, spec.duration):
+        out.append(f"simulated {simulated:g} s: the duration {spec.duration:g} s is not a whole "
+                   f"number of steps of {spec.dt:g} s ({log.sim_steps} steps)")  # fmt: skip
+    if spec.log_every > 1:
+        timed = "control_step_us" if log.control_us_all is not None else ""
+        every = ", ".join(x for x in ("steps", "qp_failures", timed) if x)
+        out.append(f"path_length_m and swept_volume_m3 come from the logged rows (one every "
+                   f"{spec.log_every} steps, {len(log.t)} rows): they can underestimate the "
+                   f"full-rate path; {every} cover every step")  # fmt: skip
+        if log.control_us_all is None:
+            out.append("control_step_us comes from the logged rows only (this backend times "
+                       "no other control step)")
+    return tuple(out)
 
 
 def track_json(result: TrackResult) -> dict[str, Any]:
@@ -392,9 +469,12 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "backend": result.backend,
         "law": s.law_name,
         "trajectory": s.trajectory,
-        "duration_s": s.duration,
+        "duration_s": result.simulated_s,
+        "duration_requested_s": s.duration,
         "dt_s": s.dt,
         "steps": m.steps,
+        "logged_rows": len(result.log.t),
+        "log_every": s.log_every,
         "position_error_m": {"max": pe.max, "rms": pe.rms, "final": pe.final,
                              "steady_max": pe.steady_max},
         "orientation_error_rad": {"max": oe.max, "rms": oe.rms, "final": oe.final,
@@ -423,6 +503,8 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "observer": result.observer is not None,
         "observer_estimate": _observer_json(result.observer),
         "warnings": list(result.warnings),
+        "qp_fallback_share": result.fallback_share,
+        "notes": list(result.notes),
     }  # fmt: skip
 
 
@@ -455,7 +537,7 @@ def summary_table(result: TrackResult) -> str:
     rows = [
         ("robot / law / trajectory",
          f"{printable(result.robot.name)} / {s.law_name} / {s.trajectory}"),
-        ("simulated", f"{s.duration:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
+        ("simulated", f"{result.simulated_s:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
         ("position error max / rms / final",
          f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),
         ("  after the transient (last half), max", f"{pe.steady_max * 1e3:.4g} mm"),

@@ -599,4 +599,5 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
         ctrl.fallback_count - fb0,
         ctrl.steps - cs0,
         qp_inaccurate_count=ctrl.inaccurate_count - ia0,
+        sim_steps=n,  # control_us_all: the native core times only the logged rows
     )

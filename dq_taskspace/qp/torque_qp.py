@@ -91,7 +91,7 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from dq_taskspace._checks import boolean, nonnegative, positive
+from dq_taskspace._checks import boolean, is_complex, nonnegative, positive
 from dq_taskspace.errors import InvalidInput, QPFailure
 from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.robot.model import Robot, State
@@ -248,6 +248,24 @@ def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarra
         )
     return w
 
+
+
+def _check_solve_args(state: Any, accel_des: Any) -> np.ndarray:
+    """``accel_des`` as a (6,) float array, or InvalidInput naming the bad argument."""
+    if not isinstance(state, State):
+        raise InvalidInput(f"state: expected a State (Robot.state(q, v)), got "
+                           f"{type(state).__name__}", name="state")  # fmt: skip
+    if is_complex(accel_des):
+        raise InvalidInput(f"accel_des: expected 6 real numbers, got {accel_des!r}",
+                           name="accel_des", value=accel_des)  # fmt: skip
+    try:
+        a = np.asarray(accel_des, dtype=float)
+    except (TypeError, ValueError):
+        a = np.empty(0)
+    if a.shape != (6,):
+        raise InvalidInput(f"accel_des: expected 6 numbers [rot, trans], got {accel_des!r}",
+                           name="accel_des", value=accel_des)  # fmt: skip
+    return a
 
 class TorqueQP:
     """Task-space torque QP of one robot (see the module docstring for the math).
@@ -642,7 +660,11 @@ class TorqueQP:
         for this step (the controller raises it while its reference governor saturates).
         Never raises on numerical trouble (see the fallback in the module docstring), unless
         built with ``raise_on_failure=True``: then a failed step raises
-        :class:`~dq_taskspace.errors.QPFailure`."""
+        :class:`~dq_taskspace.errors.QPFailure`. A ``state`` that is not a :class:`State` or
+        an ``accel_des`` that is not 6 real numbers raises
+        :class:`~dq_taskspace.errors.InvalidInput`."""
+        if not isinstance(state, State) or getattr(accel_des, "shape", None) != (6,):
+            accel_des = _check_solve_args(state, accel_des)
         self.solve_count += 1
         if self.solver != "osqp":
             return self._solve_qpsolvers(state, accel_des, posture_scale)

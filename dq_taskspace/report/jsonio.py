@@ -7,6 +7,7 @@ import json
 import math
 import os
 import secrets
+import stat
 import sys
 from pathlib import Path
 from typing import Any
@@ -39,8 +40,15 @@ def json_text(data: Any) -> str:
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` whole or not at all: a temporary file beside it, then
     :func:`os.replace` (atomic on POSIX). The parent folder is created if missing; the file
-    gets the usual permissions (0666 less the umask), as a plain ``open`` would give it."""
+    gets the usual permissions (0666 less the umask), as a plain ``open`` would give it.
+
+    A character device or a FIFO (``/dev/null``, ``/dev/stdout``, a named pipe) is written to
+    directly: renaming a file over it would replace the device."""
     p = Path(path)
+    if _is_stream(p):
+        with p.open("w", encoding="utf-8") as f:
+            f.write(text)
+        return
     p.parent.mkdir(parents=True, exist_ok=True)
     tmp = p.parent / f".{p.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
     try:
@@ -51,6 +59,15 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _is_stream(p: Path) -> bool:
+    """Is ``p`` an existing character device or FIFO?"""
+    try:
+        mode = p.stat().st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode)
 
 
 def write_json(data: dict[str, Any], path: str | None) -> None:

@@ -56,18 +56,26 @@ def probe_folder(folder: str | os.PathLike[str], flag: str) -> Path:
     return p
 
 
-def _check_target(path: Path, flag: str) -> None:
-    """``path`` may be replaced by a regular file: it is absent or a regular file."""
+def _check_target(path: Path, flag: str, *, streams: bool = False) -> bool:
+    """``path`` may be written: it is absent or a regular file (or, with ``streams``, a
+    character device or FIFO such as ``/dev/null``, written to directly). Returns whether it
+    is such a stream."""
     try:
-        mode = path.lstat().st_mode
+        mode = path.stat().st_mode if streams else path.lstat().st_mode
     except FileNotFoundError:
-        return
+        return False
     except OSError as exc:
         raise InvalidInput(f"{flag}: cannot use {str(path)!r} ({exc.strerror or exc})",
                            name=flag, value=str(path)) from None  # fmt: skip
+    if streams and (stat.S_ISCHR(mode) or stat.S_ISFIFO(mode)):
+        if not os.access(path, os.W_OK):
+            raise InvalidInput(f"{flag}: {str(path)!r} is not writable", name=flag,
+                               value=str(path))  # fmt: skip
+        return True
     if not stat.S_ISREG(mode):
         kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
         raise InvalidInput(f"{flag}: {str(path)!r} is {kind}", name=flag, value=str(path))
+    return False
 
 
 def check_outputs(
@@ -94,8 +102,8 @@ def check_outputs(
         if path is None or str(path) == "-":
             continue
         p = Path(path)
-        _check_target(p, flag)
-        probe_folder(p.parent, flag)
+        if not _check_target(p, flag, streams=True):
+            probe_folder(p.parent, flag)
 
 
 @contextlib.contextmanager

@@ -43,7 +43,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from dq_taskspace._checks import MAX_GAIN, number_in
+from dq_taskspace._checks import MAX_GAIN, is_complex, number_in
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 
@@ -765,6 +765,9 @@ class Robot:
 
     def check_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
         """Validate and convert (q, v) (public entry points; not used in the hot path)."""
+        for name, a in (("q", q), ("v", v)):
+            if is_complex(a):
+                raise InvalidInput(f"{name} must be real numbers, got {a!r}", name=name, value=a)
         try:
             q = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
@@ -789,9 +792,19 @@ class Robot:
 
     def state(self, q: np.ndarray, v: np.ndarray) -> State:
         """The :class:`State` at ``(q, v)`` (hot path: float arrays of the right shape
-        expected; use :meth:`check_qv` first for untrusted input)."""
+        expected). Anything else (wrong shape or type, None, NaN/inf) raises
+        :class:`~dq_taskspace.errors.InvalidInput` from :meth:`check_qv`; the check costs
+        nothing on good input (it runs only when Pinocchio refuses the input or the result
+        is not finite)."""
         model, data, fid = self.model, self.data, self.frame_id
-        pin.computeAllTerms(model, data, q, v)
+        try:
+            pin.computeAllTerms(model, data, q, v)
+        except Exception:  # Pinocchio's C++ / Boost.Python errors: say what is wrong instead
+            q, v = self.check_qv(q, v)
+            pin.computeAllTerms(model, data, q, v)
+        if not math.isfinite(data.nle.sum()):  # NaN or inf in q or v reaches h = C v + g
+            self.check_qv(q, v)
+            raise InvalidInput("state: the dynamics at (q, v) are not finite", name="q", value=q)
         # only the EE frame's placement (the frame Jacobian and the LOCAL frame velocity and
         # acceleration need no other frame)
         T = pin.updateFramePlacement(model, data, fid)
@@ -810,6 +823,7 @@ class Robot:
     def ee_pose(self, q: np.ndarray) -> np.ndarray:
         """(8,) EE pose at ``q`` (kinematics only; own data, not the hot path)."""
         m, d = self.model, self._gdata
+        q = self.check_qv(q, np.zeros(self.nv))[0]
         pin.forwardKinematics(m, d, q)
         return dq_from_xyzquat_list(
             pin.SE3ToXYZQUAT(pin.updateFramePlacement(m, d, self.frame_id)).tolist()
@@ -817,6 +831,7 @@ class Robot:
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity torque ``g(q)`` [N·m] (uses its own data; not the hot path)."""
+        q = self.check_qv(q, np.zeros(self.nv))[0]
         return pin.computeGeneralizedGravity(self.model, self._gdata, q).copy()
 
     def __repr__(self) -> str:

@@ -106,6 +106,11 @@ class SimLog(NamedTuple):
     qp_inaccurate_count: int = 0
     """Control steps whose QP answer was used unverified (status ``"inaccurate"``: OSQP's
     answer, its refinement did not verify) over the run."""
+    control_us_all: np.ndarray | None = None
+    """(control_steps,) float32, wall time of every control step [µs] (State + controller),
+    logged rows or not: the timing statistics cover the whole run with any ``log_every``."""
+    sim_steps: int | None = None
+    """Simulation steps over the run (the simulated time is ``sim_steps * dt``)."""
 
 
 def fault_models(
@@ -244,6 +249,7 @@ class Simulator:
         L_ls = np.zeros(rows, dtype=np.int64)
         L_sat = np.zeros(rows, dtype=bool)
         L_noref = np.zeros(rows, dtype=bool)
+        A_us = np.empty(n // self.control_every + 1, dtype=np.float32)  # every control step
 
         model = robot.model
         data = model.createData()
@@ -302,6 +308,7 @@ class Simulator:
                 state = crobot.state(qm, vm)
                 cmd = ctrl(t, state)
                 ctrl_us = (perf() - t0) * 1e-3
+                A_us[control_steps] = ctrl_us
                 control_steps += 1
                 cmd = np.asarray(cmd, dtype=float)
                 if cmd.shape != (nv,):
@@ -390,6 +397,8 @@ class Simulator:
             fallback_count,
             control_steps,
             inaccurate_count,
+            A_us[:control_steps],
+            n,
         )
 
 

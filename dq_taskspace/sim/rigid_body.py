@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -244,6 +244,24 @@ def _law_accel(law, reference) -> tuple[Accel, Callable]:
     return accel, reference
 
 
+def _check_stiffness(law: Any, dt: float) -> None:
+    """Refuse gains the step cannot resolve: ``max K_p · dt² ≤ 0.1`` and ``max K_d · dt ≤
+    0.5`` (the explicit step of ẍ = −K_p x − K_d ẋ is unstable well before K_p dt² = 4; with
+    these bounds the loop's time constants span several steps)."""
+    kp = float(np.max(getattr(law, "kp", 0.0)))
+    kd = float(np.max(getattr(law, "kd", 0.0)))
+    if kp * dt * dt > 0.1 or kd * dt > 0.5:
+        need = min(math.sqrt(0.1 / kp) if kp > 0 else math.inf, 0.5 / kd if kd > 0 else math.inf)
+        raise InvalidInput(f"dt: {dt:g} s is too coarse for kp {kp:g}, kd {kd:g} (needs "
+                           f"kp dt² <= 0.1 and kd dt <= 0.5: dt <= {need:.3g} s)", name="dt",
+                           value=dt)  # fmt: skip
+
+
+#: Largest |component| of an initial body twist [rad/s, m/s] (``simulate``'s ``twist0``).
+MAX_TWIST = 1e3
+
+
+@np.errstate(over="ignore", invalid="ignore", divide="ignore")  # the caller checks finiteness
 def _step(
     accel: Accel,
     t: float,
@@ -339,6 +357,9 @@ def simulate(
         raise InvalidInput("give either target or reference, not both", name="target")
     x = _as_unit(x0, "x0")
     w = _as_vec6(twist0, "twist0")
+    if np.abs(w).max() > MAX_TWIST:
+        raise InvalidInput(f"twist0: components must be within ±{MAX_TWIST:g} rad/s, m/s, got "
+                           f"{w.tolist()}", name="twist0", value=twist0)  # fmt: skip
     mask = _PLANAR if planar else None
     if planar:
         off = np.abs(x[[1, 2, 4, 7]]).max()
@@ -351,6 +372,7 @@ def simulate(
     if accel is None:
         if law is None:
             raise InvalidInput("simulate needs a law or an accel callable", name="law")
+        _check_stiffness(law, dt)
         law.reset()
         fn, _ = _law_accel(law, ref)
     else:
@@ -373,7 +395,8 @@ def simulate(
     for step in range(n_steps + 1):
         t = step * dt
         if step == n_steps:
-            a = np.asarray(fn(t, x, w), dtype=float)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                a = np.asarray(fn(t, x, w), dtype=float)
             if mask is not None:
                 a = a * mask
             x_next = w_next = None

@@ -683,8 +683,11 @@ class LiveView:
         view.close()
 
     ``update`` costs one float comparison when no frame is due; a frame costs one
-    ``display(q)`` (one ZeroMQ round trip per link, ~1-3 ms). The executed path is redrawn every
-    ``path_every`` frames. Pass ``server=`` to reuse a :class:`MeshcatServer`.
+    ``display(q)`` (one ZeroMQ round trip per link, ~1-3 ms). With ``realtime=True`` a frame
+    waits until the wall clock since the first frame reaches its simulated time, so the run
+    plays at real time (the simulator calls it outside the control-step timing). The
+    executed path is redrawn every ``path_every`` frames. Pass ``server=`` to reuse a
+    :class:`MeshcatServer`.
     """
 
     def __init__(
@@ -698,6 +701,7 @@ class LiveView:
         port: int | None = None,
         name: str = "live",  # a law name picks the law's colour for the path
         path_every: int = 10,
+        realtime: bool = False,
     ) -> None:
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -710,6 +714,8 @@ class LiveView:
         model, visual, _, self._frame_id = _robot_parts(robot)
         self._period = 1.0 / fps
         self._next = -math.inf
+        self._realtime = bool(realtime)
+        self._wall0: float | None = None  # wall clock minus simulated time at the first frame
         self._root = f"runs/{name}"
         self._color = _color_of(name, 0)
         self._points: list[np.ndarray] = []
@@ -763,6 +769,12 @@ class LiveView:
         self._next = t + self._period if self._next == -math.inf else self._next + self._period
         if self._next <= t:  # fell behind (a long pause): resynchronise
             self._next = t + self._period
+        if self._realtime:  # wait until the wall clock reaches t (never ahead of real time)
+            if self._wall0 is None:
+                self._wall0 = time.perf_counter() - t
+            lag = t - (time.perf_counter() - self._wall0)
+            if lag > 0:
+                time.sleep(lag)
         self.viz.display(np.asarray(q, dtype=float))
         self._frames += 1
         point = None

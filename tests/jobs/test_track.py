@@ -66,8 +66,9 @@ def test_json_has_every_field(capsys, tmp_path):
         assert math.isfinite(data["position_error_m"][key])
         assert math.isfinite(data["orientation_error_rad"][key])
     assert set(data["control_step_us"]) >= {"median", "p99"}
-    assert data["robot"] == "panda" and data["law"] == "se3" and data["steps"] == 51
+    assert data["robot"] == "panda" and data["law"] == "se3"
     assert data["route"] is None and data["observer"] is True  # a circle has no route choice
+    assert data["steps"] == 50 and data["logged_rows"] == 51  # 50 steps, rows at both ends
     assert data["swept_volume_m3"] > 0
 
 
