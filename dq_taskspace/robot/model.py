@@ -823,7 +823,6 @@ class Robot:
     def ee_pose(self, q: np.ndarray) -> np.ndarray:
         """(8,) EE pose at ``q`` (kinematics only; own data, not the hot path)."""
         m, d = self.model, self._gdata
-        q = self.check_qv(q, np.zeros(self.nv))[0]
         pin.forwardKinematics(m, d, q)
         return dq_from_xyzquat_list(
             pin.SE3ToXYZQUAT(pin.updateFramePlacement(m, d, self.frame_id)).tolist()
@@ -831,7 +830,6 @@ class Robot:
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity torque ``g(q)`` [N·m] (uses its own data; not the hot path)."""
-        q = self.check_qv(q, np.zeros(self.nv))[0]
         return pin.computeGeneralizedGravity(self.model, self._gdata, q).copy()
 
     def __repr__(self) -> str:

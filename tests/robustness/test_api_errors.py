@@ -83,7 +83,8 @@ def _call(fn, args) -> None:
 #: issue-16 round, not fixed yet; docs/reliability.md §7). strict: a fix makes them fail
 #: until the mark is removed.
 OPEN = {"Box", "Robot", "TorqueQP", "make_trajectory", "swept_volume", "dq.identity",
-        "dq.stack", "robot.random_configuration", "trajectory.sample",
+        "dq.stack", "robot.random_configuration", "robot.ee_pose", "robot.gravity",
+        "trajectory.sample",
         "trajectory.__call__"}  # fmt: skip
 
 

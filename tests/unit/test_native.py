@@ -226,7 +226,11 @@ def test_nonfinite_state_falls_back_like_python() -> None:
     q = r.q_home.copy()
     v = np.zeros(r.nv)
     v[2] = np.nan
-    tp = py_ctrl(0.0, r.state(q, v))
+    # Robot.state refuses NaN (InvalidInput); the State a corrupted measurement would give
+    # (NaN in v reaches the twist and h = C v + g)
+    s0 = r.state(q, np.zeros(r.nv))
+    nan6 = np.full(6, np.nan)
+    tp = py_ctrl(0.0, s0._replace(v=v, twist=nan6, Jdot_qdot=nan6, h=np.full(r.nv, np.nan)))
     tn = nat.step(0.0, q, v)
     assert nat.last_qp.status == py_ctrl.last_qp.status == "fallback:nonfinite_input"
     assert np.all(np.isfinite(tn))
