@@ -8,6 +8,7 @@ Scene tree (every node can be toggled in Meshcat's control panel)::
     /meshcat/runs/<name>/ee             EE frame triad (animated)
     /meshcat/runs/<name>/swept_volume   swept-volume surface (translucent, the run's colour)
     /meshcat/runs/<name>/target         target frame (triad at the last reference pose)
+    /meshcat/floor/grid, floor/plate    the floor under the arm (z = 0)
     /meshcat/scenario/obstacles/<i>     a scenario's obstacles (translucent red; a plane as a
                                         1.2 m square slab whose top is the plane)
     /meshcat/scenario/waypoints/<i>     a scenario's segment end poses (dot and small triad)
@@ -33,6 +34,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import io
+import itertools
 import math
 import os
 import select
@@ -53,6 +55,9 @@ from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws.registry import LAW_REGISTRY, law_color
 
 __all__ = [
+    "CAMERA_POSITION",
+    "CAMERA_TARGET",
+    "FLOOR_GRID",
     "LAW_COLORS",
     "LiveView",
     "LiveViewer",
@@ -350,23 +355,82 @@ def _frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     return np.clip(idx, 0, len(t) - 1)
 
 
+#: The default view [m, base frame]: the point the camera looks at (the middle of an arm's
+#: workspace in front of its base) and the camera's position, above and to the side.
+CAMERA_TARGET: tuple[float, float, float] = (0.2, 0.0, 0.45)
+CAMERA_POSITION: tuple[float, float, float] = (0.66, 0.4, 0.79)
+#: The floor grid under the arm [m, base frame]: x range, y range, spacing.
+FLOOR_GRID: tuple[tuple[float, float], tuple[float, float], float] = ((-0.4, 1.0), (-0.7, 0.7), 0.1)
+
+
 def set_camera(
     vis: Any,
-    target: Sequence[float] = (0.3, 0.0, 0.35),
-    position: Sequence[float] = (1.3, 0.95, 0.85),
+    target: Sequence[float] = CAMERA_TARGET,
+    position: Sequence[float] = CAMERA_POSITION,
 ) -> None:
     """Point Meshcat's default camera from ``position`` at ``target`` (base frame, z up) [m].
 
-    Meshcat orbits about the origin of ``/Cameras/default`` and stores the camera position in
-    three.js's y-up frame under ``rotated/<object>``: (x, y, z)_base -> (x, z, -y)."""
+    Meshcat's orbit controls always look at the viewer's world origin (this Meshcat has no
+    command to move their target), so the scene (``/meshcat``) is translated by ``−target``
+    and the camera sits at ``position − target``: the view is the same as looking at
+    ``target``, and orbiting with the mouse turns about it. The camera position is stored in
+    three.js's y-up frame under ``/Cameras/default/rotated/<object>``: (x, y, z)_base ->
+    (x, z, −y)."""
     import meshcat.transformations as tf
 
     t = np.asarray(target, dtype=float)
     d = np.asarray(position, dtype=float) - t
-    vis["/Cameras/default"].set_transform(tf.translation_matrix(t))
+    vis["/meshcat"].set_transform(tf.translation_matrix(-t))
+    vis["/Cameras/default"].set_transform(np.eye(4))
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(d[0]), float(d[2]), float(-d[1])]
     )
+
+
+def _floor_grid(vis: Any) -> None:
+    """A floor grid of :data:`FLOOR_GRID` at z = 0 under the arm (``/meshcat/floor``),
+    instead of Meshcat's 20 m grid (hidden): its lines are split into cells so that every
+    segment lies in front of the camera (headless Chromium's software renderer drops a line
+    whose end lies behind the camera, which left only the far half of the big grid, drawn
+    above the arm)."""
+    import meshcat.geometry as g
+
+    (x0, x1), (y0, y1), step = FLOOR_GRID
+    xs = np.arange(x0, x1 + 1e-9, step)
+    ys = np.arange(y0, y1 + 1e-9, step)
+    seg = []
+    for x in xs:
+        for a, b in itertools.pairwise(ys):
+            seg += [(x, a, 0.0), (x, b, 0.0)]
+    for y in ys:
+        for a, b in itertools.pairwise(xs):
+            seg += [(a, y, 0.0), (b, y, 0.0)]
+    pts = np.asarray(seg, dtype=np.float32).T
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)  # at the viewer's origin, not the base's
+    vis["floor/grid"].set_object(
+        g.LineSegments(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x8A8F99))
+    )
+    floor = g.Box([x1 - x0, y1 - y0, 0.002])
+    vis["floor/plate"].set_object(
+        floor, g.MeshLambertMaterial(color=0xE4E7EC, opacity=0.6, transparent=True)
+    )
+    vis["floor/plate"].set_transform(_translation((0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.0015)))
+
+
+def _translation(p: Sequence[float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
+def _stage(vis: Any, background: str = "white") -> None:
+    """Background, floor grid and default camera: the same for scene.html and the live view."""
+    if background == "white":
+        vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
+    _floor_grid(vis)
+    set_camera(vis)
 
 
 def build_scene(
@@ -408,11 +472,7 @@ def build_scene(
         raise InvalidInput(f"fps: must be in [1, 240], got {fps!r}", name="fps", value=fps)
     model, visual, collision, frame_id = _robot_parts(robot)
     rs = _as_runs(runs, model.nq)
-    if background == "white":
-        vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
-        vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
-    vis["/Grid"].set_property("visible", True)
-    set_camera(vis)
+    _stage(vis, background)
     _draw_scenario(vis, obstacles, waypoints)
     if not rs:
         q_home = getattr(robot, "q_home", None)
@@ -721,6 +781,7 @@ class LiveView:
         self._points: list[np.ndarray] = []
         self._path_every = max(1, int(path_every))
         self._frames = 0
+        _stage(self.vis)
         self.viz = MeshcatVisualizer(model, None, visual)
         with contextlib.redirect_stdout(io.StringIO()):
             self.viz.initViewer(viewer=self.vis)

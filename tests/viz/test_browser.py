@@ -222,3 +222,85 @@ def screenshot_url(url: str, png: Path) -> str:
         )
     assert png.exists(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
     return "\n".join(line for line in proc.stderr.splitlines() if "CONSOLE" in line)
+
+
+# ---------------------------------------------------------------- the demo's default view
+
+
+def _with_script(src: Path, dst: Path, js: str) -> Path:
+    html = src.read_text(encoding="utf-8")
+    end = html.rindex("</body>")
+    dst.write_text(html[:end] + f"<script>{js}</script>\n" + html[end:], encoding="utf-8")
+    return dst
+
+
+def screenshot_1280(html: Path, png: Path) -> None:
+    """As :func:`screenshot`, at the 1280×800 window of a laptop browser."""
+    exe = chromium()
+    flags = [f for f in CHROMIUM_FLAGS if not f.startswith("--window-size")]
+    for attempt in (1, 2):
+        with tempfile.TemporaryDirectory() as profile:
+            try:
+                subprocess.run(
+                    [exe, *flags, "--window-size=1280,800", f"--user-data-dir={profile}",
+                     f"--screenshot={png}", html.resolve().as_uri()],
+                    capture_output=True, text=True, timeout=120,
+                )  # fmt: skip
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == 2:
+                    raise
+    assert png.exists(), f"no screenshot of {html}"
+
+
+@pytest.fixture(scope="module")
+def demo_shots(tmp_path_factory):
+    """``dq-taskspace demo``'s scene.html at 1280×800: as written, with the runs (arm, path,
+    swept volume) hidden, and with the runs and the floor hidden."""
+    from dq_taskspace.cli import main
+
+    d = tmp_path_factory.mktemp("demo")
+    assert main(["demo", "--out", str(d), "--no-plots", "--quiet"]) == 0
+    scene = d / "scene.html"
+    hide = 'viewer.set_property(["meshcat", "{}"], "visible", false);'
+    pages = {
+        "scene": scene,
+        "no_runs": _with_script(scene, d / "no_runs.html", hide.format("runs")),
+        "no_floor": _with_script(
+            scene, d / "no_floor.html", hide.format("runs") + hide.format("floor")
+        ),
+    }
+    shots = {}
+    for name, page in pages.items():
+        screenshot_1280(page, d / f"{name}.png")
+        shots[name] = load_png(d / f"{name}.png")
+    return shots
+
+
+def test_demo_scene_frames_the_arm_and_its_swept_volume(demo_shots):
+    """The default camera: the arm and its swept volume fill a box of at least 15 % of the
+    1280×800 view, centred, seen from above and to the side, with the floor grid under the
+    arm (not drawn above it, as Meshcat's 20 m grid was in software rendering)."""
+    a, b, c = demo_shots["scene"], demo_shots["no_runs"], demo_shots["no_floor"]
+    assert a.shape == (800, 1280, 3)
+    arm = np.any(np.abs(a - b) > 40, axis=-1)
+    ys, xs = np.nonzero(arm)
+    assert len(xs) > 0.03 * arm.size, f"only {len(xs) / arm.size:.2%} of the view is the arm"
+    x0, x1 = np.percentile(xs, [0.5, 99.5])
+    y0, y1 = np.percentile(ys, [0.5, 99.5])
+    area = (x1 - x0) * (y1 - y0) / (1280 * 800)
+    assert area >= 0.15, f"the arm's box covers {area:.1%} of the view"
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    assert abs(cx - 640) < 0.12 * 1280 and abs(cy - 400) < 0.12 * 800, (cx, cy)
+    # the floor: pixels that the floor grid and plate change
+    floor = np.any(np.abs(b - c) > 12, axis=-1)
+    fy, fx = np.nonzero(floor)
+    assert len(fy) > 0.01 * floor.size, f"floor on {len(fy) / floor.size:.2%} of the view"
+    # under the arm: the floor reaches below the arm's lowest pixels (the base stands on it)
+    # and nothing of it is drawn above the arm's top
+    assert fy.max() > y1 and np.percentile(fy, 1) > y0, (fy.min(), fy.max(), y0, y1)
+    cols = (fx >= x0) & (fx <= x1)
+    assert np.any(fy[cols] > y1 - 0.1 * (y1 - y0)), "no floor under the arm"
+    # from above: the floor is seen as an area (tens of grid cells), not an edge-on line
+    rows = np.unique(fy)
+    assert rows.size > 0.25 * 800, f"the floor spans only {rows.size} rows"
