@@ -171,7 +171,7 @@ def quat_log(q: ArrayLike) -> Array:
     v = q[..., 1:]
     if q.ndim == 1:  # one quaternion: plain floats are several times faster
         w, x, y, z = q.tolist()
-        s = math.sqrt(x * x + y * y + z * z)
+        s = math.hypot(x, y, z)  # no underflow of x² for |v| ~ 1e-160 (near ±O)
         if s >= _SMALL:
             f = math.atan2(s, w) / s
         elif w > 0.0:
@@ -179,7 +179,7 @@ def quat_log(q: ArrayLike) -> Array:
         else:
             f = math.atan2(s, w) / s if s > 0.0 else 0.0
         return f * v
-    s = np.sqrt(np.einsum("...i,...i->...", v, v))
+    s = np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])  # no underflow near ±O
     return _sinc_half_factor(s, q[..., 0])[..., None] * v
 
 

@@ -159,6 +159,8 @@ def test_dual_quaternion_factories_raise_only_invalid_pose(q, t, v) -> None:
 @given(x=unit_dq(), y=unit_dq(), s=st.floats(0.0, 1.0))
 @example(x=np.array([1.0, 0, 0, 0, 0, 0, 0, 0]), y=np.array([0.0, 1, 0, 0, 0, 0, 0, 0]), s=0.5)
 @example(x=np.array([1.0, 0, 0, 0, 0, 0, 0, 0]), y=np.array([-1.0, 0, 0, 0, 0, 0, 0, 0]), s=0.5)
+# regression: |v| = 7e-162 next to −O: v·v underflowed to a denormal, |log| came out 2 % long
+@example(x=np.array([-1.0, 0, 0, 7.1559377675408475e-162, 0, 0, 0, 0]), y=np.eye(8)[3], s=0.0)
 def test_unit_dual_quaternion_operations_stay_finite(x, y, s) -> None:
     """No NaN path through the pose operations for any unit dual quaternion (including
     half-turns and the antipode -Ô)."""
