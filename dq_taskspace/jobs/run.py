@@ -155,6 +155,7 @@ class RunSpec:
     delay: int = 0
     torque_scale: float = 1.0
     governor: bool = True
+    log_every: int = 1
 
     @property
     def law_name(self) -> str:
