@@ -474,7 +474,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "dt_s": s.dt,
         "steps": m.steps,
         "logged_rows": len(result.log.t),
-        "log_every": s.log_every,
+        "log_every": getattr(s, "log_every", 1),  # a scenario run (RunSpec) logs every step
         "position_error_m": {"max": pe.max, "rms": pe.rms, "final": pe.final,
                              "steady_max": pe.steady_max},
         "orientation_error_rad": {"max": oe.max, "rms": oe.rms, "final": oe.final,
