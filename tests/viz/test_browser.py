@@ -235,20 +235,21 @@ def _with_script(src: Path, dst: Path, js: str) -> Path:
 
 
 def screenshot_1280(html: Path, png: Path) -> None:
-    """As :func:`screenshot`, at the 1280×800 window of a laptop browser."""
+    """As :func:`screenshot`, at the 1280×800 window of a laptop browser (three tries of 180 s:
+    at this size software WebGL on a loaded 2-core machine stalls more often)."""
     exe = chromium()
     flags = [f for f in CHROMIUM_FLAGS if not f.startswith("--window-size")]
-    for attempt in (1, 2):
+    for attempt in (1, 2, 3):
         with tempfile.TemporaryDirectory() as profile:
             try:
                 subprocess.run(
                     [exe, *flags, "--window-size=1280,800", f"--user-data-dir={profile}",
                      f"--screenshot={png}", html.resolve().as_uri()],
-                    capture_output=True, text=True, timeout=120,
+                    capture_output=True, text=True, timeout=180,
                 )  # fmt: skip
                 break
             except subprocess.TimeoutExpired:
-                if attempt == 2:
+                if attempt == 3:
                     raise
     assert png.exists(), f"no screenshot of {html}"
 
