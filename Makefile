@@ -25,6 +25,7 @@ demo: $(VENV)/.installed
 
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check dq_taskspace tests scripts examples
+	$(BIN)/ruff format --check dq_taskspace tests scripts examples
 	$(BIN)/python -m pytest -q
 
 lint: $(VENV)/.installed-test

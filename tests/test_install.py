@@ -44,7 +44,15 @@ def test_pip_install_of_a_fresh_clone_runs_from_any_directory(tmp_path) -> None:
     _run([str(py), "-m", "pip", "install", "-q", "."], clone, env)
 
     track = _run(
-        [str(venv / "bin" / "dq-taskspace"), "track", "--duration", "1", "--no-observer", "--json", "-"],
+        [
+            str(venv / "bin" / "dq-taskspace"),
+            "track",
+            "--duration",
+            "1",
+            "--no-observer",
+            "--json",
+            "-",
+        ],
         elsewhere,
         env,
     )

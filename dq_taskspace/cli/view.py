@@ -159,8 +159,10 @@ def load_runs(paths: list[str]) -> list[SavedRun]:
                     if key in data.files:
                         run[key] = _array(data, f, key)
                 if "swept_vertices" in data.files and "swept_faces" in data.files:
-                    run["swept_mesh"] = (_array(data, f, "swept_vertices"),
-                                         _array(data, f, "swept_faces").astype(np.int64))
+                    run["swept_mesh"] = (
+                        _array(data, f, "swept_vertices"),
+                        _array(data, f, "swept_faces").astype(np.int64),
+                    )
                 saved = SavedRun(_label(data, f, "robot"), _label(data, f, "robot_config"), run)
             out.append(saved)
     return out

@@ -388,8 +388,7 @@ def _control(
 ) -> tuple[Any, Simulator, str]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
     controller, backend = _backend(
-        TaskSpaceController(robot, law, trajectory, qp, observer=observer, posture=posture,
-                            **off),
+        TaskSpaceController(robot, law, trajectory, qp, observer=observer, posture=posture, **off),
         spec.backend,
     )
     if wrap is not None and backend != "python":

@@ -275,8 +275,10 @@ def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
     bad = g > plant.tau_limit
     if np.any(bad):
         j = int(np.flatnonzero(bad)[0])
-        need = (f"joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
-                f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held")
+        need = (
+            f"joint {j + 1} needs {g[j]:.3g} N·m against gravity at q0 but its limit is "
+            f"{plant.tau_limit[j]:.3g} N·m: the arm cannot be held"
+        )
         if spec.torque_scale < 1.0 or spec.payload > 0.0:
             name = "torque_scale" if spec.torque_scale < 1.0 else "payload"
             raise InvalidInput(
@@ -397,8 +399,10 @@ def run_track(
             notes.append(route_reason)
         T = getattr(traj, "duration", 0.0)
         if route == "joint" and T > spec.duration:
-            msg = (f"the joint route takes {T:.2f} s (joint velocity and acceleration limits), "
-                   f"longer than the run's {spec.duration:g} s: the target is not reached")
+            msg = (
+                f"the joint route takes {T:.2f} s (joint velocity and acceleration limits), "
+                f"longer than the run's {spec.duration:g} s: the target is not reached"
+            )
             warnings.warn(msg, WorkspaceWarning, stacklevel=2)
             notes.append(msg)
     msg = _check_reference(base, traj, spec)
@@ -454,8 +458,10 @@ def _notes(spec: TrackSpec, log: SimLog) -> tuple[str, ...]:
                    f"{spec.log_every} steps, {len(log.t)} rows): they can underestimate the "
                    f"full-rate path; {every} cover every step")  # fmt: skip
         if log.control_us_all is None:
-            out.append("control_step_us comes from the logged rows only (this backend times "
-                       "no other control step)")
+            out.append(
+                "control_step_us comes from the logged rows only (this backend times "
+                "no other control step)"
+            )
     return tuple(out)
 
 

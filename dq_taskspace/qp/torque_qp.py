@@ -249,7 +249,6 @@ def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarra
     return w
 
 
-
 def _check_solve_args(state: Any, accel_des: Any) -> np.ndarray:
     """``accel_des`` as a (6,) float array, or InvalidInput naming the bad argument."""
     if not isinstance(state, State):
@@ -266,6 +265,7 @@ def _check_solve_args(state: Any, accel_des: Any) -> np.ndarray:
         raise InvalidInput(f"accel_des: expected 6 numbers [rot, trans], got {accel_des!r}",
                            name="accel_des", value=accel_des)  # fmt: skip
     return a
+
 
 class TorqueQP:
     """Task-space torque QP of one robot (see the module docstring for the math).

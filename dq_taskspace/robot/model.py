@@ -386,6 +386,7 @@ def load_config(path: str | Path) -> RobotConfig:
 
     qp_raw = _table(path, raw, "qp", _QP_KEYS)
     d = QPConfig()
+
     def qnum(key: str, lo: float, hi: float, *, lo_open: bool = True) -> float:
         return _num(path, f"qp.{key}", qp_raw.get(key, getattr(d, key)), lo=lo, hi=hi,
                     lo_open=lo_open)  # fmt: skip
@@ -413,8 +414,9 @@ def load_config(path: str | Path) -> RobotConfig:
     od = ObserverConfig()
     observer = ObserverConfig(
         gain=_num(path, "observer.gain", obs_raw.get("gain", od.gain), lo=0.0, hi=1e5),
-        max_ratio=_num(path, "observer.max_ratio", obs_raw.get("max_ratio", od.max_ratio),
-                       lo=0.0, hi=1.0),
+        max_ratio=_num(
+            path, "observer.max_ratio", obs_raw.get("max_ratio", od.max_ratio), lo=0.0, hi=1.0
+        ),
     )
 
     lock = _strs(path, "lock_joints", raw.get("lock_joints", []))

@@ -200,9 +200,7 @@ class Simulator:
                 name="controller",
             )
 
-    def plan(
-        self, q0: Any, v0: Any, duration: float
-    ) -> tuple[np.ndarray, np.ndarray, int, int]:
+    def plan(self, q0: Any, v0: Any, duration: float) -> tuple[np.ndarray, np.ndarray, int, int]:
         """Checked ``(q0, v0)`` (copies; v0 None is zero), the number of steps and of log rows
         of a run of ``duration`` seconds (the memory guard of ``max_steps`` applied)."""
         robot = self.robot

@@ -235,9 +235,7 @@ def test_paired_statistics_recomputed_with_scipy_from_the_json_runs(studies):
     assert flat, "no comparison had a non-zero difference"
     for (got, _), h in zip(flat, _holm([w for _, w in flat]), strict=True):
         assert got["holm_p"] == pytest.approx(h, rel=1e-12)
-        assert got["measurable"] == (
-            h < 0.05 and (got["ci95"][0] > 0 or got["ci95"][1] < 0)
-        )
+        assert got["measurable"] == (h < 0.05 and (got["ci95"][0] > 0 or got["ci95"][1] < 0))
 
 
 def test_the_step_study_reports_that_the_qp_limits_bind(studies):

@@ -55,8 +55,10 @@ BAD = [
     (GOOD.replace("duration = 2.5", "duration = 0"), "segment[1].duration"),
     (GOOD.replace("duration = 2.5", "duration = -1.0"), "segment[1].duration"),
     (GOOD.replace('kind = "move"', 'kind = "jump"'), "segment[1].kind"),
-    (GOOD.replace("[0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]", "[0.45, -0.15, 0.25]"),
-     "segment[1].target"),
+    (
+        GOOD.replace("[0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]", "[0.45, -0.15, 0.25]"),
+        "segment[1].target",
+    ),
     (GOOD.replace("0.25, 0.0, 1.0, 0.0, 0.0]", "0.25, 0.0, 0.0, 0.0, 0.0]"), "segment[1].target"),
     (GOOD.replace('kind = "plane"', 'kind = "cone"'), "obstacle[1].kind"),
     (GOOD.replace("normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 0.0]"), "obstacle[1].normal"),

@@ -89,8 +89,12 @@ OPEN = {"Box", "Robot", "TorqueQP", "make_trajectory", "swept_volume", "dq.ident
 
 
 def _params(pairs: list[tuple[str, object]], ids: list[str]) -> list:
-    return [pytest.param(*p, id=i, marks=[pytest.mark.xfail(strict=True, reason="open")]
-                         if i in OPEN else []) for p, i in zip(pairs, ids, strict=True)]
+    return [
+        pytest.param(
+            *p, id=i, marks=[pytest.mark.xfail(strict=True, reason="open")] if i in OPEN else []
+        )
+        for p, i in zip(pairs, ids, strict=True)
+    ]
 
 
 CALLABLES = _callables()

@@ -57,17 +57,25 @@ def test_a_clean_run_has_no_fallback_warning(cli) -> None:
 @pytest.mark.parametrize(
     "argv, line",
     [
-        (["track", "--mass-error", "1e300"],
-         "dq-taskspace track: error: --mass-error: expected a finite number in [0.1, 10], got "
-         "1e+300"),
-        (["rigid", "--twist0", "1e300,0,0,0,0,0"],
-         "dq-taskspace rigid: error: twist0: components must be within ±1000 rad/s, m/s, got "
-         "[1e+300, 0.0, 0.0, 0.0, 0.0, 0.0]"),
-        (["rigid", "--kp", "1e6"],
-         "dq-taskspace rigid: error: dt: 0.001 s is too coarse for kp 1e+06, kd 0.8 (needs "
-         "kp dt² <= 0.1 and kd dt <= 0.5: dt <= 0.000316 s)"),
-        (["rigid", "--kp", "1e300"],
-         "dq-taskspace rigid: error: --kp: gains must be in (0, 1e+06], got '1e300'"),
+        (
+            ["track", "--mass-error", "1e300"],
+            "dq-taskspace track: error: --mass-error: expected a finite number in [0.1, 10], got "
+            "1e+300",
+        ),
+        (
+            ["rigid", "--twist0", "1e300,0,0,0,0,0"],
+            "dq-taskspace rigid: error: twist0: components must be within ±1000 rad/s, m/s, got "
+            "[1e+300, 0.0, 0.0, 0.0, 0.0, 0.0]",
+        ),
+        (
+            ["rigid", "--kp", "1e6"],
+            "dq-taskspace rigid: error: dt: 0.001 s is too coarse for kp 1e+06, kd 0.8 (needs "
+            "kp dt² <= 0.1 and kd dt <= 0.5: dt <= 0.000316 s)",
+        ),
+        (
+            ["rigid", "--kp", "1e300"],
+            "dq-taskspace rigid: error: --kp: gains must be in (0, 1e+06], got '1e300'",
+        ),
     ],
 )
 def test_absurd_values_give_one_line_and_no_runtime_warning(cli, argv, line) -> None:

@@ -152,21 +152,39 @@ def test_special_or_huge_robot_files_are_refused_before_reading(tmp_path, cli, k
 @pytest.mark.parametrize(
     "old, new, message",
     [
-        ('name = "panda"', 'name = "\\u001b]0;PWNED\\u0007arm"',
-         "key 'name': expected at most 64 printable characters, got '\\x1b]0;PWNED\\x07arm'"),
-        ("lock_positions = [0.04, 0.04]", "lock_positions = [1e300, -1e300]",
-         "key 'lock_positions': 1e+300 for joint 'panda_finger_joint1' is outside its limits "
-         "[0, 0.04]"),
-        ("torque_limit_scale = 1.0", "torque_limit_scale = 1e-300",
-         "key 'torque_limit_scale': must be in [0.001, 1], got 1e-300"),
-        ("torque_limit_scale = 1.0", "torque_limit_scale = 0.01",
-         "key 'torque_limit_scale': 0.01: joint 2 needs 3.99 N·m against gravity at q0 but its "
-         "limit is 0.87 N·m: the arm cannot be held"),
+        (
+            'name = "panda"',
+            'name = "\\u001b]0;PWNED\\u0007arm"',
+            "key 'name': expected at most 64 printable characters, got '\\x1b]0;PWNED\\x07arm'",
+        ),
+        (
+            "lock_positions = [0.04, 0.04]",
+            "lock_positions = [1e300, -1e300]",
+            "key 'lock_positions': 1e+300 for joint 'panda_finger_joint1' is outside its limits "
+            "[0, 0.04]",
+        ),
+        (
+            "torque_limit_scale = 1.0",
+            "torque_limit_scale = 1e-300",
+            "key 'torque_limit_scale': must be in [0.001, 1], got 1e-300",
+        ),
+        (
+            "torque_limit_scale = 1.0",
+            "torque_limit_scale = 0.01",
+            "key 'torque_limit_scale': 0.01: joint 2 needs 3.99 N·m against gravity at q0 but its "
+            "limit is 0.87 N·m: the arm cannot be held",
+        ),
         ("w_tau = 1e-7", "w_tau = 1e300", "key 'qp.w_tau': must be in [0, 1000], got 1e+300"),
-        ("w_posture = 1e-5", "w_posture = 1e300",
-         "key 'qp.w_posture': must be in (0, 1000], got 1e+300"),
-        ("posture_kp = 100.0", "posture_kp = 1e300",
-         "key 'qp.posture_kp': must be in (0, 10000], got 1e+300"),
+        (
+            "w_posture = 1e-5",
+            "w_posture = 1e300",
+            "key 'qp.w_posture': must be in (0, 1000], got 1e+300",
+        ),
+        (
+            "posture_kp = 100.0",
+            "posture_kp = 1e300",
+            "key 'qp.posture_kp': must be in (0, 10000], got 1e+300",
+        ),
     ],
 )
 def test_hostile_toml_values_are_refused_with_their_key(tmp_path, cli, old, new, message) -> None:
@@ -189,8 +207,10 @@ def test_a_name_with_escape_codes_is_never_printed_raw(tmp_path, cli) -> None:
     "argv, message",
     [
         (["track", "--kp", "1e300"], "--kp: gains must be in (0, 1e+06], got '1e300'"),
-        (["track", "--kd", "1,1,1,1,1,1e7"],
-         "--kd: gains must be in (0, 1e+06], got '1,1,1,1,1,1e7'"),
+        (
+            ["track", "--kd", "1,1,1,1,1,1e7"],
+            "--kd: gains must be in (0, 1e+06], got '1,1,1,1,1,1e7'",
+        ),
         (["rigid", "--kp", "1e300"], "--kp: gains must be in (0, 1e+06], got '1e300'"),
         (["compare", "--kp", "1e300"], "--kp: gains must be in (0, 1e+06], got '1e300'"),
     ],

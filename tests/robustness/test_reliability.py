@@ -162,8 +162,9 @@ def test_track_view_starts_without_a_traceback(capsys) -> None:
     """Regression: 'track --view' imported viz.LiveViewer, which viz.py never had (ImportError
     traceback); fixed by the lead in e9b236f (viz.LiveView)."""
     try:
-        code, _, err = _main(["track", "--view", "--duration", "0.002", "--quiet", "--linger", "0"],
-                             capsys)
+        code, _, err = _main(
+            ["track", "--view", "--duration", "0.002", "--quiet", "--linger", "0"], capsys
+        )
     except ImportError as e:
         pytest.fail(f"ImportError escaped main(): {e}")
     assert code == 0, err

@@ -303,8 +303,7 @@ def test_track_backends_agree() -> None:
     from dq_taskspace.jobs.track import TrackSpec, run_track, track_json
 
     runs = {  # the native step has no disturbance observer (see below)
-        b: run_track(TrackSpec(duration=0.5, backend=b, observer=False), robot=robot(),
-                     swept=False)
+        b: run_track(TrackSpec(duration=0.5, backend=b, observer=False), robot=robot(), swept=False)
         for b in ("native", "python")
     }
     a, b = runs["python"].log, runs["native"].log

@@ -134,5 +134,3 @@ class ObstacleAvoidance(Constraint):
         r = self.spheres.radius
         return np.array([[ob.shape.distance(p[i], r[i]).d for i in range(len(r))]
                          for ob in self.obstacles])  # fmt: skip
-
-
