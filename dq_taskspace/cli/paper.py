@@ -6,6 +6,12 @@ the report ``--md`` (default ``DIR/paper.md``) with the figures embedded, every 
 paper beside what this reproduction finds. All simulations use :mod:`dq_taskspace.sim.rigid_body`
 (geometric Crouch–Grossman integrator) and the laws of :mod:`dq_taskspace.laws` (the code the
 arm uses). ``--quick`` shortens runs and coarsens the raster (for tests; numbers differ).
+
+Every output (the figures, ``paper.json``, the report and a ``--json`` file) appears at once or
+not at all: written under temporary names, then renamed together with signals held back; an
+interrupted run leaves DIR as it was. The paper's files in DIR that the run does not write (a
+``paper.md`` of an earlier run when ``--md`` now points elsewhere, ``fig<N>*.png`` of an
+earlier version) are removed; nothing else in DIR is touched.
 """
 
 from __future__ import annotations
@@ -35,11 +41,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from dq_taskspace.report.paper_md import OUTPUT_NAMES
+
     out = Path(args.out)
     md = Path(args.md) if args.md else out / "paper.md"
-    check_writable(out_dir=str(out), json_path=args.json, md=str(md))
-    data = reproduce(out, md_path=md, quick=bool(args.quick), log=sys.stderr)
-    write_json(data, args.json)
+    check_writable(out_dir=str(out), json_path=args.json, md=str(md), names=OUTPUT_NAMES)
+    data = reproduce(out, md_path=md, quick=bool(args.quick), json_path=args.json,
+                     log=sys.stderr)  # fmt: skip
+    if args.json == "-":
+        write_json(data, "-")
     if args.json != "-":
         sys.stdout.write(f"wrote {out / 'paper.json'}, {md} and {len(data['figures'])} figures\n")
     return 0

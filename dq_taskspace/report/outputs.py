@@ -16,7 +16,9 @@ Two pieces shared by every job that writes files:
 Stale files: at commit, the files an earlier run of the same command left in the folder
 (``stale`` glob patterns, e.g. the PNGs of a run with plots when this one has
 ``--no-plots``) that this run did not write are removed; no other file in the folder is
-touched. Temporary files of a run that was killed (SIGKILL) are removed too.
+touched (nor any hidden file). Temporary files of a run that was killed (SIGKILL) are removed
+too. A single file outside the folder (``--md``, ``--json``) joins the same commit
+(:meth:`OutputDir.file`).
 """
 
 from __future__ import annotations
@@ -139,60 +141,99 @@ class OutputDir:
         with OutputDir(out, stale=("metrics.json", "*.png")) as d:
             np.savez(d.path("run.npz"), ...)
             fig.savefig(d.path("errors.png"))
+            d.write_text_to(md_path, text, flag="--md")   # a file outside ``out`` (--md)
         d.written   # the final paths, once committed
 
     Leaving the block normally commits; an exception (Ctrl-C and signals included) discards
     every temporary file and leaves the folder as it was.
+
+    A file outside ``root`` (:meth:`file`, e.g. a report given by ``--md``) is written under a
+    temporary name beside its target (a rename is atomic only within one file system) and
+    renamed in the same commit; a character device or FIFO target (``/dev/null``) is written
+    to directly after the renames (renaming over it would replace the device).
     """
 
     def __init__(self, root: str | os.PathLike[str], *, stale: Sequence[str] = ()) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
         self._stale = tuple(stale)
-        self._pending: dict[str, Path] = {}
+        self._pending: dict[Path, tuple[Path, str]] = {}  # final path -> (temporary, flag)
+        self._streams: dict[Path, Path] = {}  # device or FIFO -> temporary in root
         self.written: list[Path] = []
         for old in self.root.glob(f".*{_PARTIAL}*"):  # left by a killed run
             with contextlib.suppress(OSError):
                 if old.is_file():
                     old.unlink()
 
+    @staticmethod
+    def _partial(folder: Path, name: str) -> Path:
+        p = Path(name)
+        return folder / f".{p.stem}{_PARTIAL}{os.getpid()}{p.suffix}"
+
     def path(self, name: str) -> Path:
         """The temporary path to write ``name`` to (renamed to ``root/name`` at commit)."""
         if not name or "/" in name or name.startswith("."):
             raise InvalidInput(f"output name {name!r} must be a plain file name", name="name")
-        p = Path(name)
-        tmp = self.root / f".{p.stem}{_PARTIAL}{os.getpid()}{p.suffix}"
-        self._pending[name] = tmp
+        tmp = self._partial(self.root, name)
+        self._pending[self.root / name] = (tmp, "--out")
+        return tmp
+
+    def file(self, target: str | os.PathLike[str], flag: str) -> Path:
+        """The temporary path to write the single file ``target`` (given by ``flag``, anywhere)
+        to: renamed to ``target`` in the same commit (class doc)."""
+        target = Path(target)
+        if target.parent.resolve() == self.root.resolve():
+            return self.path(target.name)
+        if _check_target(target, flag, streams=True):
+            tmp = self._partial(self.root, f"stream-{len(self._streams)}{target.suffix}")
+            self._streams[target] = tmp
+            return tmp
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self._partial(target.parent, target.name)
+        self._pending[target] = (tmp, flag)
         return tmp
 
     def write_text(self, name: str, text: str) -> None:
         """Write ``text`` (UTF-8) as ``name``."""
         self.path(name).write_text(text, encoding="utf-8")
 
+    def write_text_to(self, target: str | os.PathLike[str], text: str, *, flag: str) -> None:
+        """Write ``text`` (UTF-8) as the single file ``target`` (:meth:`file`)."""
+        self.file(target, flag).write_text(text, encoding="utf-8")
+
     def commit(self) -> list[Path]:
         """Rename every written file into place and remove the stale ones; returns the final
         paths. Signals are held back until it is done (it takes microseconds)."""
-        for name in [n for n, tmp in self._pending.items() if not tmp.is_file()]:
-            del self._pending[name]  # asked for but not written (e.g. a skipped scene)
-        for name in self._pending:
-            _check_target(self.root / name, "--out")
+        for final in [f for f, (tmp, _) in self._pending.items() if not tmp.is_file()]:
+            del self._pending[final]  # asked for but not written (e.g. a skipped scene)
+        for final, (_, flag) in self._pending.items():
+            _check_target(final, flag)
         with _signals_deferred():
             for pattern in self._stale:
                 for f in self.root.glob(pattern):
-                    if f.name not in self._pending and f.is_file() and not f.is_symlink():
+                    if (f not in self._pending and not f.name.startswith(".")
+                            and f.is_file() and not f.is_symlink()):  # fmt: skip
                         f.unlink()
-            for name, tmp in self._pending.items():
-                os.replace(tmp, self.root / name)
-                self.written.append(self.root / name)
+            for final, (tmp, _) in self._pending.items():
+                os.replace(tmp, final)
+                self.written.append(final)
             self._pending.clear()
+        for target, tmp in self._streams.items():
+            if tmp.is_file():
+                with target.open("wb") as f:
+                    f.write(tmp.read_bytes())
+                tmp.unlink()
+                self.written.append(target)
+        self._streams.clear()
         return self.written
 
     def discard(self) -> None:
         """Remove every temporary file written so far."""
-        for tmp in self._pending.values():
+        for tmp in [t for t, _ in self._pending.values()] + list(self._streams.values()):
             with contextlib.suppress(OSError):
                 tmp.unlink()
         self._pending.clear()
+        self._streams.clear()
 
     def __enter__(self) -> OutputDir:
         return self

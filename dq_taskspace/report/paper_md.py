@@ -4,7 +4,8 @@ report that sets every claim of the paper beside what the run found.
 :func:`write_report` takes a :class:`~dq_taskspace.jobs.paper.PaperResult` and writes into
 ``out_dir``: ``fig1_regulation.png``, ``fig1_printed_sign.png``, ``fig2_tracking.png``,
 ``fig3_se2_paths.png``, ``fig3_swept.png``, ``paper.json`` (the numbers behind them), and the
-report (default ``out_dir/paper.md``) with the figures embedded by relative links.
+report (default ``out_dir/paper.md``) with the figures embedded by relative links, all in one
+transaction (every file appears at once or not at all; :func:`write_report`).
 """
 
 from __future__ import annotations
@@ -17,12 +18,13 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from dq_taskspace.geometry import dualquat as dq
-from dq_taskspace.report.jsonio import write_json, write_text_atomic
+from dq_taskspace.report.jsonio import json_text
+from dq_taskspace.report.outputs import OutputDir
 
 if TYPE_CHECKING:  # pragma: no cover
     from dq_taskspace.jobs.paper import PaperResult
 
-__all__ = ["FIGURES", "paper_markdown", "write_figures", "write_report"]
+__all__ = ["FIGURES", "OUTPUT_NAMES", "STALE", "paper_markdown", "write_figures", "write_report"]
 
 #: Figure key -> file name in the output folder (the ``figures`` of ``paper.json``).
 FIGURES = {
@@ -32,17 +34,25 @@ FIGURES = {
     "fig3": "fig3_se2_paths.png",
     "fig3_swept": "fig3_swept.png",
 }
+#: The files a run writes in the output folder (checked before the studies).
+OUTPUT_NAMES = (*FIGURES.values(), "paper.json")
+#: The paper's files in the output folder (glob patterns): those a run does not write are
+#: removed when it commits (nothing else in the folder is touched).
+STALE = ("fig[0-9]*.png", "paper.json", "paper.md")
 
 
-def write_figures(result: PaperResult, out_dir: str | os.PathLike) -> dict[str, str]:
-    """Draw the five figures of ``result`` into ``out_dir``; returns :data:`FIGURES`."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    fig1(result.fig1, out / FIGURES["fig1"])
-    fig1_printed(result.fig1, out / FIGURES["fig1_printed_sign"])
-    fig2(result.fig2, out / FIGURES["fig2"])
-    fig3(result.fig3, out / FIGURES["fig3"])
-    fig3_swept(result.fig3, out / FIGURES["fig3_swept"])
+def write_figures(result: PaperResult, out: str | os.PathLike | OutputDir) -> dict[str, str]:
+    """Draw the five figures of ``result``; returns :data:`FIGURES`. ``out``: an
+    :class:`~dq_taskspace.report.outputs.OutputDir` (the figures join its commit) or a folder
+    (the figures appear there together, the stale ones of :data:`STALE` removed)."""
+    if not isinstance(out, OutputDir):
+        with OutputDir(out, stale=STALE) as d:
+            return write_figures(result, d)
+    fig1(result.fig1, out.path(FIGURES["fig1"]))
+    fig1_printed(result.fig1, out.path(FIGURES["fig1_printed_sign"]))
+    fig2(result.fig2, out.path(FIGURES["fig2"]))
+    fig3(result.fig3, out.path(FIGURES["fig3"]))
+    fig3_swept(result.fig3, out.path(FIGURES["fig3_swept"]))
     return dict(FIGURES)
 
 
@@ -51,21 +61,33 @@ def write_report(
     out_dir: str | os.PathLike,
     *,
     md_path: str | os.PathLike | None = None,
+    json_path: str | os.PathLike | None = None,
     log: TextIO | None = None,
 ) -> dict[str, Any]:
-    """Write the figures, ``paper.json`` and the Markdown report of ``result``; returns the
-    JSON data. ``log`` (a text stream) gets progress lines."""
+    """Write the figures, ``paper.json``, the Markdown report (``md_path``, default
+    ``out_dir/paper.md``) and, given ``json_path`` (a file; not ``-``), a copy of the JSON
+    there; returns the JSON data. ``log`` (a text stream) gets progress lines.
+
+    Every file appears at once or not at all: each is written under a temporary name (in
+    ``out_dir``, or beside the report or JSON file when they are elsewhere) and all are
+    renamed in one commit with SIGINT/SIGTERM/SIGHUP held back
+    (:class:`~dq_taskspace.report.outputs.OutputDir`); an interrupted run leaves the folder as
+    it was. The files of :data:`STALE` in ``out_dir`` that this run does not write (the
+    ``paper.md`` of an earlier run when the report now goes elsewhere, a figure an earlier
+    version drew) are removed in the same commit."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     md = Path(md_path) if md_path is not None else out / "paper.md"
     if log is not None:
         log.write("paper: figures\n")
         log.flush()
-    figures = write_figures(result, out)
-    data = {"quick": result.spec.quick, "figures": figures, **result.json_sections()}
-    write_json(data, str(out / "paper.json"))
-    rel = os.path.relpath(out, md.parent)
-    write_text_atomic(md, paper_markdown(data, rel))
+    with OutputDir(out, stale=STALE) as d:
+        figures = write_figures(result, d)
+        data = {"quick": result.spec.quick, "figures": figures, **result.json_sections()}
+        text = json_text(data)
+        d.write_text("paper.json", text)
+        if json_path is not None and str(json_path) != "-":
+            d.write_text_to(json_path, text, flag="--json")
+        d.write_text_to(md, paper_markdown(data, os.path.relpath(out, md.parent)), flag="--md")
     if log is not None:
         log.write(f"paper: wrote {md}\n")
         log.flush()

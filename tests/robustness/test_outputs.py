@@ -49,6 +49,20 @@ def _sys_unwritable() -> bool:
 needs_unwritable_sys = pytest.mark.skipif(not _sys_unwritable(), reason="/sys is writable here")
 
 
+def _interrupt_when_writing(proc: subprocess.Popen, out: Path, sig: int) -> None:
+    """Send ``sig`` to ``proc`` the moment its first temporary file appears in ``out`` (the
+    writing has begun); it must exit 130 (SIGINT) or 143 (SIGTERM) without a traceback."""
+    deadline = time.monotonic() + 600.0
+    while not any(".partial-" in p.name for p in out.iterdir()):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.002)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert "Traceback" not in err
+
+
 # ---------------------------------------------------------------------------------------------
 # OutputDir itself
 # ---------------------------------------------------------------------------------------------
@@ -120,15 +134,7 @@ def test_interrupted_track_leaves_the_earlier_run_intact(tmp_path, cli, sig) -> 
          "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    deadline = time.monotonic() + 120.0
-    while not any(".partial-" in p.name for p in out.iterdir()):  # the writing has begun
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline
-        time.sleep(0.002)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == (130 if sig == signal.SIGINT else 143), err
-    assert "Traceback" not in err
+    _interrupt_when_writing(proc, out, sig)
     assert _digest(out) == before  # same files, same bytes, no temporary file left
     with np.load(out / "run.npz") as data:
         assert data["q"].shape[0] == 201
@@ -180,3 +186,87 @@ def test_compare_scene_task_out_of_range_is_refused_before_the_study(tmp_path, c
     ]
     assert stdout == ""
     assert not out.exists() or list(out.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# paper --out: the figures, paper.json and the report in one transaction
+# ---------------------------------------------------------------------------------------------
+
+PAPER = ["paper", "--quick"]
+
+
+@pytest.fixture(scope="module")
+def paper_before(tmp_path_factory) -> Path:
+    """A finished ``paper --quick --out DIR`` (the earlier run the later ones write over)."""
+    from dq_taskspace.cli import main
+
+    out = tmp_path_factory.mktemp("paper") / "out"
+    assert main([*PAPER, "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_paper_leaves_the_earlier_outputs_intact(tmp_path, paper_before, sig) -> None:
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(paper_before, out)
+    before = _digest(out)
+    assert set(before) == {
+        "fig1_regulation.png",
+        "fig1_printed_sign.png",
+        "fig2_tracking.png",
+        "fig3_se2_paths.png",
+        "fig3_swept.png",
+        "paper.json",
+        "paper.md",
+    }
+    proc = subprocess.Popen([sys.executable, "-m", "dq_taskspace", *PAPER, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    _interrupt_when_writing(proc, out, sig)
+    assert _digest(out) == before  # same files, same bytes, no temporary file left
+
+
+def test_paper_rerun_replaces_every_output_and_removes_stale_ones(tmp_path, paper_before,
+                                                                  cli) -> None:  # fmt: skip
+    """A finished re-run with the report elsewhere: every figure and paper.json are the new
+    run's, the earlier run's paper.md and a figure only an earlier run drew are gone, the
+    user's own file stays; the report and --json file appear in the same commit."""
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(paper_before, out)
+    (out / "fig4_from_an_earlier_version.png").write_bytes(b"old figure")
+    (out / "notes.txt").write_text("mine")
+    old = _digest(out)
+    md, js = tmp_path / "report" / "paper.md", tmp_path / "j" / "paper.json"
+    started = time.time_ns() - 10**7  # file times may be coarser than the clock (10 ms)
+    code, _, err = cli([*PAPER, "--out", str(out), "--md", str(md), "--json", str(js)])
+    assert code == 0, err
+    new = _digest(out)
+    assert sorted(new) == [
+        "fig1_printed_sign.png",
+        "fig1_regulation.png",
+        "fig2_tracking.png",
+        "fig3_se2_paths.png",
+        "fig3_swept.png",
+        "notes.txt",
+        "paper.json",
+    ]
+    assert new["notes.txt"] == old["notes.txt"]
+    # the studies are deterministic, so the bytes match the earlier run's: the file times say
+    # that every output is this run's (no earlier figure left beside the new ones)
+    for name in new.keys() - {"notes.txt"}:
+        assert (out / name).stat().st_mtime_ns >= started, name
+    assert js.read_text() == (out / "paper.json").read_text()
+    assert "](../out/fig1_regulation.png)" in md.read_text()
+
+
+def test_paper_output_that_is_a_directory_is_refused_before_the_studies(tmp_path, cli) -> None:
+    out = tmp_path / "out"
+    (out / "fig3_swept.png").mkdir(parents=True)
+    code, stdout, err = cli([*PAPER, "--out", str(out)])
+    assert code == 2
+    assert err.splitlines() == [f"dq-taskspace paper: error: --out: '{out}/fig3_swept.png' is a "
+                                "directory"]  # fmt: skip
+    assert stdout == ""
