@@ -3,7 +3,9 @@
 Prints the summary table with one line per segment (on stderr when ``--json -`` takes stdout),
 warnings for targets the arm cannot reach safely, writes the JSON of
 :func:`dq_taskspace.jobs.run.scenario_json` with ``--json`` and the outputs into ``--out``
-(default ``results/<scenario name>``).
+(default ``results/<scenario name>``), all together or none (as ``track``'s; checked before
+the run). Exit status 1 when the controller mostly fell back; with ``--view`` the stream plays
+at real time and the server keeps serving until Ctrl-C or ``--linger``.
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import sys
 import warnings
 from typing import Any
 
+from dq_taskspace._checks import printable
 from dq_taskspace.cli._common import add_json_flag, check_writable, write_json
+from dq_taskspace.cli.track import add_view_flags
 
 __all__ = ["add_parser", "run"]
 
@@ -32,14 +36,16 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--quiet", action="store_true", help="no summary table")
-    p.add_argument("--view", action="store_true",
-                   help="stream to a live Meshcat (127.0.0.1) while simulating")  # fmt: skip
+    add_view_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
+    """Exit status 0, or 1 when the controller mostly fell back (the QP failed in more than
+    10 % of the control steps: a warning says so, as ``track``'s)."""
+    from dq_taskspace.cli.track import _linger, print_warnings
     from dq_taskspace.jobs.run import (
         ScenarioWarning,
         load_scenario,
@@ -48,10 +54,11 @@ def run(args: argparse.Namespace) -> int:
         summary_table,
         write_outputs,
     )
+    from dq_taskspace.jobs.track import OUTPUT_NAMES, FallbackWarning
 
     spec = load_scenario(args.file)
     out = args.out if args.out is not None else f"results/{spec.name}"
-    check_writable(out_dir=out, json_path=args.json)
+    check_writable(out_dir=out, json_path=args.json, names=OUTPUT_NAMES)
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
@@ -59,23 +66,24 @@ def run(args: argparse.Namespace) -> int:
     if args.view:
         from dq_taskspace.viz.meshcat import LiveView
 
-        viewer = LiveView(robot)
-        sys.stderr.write(f"Meshcat (live, 127.0.0.1): {viewer.url}\n")
+        viewer = LiveView(robot, realtime=True)
+        sys.stderr.write(f"Meshcat (live, 127.0.0.1, real time): {viewer.url}\n")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ScenarioWarning)
+            warnings.simplefilter("always", FallbackWarning)
             result = run_scenario(spec, robot=robot, viewer=viewer)
+        print_warnings("run", caught, result.track.notes)
+        text_out = sys.stderr if args.json == "-" else sys.stdout
+        if not args.quiet:
+            text_out.write(summary_table(result) + "\n")
+        paths = write_outputs(result, out, plots=not args.no_plots, scene=not args.no_scene)
+        if not args.quiet:
+            text_out.write(f"wrote {', '.join(printable(p) for p in paths)}\n")
+        write_json(scenario_json(result), args.json)
+        if viewer is not None:
+            _linger(viewer, args.linger)
     finally:
         if viewer is not None:
             viewer.close()
-    for w in caught:
-        if issubclass(w.category, ScenarioWarning):
-            sys.stderr.write(f"dq-taskspace run: warning: {w.message}\n")
-    text_out = sys.stderr if args.json == "-" else sys.stdout
-    if not args.quiet:
-        text_out.write(summary_table(result) + "\n")
-    paths = write_outputs(result, out, plots=not args.no_plots, scene=not args.no_scene)
-    if not args.quiet:
-        text_out.write(f"wrote {', '.join(str(p) for p in paths)}\n")
-    write_json(scenario_json(result), args.json)
-    return 0
+    return 1 if result.track.fell_back else 0

@@ -25,7 +25,14 @@ from dq_taskspace.cli._common import (
     write_json,
 )
 
-__all__ = ["add_parser", "add_track_flags", "run", "spec_from_args"]
+__all__ = [
+    "add_parser",
+    "add_track_flags",
+    "add_view_flags",
+    "print_warnings",
+    "run",
+    "spec_from_args",
+]
 
 
 def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
@@ -149,6 +156,13 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         help="kg at the end effector, unknown to the controller",
     )
     g.add_argument("--delay", type=int, default=0, help="measurement delay, control steps")
+    add_view_flags(p)
+    g.add_argument("--torque-scale", type=positive("--torque-scale"), default=1.0,
+                   help="scale of the torque limits, (0, 1]")  # fmt: skip
+
+
+def add_view_flags(p: argparse.ArgumentParser) -> None:
+    """``--view`` and ``--linger`` (``track``, ``demo``, ``run``: see :func:`_linger`)."""
     p.add_argument(
         "--view",
         action="store_true",
@@ -163,8 +177,6 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         metavar="SECONDS",
         help="with --view: serve this long after the run, then exit (default: until Ctrl-C)",
     )
-    g.add_argument("--torque-scale", type=positive("--torque-scale"), default=1.0,
-                   help="scale of the torque limits, (0, 1]")  # fmt: skip
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -256,12 +268,7 @@ def execute(args: argparse.Namespace) -> int:
             warnings.simplefilter("always", WorkspaceWarning)
             warnings.simplefilter("always", FallbackWarning)
             result = run_track(spec, robot=robot, viewer=viewer)
-        for w in caught:  # numpy's RuntimeWarnings and library notices are not for the user
-            if issubclass(w.category, WorkspaceWarning | FallbackWarning):
-                sys.stderr.write(f"dq-taskspace {args.command}: warning: "
-                                 f"{printable(w.message)}\n")  # fmt: skip
-        for note in result.notes:
-            sys.stderr.write(f"dq-taskspace {args.command}: note: {printable(note)}\n")
+        print_warnings(args.command, caught, result.notes)
         text_out = sys.stderr if args.json == "-" else sys.stdout
         if not args.quiet:
             text_out.write(summary_table(result) + "\n")
@@ -277,6 +284,19 @@ def execute(args: argparse.Namespace) -> int:
         if viewer is not None:
             viewer.close()
     return 1 if result.fell_back else 0
+
+
+def print_warnings(command: str, caught: Any, notes: Any = ()) -> None:
+    """The run's workspace and fallback warnings (``caught``, from
+    ``warnings.catch_warnings(record=True)``) and its ``notes``, one stderr line each, control
+    characters escaped; numpy's RuntimeWarnings and library notices are not for the user."""
+    from dq_taskspace.jobs.track import FallbackWarning, WorkspaceWarning
+
+    for w in caught:
+        if issubclass(w.category, WorkspaceWarning | FallbackWarning):
+            sys.stderr.write(f"dq-taskspace {command}: warning: {printable(w.message)}\n")
+    for note in notes:
+        sys.stderr.write(f"dq-taskspace {command}: note: {printable(note)}\n")
 
 
 def _linger(viewer: Any, seconds: float | None) -> None:

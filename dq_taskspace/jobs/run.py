@@ -1,9 +1,11 @@
 """Scenario files: a scripted demo (segments, obstacles) parsed from TOML and run in closed loop.
 
 ``load_scenario(path)`` parses and validates a file into a :class:`ScenarioSpec` (every key
-checked: an unknown key, a wrong type, NaN, a non-positive duration, an unknown kind or a
-target without orientation raise :class:`~dq_taskspace.errors.ConfigError` naming the file, the
-segment or obstacle and the key); ``run_scenario(spec)`` runs it and returns a
+checked: an unknown key, a wrong type, NaN, a non-positive duration, a value out of its range
+(:data:`MAX_TIME` and the other ``MAX_`` constants, gains up to
+:data:`~dq_taskspace._checks.MAX_GAIN`), an unknown kind or a target without orientation raise
+:class:`~dq_taskspace.errors.ConfigError` naming the file, the segment or obstacle and the key;
+the file must be a regular file of at most 1 MiB); ``run_scenario(spec)`` runs it and returns a
 :class:`ScenarioResult`; ``scenario_json`` is the JSON of ``dq-taskspace run`` (every field of
 ``track``'s JSON plus ``segments`` and ``min_obstacle_distance_m``); ``write_outputs`` writes
 ``metrics.json``, the plots (segment boundaries marked), ``run.npz`` and ``scene.html``
@@ -44,10 +46,17 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from dq_taskspace._checks import MAX_GAIN
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry.shapes import SHAPES, make_shape
-from dq_taskspace.jobs.track import TrackResult, WorkspaceWarning
+from dq_taskspace.jobs.loop import Faults
+from dq_taskspace.jobs.track import (
+    TrackResult,
+    WorkspaceWarning,
+    figure_notes,
+    simulate_and_measure,
+)
 from dq_taskspace.laws import ARM_LAWS
 from dq_taskspace.qp.constraints.obstacles import DEFAULT_MARGIN, Obstacle, ObstacleAvoidance
 from dq_taskspace.reference.segments import (
@@ -58,7 +67,7 @@ from dq_taskspace.reference.segments import (
     build_segments,
 )
 from dq_taskspace.reference.trajectory import PLANES
-from dq_taskspace.robot.model import _check_keys, _err, _num, _nums, _str
+from dq_taskspace.robot.model import _check_keys, _err, _label, _num, _nums, _str, read_config_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -140,20 +149,17 @@ class ScenarioSpec:
 @dataclass(frozen=True)
 class RunSpec:
     """A scenario run seen as a ``track`` run: the fields of
-    :class:`~dq_taskspace.jobs.track.TrackSpec` that ``track``'s JSON, table and output files
-    read (the scenario has no faults and keeps the reference governor)."""
+    :class:`~dq_taskspace.jobs.track.TrackSpec` that ``track``'s JSON, table, notes and output
+    files read (the scenario injects no faults, keeps the reference governor and logs every
+    step)."""
 
     robot: str
     law: str
     duration: float
     dt: float
     trajectory: str = "scenario"
-    noise_q: float = 0.0
-    noise_v: float = 0.0
-    mass_error: float = 1.0
-    payload: float = 0.0
-    delay: int = 0
-    torque_scale: float = 1.0
+    faults: Faults = field(default_factory=Faults)
+    """No faults (the shared record of :mod:`dq_taskspace.jobs.loop`)."""
     governor: bool = True
     log_every: int = 1
 
@@ -235,35 +241,65 @@ _SEGMENT_KEYS = {
 }
 
 
-def _kind(path: Path, key: str, table: dict, kinds: tuple[str, ...]) -> str:
-    if "kind" not in table:
-        raise _err(path, key + "kind", f"missing required key (one of {', '.join(kinds)})")
-    k = table["kind"]
-    if not isinstance(k, str) or k not in kinds:
-        raise _err(path, key + "kind", f"unknown kind {k!r}; expected one of {', '.join(kinds)}",
-                   k)  # fmt: skip
-    return k
-
-
-def _table_keys(path: Path, pre: str, table: Any, required: set[str], optional: set[str],
-                what: str) -> None:  # fmt: skip
-    if not isinstance(table, dict):
-        raise _err(path, pre.rstrip("."), "expected a table", table)
-    allowed = required | optional | {"kind", "name"}
-    for k in table:
+def _typed_table(path: Path, what: str, i: int, raw: Any, kinds: tuple[str, ...],
+                 keys: dict[str, tuple[set[str], set[str]]],
+                 extra: frozenset[str] = frozenset()) -> tuple[str, str]:  # fmt: skip
+    """Check the ``i``-th ``[[what]]`` table: a table, a known ``kind`` (one of ``kinds``),
+    only the keys of that kind (``keys[kind]``: required, optional; plus ``extra``, ``kind``
+    and ``name``) and every required key. Returns (the key prefix ``what[i].``, the kind)."""
+    pre = f"{what}[{i}]."
+    if not isinstance(raw, dict):
+        raise _err(path, f"{what}[{i}]", "expected a table", raw)
+    if "kind" not in raw:
+        raise _err(path, pre + "kind", f"missing required key (one of {', '.join(kinds)})")
+    kind = raw["kind"]
+    if not isinstance(kind, str) or kind not in kinds:
+        raise _err(path, pre + "kind", f"unknown kind {kind!r}; expected one of "
+                   f"{', '.join(kinds)}", kind)  # fmt: skip
+    required, optional = keys[kind]
+    allowed = required | optional | extra | {"kind", "name"}
+    label = f"a {kind} {what}"
+    for k in raw:
         if k not in allowed:
-            raise _err(path, pre + k, f"unknown key for {what} (allowed: "
+            raise _err(path, pre + k, f"unknown key for {label} (allowed: "
                        f"{', '.join(sorted(allowed))})", k)  # fmt: skip
     for k in sorted(required):
-        if k not in table:
-            raise _err(path, pre + k, f"missing required key for {what}")
+        if k not in raw:
+            raise _err(path, pre + k, f"missing required key for {label}")
+    return pre, kind
+
+
+# Ranges of the scenario's numbers: a value outside is refused with its key and the range (far
+# beyond them a run would only show where floating point overflows).
+#: Longest segment, settle time and whole scenario (segments + settle) [s].
+MAX_TIME = 3600.0
+#: Largest |coordinate| of a target or an offset [m] (the shipped arms reach about 1 m).
+MAX_REACH = 10.0
+#: Largest |coordinate| of an obstacle, largest sphere radius or box side [m].
+MAX_WORLD = 100.0
+#: Largest obstacle margin [m].
+MAX_MARGIN = 1.0
+#: Largest circle / figure-eight radius [m].
+MAX_RADIUS = 10.0
+#: Most circle / figure-eight periods in one segment.
+MAX_CYCLES = 1000.0
+
+
+def _vec(path: Path, key: str, v: Any, n: int, bound: float) -> tuple[float, ...]:
+    """``n`` finite numbers within ``[-bound, bound]``."""
+    t = _nums(path, key, v, n)
+    for c in t:
+        if abs(c) > bound:
+            raise _err(path, key, f"coordinates must be in [-{bound:g}, {bound:g}], got {c!r}",
+                       v)  # fmt: skip
+    return t
 
 
 def _pose7(path: Path, key: str, v: Any) -> tuple[float, ...]:
     if isinstance(v, list) and len(v) == 3:
         raise _err(path, key, "a target needs an orientation: x, y, z, qw, qx, qy, qz (7 "
                    "numbers); use offset = [dx, dy, dz] for a translation", v)  # fmt: skip
-    t = _nums(path, key, v, 7)
+    t = _vec(path, key, v, 7, MAX_REACH)
     if math.sqrt(sum(c * c for c in t[3:])) < 1e-9:
         raise _err(path, key, "the quaternion qw, qx, qy, qz is zero", v)
     return t
@@ -276,22 +312,20 @@ def _bool(path: Path, key: str, v: Any) -> bool:
 
 
 def _parse_obstacle(path: Path, i: int, raw: Any) -> ObstacleSpec:
-    pre = f"obstacle[{i}]."
-    if not isinstance(raw, dict):
-        raise _err(path, f"obstacle[{i}]", "expected a table", raw)
-    kind = _kind(path, pre, raw, SHAPES)
-    req, opt = _OBSTACLE_KEYS[kind]
-    _table_keys(path, pre, raw, req, opt | {"margin"}, f"a {kind} obstacle")
+    pre, kind = _typed_table(path, "obstacle", i, raw, SHAPES, _OBSTACLE_KEYS,
+                             frozenset({"margin"}))  # fmt: skip
+    req = _OBSTACLE_KEYS[kind][0]
     params: dict[str, Any] = {}
     for k in sorted(req):
         if k == "radius":
-            params[k] = _num(path, pre + k, raw[k], lo=0.0)
+            params[k] = _num(path, pre + k, raw[k], lo=0.0, hi=MAX_WORLD)
         elif k == "size":
-            params[k] = _nums(path, pre + k, raw[k], 3, positive=True)
+            params[k] = _nums(path, pre + k, raw[k], 3, positive=True, hi=MAX_WORLD)
         else:
-            params[k] = _nums(path, pre + k, raw[k], 3)
-    margin = _num(path, pre + "margin", raw.get("margin", DEFAULT_MARGIN), lo=0.0, lo_open=False)
-    name = _str(path, pre + "name", raw.get("name", f"{kind} {i}"))
+            params[k] = _vec(path, pre + k, raw[k], 3, MAX_WORLD)
+    margin = _num(path, pre + "margin", raw.get("margin", DEFAULT_MARGIN), lo=0.0,
+                  lo_open=False, hi=MAX_MARGIN)  # fmt: skip
+    name = _label(path, pre + "name", raw.get("name", f"{kind} {i}"))
     spec = ObstacleSpec(kind, params, margin, name)
     try:
         spec.obstacle()
@@ -301,15 +335,10 @@ def _parse_obstacle(path: Path, i: int, raw: Any) -> ObstacleSpec:
 
 
 def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
-    pre = f"segment[{i}]."
-    if not isinstance(raw, dict):
-        raise _err(path, f"segment[{i}]", "expected a table", raw)
-    kind = _kind(path, pre, raw, SEGMENT_KINDS)
-    req, opt = _SEGMENT_KEYS[kind]
-    _table_keys(path, pre, raw, req, opt, f"a {kind} segment")
-    kw: dict[str, Any] = {"kind": kind, "name": _str(path, pre + "name", raw.get("name", kind))}
+    pre, kind = _typed_table(path, "segment", i, raw, SEGMENT_KINDS, _SEGMENT_KEYS)
+    kw: dict[str, Any] = {"kind": kind, "name": _label(path, pre + "name", raw.get("name", kind))}
     if "duration" in raw:
-        kw["duration"] = _num(path, pre + "duration", raw["duration"], lo=0.0)
+        kw["duration"] = _num(path, pre + "duration", raw["duration"], lo=0.0, hi=MAX_TIME)
     if kind in ("move", "line"):
         has_t, has_o = "target" in raw, "offset" in raw
         if has_t == has_o:
@@ -318,7 +347,7 @@ def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
         if has_t:
             kw["target"] = _pose7(path, pre + "target", raw["target"])
         else:
-            o = _nums(path, pre + "offset", raw["offset"], 3)
+            o = _vec(path, pre + "offset", raw["offset"], 3, MAX_REACH)
             kw["offset"] = (o[0], o[1], o[2])
     if "route" in raw:
         r = raw["route"]
@@ -326,15 +355,15 @@ def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
             raise _err(path, pre + "route", f"unknown route {r!r}; expected one of "
                        f"{', '.join(ROUTES)}", r)  # fmt: skip
         kw["route"] = r
-    for k in ("radius", "period", "cycles"):
+    for k, hi in (("radius", MAX_RADIUS), ("period", MAX_TIME), ("cycles", MAX_CYCLES)):
         if k in raw:
-            kw[k] = _num(path, pre + k, raw[k], lo=0.0)
+            kw[k] = _num(path, pre + k, raw[k], lo=0.0, hi=hi)
     if "tilt" in raw:
         kw["tilt"] = _num(path, pre + "tilt", raw["tilt"])
         if abs(kw["tilt"]) > math.pi:
             raise _err(path, pre + "tilt", f"must be in [-π, π] rad, got {kw['tilt']!r}")
     if "ramp" in raw:
-        kw["ramp"] = _num(path, pre + "ramp", raw["ramp"], lo=0.0, lo_open=False)
+        kw["ramp"] = _num(path, pre + "ramp", raw["ramp"], lo=0.0, lo_open=False, hi=MAX_TIME)
     if "plane" in raw:
         p = raw["plane"]
         if not isinstance(p, str) or p not in PLANES:
@@ -344,6 +373,9 @@ def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
     if kind in ("circle", "figure8") and seg.ramp_s > seg.cycles * seg.period:
         raise _err(path, pre + "ramp", f"{seg.ramp_s:g} s is longer than cycles × period = "
                    f"{seg.cycles * seg.period:g} s", seg.ramp)  # fmt: skip
+    if seg.duration_s > MAX_TIME:
+        raise _err(path, pre + "cycles", f"cycles × period + ramp = {seg.duration_s:g} s is "
+                   f"longer than {MAX_TIME:g} s", seg.cycles)  # fmt: skip
     return seg
 
 
@@ -367,7 +399,7 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
         "segments": tuple(_parse_segment(path, i + 1, s) for i, s in enumerate(segs_raw)),
         "obstacles": tuple(_parse_obstacle(path, i + 1, o) for i, o in enumerate(obs_raw)),
         "path": path,
-        "name": _str(path, "name", raw.get("name", path.stem)),
+        "name": _folder_name(path, raw.get("name", path.stem)),
     }
     if "robot" in raw:
         kw["robot"] = _str(path, "robot", raw["robot"])
@@ -379,17 +411,19 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
         kw["law"] = law
     for k in ("kp", "kd"):
         if k in raw:
-            kw[k] = _nums(path, k, raw[k], 6, positive=True)
+            kw[k] = _nums(path, k, raw[k], 6, positive=True, hi=MAX_GAIN)
     if "q0" in raw:
         kw["q0"] = _nums(path, "q0", raw["q0"])
-    for k, lo, lo_open in (("dt", 0.0, True), ("settle", 0.0, False),
-                           ("position_tolerance", 0.0, True),
-                           ("orientation_tolerance", 0.0, True), ("avoidance_kp", 0.0, True),
-                           ("avoidance_kd", 0.0, False)):  # fmt: skip
+    for k, lo_open, hi in (
+        ("dt", True, 0.01),
+        ("settle", False, MAX_TIME),
+        ("position_tolerance", True, 1.0),
+        ("orientation_tolerance", True, math.pi),
+        ("avoidance_kp", True, MAX_GAIN),
+        ("avoidance_kd", False, MAX_GAIN),
+    ):
         if k in raw:
-            kw[k] = _num(path, k, raw[k], lo=lo, lo_open=lo_open)
-    if "dt" in kw and kw["dt"] > 0.01:
-        raise _err(path, "dt", f"must be at most 0.01 s (the control period), got {kw['dt']!r}")
+            kw[k] = _num(path, k, raw[k], lo=0.0, lo_open=lo_open, hi=hi)
     if "observer" in raw:
         kw["observer"] = _bool(path, "observer", raw["observer"])
         if kw["observer"]:
@@ -399,19 +433,29 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
         if not isinstance(d, str):
             raise _err(path, "description", "expected a string", d)
         kw["description"] = d
-    return ScenarioSpec(**kw)
+    spec = ScenarioSpec(**kw)
+    if spec.duration > MAX_TIME:
+        raise _err(path, "segment", f"the segments and settle last {spec.duration:g} s, longer "
+                   f"than {MAX_TIME:g} s", spec.duration)  # fmt: skip
+    return spec
+
+
+def _folder_name(path: Path, v: Any) -> str:
+    """The scenario's ``name`` (default: the file's stem): a label that is also a plain folder
+    name, since ``run`` writes to ``results/<name>`` by default (no ``/``, not ``.``/``..``)."""
+    name = _label(path, "name", v)
+    if "/" in name or "\\" in name or name in (".", ".."):
+        raise _err(path, "name", f"must be a plain folder name (no '/' or '\\', not '.' or "
+                   f"'..'), got {name!r}", name)  # fmt: skip
+    return name
 
 
 def load_scenario(path: str | Path) -> ScenarioSpec:
-    """Read and validate a scenario file (:func:`parse_scenario`)."""
+    """Read and validate a scenario file (:func:`parse_scenario`): a regular file of at most
+    1 MiB (:func:`~dq_taskspace.robot.model.read_config_text`; a device, FIFO, directory or
+    huge file is refused before it is read)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such scenario file", path=path) from None
-    except (OSError, ValueError) as e:
-        raise ConfigError(f"{str(path)!r}: cannot read: {e}", path=path) from None
-    return parse_scenario(text, path)
+    return parse_scenario(read_config_text(path, "scenario file"), path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -482,12 +526,15 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     """Run ``spec`` in closed loop (the same loop as ``track``: law, torque QP with the
     obstacle rows when there are obstacles, controller with its reference governor, simulator)
     and compute its figures."""
-    from dq_taskspace.analysis.metrics import summarize_log
     from dq_taskspace.jobs.loop import LoopSpec, _check_q0, build_loop
     from dq_taskspace.robot.model import load_robot
 
     base = robot if robot is not None else load_robot(spec.robot)
-    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+    try:
+        q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+    except InvalidInput as e:  # the file and key, not the Python argument
+        raise _err(spec.path or Path("<scenario>"), "q0", str(e).removeprefix("q0: "),
+                   spec.q0) from None  # fmt: skip
     traj = build_segments(base.ee_pose(q0), spec.segments)
     obstacles = [o.obstacle() for o in spec.obstacles]
     loop = build_loop(
@@ -501,15 +548,10 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     notes = _safety_notes(base, spec, traj, obstacles)
     for msg in notes:
         warnings.warn(msg, ScenarioWarning, stacklevel=2)
-    log = loop.run(spec.duration)
-    metrics = summarize_log(log, loop.plant.tau_limit)
-    sv = None
-    if swept:
-        from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
-
-        sv = swept_volume(geometry_from_robot(base), log.x)
+    log, metrics, sv = simulate_and_measure(loop, base, spec.duration, notes, swept=swept)
     tspec = RunSpec(robot=spec.robot, law=spec.law, duration=spec.duration, dt=spec.dt)
-    track = TrackResult(tspec, base, traj, log, metrics, sv, tuple(notes))
+    track = TrackResult(tspec, loop.plant, traj, log, metrics, sv, tuple(notes), loop.backend,
+                        notes=figure_notes(tspec, log))  # fmt: skip
     dists = None
     dmin = None
     if obstacles:

@@ -37,7 +37,10 @@ __all__ = [
     "TrackResult",
     "TrackSpec",
     "WorkspaceWarning",
+    "fallback_warning",
+    "figure_notes",
     "run_track",
+    "simulate_and_measure",
     "track_json",
     "write_outputs",
     "write_run_files",
@@ -409,24 +412,44 @@ def run_track(
     if msg:
         warnings.warn(msg, WorkspaceWarning, stacklevel=2)
         notes.append(msg)
-    log = loop.run(spec.duration)
+    log, metrics, sv = simulate_and_measure(loop, base, spec.duration, notes, swept=swept)
     observer = loop.observer
-    metrics = summarize_log(log, plant.tau_limit)
-    share = log.fallback_count / max(log.control_steps, 1)
-    if share > FALLBACK_LIMIT:
-        msg = (f"the torque QP failed in {log.fallback_count} of {log.control_steps} control "
-               f"steps ({share:.0%}): those steps applied the safe torque (gravity and "
-               "damping), not the task; the run did not track")  # fmt: skip
-        warnings.warn(msg, FallbackWarning, stacklevel=2)
+    stats = None if observer is None else observer.stats()
+    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend, stats,
+                       route, route_reason, notes=figure_notes(spec, log))  # fmt: skip
+
+
+def simulate_and_measure(
+    loop: Any, robot: Robot, duration: float, notes: list[str], *, swept: bool = True
+) -> tuple[SimLog, TrackMetrics, Any]:
+    """Run ``loop`` (a :class:`~dq_taskspace.jobs.loop.Loop`) for ``duration`` s and measure
+    it: (log, metrics, swept volume of ``robot``'s end-effector geometry at 5 mm voxels, None
+    unless ``swept``). A run that mostly fell back (:func:`fallback_warning`) warns a
+    :class:`FallbackWarning` and appends the message to ``notes``. Shared by ``track`` and the
+    scenario runner."""
+    log = loop.run(duration)
+    metrics = summarize_log(log, loop.plant.tau_limit)
+    msg = fallback_warning(log)
+    if msg:
+        warnings.warn(msg, FallbackWarning, stacklevel=3)
         notes.append(msg)
     sv = None
     if swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
-        sv = swept_volume(geometry_from_robot(base), log.x)
-    stats = None if observer is None else observer.stats()
-    return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend, stats,
-                       route, route_reason, notes=_notes(spec, log))  # fmt: skip
+        sv = swept_volume(geometry_from_robot(robot), log.x)
+    return log, metrics, sv
+
+
+def fallback_warning(log: SimLog) -> str | None:
+    """The warning of a run whose torque QP failed in more than :data:`FALLBACK_LIMIT` of its
+    control steps (None otherwise): those steps applied the safe torque, not the task."""
+    share = log.fallback_count / max(log.control_steps, 1)
+    if share <= FALLBACK_LIMIT:
+        return None
+    return (f"the torque QP failed in {log.fallback_count} of {log.control_steps} control "
+            f"steps ({share:.0%}): those steps applied the safe torque (gravity and "
+            "damping), not the task; the run did not track")  # fmt: skip
 
 
 def _check_same_robot(spec: TrackSpec, robot: Robot) -> None:
@@ -443,9 +466,10 @@ def _check_same_robot(spec: TrackSpec, robot: Robot) -> None:
                            name="robot", value=robot.name)  # fmt: skip
 
 
-def _notes(spec: TrackSpec, log: SimLog) -> tuple[str, ...]:
+def figure_notes(spec: Any, log: SimLog) -> tuple[str, ...]:
     """How to read the figures of a run that logged every K-th step or whose duration is not a
-    whole number of steps."""
+    whole number of steps (``spec``: a TrackSpec or a scenario's RunSpec: ``duration``,
+    ``dt``, ``log_every``)."""
     out = []
     simulated = float(log.t[-1])
     if abs(simulated - spec.duration) > 1e-9 * max(1.0, spec.duration):
@@ -468,6 +492,7 @@ def _notes(spec: TrackSpec, log: SimLog) -> tuple[str, ...]:
 def track_json(result: TrackResult) -> dict[str, Any]:
     """The JSON of ``dq-taskspace track`` (every field always present, SI units)."""
     s = result.spec
+    f = s.faults
     m = result.metrics
     pe, oe = m.position_error_m, m.orientation_error_rad
     return {
@@ -480,7 +505,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "dt_s": s.dt,
         "steps": m.steps,
         "logged_rows": len(result.log.t),
-        "log_every": getattr(s, "log_every", 1),  # a scenario run (RunSpec) logs every step
+        "log_every": s.log_every,
         "position_error_m": {"max": pe.max, "rms": pe.rms, "final": pe.final,
                              "steady_max": pe.steady_max},
         "orientation_error_rad": {"max": oe.max, "rms": oe.rms, "final": oe.final,
@@ -495,12 +520,12 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "swept_volume_m3": result.swept_volume_m3,
         "lambda_switches": m.lambda_switches,
         "faults": {
-            "noise_q": s.noise_q,
-            "noise_v": s.noise_v,
-            "mass_error": s.mass_error,
-            "payload": s.payload,
-            "delay": s.delay,
-            "torque_scale": s.torque_scale,
+            "noise_q": f.noise_q,
+            "noise_v": f.noise_v,
+            "mass_error": f.mass_error,
+            "payload": f.payload,
+            "delay": f.delay,
+            "torque_scale": f.torque_scale,
         },
         "reference_governor": s.governor,
         "route": result.route,

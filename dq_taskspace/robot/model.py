@@ -68,6 +68,7 @@ __all__ = [
     "frame_id",
     "load_config",
     "load_robot",
+    "read_config_text",
 ]
 
 
@@ -329,12 +330,11 @@ def _strs(path: Path, key: str, v: Any) -> tuple[str, ...]:
 MAX_CONFIG_BYTES = 1 << 20
 
 
-def load_config(path: str | Path) -> RobotConfig:
-    """Parse and validate one robot TOML (no model is loaded; sizes are checked later).
-
-    The file must be a regular file of at most :data:`MAX_CONFIG_BYTES` (1 MiB): a device such
-    as ``/dev/zero``, a FIFO or a huge file is refused before it is read."""
-    path = Path(path)
+def read_config_text(path: Path, what: str) -> str:
+    """The UTF-8 text of a small configuration file (a robot TOML, a scenario): ``path`` must
+    be a regular file of at most :data:`MAX_CONFIG_BYTES`, so a device such as ``/dev/zero``,
+    a FIFO (a read would block) or a huge file is refused before it is read. ConfigError
+    naming the file (and ``what`` it should be) otherwise."""
     try:
         mode = path.stat().st_mode
         if not stat.S_ISREG(mode):  # /dev/zero, a FIFO (would block), a directory
@@ -343,14 +343,23 @@ def load_config(path: str | Path) -> RobotConfig:
             data = f.read(MAX_CONFIG_BYTES + 1)
         if len(data) > MAX_CONFIG_BYTES:
             raise ConfigError(f"{str(path)!r}: larger than {MAX_CONFIG_BYTES // 1024} KiB, "
-                              "not a robot file", path=path)  # fmt: skip
-        text = data.decode("utf-8")
+                              f"not a {what}", path=path)  # fmt: skip
+        return data.decode("utf-8")
     except ConfigError:
         raise
     except FileNotFoundError:
-        raise ConfigError(f"{path}: no such robot file", path=path) from None
+        raise ConfigError(f"{path}: no such {what}", path=path) from None
     except (OSError, ValueError) as e:  # ValueError: undecodable bytes, NUL byte in the path
         raise ConfigError(f"{str(path)!r}: cannot read: {e}", path=path) from None
+
+
+def load_config(path: str | Path) -> RobotConfig:
+    """Parse and validate one robot TOML (no model is loaded; sizes are checked later).
+
+    The file must be a regular file of at most :data:`MAX_CONFIG_BYTES` (1 MiB): a device such
+    as ``/dev/zero``, a FIFO or a huge file is refused before it is read."""
+    path = Path(path)
+    text = read_config_text(path, "robot file")
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

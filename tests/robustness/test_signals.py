@@ -1,4 +1,5 @@
-"""SIGTERM ends a run as cleanly as Ctrl-C; nothing outlives a SIGKILLed run (issue 16, item 1).
+"""SIGTERM ends a run as cleanly as Ctrl-C; nothing outlives a SIGKILLed run (issue 16, item 1;
+``run FILE --view`` since the review of the ``run`` command).
 
 Each test starts a real ``dq-taskspace`` subprocess (the Meshcat server and the compare
 workers are real processes too), waits until the run is under way, records every process of
@@ -179,6 +180,25 @@ def test_sigterm_to_track_view_stops_the_live_server(tmp_path) -> None:
     assert "Traceback" not in err
     assert err.strip().splitlines()[-1] == "dq-taskspace track: terminated (SIGTERM)"
     _assert_all_gone(procs, ports)
+
+
+def test_sigterm_to_run_view_stops_the_live_server(tmp_path) -> None:
+    """``run FILE --view`` (a scenario file) streams like ``track --view``: same clean-up."""
+    scenario = tmp_path / "hold.toml"
+    scenario.write_text('[[segment]]\nkind = "hold"\nduration = 60.0\n')
+    proc = _start(["run", str(scenario), "--view", "--quiet", "--out", str(tmp_path / "o")],
+                  tmp_path)  # fmt: skip
+    _wait_for(lambda: _has_server(proc.pid), "the live Meshcat server", proc)
+    time.sleep(1.0)  # inside the simulation
+    procs = _tree(proc.pid)
+    ports = _listening_ports(procs)
+    assert len(procs) >= 2 and ports
+    code, err = _stop(proc, signal.SIGTERM)
+    assert code == 143, err
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1] == "dq-taskspace run: terminated (SIGTERM)"
+    _assert_all_gone(procs, ports)
+    assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
 
 
 def _workers(pid: int, n: int) -> bool:
