@@ -49,7 +49,6 @@ def test_pip_install_of_a_fresh_clone_runs_from_any_directory(tmp_path) -> None:
             "track",
             "--duration",
             "1",
-            "--no-observer",
             "--json",
             "-",
         ],
@@ -58,8 +57,9 @@ def test_pip_install_of_a_fresh_clone_runs_from_any_directory(tmp_path) -> None:
     )
     data = json.loads(track.stdout)
     assert data["robot"] == "panda" and data["qp_failures"] == 0
-    # the wheel built the native module and it loads from site-packages (issue 14)
-    assert data["backend"] == "native", track.stderr
+    # the wheel built the native module and it loads from site-packages (issue 14); the
+    # default run (disturbance observer on) is native
+    assert data["backend"] == "native" and data["observer"] is True, track.stderr
     assert data["position_error_m"]["max"] < 1e-3  # [m]; the default circle is tracked to ~0.02 mm
 
     code = (

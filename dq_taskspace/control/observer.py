@@ -43,7 +43,7 @@ from dq_taskspace._checks import positive
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.robot.model import Robot, State
 
-__all__ = ["MomentumObserver", "ObserverStats"]
+__all__ = ["MomentumObserver", "ObserverMemory", "ObserverStats"]
 
 
 class ObserverStats(NamedTuple):
@@ -61,6 +61,32 @@ class ObserverStats(NamedTuple):
     """Control steps the observer ran."""
     final_estimate_nm: tuple[float, ...]
     """The bounded estimate at the last step [N·m] (nv)."""
+
+
+class ObserverMemory(NamedTuple):
+    """Everything a :class:`MomentumObserver` carries from one control step to the next
+    (:meth:`MomentumObserver.memory`, :meth:`MomentumObserver.restore`): what the compiled
+    step (:mod:`dq_taskspace.native`) takes over and hands back, so that a loop's estimate
+    survives a change of backend or controller."""
+
+    r: np.ndarray
+    """(nv,) the raw observer state ``r`` [N·m]."""
+    estimate: np.ndarray
+    """(nv,) the bounded estimate ``τ̂_ext`` of the last step [N·m]."""
+    M: np.ndarray | None
+    """(nv, nv) the previous step's mass matrix [kg·m²] (None before the first step)."""
+    h: np.ndarray | None
+    """(nv,) the previous step's ``h = C v + g`` [N·m] (uncompensated; None before the first)."""
+    v: np.ndarray | None
+    """(nv,) the previous step's joint velocities [rad/s] (None before the first step)."""
+    tau: np.ndarray | None
+    """(nv,) the torque commanded at the previous step [N·m] (None: none recorded)."""
+    max_ratio_seen: float
+    """``max_k,i |r_i| / τ_max,i`` so far."""
+    bounded_steps: int
+    """Steps on which the bound clipped."""
+    updates: int
+    """Steps the observer ran."""
 
 
 class MomentumObserver:
@@ -156,6 +182,34 @@ class MomentumObserver:
     def applied(self, tau: Any) -> None:
         """The torque [N·m] commanded for the step just computed (held until the next)."""
         self._tau = np.asarray(tau, dtype=float)
+
+    def memory(self) -> ObserverMemory:
+        """A copy of what the observer carries between steps (see :meth:`restore`)."""
+        prev, tau = self._prev, self._tau
+        M, h, v = (None, None, None) if prev is None else (a.copy() for a in prev)
+        return ObserverMemory(self._r.copy(), self._est.copy(), M, h, v,
+                              None if tau is None else tau.copy(), self._max_ratio_seen,
+                              self._bounded, self._updates)  # fmt: skip
+
+    def restore(self, memory: ObserverMemory) -> None:
+        """Continue from ``memory`` (of this observer, or of the native step running it):
+        the next :meth:`compensate` is the one that would have followed it."""
+        n = self.robot.nv
+        if not isinstance(memory, ObserverMemory) or np.shape(memory.r) != (n,):
+            raise InvalidInput(f"observer memory: expected an ObserverMemory of {n} joints, "
+                               f"got {memory!r}", name="memory")  # fmt: skip
+        self._r = np.array(memory.r, dtype=float)
+        self._est = np.array(memory.estimate, dtype=float)
+        parts = (memory.M, memory.h, memory.v)
+        if any(a is None for a in parts):
+            self._prev = None
+        else:
+            M, h, v = (np.array(a, dtype=float) for a in parts)
+            self._prev = (M, h, v)
+        self._tau = None if memory.tau is None else np.array(memory.tau, dtype=float)
+        self._max_ratio_seen = float(memory.max_ratio_seen)
+        self._bounded = int(memory.bounded_steps)
+        self._updates = int(memory.updates)
 
     def stats(self) -> ObserverStats:
         """Counts and extremes since the last :meth:`reset`."""

@@ -17,8 +17,9 @@ wire it up::
     controller TaskSpaceController(controller model, law, reference, qp, governor on/off,
                observer, posture)
                backend "native": its compiled twin (dq_taskspace.native), OSQP only on the
-               steps where a constraint is active (the same torques to round-off); the native
-               step has no observer and no posture reference: those loops run in Python
+               steps where a constraint is active (the same torques to round-off), with the
+               observer and the joint route's reference and posture reference compiled too
+               (the observer's memory goes back to the Python observer after each run)
     simulator  Simulator(plant, controller, dt, control period, noise, delay, seed, log_every)
                backend "native", no measurement faults, no hook: the whole loop compiled
 
@@ -326,7 +327,11 @@ class Loop:
             from dq_taskspace.native import simulate
 
             return simulate(sim, self.controller, q0, v0, duration)
-        return sim.run(q0, v0, duration)
+        try:
+            return sim.run(q0, v0, duration)
+        finally:  # the native step's observer memory back to the Python observer
+            if self.backend == "native":
+                self.controller.sync_observer()
 
     def retarget(self, trajectory: Trajectory, posture: Any = None) -> Loop:
         """The same loop (robots, law, QP, observer, simulator settings) tracking

@@ -4,11 +4,22 @@
 :meth:`Robot.state <dq_taskspace.robot.model.Robot.state>` (Pinocchio's C++ API),
 the sign continuity and reference governor of
 :class:`~dq_taskspace.control.controller.TaskSpaceController`, the four trajectory kinds of
-:mod:`dq_taskspace.reference.trajectory`, the four laws of :mod:`dq_taskspace.laws` and the
+:mod:`dq_taskspace.reference.trajectory` and the joint route's
+:class:`~dq_taskspace.reference.joint_route.JointPath` (its time scaling and its forward
+kinematics, also the QP's posture reference), the disturbance observer of
+:mod:`dq_taskspace.control.observer`, the four laws of :mod:`dq_taskspace.laws` and the
 torque QP of :mod:`dq_taskspace.qp.torque_qp` (the same data, bounds, OSQP settings, exact
 refinement, torque check and safe-torque fallback; OSQP is the osqp wheel's own C library,
 set up once and updated per step). The Python modules stay the readable reference and the
 fallback; ``tests/unit/test_native.py`` runs both on the same states.
+
+The joint route is evaluated natively (the half-sine trapezoid of ``s(t)`` and Pinocchio's
+second-order forward kinematics of ``q(t)``) rather than sampled in Python and handed over as
+arrays: the native step takes any ``t`` (the closed loop also evaluates the reference at the
+logged rows between control steps), and sampling would tie the controller to one time grid
+and one duration. The observer's memory (:class:`~dq_taskspace.control.observer.ObserverMemory`)
+is taken from the Python observer when a native controller is built and handed back after each
+native run (:meth:`NativeController.sync_observer`), so a retargeted loop keeps its estimate.
 
 :func:`native_controller` turns a ``TaskSpaceController`` into a :class:`NativeController`
 (same parameters, read from its objects); :func:`simulate` runs a
@@ -36,6 +47,7 @@ from ..errors import DQTaskspaceError, InvalidInput
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..control.controller import TaskSpaceController
+    from ..control.observer import ObserverMemory
     from ..laws.base import LawOutput, Reference
     from ..qp.torque_qp import QPResult
     from ..robot.model import State
@@ -57,7 +69,7 @@ __all__ = [
 BACKENDS: tuple[str, ...] = ("native", "python")
 
 _LAW_KINDS = {"dq": 0, "se3": 1, "geodesic": 2, "decoupled": 3}
-_TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3}
+_TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3, "joint": 4}
 # status codes of core.cpp (enum Status) -> QPResult.status
 (_SOLVED, _REFINED, _FB_NONFINITE, _FB_TORQUE_SOLVED, _FB_TORQUE_REFINED, _FB_OSQP, _INACCURATE,
  _FB_TORQUE_INACCURATE) = range(8)  # fmt: skip
@@ -153,9 +165,32 @@ def _law_config(law: Any) -> dict[str, Any]:
     }
 
 
+def _profile_config(path: Any, prefix: str) -> dict[str, Any]:
+    """The time scaling and end points of a JointPath, as core.cpp's JointProfile reads them."""
+    sc = path._sc
+    return {
+        f"{prefix}q0": _floats(path._q0),
+        f"{prefix}dq": _floats(path._dq),
+        f"{prefix}q1": _floats(path._q1),
+        f"{prefix}scaling": [float(sc.V), float(sc.A), float(sc.ta), float(sc.tc), float(sc.k)],
+        f"{prefix}still": int(path.duration == 0.0),
+    }
+
+
 def _trajectory_config(traj: Any) -> dict[str, Any]:
+    from ..reference.joint_route import JointPath
     from ..reference.trajectory import Circle, Figure8, Line, PoseTarget
 
+    if type(traj) is JointPath:
+        return {
+            "traj_kind": _TRAJ_KINDS["joint"],
+            "ramp": 0.0,
+            **_profile_config(traj, "joint_"),
+            "joint_model": traj._model.saveToString().encode(),
+            "joint_frame": int(traj._fid),
+            "joint_nref": int(traj._n_ref),
+            "joint_xref": _floats(traj._xref),
+        }
     if type(traj) is PoseTarget:
         return {
             "traj_kind": _TRAJ_KINDS["pose"],
@@ -187,6 +222,34 @@ def _trajectory_config(traj: Any) -> dict[str, Any]:
             "tilt": traj.tilt,
         }
     raise NativeUnsupported(f"the native step has no trajectory {type(traj).__name__}")
+
+
+def _posture_config(posture: Any) -> dict[str, Any]:
+    """The posture reference: None, or the ``posture`` method of a JointPath."""
+    from ..reference.joint_route import JointPath
+
+    if posture is None:
+        return {"posture": 0}
+    path = getattr(posture, "__self__", None)
+    if type(path) is not JointPath or getattr(posture, "__func__", None) is not JointPath.posture:
+        raise NativeUnsupported(
+            f"the native step's posture reference is a JointPath's posture, not {posture!r}"
+        )
+    return {"posture": 1, **_profile_config(path, "posture_")}
+
+
+def _observer_config(observer: Any) -> dict[str, Any]:
+    """The MomentumObserver's constants (its own α, 1/dt and bound, to the last bit)."""
+    if observer is None:
+        return {"observer": 0}
+    return {
+        "observer": 1,
+        "observer_alpha": float(observer._alpha),
+        "observer_inv_dt": 1.0 / observer.dt,
+        "observer_max_ratio": float(observer.max_ratio),
+        "observer_bound": _floats(observer._bound),
+        "observer_inv_limit": _floats(observer._inv_lim),
+    }
 
 
 def _osqp_settings(qp: Any) -> dict[str, Any]:
@@ -261,7 +324,10 @@ class NativeController:
     ``last_ref``, ``last_governed_ref``, ``steps``, ``governed_steps``, ``fallback_count``,
     ``lambda_switches``); the ``last_*`` values are built from the native output block when
     read. The Python objects are not stepped: their state (the law's λ, the QP's counters) is
-    the native one's, read through this object.
+    the native one's, read through this object. The disturbance observer (``observer``, the
+    Python :class:`~dq_taskspace.control.observer.MomentumObserver` or None) runs natively
+    from the Python observer's memory at construction; :meth:`sync_observer` writes the
+    native memory back into it (:func:`simulate` and :meth:`reset` do).
     """
 
     def __init__(
@@ -282,6 +348,8 @@ class NativeController:
             **qp_cfg,
             **_law_config(ctrl.law),
             **_trajectory_config(ctrl.trajectory),
+            **_posture_config(ctrl.posture),
+            **_observer_config(ctrl.observer),
             "max_position_error": math.inf
             if ctrl.max_position_error is None
             else float(ctrl.max_position_error),
@@ -300,6 +368,12 @@ class NativeController:
         self._core = core.Controller(
             robot.model.saveToString().encode(), int(robot.frame_id), _osqp_library(), cfg
         )
+        #: the Python observer whose memory the native step continues (None: no observer)
+        self.observer = ctrl.observer
+        #: the posture reference ``posture(t) -> (q, q̇, q̈)`` (None: toward home)
+        self.posture = ctrl.posture
+        if self.observer is not None:
+            self._core.set_observer_memory(_memory_dict(self.observer.memory()))
         self.n = n = robot.nv
         lay = self._core.layout
         out = self._core.out
@@ -320,8 +394,31 @@ class NativeController:
 
     # ------------------------------------------------------------------ stepping
     def reset(self) -> None:
-        """Forget the sign memory, the law's λ, the governor and the QP's warm start."""
+        """Forget the sign memory, the law's λ, the governor, the QP's warm start and the
+        observer's estimate (the Python observer's too)."""
         self._core.reset()
+        self.sync_observer()
+
+    def observer_memory(self) -> ObserverMemory | None:
+        """The native observer's memory (None without an observer)."""
+        if self.observer is None:
+            return None
+        from ..control.observer import ObserverMemory
+
+        d = self._core.observer_memory()
+        prev = d["have_prev"]
+        return ObserverMemory(
+            d["r"], d["estimate"], d["M"] if prev else None, d["h"] if prev else None,
+            d["v"] if prev else None, d["tau"] if d["have_tau"] else None,
+            float(d["max_ratio_seen"]), int(d["bounded_steps"]), int(d["updates"]),
+        )  # fmt: skip
+
+    def sync_observer(self) -> None:
+        """Write the native observer's memory into the Python observer (its ``stats()``,
+        ``estimate`` and the controllers built from it after this one continue from it)."""
+        mem = self.observer_memory()
+        if mem is not None:
+            self.observer.restore(mem)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """τ (nv,) [N·m] for the measurement (q, v) at time t (a new array)."""
@@ -476,6 +573,26 @@ class _LawView:
         return f"native {self._law!r}"
 
 
+def _memory_dict(mem: ObserverMemory) -> dict[str, Any]:
+    """An ObserverMemory as core.cpp's set_observer_memory reads it (zeros where None)."""
+    n = len(mem.r)
+    z = [0.0] * n
+    prev = mem.M is not None and mem.h is not None and mem.v is not None
+    return {
+        "r": _floats(mem.r),
+        "estimate": _floats(mem.estimate),
+        "M": _floats(mem.M) if prev else [0.0] * (n * n),
+        "h": _floats(mem.h) if prev else z,
+        "v": _floats(mem.v) if prev else z,
+        "tau": _floats(mem.tau) if mem.tau is not None else z,
+        "have_prev": prev,
+        "have_tau": mem.tau is not None,
+        "max_ratio_seen": float(mem.max_ratio_seen),
+        "bounded_steps": int(mem.bounded_steps),
+        "updates": int(mem.updates),
+    }
+
+
 def status_string(code: int, osqp_status: int) -> str:
     """The QPResult status of a native status code (core.cpp ``enum Status``)."""
     if code == _SOLVED:
@@ -518,10 +635,6 @@ def native_controller(
         return ctrl
     if not isinstance(ctrl, TaskSpaceController):
         raise NativeUnsupported(f"the native step replaces a TaskSpaceController, not {ctrl!r}")
-    if ctrl.observer is not None:
-        raise NativeUnsupported("the native step has no disturbance observer")
-    if ctrl.posture is not None:
-        raise NativeUnsupported("the native step has no posture reference (the joint route)")
     return NativeController(ctrl, unconstrained_first=unconstrained_first)
 
 
@@ -570,7 +683,10 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
     reuse = _same_kinematics(ctrl.robot, robot)
     fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
-    r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)
+    try:
+        r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)
+    finally:
+        ctrl.sync_observer()
     if r < 0:
         raise SimulationError(f"simulation left the finite numbers at t={(-r) * dt:.6f} s")
     L = {k: a[:r] for k, a in logs.items()}

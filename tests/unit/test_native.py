@@ -263,6 +263,158 @@ def test_unsupported_things_are_named() -> None:
 
 
 # ------------------------------------------------------------------------------------------
+# the disturbance observer and the joint route (issue 14: the default runs)
+# ------------------------------------------------------------------------------------------
+
+
+def observer_pair(r: Robot, traj=None, posture=None, **obs_opts):
+    """A Python controller with a MomentumObserver and posture reference, and its native twin
+    (each with an observer of its own, the same settings)."""
+    from dq_taskspace.control.observer import MomentumObserver
+
+    x0 = r.ee_pose(r.q_home)
+    traj = make_trajectory("circle", x0) if traj is None else traj
+
+    def build():
+        return TaskSpaceController(r, make_law("dq", r.config.kp, r.config.kd), traj,
+                                   TorqueQP(r), observer=MomentumObserver(r, **obs_opts),
+                                   posture=posture)  # fmt: skip
+
+    return build(), native_controller(build())
+
+
+def compare_observers(py_ctrl, nat, ts, qs, vs) -> None:
+    """``compare`` plus the observer: its raw state r and bounded estimate τ̂_ext after every
+    step to 1e-9 N·m, and its counters."""
+    for t, q, v in zip(ts, qs, vs, strict=True):
+        compare(py_ctrl, nat, [t], [q], [v])
+        mp, mn = py_ctrl.observer.memory(), nat.observer_memory()
+        np.testing.assert_allclose(mn.r, mp.r, rtol=0, atol=TAU_TOL)
+        np.testing.assert_allclose(mn.estimate, mp.estimate, rtol=0, atol=TAU_TOL)
+        assert (mn.bounded_steps, mn.updates) == (mp.bounded_steps, mp.updates)
+        assert mn.max_ratio_seen == pytest.approx(mp.max_ratio_seen, rel=1e-9, abs=1e-15)
+    nat.sync_observer()
+    sp, sn = py_ctrl.observer.stats(), nat.observer.stats()
+    np.testing.assert_allclose(sn.final_estimate_nm, sp.final_estimate_nm, rtol=0, atol=TAU_TOL)
+    assert sn.updates == sp.updates == len(ts) - 1
+
+
+@pytest.mark.parametrize("max_ratio", [None, 0.02])
+def test_observer_step_matches_python(max_ratio) -> None:
+    """The states of a Python closed-loop run on a plant the model gets wrong (0.8 × the
+    masses, a 1 kg payload), stepped by both with an observer: the same torques and the same
+    estimate at every step to 1e-9 N·m; with ``max_ratio`` 0.02 the bound clips (counted)."""
+    from dq_taskspace.control.observer import MomentumObserver
+    from dq_taskspace.sim.arm import fault_models
+
+    plant, crobot = fault_models(robot(), mass_error=0.8, payload=1.0)
+    opts = {} if max_ratio is None else {"max_ratio": max_ratio}
+    traj = make_trajectory("circle", crobot.ee_pose(crobot.q_home))
+    run_ctrl = TaskSpaceController(crobot, make_law("dq", crobot.config.kp, crobot.config.kd),
+                                   traj, TorqueQP(crobot),
+                                   observer=MomentumObserver(crobot, **opts))  # fmt: skip
+    log = Simulator(plant, run_ctrl).run(crobot.q_home, np.zeros(crobot.nv), 0.6)
+    py_ctrl, nat = observer_pair(crobot, traj, **opts)
+    compare_observers(py_ctrl, nat, log.t[:-1], log.q[:-1], log.v[:-1])
+    st = py_ctrl.observer.stats()
+    assert max(abs(e) for e in st.final_estimate_nm) > 1.0
+    assert (st.bounded_steps > 0) == (max_ratio is not None)
+
+
+def test_observer_on_hard_random_states_matches_python() -> None:
+    """Random states far from any run (the estimate jumps and is bounded, non-finite steps
+    leave it as is): the same estimate to 1e-9 N·m at every step; the torques as ``compare``
+    allows on such states."""
+    r = robot()
+    py_ctrl, nat = observer_pair(r, max_ratio=0.5)
+    rng = np.random.default_rng(11)
+    n = 120
+    qs = np.array([r.random_configuration(rng, margin=0.05) for _ in range(n)])
+    vs = rng.normal(scale=0.5, size=(n, r.nv))
+    for k, (q, v) in enumerate(zip(qs, vs, strict=True)):
+        py_ctrl(k * 1e-3, r.state(q, v))
+        nat.step(k * 1e-3, q, v)
+        mp, mn = py_ctrl.observer.memory(), nat.observer_memory()
+        np.testing.assert_allclose(mn.r, mp.r, rtol=0, atol=TAU_TOL * (1 + np.abs(mp.r).max()))
+        np.testing.assert_allclose(mn.estimate, mp.estimate, rtol=0,
+                                   atol=TAU_TOL * (1 + np.abs(mp.estimate).max()))  # fmt: skip
+        np.testing.assert_allclose(mn.tau, mp.tau, rtol=0, atol=OSQP_TOL * r.tau_limit.max())
+    assert mn.bounded_steps == mp.bounded_steps > 0 and mn.updates == mp.updates == n - 1
+
+
+@pytest.fixture(scope="module")
+def paths():
+    """Joint paths of the Panda: a long one (cruise phase), a short one slowed to a minimum
+    duration (no cruise), and one that does not move (away from home)."""
+    from dq_taskspace.reference.joint_route import JointPath
+
+    r = robot()
+    q1 = r.q_home + np.array([1.2, 0.3, -0.5, 0.4, 0.8, -0.3, 1.0])
+    q2 = r.q_home + np.array([0.02, -0.01, 0.0, 0.01, 0.0, 0.0, 0.03])
+    return {
+        "cruise": JointPath(r, r.q_home, q1, min_duration=0.5),
+        "short": JointPath(r, r.q_home, q2, min_duration=0.4),
+        "still": JointPath(r, q1, q1),
+    }
+
+
+@pytest.mark.parametrize("name", ["cruise", "short", "still"])
+def test_joint_route_reference_and_posture_match_python(paths, name: str) -> None:
+    """The joint route natively: its reference (the forward kinematics of the path, the sign
+    kept by the path's table) equals ``JointPath.__call__`` to 1e-12 at control times before,
+    along and after the path, and with the path's posture as the QP's posture reference the
+    torques match to 1e-9 N·m, while differing from those toward home (the posture term is
+    live)."""
+    r = robot()
+    path = paths[name]
+    T = path.duration
+    assert (T == 0.0) == (name == "still")
+    ts = np.concatenate([[-0.01, 0.0], np.linspace(0.0, max(T, 0.1) * 1.1, 200)[1:]])
+    py_ctrl, nat = pair(r, traj=path, posture=path.posture)
+    home_ctrl, _ = pair(r, traj=path)
+    q, v = r.q_home.copy(), np.zeros(r.nv)
+    diff = 0.0
+    for t in ts:
+        qt, vt, _ = path.posture(max(float(t), 0.0))
+        q, v = qt + 1e-3 * np.sin(7 * t + np.arange(r.nv)), vt + 1e-2 * np.cos(5 * t)
+        compare(py_ctrl, nat, [t], [q], [v])
+        ref, nref = path(float(t)), nat.last_ref
+        for a, b in ((nref.x_d, ref.x_d), (nref.twist_d, ref.twist_d),
+                     (nref.dtwist_d, ref.dtwist_d)):  # fmt: skip
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+        diff = max(diff, float(np.abs(home_ctrl(float(t), r.state(q, v)) - nat._tau).max()))
+    assert diff > 1e-3, diff  # N·m: the posture reference moves the torques
+
+
+def test_retargeted_loops_keep_the_observer_on_both_backends() -> None:
+    """A loop run, retargeted to a joint route and run again (as ``soak`` does): the
+    observer's estimate carries over the same way on both backends (the Python observer holds
+    the native memory after each run): the same joint positions to 1e-9 rad and the same
+    final estimate to 1e-7 N·m."""
+    from dq_taskspace.jobs.loop import Faults, LoopSpec, ReferenceSpec, build_loop
+
+    target = (0.45, 0.2, 0.45, 0.0, 1.0, 0.0, 0.0)
+    out = {}
+    for b in ("native", "python"):
+        spec = LoopSpec(backend=b, observer=True, faults=Faults(mass_error=0.8, payload=1.0),
+                        reference=ReferenceSpec(kind="pose", target=target, ramp=0.3))  # fmt: skip
+        loop = build_loop(spec, robot=robot())
+        a = loop.run(0.3)
+        after_first = loop.observer.stats()
+        loop = loop.route_to(a.q[-1], robot().ee_pose(robot().q_home), ramp=0.3, route="joint")
+        c = loop.run(0.3, a.q[-1], a.v[-1])
+        out[b] = (loop.backend, a, c, after_first, loop.observer.stats())
+    (bn, an, cn, fn, sn), (bp, ap, cp, fp, sp) = out["native"], out["python"]
+    assert (bn, bp) == ("native", "python")
+    for x, y in ((an, ap), (cn, cp)):
+        np.testing.assert_allclose(x.q, y.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fn.final_estimate_nm, fp.final_estimate_nm, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(sn.final_estimate_nm, sp.final_estimate_nm, rtol=0, atol=1e-7)
+    assert sn.updates == sp.updates == fp.updates + 300  # the second run continued the first
+    assert max(abs(e) for e in fp.final_estimate_nm) > 1.0
+
+
+# ------------------------------------------------------------------------------------------
 # the closed loop
 # ------------------------------------------------------------------------------------------
 
@@ -300,40 +452,58 @@ def test_native_simulation_with_model_error_and_payload() -> None:
 
 
 def test_track_backends_agree() -> None:
+    """``track`` as it runs by default (the disturbance observer on), on a plant the model gets
+    wrong (0.8 × the masses, a 1 kg payload: the estimate is tens of N·m): both backends give
+    the same run, the joint positions to 1e-9 rad, the torques to 1e-7 N·m and the observer's
+    final estimate to 1e-7 N·m."""
+    from dataclasses import replace
+
     from dq_taskspace.jobs.track import TrackSpec, run_track, track_json
 
-    runs = {  # the native step has no disturbance observer (see below)
-        b: run_track(TrackSpec(duration=0.5, backend=b, observer=False), robot=robot(), swept=False)
+    spec = TrackSpec(duration=0.5, mass_error=0.8, payload=1.0)
+    runs = {
+        b: run_track(replace(spec, backend=b), robot=robot(), swept=False)
         for b in ("native", "python")
     }
     a, b = runs["python"].log, runs["native"].log
     assert runs["native"].backend == "native" and runs["python"].backend == "python"
     assert track_json(runs["native"])["backend"] == "native"
+    assert track_json(runs["native"])["observer"] is True
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-7)
     np.testing.assert_array_equal(b.qp_status, a.qp_status)
+    oa, ob = runs["python"].observer, runs["native"].observer
+    assert max(abs(e) for e in oa.final_estimate_nm) > 1.0  # the observer has work to do
+    np.testing.assert_allclose(ob.final_estimate_nm, oa.final_estimate_nm, rtol=0, atol=1e-7)
+    assert (ob.updates, ob.bounded_steps) == (oa.updates, oa.bounded_steps) == (499, 0)
+    assert ob.estimate_max_ratio == pytest.approx(oa.estimate_max_ratio, rel=1e-9)
     # the native default skips OSQP on these unconstrained steps; the Python path runs it
     assert np.all(b.qp_iterations == 0) and np.all(a.qp_iterations > 0)
 
 
-def test_the_observer_and_the_joint_route_run_on_the_python_backend() -> None:
-    """The native step implements neither the disturbance observer nor the posture reference
-    of the joint route (issue 12): asked for explicitly it says so and runs Python; by default
-    (track's observer on) it runs Python silently."""
+@pytest.mark.filterwarnings("ignore:the joint route takes")
+def test_the_observer_and_the_joint_route_run_natively_by_default() -> None:
+    """track's defaults (observer on) and a joint route run on the native backend without a
+    warning; a posture reference that is not a JointPath's is named and refused."""
     import warnings
 
     import dq_taskspace.native as native
     from dq_taskspace.jobs.track import TrackSpec, run_track
 
-    with pytest.warns(native.NativeUnavailableWarning, match="disturbance observer"):
-        res = run_track(TrackSpec(duration=0.02, backend="native"), robot=robot(), swept=False)
-    assert res.backend == "python" and res.observer is not None
     with warnings.catch_warnings():
         warnings.simplefilter("error", native.NativeUnavailableWarning)
         res = run_track(TrackSpec(duration=0.02), robot=robot(), swept=False)
-    assert res.backend == "python"
-    assert run_track(TrackSpec(duration=0.02, observer=False), robot=robot(),
-                     swept=False).backend == "native"  # fmt: skip
+        assert res.backend == "native" and res.observer is not None
+        res = run_track(TrackSpec(duration=0.02, trajectory="pose", route="joint",
+                                  target=(0.45, 0.2, 0.45, 0.0, 1.0, 0.0, 0.0)),
+                        robot=robot(), swept=False)  # fmt: skip
+        assert res.backend == "native" and res.route == "joint"
+    r = robot()
+    ctrl = TaskSpaceController(r, make_law("dq", r.config.kp, r.config.kd),
+                               make_trajectory("circle", r.ee_pose(r.q_home)), TorqueQP(r),
+                               posture=lambda t: (r.q_home, None, None))  # fmt: skip
+    with pytest.raises(NativeUnsupported, match="posture reference is a JointPath"):
+        native_controller(ctrl)
 
 
 def test_missing_module_warns_and_uses_python(monkeypatch) -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dq_taskspace.control.controller import TaskSpaceController
-from dq_taskspace.control.observer import MomentumObserver
+from dq_taskspace.control.observer import MomentumObserver, ObserverMemory
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.laws import make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
@@ -162,3 +162,34 @@ def test_the_robot_tomls_set_the_observer() -> None:
     for name in ("panda", "ur5", "xarm7", "z1"):
         cfg = load_config(ROBOTS_DIR / f"{name}.toml").observer
         assert cfg.gain == 200.0 and 0.0 < cfg.max_ratio <= 1.0
+
+
+def test_memory_and_restore_continue_the_estimate(panda) -> None:
+    """An observer restored from another's memory (what the native step takes over and hands
+    back) continues exactly as the original does; a memory of another arm is refused."""
+    plant = panda.variant(payload=2.0)
+    import pinocchio as pin
+
+    a, b = MomentumObserver(panda, gain=50.0), MomentumObserver(panda, gain=50.0)
+    assert b.memory().M is None and b.memory().tau is None  # nothing recorded yet
+    q, v = panda.q_home.copy(), np.zeros(panda.nv)
+    pdata = plant.model.createData()
+    for k in range(120):
+        st = panda.state(q, v)
+        tau = panda.gravity(q)
+        a.compensate(st)
+        a.applied(tau)
+        if k == 60:  # b takes over a's memory after its 60th update
+            b.restore(a.memory())
+        elif k > 60:
+            b.compensate(st)
+            b.applied(tau)
+        acc = pin.aba(plant.model, pdata, q, v, tau)
+        v = v + 1e-3 * acc
+        q = pin.integrate(plant.model, q, 1e-3 * v)
+    np.testing.assert_array_equal(b.raw_estimate, a.raw_estimate)
+    np.testing.assert_array_equal(b.estimate, a.estimate)
+    assert b.stats() == a.stats() and a.stats().updates == 119
+    assert float(np.max(np.abs(a.estimate))) > 1.0
+    with pytest.raises(InvalidInput, match="observer memory"):
+        b.restore(ObserverMemory(np.zeros(3), np.zeros(3), None, None, None, None, 0.0, 0, 0))

@@ -161,19 +161,7 @@ inline void dq_translation(const double* x, double* t) {
   t[2] = 2.0 * r[3];
 }
 
-// q + ε ½ t ∘ q (trajectory.py _pose8)
-inline void pose8(const double* q, const double* t, double* x) {
-  const double q0 = q[0], q1 = q[1], q2 = q[2], q3 = q[3];
-  const double t0 = t[0], t1 = t[1], t2 = t[2];
-  x[0] = q0;
-  x[1] = q1;
-  x[2] = q2;
-  x[3] = q3;
-  x[4] = -0.5 * (t0 * q1 + t1 * q2 + t2 * q3);
-  x[5] = 0.5 * (t0 * q0 + t1 * q3 - t2 * q2);
-  x[6] = 0.5 * (t1 * q0 + t2 * q1 - t0 * q3);
-  x[7] = 0.5 * (t2 * q0 + t0 * q2 - t1 * q1);
-}
+// pose8 (q + ε ½ t ∘ q) and quat_matrix are robot.hpp's
 
 // Rᵀ u for the rotation of unit q (trajectory.py _rot_t)
 inline void rot_t(const double* q, const double* u, double* r) {
@@ -318,12 +306,10 @@ inline ErrorTerms error_terms(const double* x, const double* tw, const double* x
   const double dx = 2.0 * (a0 * d1 - d0 * a1 - (a2 * d3 - a3 * d2));
   const double dy = 2.0 * (a0 * d2 - d0 * a2 - (a3 * d1 - a1 * d3));
   const double dz = 2.0 * (a0 * d3 - d0 * a3 - (a1 * d2 - a2 * d1));
-  const double xx = qx * qx, yy = qy * qy, zz = qz * qz;
-  const double xy = qx * qy, xz = qx * qz, yz = qy * qz;
-  const double wx = qw * qx, wy = qw * qy, wz = qw * qz;
-  const double r00 = 1.0 - 2.0 * (yy + zz), r01 = 2.0 * (xy - wz), r02 = 2.0 * (xz + wy);
-  const double r10 = 2.0 * (xy + wz), r11 = 1.0 - 2.0 * (xx + zz), r12 = 2.0 * (yz - wx);
-  const double r20 = 2.0 * (xz - wy), r21 = 2.0 * (yz + wx), r22 = 1.0 - 2.0 * (xx + yy);
+  double R[9];
+  quat_matrix(qw, qx, qy, qz, R);
+  const double r00 = R[0], r01 = R[1], r02 = R[2], r10 = R[3], r11 = R[4], r12 = R[5], r20 = R[6], r21 = R[7],
+               r22 = R[8];
   const double pe0 = px - (r00 * dx + r10 * dy + r20 * dz);
   const double pe1 = py - (r01 * dx + r11 * dy + r21 * dz);
   const double pe2 = pz - (r02 * dx + r12 * dy + r22 * dz);
@@ -376,9 +362,74 @@ inline ErrorTerms error_terms(const double* x, const double* tw, const double* x
 }
 
 // ------------------------------------------------------------------------------------------
-// references (reference/trajectory.py)
+// the joint route's path (reference/joint_route.py JointPath): q(t) = q₀ + s(t) Δq, all joints
+// on one time scaling s (half-sine acceleration phases, cruise, mirrored deceleration)
 // ------------------------------------------------------------------------------------------
-enum TrajKind { TRAJ_POSE = 0, TRAJ_LINE = 1, TRAJ_CIRCLE = 2, TRAJ_FIGURE8 = 3 };
+struct JointProfile {
+  int n = 0;
+  bool still = true;                              // no motion (duration 0): the goal, at rest
+  double V = 1.0, A = 1.0, ta = 0.0, tc = 0.0, k = 1.0;  // _Scaling
+  double q0[NMAX] = {}, dq[NMAX] = {}, q1[NMAX] = {};   // start, goal − start, goal [rad]
+
+  // JointPath.duration [s]
+  double duration() const { return still ? 0.0 : (2.0 * ta + tc) / k; }
+
+  // _profile: (s, ṡ, s̈) at t [s], s held at 0 before and 1 after the motion
+  void profile(double t, double& s, double& sd, double& sdd) const {
+    const double u = k * t;
+    const double T = 2.0 * ta + tc;
+    if (u <= 0.0) {
+      s = sd = sdd = 0.0;
+      return;
+    }
+    if (u >= T) {
+      s = 1.0;
+      sd = sdd = 0.0;
+      return;
+    }
+    const double c = A * ta / M_PI;
+    const double w = M_PI / ta;
+    if (u < ta) {
+      s = c * (u - std::sin(w * u) / w);
+      sd = c * (1.0 - std::cos(w * u));
+      sdd = A * std::sin(w * u);
+    } else if (u <= ta + tc) {
+      s = 0.5 * V * ta + V * (u - ta);
+      sd = V;
+      sdd = 0.0;
+    } else {
+      const double r = T - u;
+      s = 1.0 - c * (r - std::sin(w * r) / w);
+      sd = c * (1.0 - std::cos(w * r));
+      sdd = -A * std::sin(w * r);
+    }
+    sd = k * sd;
+    sdd = k * k * sdd;
+  }
+
+  // JointPath.posture: (q, q̇, q̈) [rad, rad/s, rad/s²] at t
+  void posture(double t, double* q, double* v, double* a) const {
+    if (still) {
+      for (int i = 0; i < n; ++i) {
+        q[i] = q1[i];
+        v[i] = a[i] = 0.0;
+      }
+      return;
+    }
+    double s, sd, sdd;
+    profile(t, s, sd, sdd);
+    for (int i = 0; i < n; ++i) {
+      q[i] = q0[i] + s * dq[i];
+      v[i] = sd * dq[i];
+      a[i] = sdd * dq[i];
+    }
+  }
+};
+
+// ------------------------------------------------------------------------------------------
+// references (reference/trajectory.py; the joint route's JointPath above)
+// ------------------------------------------------------------------------------------------
+enum TrajKind { TRAJ_POSE = 0, TRAJ_LINE = 1, TRAJ_CIRCLE = 2, TRAJ_FIGURE8 = 3, TRAJ_JOINT = 4 };
 
 struct Trajectory {
   int kind = TRAJ_POSE;
@@ -386,6 +437,10 @@ struct Trajectory {
   double xs[8] = {}, xt[8] = {}, xend[8] = {}, xi[6] = {};           // pose
   double q[4] = {}, t0[3] = {}, u[3] = {}, ub[3] = {};               // line (q, t0 also planar)
   double e1[3] = {}, e2[3] = {}, r = 0.0, w0 = 0.0, tilt = 0.0;      // planar
+  JointProfile path;                                                 // joint: the path,
+  RobotTerms* fk = nullptr;                                          // its arm's kinematics,
+  std::vector<double> xref;                                          // sign references (4 each)
+  int n_ref = 0;
 
   // _warp: time warp g with speed ramped 0 -> 1 (minimum jerk) over ramp
   static void warp(double t, double ramp, double& g, double& gd, double& gdd) {
@@ -412,6 +467,22 @@ struct Trajectory {
   }
 
   void eval(double t, double* x8, double* tw, double* dtw) const {
+    if (kind == TRAJ_JOINT) {  // JointPath.__call__: FK of the path, sign from the table
+      double qj[NMAX], vj[NMAX], aj[NMAX];
+      path.posture(t, qj, vj, aj);
+      fk->motion(qj, vj, aj, x8, tw, dtw);
+      const double T = path.duration();
+      int i = 0;
+      if (T != 0.0) {
+        const double j = std::nearbyint(t / T * n_ref);  // Python's round: half to even
+        i = j <= 0.0 ? 0 : (j >= n_ref ? n_ref : static_cast<int>(j));
+      }
+      const double* xr = xref.data() + 4 * i;
+      if (x8[0] * xr[0] + x8[1] * xr[1] + x8[2] * xr[2] + x8[3] * xr[3] < 0.0) {
+        for (int c = 0; c < 8; ++c) x8[c] = -x8[c];
+      }
+      return;
+    }
     if (kind == TRAJ_POSE) {
       const double* src = nullptr;
       if (ramp == 0.0) {
@@ -613,13 +684,10 @@ struct Law {
         b1 = k3 * p1 + d3 * g1;
         b2 = k3 * p2 + d3 * g2;
       } else {
-        const double c0 = x[0], c1 = x[1], c2 = x[2], c3 = x[3];
-        const double xx = c1 * c1, yy = c2 * c2, zz = c3 * c3;
-        const double xy = c1 * c2, xz = c1 * c3, yz = c2 * c3;
-        const double wx = c0 * c1, wy = c0 * c2, wz = c0 * c3;
-        const double s00 = 1.0 - 2.0 * (yy + zz), s01 = 2.0 * (xy - wz), s02 = 2.0 * (xz + wy);
-        const double s10 = 2.0 * (xy + wz), s11 = 1.0 - 2.0 * (xx + zz), s12 = 2.0 * (yz - wx);
-        const double s20 = 2.0 * (xz - wy), s21 = 2.0 * (yz + wx), s22 = 1.0 - 2.0 * (xx + yy);
+        double Rs[9];
+        quat_matrix(x[0], x[1], x[2], x[3], Rs);
+        const double s00 = Rs[0], s01 = Rs[1], s02 = Rs[2], s10 = Rs[3], s11 = Rs[4], s12 = Rs[5], s20 = Rs[6],
+                     s21 = Rs[7], s22 = Rs[8];
         const double n0 = k3 * (s00 * p0 + s01 * p1 + s02 * p2) + d3 * (s00 * g0 + s01 * g1 + s02 * g2);
         const double n1 = k4 * (s10 * p0 + s11 * p1 + s12 * p2) + d4 * (s10 * g0 + s11 * g1 + s12 * g2);
         const double n2 = k5 * (s20 * p0 + s21 * p1 + s22 * p2) + d5 * (s20 * g0 + s21 * g1 + s22 * g2);
@@ -652,6 +720,77 @@ struct Law {
     }
     pos_err = std::sqrt(e.p0 * e.p0 + e.p1 * e.p1 + e.p2 * e.p2);
     rot_err = 2.0 * std::atan2(std::sqrt(e.qx * e.qx + e.qy * e.qy + e.qz * e.qz), std::abs(e.qw));
+  }
+};
+
+// ------------------------------------------------------------------------------------------
+// the disturbance observer (control/observer.py MomentumObserver): the generalized-momentum
+// observer in its discrete form, one update per control step of period dt,
+//   d_k = M_{k−1} (v_k − v_{k−1}) / dt + h_{k−1} − τ_{k−1}      [N·m]
+//   r_k = r_{k−1} + α (d_k − r_{k−1}),   α = 1 − exp(−K_o dt)
+// and the bounded estimate τ̂_ext = clip(r, ±max_ratio τ_max) taken off h (the QP's dynamics
+// M q̈ + h − τ̂_ext = τ). A non-finite d_k leaves the estimate as it is.
+// ------------------------------------------------------------------------------------------
+struct Observer {
+  bool on = false;
+  int n = 0;
+  double alpha = 0.0, inv_dt = 0.0, max_ratio = 1.0;  // α, 1/dt [1/s], the bound's fraction
+  Vec bound, inv_lim;                                  // max_ratio τ_max [N·m], 1/τ_max
+  Vec r, est, d, dv, h0, v0, tau;                      // raw r, bounded τ̂_ext; d_k; memory
+  Mat M0;
+  bool have_prev = false, have_tau = false;
+  double seen = 0.0;  // max_k,i |r_i| / τ_max,i
+  long bounded = 0, updates = 0;
+
+  void init(int n_) {
+    n = n_;
+    for (Vec* x : {&bound, &inv_lim, &r, &est, &d, &dv, &h0, &v0, &tau}) *x = Vec::Zero(n);
+    M0 = Mat::Zero(n, n);
+  }
+
+  void reset() {
+    r.setZero();
+    est.setZero();
+    have_prev = have_tau = false;
+    seen = 0.0;
+    bounded = updates = 0;
+  }
+
+  // MomentumObserver.compensate: update with this step's (M, h, v), then h ← h − τ̂_ext
+  void compensate(const Mat& M, Vec& h, const double* v) {
+    Eigen::Map<const Vec> vm(v, n);
+    if (have_prev && have_tau) {
+      dv = vm - v0;
+      d.noalias() = M0 * dv;
+      d *= inv_dt;
+      d += h0;
+      d -= tau;
+      if (d.allFinite()) {
+        r += alpha * (d - r);
+        double ratio = -INF;
+        for (int i = 0; i < n; ++i) ratio = std::max(ratio, std::abs(r[i]) * inv_lim[i]);
+        if (ratio > seen) seen = ratio;
+        if (ratio > max_ratio) {
+          ++bounded;
+          est = r.cwiseMax(-bound).cwiseMin(bound);
+        } else {
+          est = r;
+        }
+        ++updates;
+      }
+    }
+    M0 = M;
+    h0 = h;
+    v0 = vm;
+    have_prev = true;
+    have_tau = false;
+    h -= est;
+  }
+
+  // MomentumObserver.applied: the torque commanded for the step just computed
+  void applied(const double* t) {
+    tau = Eigen::Map<const Vec>(t, n);
+    have_tau = true;
   }
 };
 
@@ -690,6 +829,20 @@ enum Status {
   ST_FB_TORQUE_REFINED = 4, ST_FB_OSQP = 5,  // + OSQP status value in S_OSQP_STATUS
   ST_INACCURATE = 6, ST_FB_TORQUE_INACCURATE = 7
 };
+
+// new numpy arrays (copies) of a vector and of a matrix (row-major, numpy's order)
+inline py::array_t<double> to_numpy(const double* x, Eigen::Index size) {
+  py::array_t<double> a(size);
+  std::memcpy(a.mutable_data(), x, size * sizeof(double));
+  return a;
+}
+
+inline py::array_t<double> to_numpy(const Mat& m) {
+  py::array_t<double> a({m.rows(), m.cols()});
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(a.mutable_data(), m.rows(),
+                                                                                       m.cols()) = m;
+  return a;
+}
 
 // ------------------------------------------------------------------------------------------
 // the controller: State + sign + reference + governor + law + torque QP
@@ -815,7 +968,29 @@ class Controller {
       auto a = vec(key, size);
       std::copy(a.begin(), a.end(), dst);
     };
-    if (traj_.kind == TRAJ_POSE) {
+    auto profile = [&](const std::string& pre, JointProfile& jp) {
+      jp.n = n;
+      copyn((pre + "q0").c_str(), jp.q0, n);
+      copyn((pre + "dq").c_str(), jp.dq, n);
+      copyn((pre + "q1").c_str(), jp.q1, n);
+      auto sc = vec((pre + "scaling").c_str(), 5);  // V, A, ta, tc, k
+      jp.V = sc[0];
+      jp.A = sc[1];
+      jp.ta = sc[2];
+      jp.tc = sc[3];
+      jp.k = sc[4];
+      jp.still = ivalue((pre + "still").c_str()) != 0;
+    };
+    if (traj_.kind == TRAJ_JOINT) {
+      profile("joint_", traj_.path);
+      route_ = std::make_unique<RobotTerms>(std::string(py::cast<py::bytes>(cfg["joint_model"])),
+                                            static_cast<int>(ivalue("joint_frame")));
+      if (route_->nq() != n || route_->nv() != n) throw std::invalid_argument("joint route model size");
+      traj_.fk = route_.get();
+      traj_.n_ref = static_cast<int>(ivalue("joint_nref"));
+      if (traj_.n_ref < 0) throw std::invalid_argument("joint_nref must be >= 0");
+      traj_.xref = vec("joint_xref", 4 * (traj_.n_ref + 1));
+    } else if (traj_.kind == TRAJ_POSE) {
       copyn("xs", traj_.xs, 8);
       copyn("xt", traj_.xt, 8);
       copyn("xend", traj_.xend, 8);
@@ -842,6 +1017,26 @@ class Controller {
     trig_r_ = std::isinf(max_r_) ? INF : 0.9 * max_r_;
     gov_scale_ = num("governed_posture_scale");
     gov_tc_ = num("governor_time_constant");
+
+    // --- posture reference (TaskSpaceController.posture: a JointPath's posture)
+    post_on_ = ivalue("posture") != 0;
+    if (post_on_) profile("posture_", post_);
+    post_q_ = Vec::Zero(n);
+    post_v_ = Vec::Zero(n);
+    post_a_ = Vec::Zero(n);
+    post_delta_ = Vec::Zero(n);
+
+    // --- disturbance observer (MomentumObserver)
+    obs_.init(n);
+    obs_.on = ivalue("observer") != 0;
+    if (obs_.on) {
+      obs_.alpha = num("observer_alpha");
+      obs_.inv_dt = num("observer_inv_dt");
+      obs_.max_ratio = num("observer_max_ratio");
+      auto b = vec("observer_bound", n), il = vec("observer_inv_limit", n);
+      obs_.bound = Eigen::Map<Vec>(b.data(), n);
+      obs_.inv_lim = Eigen::Map<Vec>(il.data(), n);
+    }
     reset();
   }
 
@@ -860,8 +1055,52 @@ class Controller {
     steps_ = fallbacks_ = solves_ = skipped_ = governed_steps_ = inaccurates_ = 0;
     have_last_qdd_ = false;
     law_.reset();
+    obs_.reset();
     osqp_.warm_start(solver_, zeros_n(), zeros2n_.data());
     write_counters();
+  }
+
+  // the observer's memory (MomentumObserver.memory / restore): a loop retargeted to a new
+  // reference keeps its estimate, so it crosses from one controller to the next
+  py::dict observer_memory() const {
+    auto arr = [](const Vec& x) { return to_numpy(x.data(), x.size()); };
+    py::dict d;
+    d["r"] = arr(obs_.r);
+    d["estimate"] = arr(obs_.est);
+    d["M"] = to_numpy(obs_.M0);
+    d["h"] = arr(obs_.h0);
+    d["v"] = arr(obs_.v0);
+    d["tau"] = arr(obs_.tau);
+    d["have_prev"] = obs_.have_prev;
+    d["have_tau"] = obs_.have_tau;
+    d["max_ratio_seen"] = obs_.seen;
+    d["bounded_steps"] = obs_.bounded;
+    d["updates"] = obs_.updates;
+    return d;
+  }
+
+  void set_observer_memory(const py::dict& d) {
+    const int n = n_;
+    auto get = [&](const char* key, Vec& dst) {
+      auto a = py::cast<std::vector<double>>(d[key]);
+      if (static_cast<int>(a.size()) != dst.size())
+        throw std::invalid_argument(std::string("observer memory ") + key + ": wrong size");
+      dst = Eigen::Map<Vec>(a.data(), dst.size());
+    };
+    get("r", obs_.r);
+    get("estimate", obs_.est);
+    get("h", obs_.h0);
+    get("v", obs_.v0);
+    get("tau", obs_.tau);
+    auto M = py::cast<std::vector<double>>(d["M"]);  // row-major n × n
+    if (static_cast<int>(M.size()) != n * n) throw std::invalid_argument("observer memory M: wrong size");
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) obs_.M0(i, j) = M[i * n + j];
+    obs_.have_prev = py::cast<bool>(d["have_prev"]);
+    obs_.have_tau = py::cast<bool>(d["have_tau"]);
+    obs_.seen = py::cast<double>(d["max_ratio_seen"]);
+    obs_.bounded = py::cast<long>(d["bounded_steps"]);
+    obs_.updates = py::cast<long>(d["updates"]);
   }
 
   // The State of robot/model.py at (q, v) into M_, h_, J_, twist, Jdot_qdot and the pose x.
@@ -870,6 +1109,7 @@ class Controller {
   // One control step at time t from (q, v): the torque in out()[tau] and the diagnostics.
   int step(double t, const double* q, const double* v) {
     compute_state(q, v);
+    if (obs_.on) obs_.compensate(M_, h_, v);  // the QP sees h − τ̂_ext
     const Layout& L = *lay_;
     double* o = out_.data();
     double* os = o + L.scalars;
@@ -907,8 +1147,18 @@ class Controller {
     }
     double pos_err, rot_err;
     law_.compute(x, twist_, uxd, utw, udtw, o + L.accel, pos_err, rot_err);
+    if (post_on_) {  // TorqueQP.set_posture_reference(*posture(t)): the offset δ
+      post_.posture(t, post_q_.data(), post_v_.data(), post_a_.data());
+      for (int i = 0; i < n_; ++i) {
+        double di = posture_kp_ * (post_q_[i] - q_home_[i]);
+        di += posture_kd_ * post_v_[i];
+        di += post_a_[i];
+        post_delta_[i] = di;
+      }
+    }
     const double ps = g_ != 0.0 ? 1.0 + (gov_scale_ - 1.0) * g_ : 1.0;
     solve_qp(o + L.accel, ps, q, v);
+    if (obs_.on) obs_.applied(o + L.tau);
     last_pos_err_ = pos_err;
     last_rot_err_ = rot_err;
     have_law_ = true;
@@ -1020,15 +1270,8 @@ class Controller {
                      py::array_t<double, py::array::c_style | py::array::forcecast> v) {
     check_qv(q, v);
     compute_state(q.data(), v.data());
-    py::array_t<double> x(8), tw(6), jd(6), h(n_);
-    py::array_t<double> J({6, n_}), M({n_, n_});
-    std::memcpy(x.mutable_data(), x_, 8 * sizeof(double));
-    std::memcpy(tw.mutable_data(), twist_, 6 * sizeof(double));
-    std::memcpy(jd.mutable_data(), jdqd_, 6 * sizeof(double));
-    std::memcpy(h.mutable_data(), h_.data(), n_ * sizeof(double));
-    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(J.mutable_data(), 6, n_) = J_;
-    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(M.mutable_data(), n_, n_) = M_;
-    return py::make_tuple(x, tw, J, jd, M, h);
+    return py::make_tuple(to_numpy(x_, 8), to_numpy(twist_, 6), to_numpy(J_), to_numpy(jdqd_, 6), to_numpy(M_),
+                          to_numpy(h_.data(), n_));
   }
 
   void check_qv(const py::array_t<double, py::array::c_style | py::array::forcecast>& q,
@@ -1170,6 +1413,10 @@ class Controller {
       qv1_[n + i] = v[i];
     }
     Wv_.segment(6 + n, 7 * n).noalias() = S_ * qv1_;
+    if (post_on_) {  // the posture reference: q̈_post += δ
+      const double swp = std::sqrt(wp);
+      for (int i = 0; i < n; ++i) Wv_[6 + n + i] -= swp * post_delta_[i];
+    }
     for (int i = 0; i < 6; ++i) Wv_[i] = jdqd_[i] - accel[i];
     Wv_.segment(6, n) = h_ * swt_;
     G_.block(6, 0, n, n) = M_ * swt_;
@@ -1516,6 +1763,11 @@ class Controller {
   const double zeros6_[6] = {0, 0, 0, 0, 0, 0};
   Law law_;
   Trajectory traj_;
+  std::unique_ptr<RobotTerms> route_;  // the joint route's arm (its FK is the reference)
+  JointProfile post_;                  // the posture reference's path
+  bool post_on_ = false;
+  Vec post_q_, post_v_, post_a_, post_delta_;
+  Observer obs_;
   // QP
   Vec tau_lim_, q_home_, act_tol_, vlimk2_, amax_, nbrake2_;
   double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, dt_ = 1e-3, max_braking_ = 4, damp_ = 10;
@@ -1589,6 +1841,8 @@ PYBIND11_MODULE(_core, m) {
           },
           py::arg("t"), py::arg("q"), py::arg("v"))
       .def("reset", &Controller::reset)
+      .def("observer_memory", &Controller::observer_memory)
+      .def("set_observer_memory", &Controller::set_observer_memory, py::arg("memory"))
       .def("state", &Controller::state_py, py::arg("q"), py::arg("v"))
       .def("set_plant", &Controller::set_plant, py::arg("model"), py::arg("tau_limit"))
       .def(

@@ -18,7 +18,7 @@ using Vec = Eigen::VectorXd;
 
 struct RobotTerms::Impl {
   pinocchio::Model model;
-  pinocchio::Data data, gdata;
+  pinocchio::Data data, gdata, kdata;  // the State and ABA; gravity and pose; motion
   pinocchio::FrameIndex fid = 0;
   Eigen::Matrix<double, 6, Eigen::Dynamic> Jp;
 };
@@ -27,22 +27,23 @@ namespace {
 // SE3ToXYZQUAT then dq_from_xyzquat_list (robot/model.py): q_w >= 0
 void dq_of(const pinocchio::SE3& T, double* x) {
   const Eigen::Quaterniond quat(T.rotation());
-  double qx = quat.x(), qy = quat.y(), qz = quat.z(), qw = quat.w();
-  if (qw < 0.0) {
-    qx = -qx;
-    qy = -qy;
-    qz = -qz;
-    qw = -qw;
+  const double sg = quat.w() < 0.0 ? -1.0 : 1.0;
+  const double q[4] = {sg * quat.w(), sg * quat.x(), sg * quat.y(), sg * quat.z()};
+  const double t[3] = {T.translation()[0], T.translation()[1], T.translation()[2]};
+  pose8(q, t, x);
+}
+
+// the LOCAL frame velocity [ω; v] and spatial acceleration [ω̇; a] of the last kinematics pass
+void frame_motion(const pinocchio::Model& m, const pinocchio::Data& d, pinocchio::FrameIndex fid, double* twist,
+                  double* dtwist) {
+  const pinocchio::Motion vel = pinocchio::getFrameVelocity(m, d, fid, pinocchio::LOCAL);
+  const pinocchio::Motion acc = pinocchio::getFrameAcceleration(m, d, fid, pinocchio::LOCAL);
+  for (int i = 0; i < 3; ++i) {
+    twist[i] = vel.angular()[i];
+    twist[3 + i] = vel.linear()[i];
+    dtwist[i] = acc.angular()[i];
+    dtwist[3 + i] = acc.linear()[i];
   }
-  const double tx = T.translation()[0], ty = T.translation()[1], tz = T.translation()[2];
-  x[0] = qw;
-  x[1] = qx;
-  x[2] = qy;
-  x[3] = qz;
-  x[4] = -0.5 * (tx * qx + ty * qy + tz * qz);
-  x[5] = 0.5 * (qw * tx + ty * qz - tz * qy);
-  x[6] = 0.5 * (qw * ty + tz * qx - tx * qz);
-  x[7] = 0.5 * (qw * tz + tx * qy - ty * qx);
 }
 }  // namespace
 
@@ -53,6 +54,7 @@ RobotTerms::RobotTerms(const std::string& model_text, int frame_id) : impl_(new 
   impl_->fid = static_cast<pinocchio::FrameIndex>(frame_id);
   impl_->data = pinocchio::Data(impl_->model);
   impl_->gdata = pinocchio::Data(impl_->model);
+  impl_->kdata = pinocchio::Data(impl_->model);
   impl_->Jp = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, impl_->model.nv);
 }
 
@@ -73,14 +75,7 @@ void RobotTerms::state(const double* q, const double* v, double* x, double* twis
   pinocchio::getFrameJacobian(m, d, fid, pinocchio::LOCAL, Jp);
   J.topRows(3) = Jp.bottomRows(3);
   J.bottomRows(3) = Jp.topRows(3);
-  const pinocchio::Motion vel = pinocchio::getFrameVelocity(m, d, fid, pinocchio::LOCAL);
-  const pinocchio::Motion acc = pinocchio::getFrameAcceleration(m, d, fid, pinocchio::LOCAL);
-  for (int i = 0; i < 3; ++i) {
-    twist[i] = vel.angular()[i];
-    twist[3 + i] = vel.linear()[i];
-    jdqd[i] = acc.angular()[i];
-    jdqd[3 + i] = acc.linear()[i];
-  }
+  frame_motion(m, d, fid, twist, jdqd);
   M = d.M;  // Pinocchio fills the upper triangle
   M.triangularView<Eigen::StrictlyLower>() = d.M.transpose();
   h = d.nle;
@@ -97,6 +92,17 @@ void RobotTerms::pose(const double* q, double* x) {
   Eigen::Map<const Vec> qm(q, m.nq);
   pinocchio::forwardKinematics(m, d, qm);
   dq_of(pinocchio::updateFramePlacement(m, d, impl_->fid), x);
+}
+
+void RobotTerms::motion(const double* q, const double* v, const double* a, double* x, double* twist,
+                        double* dtwist) {
+  auto& m = impl_->model;
+  auto& d = impl_->kdata;
+  const auto fid = impl_->fid;
+  Eigen::Map<const Vec> qm(q, m.nq), vm(v, m.nv), am(a, m.nv);
+  pinocchio::forwardKinematics(m, d, qm, vm, am);
+  dq_of(pinocchio::updateFramePlacement(m, d, fid), x);
+  frame_motion(m, d, fid, twist, dtwist);
 }
 
 void RobotTerms::aba(const double* q, const double* v, const double* tau, double* a) {
