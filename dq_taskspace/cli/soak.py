@@ -12,7 +12,14 @@ import sys
 from typing import Any
 
 from dq_taskspace._checks import printable
-from dq_taskspace.cli._common import add_json_flag, check_writable, integer, positive, write_json
+from dq_taskspace.cli._common import (
+    add_backend_flag,
+    add_json_flag,
+    check_writable,
+    integer,
+    positive,
+    write_json,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -44,6 +51,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                    "joint limits, else a joint-space route)")  # fmt: skip
     p.add_argument("--no-observer", action="store_true",
                    help="no disturbance observer (default on; gain in the robot TOML)")  # fmt: skip
+    add_backend_flag(p)
     p.add_argument("--verbose", action="store_true", help="one line per target")
     p.add_argument("--quiet", action="store_true", help="no summary")
     add_json_flag(p)
@@ -55,6 +63,7 @@ def _summary(res: Any) -> str:
     rows = [
         ("robot / law", f"{printable(res.robot)} / {res.spec.law_name}"),
         ("disturbance observer", "on" if res.spec.observer else "off"),
+        ("backend", res.backend),
         ("routes (screw / joint)", f"{res.routes['screw']} / {res.routes['joint']}"),
         ("simulated", f"{res.simulated_s:g} s ({res.steps} steps), {res.targets} targets"),
         ("targets reached (5 mm, 0.05 rad)", f"{res.reached} / {res.targets}"),
@@ -90,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
         memory_limit_mb=args.memory_limit_mb,
         observer=not args.no_observer,
         route=args.route,
+        backend=args.backend,
     )
     check_writable(json_path=args.json)
     text_out = sys.stderr if args.json == "-" else sys.stdout

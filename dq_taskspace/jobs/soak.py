@@ -115,6 +115,9 @@ class SoakSpec:
     observer: bool = True
     """Feed the disturbance observer's estimate into the QP's dynamics (one observer for the
     whole run: its estimate carries over from target to target, like the arm's state)."""
+    backend: str | None = None
+    """``native``, ``python`` or None (native when built), as
+    :attr:`~dq_taskspace.jobs.loop.LoopSpec.backend`."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it)."""
@@ -142,6 +145,9 @@ class SoakSpec:
         if not isinstance(self.observer, bool):
             raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
                                name="observer", value=self.observer)  # fmt: skip
+        if self.backend is not None and self.backend not in ("native", "python"):
+            raise InvalidInput(f"backend: expected native or python, got {self.backend!r}",
+                               name="backend", value=self.backend)  # fmt: skip
 
     @property
     def law_name(self) -> str:
@@ -218,6 +224,8 @@ class SoakResult:
     records: tuple[TargetRecord, ...]
     routes: dict[str, int] | None = None
     """Targets approached by each route."""
+    backend: str = "python"
+    """The backend the loop ran (``native`` or ``python``)."""
 
     @property
     def passed(self) -> bool:
@@ -262,7 +270,7 @@ def run_soak(
 
     robot = load_robot(spec.robot)
     loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
-                         observer=spec.observer)  # fmt: skip
+                         observer=spec.observer, backend=spec.backend)  # fmt: skip
     loop: Loop | None = None  # built on the first target, then retargeted (same law, QP and
     # observer: its estimate carries over from target to target, like the arm's state)
     rng = np.random.default_rng(spec.seed)
@@ -381,6 +389,7 @@ def run_soak(
         failures=tuple(failures),
         records=tuple(records),
         routes=routes,
+        backend="python" if loop is None else loop.backend,
     )
 
 
@@ -395,6 +404,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "minutes": s.minutes,
         "hold_s": s.hold,
         "observer": s.observer,
+        "backend": result.backend,
         "route": s.route,
         "routes": result.routes,
         "reached_at_rest": sum(r.reached and r.final_speed <= 0.05 for r in result.records),

@@ -414,6 +414,26 @@ def test_retargeted_loops_keep_the_observer_on_both_backends() -> None:
     assert max(abs(e) for e in fp.final_estimate_nm) > 1.0
 
 
+def test_soak_backends_agree() -> None:
+    """``soak`` (observer on, routes chosen per target, the loop retargeted from target to
+    target) runs natively by default and gives the Python path's run: the same routes and
+    counts, the extremes to 1e-9 (relative)."""
+    from dataclasses import replace
+
+    from dq_taskspace.jobs.soak import SoakSpec, run_soak, soak_json
+
+    spec = SoakSpec(minutes=0.05, hold=1.0, ramp=0.5, seed=5, warmup_targets=0)
+    res = {b: run_soak(replace(spec, backend=b)) for b in ("python", None)}
+    a, b = res["python"], res[None]
+    assert (a.backend, b.backend) == ("python", "native")
+    assert soak_json(b)["backend"] == "native" and b.passed and a.passed
+    assert b.routes == a.routes and sum(a.routes.values()) == a.targets == 3
+    assert (b.steps, b.reached, b.qp_fallbacks) == (a.steps, a.reached, a.qp_fallbacks)
+    for name in ("max_speed_ratio", "max_final_speed", "max_torque_ratio",
+                 "worst_final_position_error_m"):  # fmt: skip
+        assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-9, abs=1e-12), name
+
+
 # ------------------------------------------------------------------------------------------
 # the closed loop
 # ------------------------------------------------------------------------------------------
