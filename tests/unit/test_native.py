@@ -414,6 +414,26 @@ def test_retargeted_loops_keep_the_observer_on_both_backends() -> None:
     assert max(abs(e) for e in fp.final_estimate_nm) > 1.0
 
 
+def test_observer_through_the_python_loop_with_the_native_step() -> None:
+    """With measurement noise the loop runs in Python and calls the native step; the observer
+    runs natively and its memory reaches the Python observer after the run (Loop.run): the
+    same run and the same estimate as the Python backend (q to 1e-9 rad, estimate 1e-7 N·m)."""
+    from dataclasses import replace
+
+    from dq_taskspace.jobs.track import TrackSpec, run_track
+
+    spec = TrackSpec(duration=0.3, noise_v=1e-3, seed=2, mass_error=0.8, payload=1.0)
+    runs = {b: run_track(replace(spec, backend=b), robot=robot(), swept=False)
+            for b in ("native", "python")}  # fmt: skip
+    a, b = runs["python"], runs["native"]
+    assert (a.backend, b.backend) == ("python", "native")
+    np.testing.assert_allclose(b.log.q, a.log.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.observer.final_estimate_nm, a.observer.final_estimate_nm,
+                               rtol=0, atol=1e-7)  # fmt: skip
+    assert b.observer.updates == a.observer.updates == 299
+    assert max(abs(e) for e in a.observer.final_estimate_nm) > 1.0
+
+
 def test_soak_backends_agree() -> None:
     """``soak`` (observer on, routes chosen per target, the loop retargeted from target to
     target) runs natively by default and gives the Python path's run: the same routes and
