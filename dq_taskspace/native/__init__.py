@@ -621,7 +621,8 @@ def status_string(code: int, osqp_status: int) -> str:
 def native_controller(
     ctrl: TaskSpaceController, *, unconstrained_first: bool | None = None
 ) -> NativeController:
-    """The native twin of ``ctrl`` (same robot, law, trajectory, QP settings, governor).
+    """The native twin of ``ctrl`` (same robot, law, trajectory, QP settings, governor,
+    disturbance observer and posture reference: a JointPath's ``posture``).
 
     ``unconstrained_first`` overrides the QP's option of that name (None: keep it): True skips
     OSQP on the steps whose closed-form optimum ``−P⁻¹p`` meets every constraint (it is then
