@@ -5,10 +5,14 @@
 //   State     pinocchio::computeAllTerms, updateFramePlacement, LOCAL frame Jacobian, velocity
 //             and acceleration (robot/model.py: Robot.state), mass matrix symmetrised;
 //   sign      the pose's sign kept continuous along the run (control/controller.py);
-//   reference the four trajectory kinds (reference/trajectory.py, the same formulas);
+//   observer  the generalized-momentum disturbance observer, its bounded estimate taken off h
+//             (control/observer.py);
+//   reference the four trajectory kinds (reference/trajectory.py, the same formulas) and the
+//             joint route's path with its forward kinematics (reference/joint_route.py);
 //   governor  the reference governor and its posture-weight filter (controller.py);
 //   law       dq (λ hysteresis, corrected or paper sign), se3, geodesic, decoupled (laws/);
-//   QP        the stacked least-squares data P = GᵀG, p = Gᵀr, the limit-keeping acceleration
+//   QP        the stacked least-squares data P = GᵀG, p = Gᵀr (with the joint route's posture
+//             reference when there is one), the limit-keeping acceleration
 //             bounds, OSQP's update + warm-started solve, the exact active-set refinement, the
 //             torque check and the safe-torque fallback (qp/torque_qp.py), step for step.
 //
@@ -16,7 +20,7 @@
 // x = q + ε ½ t ∘ q, 6-vectors [angular; linear] (Pinocchio's [linear; angular] is swapped
 // where it is read, here only). Every formula below is a transcription of the Python module
 // named beside it, kept in the same order of operations where that is cheap, so the two agree
-// to round-off (tests/test_native.py).
+// to round-off (tests/unit/test_native.py).
 //
 // OSQP: the osqp wheel's own C library (ext_builtin) is loaded with dlopen from the path
 // Python gives, and its public C API (osqp_setup, osqp_update_data_vec, osqp_update_data_mat,
