@@ -19,12 +19,14 @@ __all__ = [
     "boolean",
     "finite_number",
     "gain",
+    "instance",
     "integer",
     "is_complex",
     "nonnegative",
     "number_in",
     "positive",
     "printable",
+    "real_array",
     "vector3",
 ]
 
@@ -75,6 +77,19 @@ def gain(value: Any, name: str, *, text: str | None = None) -> tuple[float, ...]
         raise InvalidInput(f"{name}: gains must be in (0, {MAX_GAIN:g}], got {shown or a.tolist()}",
                            name=name, value=value)  # fmt: skip
     return tuple(float(k) for k in a)
+
+
+def instance(value: Any, cls: type, name: str, hint: str = "") -> Any:
+    """``value`` itself when it is a ``cls``; else InvalidInput ``"{name}: expected a
+    {cls} ({hint}), got {type} {value!r}"`` (``hint``: how to make one)."""
+    if not isinstance(value, cls):
+        how = f" ({hint})" if hint else ""
+        raise InvalidInput(
+            f"{name}: expected a {cls.__name__}{how}, got {type(value).__name__} {value!r}",
+            name=name,
+            value=value,
+        )
+    return value
 
 
 def integer(value: Any, name: str, minimum: int = 0) -> int:
@@ -145,8 +160,37 @@ def printable(text: Any) -> str:
     return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in s)
 
 
+def real_array(
+    value: Any, name: str, shape: tuple[int, ...] | None = None, *, finite: bool = True
+) -> np.ndarray:
+    """``value`` as a float array (no copy when it already is a float64 array): real numbers
+    (not complex, not strings or objects), of ``shape`` when given, finite unless
+    ``finite=False``; else :class:`InvalidInput` naming ``name`` and the bad value."""
+    if not (isinstance(value, np.ndarray) and value.dtype == np.float64):
+        if is_complex(value):
+            raise InvalidInput(f"{name} must be real numbers, got {value!r}", name=name,
+                               value=value)  # fmt: skip
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"{name} must be numbers, got {type(value).__name__} {value!r}",
+                               name=name, value=value) from None  # fmt: skip
+    else:
+        a = value
+    if shape is not None and a.shape != shape:
+        raise InvalidInput(f"{name} must have shape {shape}, got {a.shape}", name=name,
+                           value=value)  # fmt: skip
+    if finite and not np.isfinite(a).all():
+        raise InvalidInput(f"{name} must be finite, got {value!r}", name=name, value=value)
+    return a
+
+
 def vector3(value: Any, name: str) -> tuple[float, float, float]:
-    """Three finite numbers (a 3-vector, e.g. a position [m] or a velocity [m/s])."""
+    """Three finite real numbers (a 3-vector, e.g. a position [m] or a velocity [m/s])."""
+    if is_complex(value):
+        raise InvalidInput(
+            f"{name}: expected 3 real numbers, got {value!r}", name=name, value=value
+        )
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):

@@ -64,6 +64,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from dq_taskspace._checks import positive, real_array, vector3
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import (
     DualQuaternion,
@@ -113,32 +114,36 @@ def _identity8() -> Array:
 
 
 def _placement(placement: Any) -> Array:
-    """A placement given as None, DualQuaternion, (8,) coeffs, 4x4 matrix or pin.SE3 -> (8,)."""
+    """A placement given as None, DualQuaternion, (8,) coeffs, 4x4 matrix or pin.SE3 -> (8,)
+    unit dual quaternion; anything else (NaN, a batch, another shape or type) raises
+    InvalidInput naming it."""
     if placement is None:
         return _identity8()
     if isinstance(placement, DualQuaternion):
-        return np.array(placement.coeffs, dtype=float)
-    if hasattr(placement, "rotation") and hasattr(placement, "translation"):
-        R = np.asarray(placement.rotation, dtype=float)
-        return dq_from_rt(quat_from_matrix(R), np.asarray(placement.translation, dtype=float))
-    a = np.asarray(placement, dtype=float)
-    if a.shape == (4, 4):
-        return dq_from_rt(quat_from_matrix(a[:3, :3]), a[:3, 3])
-    if a.shape == (8,):
-        return np.array(DualQuaternion(a).normalized().coeffs)
-    raise InvalidInput(
-        f"placement: expected a DualQuaternion, 8 coefficients, a 4x4 matrix or a pin.SE3, "
-        f"got shape {a.shape}",
-        name="placement",
-        value=placement,
-    )
-
-
-def _vec3(v: Any, name: str) -> Array:
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise InvalidInput(f"{name}: expected 3 finite numbers, got {v!r}", name=name, value=v)
+        a = np.array(placement.coeffs, dtype=float)
+    elif hasattr(placement, "rotation") and hasattr(placement, "translation"):  # pin.SE3
+        a = _rt_placement(placement.rotation, placement.translation)
+    else:
+        a = real_array(placement, "placement", finite=False)
+        if a.shape == (4, 4):
+            a = _rt_placement(a[:3, :3], a[:3, 3])
+        elif a.shape == (8,):
+            a = np.array(DualQuaternion(a).normalized().coeffs)
+    if a.shape != (8,):
+        raise InvalidInput(
+            f"placement: expected a DualQuaternion, 8 coefficients, a 4x4 matrix or a pin.SE3, "
+            f"got shape {a.shape}",
+            name="placement",
+            value=placement,
+        )
     return a
+
+
+def _rt_placement(rotation: Any, translation: Any) -> Array:
+    """(8,) from a rotation matrix (3, 3) and a translation (3,) [m], both finite."""
+    R = real_array(rotation, "placement rotation", (3, 3))
+    t = np.array(vector3(translation, "placement translation"))
+    return dq_from_rt(quat_from_matrix(R), t)
 
 
 def _grid(lo: Array, hi: Array, h: float) -> Array:
@@ -177,7 +182,7 @@ class Box:
     _cache: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        s = _vec3(self.size, "Box size")
+        s = np.array(vector3(self.size, "Box size"))
         if np.any(s <= 0):
             raise InvalidInput(f"Box size: must be positive, got {self.size!r}", name="size")
         object.__setattr__(self, "size", tuple(float(v) for v in s))
@@ -240,14 +245,8 @@ class Sphere:
     _cache: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        r = float(self.radius)
-        if not (math.isfinite(r) and r > 0):
-            raise InvalidInput(
-                f"Sphere radius: must be positive, got {self.radius!r}",
-                name="radius",
-                value=self.radius,
-            )
-        c = _vec3(self.center, "Sphere center")
+        r = positive(self.radius, "Sphere radius")
+        c = np.array(vector3(self.center, "Sphere center"))
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "center", tuple(float(v) for v in c))
         object.__setattr__(self, "_x", dq_from_rt([1.0, 0, 0, 0], c))
@@ -729,11 +728,7 @@ def swept_volume(
         voxel: voxel edge [m] (default 5 mm).
         max_cells: largest dense grid allowed (InvalidInput beyond).
     """
-    voxel = float(voxel)
-    if not (math.isfinite(voxel) and voxel > 0):
-        raise InvalidInput(
-            f"voxel: must be a positive length in metres, got {voxel!r}", name="voxel", value=voxel
-        )
+    voxel = positive(voxel, "voxel")  # [m]
     x = as_pose_array(poses)
     parts = _parts(geometry)
     n_est = sum(p._box_volume() for p in parts) / (_SPACING * voxel) ** 3

@@ -30,6 +30,7 @@ from dq_taskspace.control.observer import MomentumObserver
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws.base import Law
 from dq_taskspace.qp.torque_qp import QPResult, TorqueQP
+from dq_taskspace.reference.trajectory import Trajectory
 from dq_taskspace.robot.model import Robot, State
 
 __all__ = ["GravityCompensation", "TaskSpaceController"]
@@ -143,7 +144,7 @@ class TaskSpaceController:
         if xp is not None and x[:4] @ xp < 0.0:
             x = -x
         self._x_prev = x[:4]
-        ref = self.trajectory(t)
+        ref = self._ref_at(t)
         used = ref
         lo = self.last_law
         if lo is not None and (
@@ -178,6 +179,17 @@ class TaskSpaceController:
     def reference(self, t: float):
         """The (ungoverned) reference ``trajectory(t)`` at time ``t`` [s]."""
         return self.trajectory(t)
+
+    @property
+    def trajectory(self):
+        """The reference ``t -> Reference`` (a Trajectory or any such callable)."""
+        return self._trajectory
+
+    @trajectory.setter
+    def trajectory(self, value) -> None:
+        self._trajectory = value
+        # per step: a Trajectory's unchecked path (t is the simulator's finite float time)
+        self._ref_at = value._at if isinstance(value, Trajectory) else value
 
     @property
     def lambda_switches(self) -> int:
@@ -274,4 +286,5 @@ class GravityCompensation:
         return None
 
     def __call__(self, t: float, state: State) -> np.ndarray:
-        return np.clip(self.robot.gravity(state.q), -self._lim, self._lim)
+        # the measured q of the simulator, finite and of shape (nv,): the unchecked path
+        return np.clip(self.robot._gravity(state.q), -self._lim, self._lim)

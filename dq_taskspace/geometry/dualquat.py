@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dq_taskspace._checks import is_complex
-from dq_taskspace.errors import InvalidPose
+from dq_taskspace._checks import integer, is_complex
+from dq_taskspace.errors import InvalidInput, InvalidPose
 
 __all__ = [
     "DualQuaternion",
@@ -637,9 +637,23 @@ class DualQuaternion:
 
     # --- construction -------------------------------------------------------------------
     @classmethod
-    def identity(cls, shape: tuple[int, ...] = ()) -> DualQuaternion:
-        """``Ô = (1, 0, 0, 0) + ε 0`` (or a batch of them)."""
-        c = np.zeros((*shape, 8))
+    def identity(cls, shape: int | tuple[int, ...] = ()) -> DualQuaternion:
+        """``Ô = (1, 0, 0, 0) + ε 0``, or a batch of them of ``shape`` (integers >= 0; one
+        integer n means (n,)). Another shape, or one too large to allocate, raises
+        :class:`~dq_taskspace.errors.InvalidInput` naming it."""
+        try:
+            dims = tuple(shape) if not isinstance(shape, int | np.integer) else (shape,)
+        except TypeError:
+            dims = None
+        if dims is None or len(dims) > 32:  # numpy's limit on the number of dimensions
+            raise InvalidInput(f"identity: shape must be a tuple of integers >= 0, got {shape!r}",
+                               name="shape", value=shape)  # fmt: skip
+        dims = tuple(integer(d, "identity: shape") for d in dims)
+        try:
+            c = np.zeros((*dims, 8))
+        except (ValueError, MemoryError):
+            raise InvalidInput(f"identity: shape {dims} is too large", name="shape",
+                               value=shape) from None  # fmt: skip
         c[..., 0] = 1.0
         return cls._trusted(c)
 
@@ -853,13 +867,17 @@ class DualQuaternion:
 
     @staticmethod
     def stack(items: Sequence[DualQuaternion]) -> DualQuaternion:
-        """A batch from a sequence of dual quaternions."""
-        items = list(items)
-        if not items or not all(isinstance(it, DualQuaternion) for it in items):
+        """A batch from a sequence of dual quaternions (InvalidPose for anything else)."""
+        try:
+            seq = list(items)
+        except TypeError:
+            seq = []
+        if not seq or not all(isinstance(it, DualQuaternion) for it in seq):
             raise InvalidPose(
-                f"stack: expected a non-empty sequence of DualQuaternion, got {items!r}"
+                f"stack: expected a non-empty sequence of DualQuaternion, got {items!r}",
+                value=items,
             )
         try:
-            return DualQuaternion._trusted(np.stack([it.coeffs for it in items]))
+            return DualQuaternion._trusted(np.stack([it.coeffs for it in seq]))
         except ValueError as exc:
             raise InvalidPose(f"stack: batch shapes differ ({exc})") from None

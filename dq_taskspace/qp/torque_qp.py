@@ -91,7 +91,7 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from dq_taskspace._checks import boolean, is_complex, nonnegative, positive
+from dq_taskspace._checks import boolean, instance, is_complex, nonnegative, positive
 from dq_taskspace.errors import InvalidInput, QPFailure
 from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.robot.model import Robot, State
@@ -326,7 +326,7 @@ class TorqueQP:
         unconstrained_first: bool = False,
         raise_on_failure: bool = False,
     ) -> None:
-        cfg = robot.config.qp
+        cfg = instance(robot, Robot, "robot", "load_robot(name)").config.qp
         n = robot.nv
         if solver not in SOLVERS:
             raise InvalidInput(
@@ -848,13 +848,16 @@ class TorqueQP:
 
     def _fallback(self, state: State, reason: str, iters: int, dt_s: float) -> QPResult:
         """Safe torque ``clip(h − c M v)``: computed-torque damping (q̈ = −c v when within the
-        limits), clipped to the limits."""
+        limits), clipped to the limits; ``clip(g(q))`` when that is not finite, zero when
+        ``q`` itself is not (a NaN state never reaches Pinocchio nor the arm)."""
         self.fallback_count += 1
         lim = self._tau_lim
         with np.errstate(all="ignore"):
             tau = state.h - self._damp * (state.M @ state.v)
             if not np.all(np.isfinite(tau)):
-                tau = self.robot.gravity(state.q)
+                q = state.q
+                ok = isinstance(q, np.ndarray) and q.shape == (self.n,) and np.isfinite(q).all()
+                tau = self.robot._gravity(q) if ok else np.zeros(self.n)
             tau = np.clip(tau, -lim, lim)
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(self.n)

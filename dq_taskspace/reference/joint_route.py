@@ -361,7 +361,7 @@ class JointPath(Trajectory):
         dq = self._dq
         return self._q0 + s * dq, sd * dq, sdd * dq
 
-    def __call__(self, t: float) -> Reference:
+    def _at(self, t: float) -> Reference:
         q, v, a = self.posture(t)
         model, data, fid = self._model, self._data, self._fid
         pin.forwardKinematics(model, data, q, v, a)
@@ -375,9 +375,8 @@ class JointPath(Trajectory):
         dtw = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector[_SWAP]
         return Reference(x, tw, dtw)
 
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        ts = np.asarray(ts, dtype=float).reshape(-1)
-        refs = [self(float(t)) for t in ts]
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
+        refs = [self._at(float(t)) for t in ts]
         return (
             np.array([r.x_d for r in refs]).reshape(-1, 8),
             np.array([r.twist_d for r in refs]).reshape(-1, 6),

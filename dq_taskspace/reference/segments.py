@@ -88,12 +88,11 @@ class StraightLine(Trajectory):
     def x0(self) -> Array:
         return self._xs
 
-    def __call__(self, t: float) -> Reference:
-        x, tw, dtw = self.sample(np.array([t]))
+    def _at(self, t: float) -> Reference:
+        x, tw, dtw = self._sample(np.array([t]))
         return Reference(x[0], tw[0], dtw[0])
 
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        ts = np.asarray(ts, dtype=float).reshape(-1)
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
         T = self._T
         s, ds, dds = min_jerk(ts / T)
         ds = ds / T
@@ -243,16 +242,15 @@ class SegmentedTrajectory(Trajectory):
         """The segment active at ``t`` (the first at ``t <= 0``, the last after the end)."""
         return max(0, bisect.bisect_right(self._starts, t) - 1)
 
-    def __call__(self, t: float) -> Reference:
+    def _at(self, t: float) -> Reference:
         if t <= 0.0:
             return self._before
         if t >= self._last.end:
             return self._after
         p = self.pieces[self.index(t)]
-        return p.trajectory(t - p.start)
+        return p.trajectory._at(t - p.start)
 
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        ts = np.asarray(ts, dtype=float).reshape(-1)
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
         n = ts.size
         x, tw, dtw = np.empty((n, 8)), np.zeros((n, 6)), np.zeros((n, 6))
         x[:] = self._x0
@@ -261,7 +259,7 @@ class SegmentedTrajectory(Trajectory):
             sel = (idx == i) & (ts > 0.0)
             if np.any(sel):
                 local = np.minimum(ts[sel] - p.start, p.end - p.start)
-                x[sel], tw[sel], dtw[sel] = p.trajectory.sample(local)
+                x[sel], tw[sel], dtw[sel] = p.trajectory._sample(local)
         after = ts >= self._last.end
         x[after], tw[after], dtw[after] = self._last.x_end, 0.0, 0.0
         return x, tw, dtw

@@ -4,8 +4,9 @@ A :class:`Trajectory` gives, at time t, a :class:`~dq_taskspace.laws.Reference`:
 ``x_d`` (unit dual quaternion, DESIGN.md §3), its body twist ``ω̂_d = 2 x_d* ẋ_d = [ω_d, v_d]``
 (in the reference frame, rad/s and m/s) and that twist's time derivative ``Ω̂_d`` (rad/s²,
 m/s²). All three come from closed-form expressions of t and their exact derivatives; nothing is
-differentiated numerically at run time. ``__call__`` is the per-step hot path (plain floats);
-``sample`` is an independent batched numpy version for plots and tests.
+differentiated numerically at run time. ``_at`` is the per-step hot path (plain floats, no
+checks; the controller calls it); ``__call__`` is the same with its time checked, and ``sample``
+an independent batched numpy version for plots and tests.
 
 Kinds (:func:`make_trajectory`):
 
@@ -38,7 +39,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dq_taskspace._checks import finite_number, nonnegative, positive, vector3
+from dq_taskspace._checks import finite_number, nonnegative, positive, real_array, vector3
 from dq_taskspace.errors import InvalidInput, InvalidPose
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry._fast import cross, dq_mul, exp_screw, pose8, qmul, rot_t
@@ -194,17 +195,34 @@ def _ref(x8: tuple[float, ...], tw: tuple[float, ...], dtw: tuple[float, ...]) -
 
 
 class Trajectory(ABC):
-    """A reference ``t -> (x_d, ω̂_d, Ω̂_d)`` (see the module docstring for frames)."""
+    """A reference ``t -> (x_d, ω̂_d, Ω̂_d)`` (see the module docstring for frames).
+
+    The public :meth:`__call__` and :meth:`sample` check their times and raise
+    :class:`~dq_taskspace.errors.InvalidInput` naming a bad one; the per-step callers (the
+    controller, a segmented trajectory's pieces) call the unchecked :meth:`_at` with the
+    simulator's finite float time. A subclass implements :meth:`_at`, :meth:`_sample` and
+    :attr:`x0`.
+    """
 
     kind: ClassVar[str]
 
-    @abstractmethod
     def __call__(self, t: float) -> Reference:
-        """The reference at time t (s); plain-float hot path."""
+        """The reference at time ``t`` [s], a finite real number."""
+        return self._at(finite_number(t, "t"))
+
+    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
+        """Batched: ``(x (N, 8), twist (N, 6), dtwist (N, 6))`` at the times ``ts`` [s] (N,),
+        finite real numbers (a number counts as N = 1)."""
+        return self._sample(real_array(ts, "ts").reshape(-1))
 
     @abstractmethod
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        """Batched: ``(x (N, 8), twist (N, 6), dtwist (N, 6))`` at the times ``ts`` (N,)."""
+    def _at(self, t: float) -> Reference:
+        """The reference at the finite float time ``t`` [s]: the plain-float hot path, no
+        checks."""
+
+    @abstractmethod
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
+        """:meth:`sample` at the checked times ``ts`` (N,) float."""
 
     @property
     @abstractmethod
@@ -246,7 +264,7 @@ class PoseTarget(Trajectory):
     def ramp(self) -> float:
         return self._ramp
 
-    def __call__(self, t: float) -> Reference:
+    def _at(self, t: float) -> Reference:
         ramp = self._ramp
         if ramp == 0.0:
             return _ref(self._xt_t, (0.0,) * 6, (0.0,) * 6)
@@ -263,8 +281,7 @@ class PoseTarget(Trajectory):
         x8 = dq_mul(self._xs_t, exp_screw(tuple(s * c for c in xi)))
         return _ref(x8, tuple(ds * c for c in xi), tuple(dds * c for c in xi))
 
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        ts = np.asarray(ts, dtype=float).reshape(-1)
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
         xi = np.asarray(self._xi)
         if self._ramp == 0.0:
             n = ts.size
@@ -301,7 +318,7 @@ class Line(Trajectory):
         """(3,) base-frame velocity (m/s), a copy."""
         return np.array(self._u)
 
-    def __call__(self, t: float) -> Reference:
+    def _at(self, t: float) -> Reference:
         g, gd, gdd = _warp(t, self._ramp)
         t0, u, ub = self._t0, self._u, self._ub
         x8 = pose8(self._q, (t0[0] + u[0] * g, t0[1] + u[1] * g, t0[2] + u[2] * g))
@@ -311,8 +328,7 @@ class Line(Trajectory):
             (0.0, 0.0, 0.0, ub[0] * gdd, ub[1] * gdd, ub[2] * gdd),
         )
 
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        ts = np.asarray(ts, dtype=float).reshape(-1)
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
         g, gd, gdd = _warp_np(ts, self._ramp)
         u = np.asarray(self._u)
         t = np.asarray(self._t0) + g[:, None] * u
@@ -445,7 +461,7 @@ class _Planar(Trajectory):
     def _shape_np(self, th: Array) -> tuple[Array, ...]:
         """Batched :meth:`_shape`."""
 
-    def __call__(self, t: float) -> Reference:
+    def _at(self, t: float) -> Reference:
         g, gd, gdd = self._time(t)
         w0 = self._w0
         th, thd, thdd = w0 * g, w0 * gd, w0 * gdd
@@ -488,8 +504,7 @@ class _Planar(Trajectory):
             (*dom, ra[0] - wv[0], ra[1] - wv[1], ra[2] - wv[2]),
         )
 
-    def sample(self, ts: ArrayLike) -> tuple[Array, Array, Array]:
-        ts = np.asarray(ts, dtype=float).reshape(-1)
+    def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
         g, gd, gdd = self._time_np(ts)
         th, thd, thdd = self._w0 * g, self._w0 * gd, self._w0 * gdd
         a, b, da, db, dda, ddb = self._shape_np(th)
@@ -583,6 +598,12 @@ def make_trajectory(
     the last ``ramp`` seconds). Bad values raise :class:`~dq_taskspace.errors.InvalidInput`
     naming them.
     """
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise InvalidInput(
+            f"trajectory: unknown kind {kind!r}; expected one of {', '.join(KINDS)}",
+            name="trajectory",
+            value=kind,
+        )
     if kind == "pose":
         if target is None:
             raise InvalidInput("target: required for trajectory 'pose'", name="target")
@@ -591,10 +612,4 @@ def make_trajectory(
         return Line(x0, velocity, ramp)
     if kind == "circle":
         return Circle(x0, radius, period, tilt, plane=plane, ramp=ramp, cycles=cycles)
-    if kind == "figure8":
-        return Figure8(x0, radius, period, tilt, plane=plane, ramp=ramp, cycles=cycles)
-    raise InvalidInput(
-        f"trajectory: unknown kind {kind!r}; expected one of {', '.join(KINDS)}",
-        name="trajectory",
-        value=kind,
-    )
+    return Figure8(x0, radius, period, tilt, plane=plane, ramp=ramp, cycles=cycles)

@@ -43,7 +43,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from dq_taskspace._checks import MAX_GAIN, is_complex, number_in
+from dq_taskspace._checks import MAX_GAIN, instance, number_in, real_array
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 
@@ -629,6 +629,7 @@ class Robot:
         payload: float = 0.0,
         _source: tuple[pin.Model, pin.GeometryModel, pin.GeometryModel] | None = None,
     ) -> None:
+        instance(config, RobotConfig, "config", "load_config(path); load_robot(name) for a Robot")
         path = config.path or Path(config.name)
         if _source is None:  # (full model, visual, collision) as loaded; never modified
             _source = _build_source(config, path)
@@ -768,38 +769,23 @@ class Robot:
         )
 
     def random_configuration(self, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
-        """A uniform random configuration inside the joint limits (shrunk by ``margin`` rad;
-        infinite or > 2π ranges are clamped to ±π around 0)."""
-        lo = np.maximum(self.q_lower, -np.pi) + margin
-        hi = np.minimum(self.q_upper, np.pi) - margin
-        return rng.uniform(lo, hi)
+        """A uniform random configuration (nq,) [rad] inside the joint limits shrunk by
+        ``margin`` [rad] (infinite or > 2π ranges are clamped to ±π around 0).
+
+        ``rng``: a ``numpy.random.Generator`` (``np.random.default_rng(seed)``); ``margin``: a
+        finite number in [0, half the narrowest range]. Anything else raises
+        :class:`~dq_taskspace.errors.InvalidInput` naming it.
+        """
+        instance(rng, np.random.Generator, "rng", "np.random.default_rng(seed)")
+        lo = np.maximum(self.q_lower, -np.pi)
+        hi = np.minimum(self.q_upper, np.pi)
+        half = float(np.min(hi - lo)) / 2
+        margin = number_in(margin, "margin", 0.0, half)
+        return rng.uniform(lo + margin, hi - margin)
 
     def check_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
         """Validate and convert (q, v) (public entry points; not used in the hot path)."""
-        for name, a in (("q", q), ("v", v)):
-            if is_complex(a):
-                raise InvalidInput(f"{name} must be real numbers, got {a!r}", name=name, value=a)
-        try:
-            q = np.asarray(q, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidInput(
-                f"q must be {self.nq} numbers, got {q!r}", name="q", value=q
-            ) from None
-        try:
-            v = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidInput(
-                f"v must be {self.nv} numbers, got {v!r}", name="v", value=v
-            ) from None
-        if q.shape != (self.nq,):
-            raise InvalidInput(f"q must have shape ({self.nq},), got {q.shape}", name="q", value=q)
-        if v.shape != (self.nv,):
-            raise InvalidInput(f"v must have shape ({self.nv},), got {v.shape}", name="v", value=v)
-        if not np.all(np.isfinite(q)):
-            raise InvalidInput(f"q must be finite, got {q!r}", name="q", value=q)
-        if not np.all(np.isfinite(v)):
-            raise InvalidInput(f"v must be finite, got {v!r}", name="v", value=v)
-        return q, v
+        return real_array(q, "q", (self.nq,)), real_array(v, "v", (self.nv,))
 
     def state(self, q: np.ndarray, v: np.ndarray) -> State:
         """The :class:`State` at ``(q, v)`` (hot path: float arrays of the right shape
@@ -831,16 +817,30 @@ class Robot:
             M = np.triu(M) + np.triu(M, 1).T
         return State(q, v, x, twist, J, jdqd, M, data.nle.copy())
 
-    def ee_pose(self, q: np.ndarray) -> np.ndarray:
-        """(8,) EE pose at ``q`` (kinematics only; own data, not the hot path)."""
+    def ee_pose(self, q: Any) -> np.ndarray:
+        """(8,) EE pose ``T_base_ee`` at ``q`` (nq,) [rad] (kinematics only; own data, not the
+        hot path). ``q`` must be nq finite real numbers, else
+        :class:`~dq_taskspace.errors.InvalidInput` naming it."""
+        return self._ee_pose(real_array(q, "q", (self.nq,)))
+
+    def _ee_pose(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`ee_pose` without the check of ``q`` (internal callers with a valid q)."""
         m, d = self.model, self._gdata
         pin.forwardKinematics(m, d, q)
         return dq_from_xyzquat_list(
             pin.SE3ToXYZQUAT(pin.updateFramePlacement(m, d, self.frame_id)).tolist()
         )
 
-    def gravity(self, q: np.ndarray) -> np.ndarray:
-        """Generalised gravity torque ``g(q)`` [N·m] (uses its own data; not the hot path)."""
+    def gravity(self, q: Any) -> np.ndarray:
+        """Generalised gravity torque ``g(q)`` (nv,) [N·m] at ``q`` (nq,) [rad] (own data; not
+        the hot path). ``q`` must be nq finite real numbers, else
+        :class:`~dq_taskspace.errors.InvalidInput` naming it."""
+        return self._gravity(real_array(q, "q", (self.nq,)))
+
+    def _gravity(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`gravity` without the check of ``q``: the per-step path of
+        ``GravityCompensation`` and the QP's safe torque, whose callers guarantee (or check)
+        a finite (nq,) float ``q``."""
         return pin.computeGeneralizedGravity(self.model, self._gdata, q).copy()
 
     def __repr__(self) -> str:

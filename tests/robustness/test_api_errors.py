@@ -15,6 +15,7 @@ math"). The regression cases of the issue are listed explicitly below as well.
 from __future__ import annotations
 
 import inspect
+import itertools
 import warnings
 
 import numpy as np
@@ -26,13 +27,13 @@ import dq_taskspace
 from dq_taskspace import DQTaskspaceError
 
 #: values none of the public entry points can accept for a pose, a vector, a robot...
-_scalars = st.sampled_from([None, np.nan, np.inf, -np.inf, "panda", "", b"x", {}, [], (),
-                            True, 1j, np.int64(3), -1, 0, 1e300, object()])  # fmt: skip
-_arrays = st.sampled_from([np.full(8, np.nan), np.zeros(3), np.zeros((2, 3, 4)), np.ones(8) * 1j,
-                           np.array(["a"] * 8), np.array([None] * 8, dtype=object),
-                           np.zeros(0), [1, 2, "x"], [[1, 2], [3]], np.full(6, np.inf),
-                           np.zeros(7), np.zeros(6) + 1e300])  # fmt: skip
-bad = st.one_of(_scalars, _arrays)
+SCALARS = [None, np.nan, np.inf, -np.inf, "panda", "", b"x", {}, [], (),
+           True, 1j, np.int64(3), -1, 0, 1e300, object()]  # fmt: skip
+ARRAYS = [np.full(8, np.nan), np.zeros(3), np.zeros((2, 3, 4)), np.ones(8) * 1j,
+          np.array(["a"] * 8), np.array([None] * 8, dtype=object),
+          np.zeros(0), [1, 2, "x"], [[1, 2], [3]], np.full(6, np.inf),
+          np.zeros(7), np.zeros(6) + 1e300]  # fmt: skip
+bad = st.one_of(st.sampled_from(SCALARS), st.sampled_from(ARRAYS))
 
 _SKIP = {"__version__"}
 
@@ -79,24 +80,6 @@ def _call(fn, args) -> None:
             pass
 
 
-#: Open: raise other exceptions for some of these inputs (found by this test at the end of the
-#: issue-16 round, not fixed yet; docs/reliability.md §7). strict: a fix makes them fail
-#: until the mark is removed.
-OPEN = {"Box", "Robot", "TorqueQP", "make_trajectory", "swept_volume", "dq.identity",
-        "dq.stack", "robot.random_configuration", "robot.ee_pose", "robot.gravity",
-        "trajectory.sample",
-        "trajectory.__call__"}  # fmt: skip
-
-
-def _params(pairs: list[tuple[str, object]], ids: list[str]) -> list:
-    return [
-        pytest.param(
-            *p, id=i, marks=[pytest.mark.xfail(strict=True, reason="open")] if i in OPEN else []
-        )
-        for p, i in zip(pairs, ids, strict=True)
-    ]
-
-
 CALLABLES = _callables()
 FUZZ = settings(max_examples=40, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
@@ -108,7 +91,7 @@ def test_every_public_callable_is_covered() -> None:
             "make_law", "make_trajectory", "swept_volume", "TrackSpec"} <= names  # fmt: skip
 
 
-@pytest.mark.parametrize("name, fn", _params(CALLABLES, [n for n, _ in CALLABLES]))
+@pytest.mark.parametrize("name, fn", CALLABLES, ids=[n for n, _ in CALLABLES])
 @FUZZ
 @given(data=st.data())
 def test_public_callables_raise_only_documented_errors(name, fn, data) -> None:
@@ -147,7 +130,7 @@ METHODS = [
      ("simulator", "run")]  # fmt: skip
 
 
-@pytest.mark.parametrize("owner, method", _params(METHODS, [f"{o}.{m}" for o, m in METHODS]))
+@pytest.mark.parametrize("owner, method", METHODS, ids=[f"{o}.{m}" for o, m in METHODS])
 @FUZZ
 @given(data=st.data())
 def test_public_methods_raise_only_documented_errors(objects, owner, method, data) -> None:
@@ -186,3 +169,85 @@ def test_issue_cases(objects) -> None:
         DualQuaternion([2, 0, 0, 0, 0, 0, 0, 0]).to_xyzquat()
     with pytest.raises(InvalidPose, match="is complex, expected real numbers"):
         DualQuaternion(np.array([1j, 0, 0, 0, 0, 0, 0, 0]))
+
+
+#: Found open by the hypothesis tests above at the end of the issue-16 round (strict xfail
+#: until fixed; docs/reliability.md §7).
+FORMERLY_OPEN = ["Box", "Robot", "TorqueQP", "make_trajectory", "swept_volume", "dq.identity",
+                 "dq.stack", "robot.random_configuration", "robot.ee_pose", "robot.gravity",
+                 "trajectory.sample", "trajectory.__call__"]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", FORMERLY_OPEN)
+def test_formerly_open_entry_points_take_every_bad_value(objects, name) -> None:
+    """Not a sample: every bad value in every position (each one and each pair of the
+    positional parameters that hypothesis draws)."""
+    owner, _, method = name.rpartition(".")
+    fn = getattr(objects[owner], method) if owner else dict(CALLABLES)[name]
+    need, total = _arity(fn)
+    values = SCALARS + ARRAYS
+    for k in range(need, min(total, need + 1) + 1):
+        for args in itertools.product(values, repeat=k):
+            _call(fn, list(args))
+
+
+def test_formerly_open_entry_points(objects) -> None:
+    """The 12 entry points this test found letting a TypeError/ValueError/AttributeError out
+    (docs/reliability.md §7), one bad input each, with the message naming the value."""
+    from dq_taskspace import (
+        Box,
+        DualQuaternion,
+        InvalidInput,
+        InvalidPose,
+        Robot,
+        TorqueQP,
+        make_trajectory,
+        swept_volume,
+    )
+
+    robot, traj = objects["robot"], objects["trajectory"]
+    with pytest.raises(InvalidInput, match=r"Box size: expected 3 numbers, got 'panda'"):
+        Box("panda")
+    with pytest.raises(InvalidInput, match=r"placement: expected a DualQuaternion"):
+        Box((0.1, 0.1, 0.1), np.zeros(3))
+    with pytest.raises(InvalidInput, match=r"config: expected a RobotConfig .* got str 'panda'"):
+        Robot("panda")
+    with pytest.raises(InvalidInput, match=r"robot: expected a Robot .* got NoneType None"):
+        TorqueQP(None)
+    with pytest.raises(InvalidInput, match=r"trajectory: unknown kind array"):
+        make_trajectory(np.full(8, np.nan), np.zeros(8))
+    with pytest.raises(InvalidInput, match=r"voxel: expected a number, got None"):
+        swept_volume(Box((0.1, 0.1, 0.1)), DualQuaternion.identity(), None)
+    with pytest.raises(InvalidInput, match=r"identity: shape must be a tuple of integers"):
+        DualQuaternion.identity(None)
+    with pytest.raises(InvalidInput, match=r"identity: shape: expected an integer >= 0, got -1"):
+        DualQuaternion.identity((2, -1))
+    assert DualQuaternion.identity(np.int64(3)).coeffs.shape == (3, 8)
+    with pytest.raises(InvalidPose, match=r"stack: expected a non-empty sequence .* got 3"):
+        DualQuaternion.stack(3)
+    with pytest.raises(InvalidInput, match=r"rng: expected a Generator .* got int 0"):
+        robot.random_configuration(0)
+    with pytest.raises(InvalidInput, match=r"margin: expected a finite number in \[0, "):
+        robot.random_configuration(np.random.default_rng(0), 1e300)
+    for method in (robot.ee_pose, robot.gravity):
+        with pytest.raises(InvalidInput, match="q must be finite") as e:
+            method(np.full(7, np.nan))
+        assert e.value.name == "q"
+        with pytest.raises(InvalidInput, match=r"q must have shape \(7,\), got \(3,\)"):
+            method(np.zeros(3))
+        with pytest.raises(InvalidInput, match=r"q must be real numbers"):
+            method(np.ones(7) * 1j)
+    with pytest.raises(InvalidInput, match=r"t: expected a number, got 'panda'"):
+        traj("panda")
+    with pytest.raises(InvalidInput, match=r"t: must be finite, got inf"):
+        traj(np.inf)
+    with pytest.raises(InvalidInput, match=r"ts must be finite"):
+        traj.sample([0.0, np.nan])
+    with pytest.raises(InvalidInput, match=r"ts must be numbers, got list \[1, 2, 'x'\]"):
+        traj.sample([1, 2, "x"])
+    # the checked and the unchecked path give the same reference
+    for t in (0.0, 0.37, 2.0):
+        a, b = traj(t), traj._at(t)
+        assert all(np.array_equal(u, w) for u, w in zip(a, b, strict=True))
+    x, _, _ = traj.sample(np.array([0.37]))
+    np.testing.assert_allclose(x[0], traj(0.37).x_d, atol=1e-12)

@@ -224,6 +224,22 @@ def test_nan_state_never_reaches_the_robot_as_nan() -> None:
     assert res.fallback and np.all(np.isfinite(res.tau))
 
 
+def test_safe_torque_when_the_dynamics_are_not_finite() -> None:
+    """h not finite: the safe torque is clip(g(q)) at a finite q, and zero at a NaN q (never
+    handed to Pinocchio: the QP uses Robot._gravity, which does not check its q)."""
+    r = robot("panda")
+    qp = TorqueQP(r)
+    s, _ = next(states(r, 8, 1))
+    nan_h = np.full(r.nv, np.nan)
+    res = qp.solve(s._replace(h=nan_h), np.zeros(6))
+    assert res.fallback
+    np.testing.assert_allclose(
+        res.tau, np.clip(r.gravity(s.q), -r.tau_limit, r.tau_limit), rtol=0, atol=1e-12
+    )
+    res = qp.solve(s._replace(q=np.full(r.nv, np.nan), h=nan_h), np.zeros(6))
+    assert res.fallback and np.array_equal(res.tau, np.zeros(r.nv))
+
+
 def test_infeasible_limits_fall_back_and_are_counted() -> None:
     """Past the position limit at full speed, the acceleration bound demands more braking than
     the torque limits give: the QP is infeasible; the safe torque is returned."""
