@@ -167,6 +167,7 @@ def summarize_run(
     qp_failures: int | None = None,
     qp_inaccurate: int = 0,
     steps: int | None = None,
+    path_length_m: float | None = None,
 ) -> TrackMetrics:
     """The :class:`TrackMetrics` of a run from its logs.
 
@@ -174,8 +175,9 @@ def summarize_run(
     step_ns (N,) measured control-step durations in ns (zeros where no control step ran are
     ignored); qp_failures, when given, replaces the count of ``qp_fallback`` rows (a logged row
     may span several control steps); qp_inaccurate, the count of control steps with QP
-    status ``"inaccurate"``.
-    may span several control steps); steps, when given, replaces the number of rows.
+    status ``"inaccurate"``; steps, when given, replaces the number of rows; path_length_m, when
+    given (the full-rate path of :attr:`SimLog.path_length_m
+    <dq_taskspace.sim.arm.SimLog.path_length_m>`), replaces the path through the rows ``x``.
     """
     t = np.asarray(t, dtype=float)
     tau = np.asarray(tau, dtype=float)
@@ -200,14 +202,15 @@ def summarize_run(
         qp_failures=int(np.count_nonzero(qp_fallback)) if qp_failures is None else int(qp_failures),
         qp_inaccurate=int(qp_inaccurate),
         control_step_us=timing,
-        path_length_m=path_length(x),
+        path_length_m=path_length(x) if path_length_m is None else float(path_length_m),
         lambda_switches=int(lambda_switches),
     )
 
 
 def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
     """:func:`summarize_run` of a :class:`~dq_taskspace.sim.arm.SimLog` (the plant's torque
-    limits ``tau_limit`` (nv,) N·m)."""
+    limits ``tau_limit`` (nv,) N·m): the step count, QP counts, timing and path length of every
+    simulation step, whatever the log kept."""
     us = log.control_us if log.control_us_all is None else log.control_us_all
     return summarize_run(
         t=log.t,
@@ -221,4 +224,5 @@ def summarize_log(log: Any, tau_limit: ArrayLike) -> TrackMetrics:
         qp_failures=log.fallback_count,
         qp_inaccurate=log.qp_inaccurate_count,
         steps=log.sim_steps,
+        path_length_m=log.path_length_m,
     )

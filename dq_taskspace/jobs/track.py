@@ -424,9 +424,11 @@ def simulate_and_measure(
 ) -> tuple[SimLog, TrackMetrics, Any]:
     """Run ``loop`` (a :class:`~dq_taskspace.jobs.loop.Loop`) for ``duration`` s and measure
     it: (log, metrics, swept volume of ``robot``'s end-effector geometry at 5 mm voxels, None
-    unless ``swept``). A run that mostly fell back (:func:`fallback_warning`) warns a
-    :class:`FallbackWarning` and appends the message to ``notes``. Shared by ``track`` and the
-    scenario runner."""
+    unless ``swept``). The swept volume follows the keyframes taken at every simulation step
+    (:attr:`SimLog.x_sweep <dq_taskspace.sim.arm.SimLog.x_sweep>`), so it does not depend on
+    ``log_every``; the path length likewise (:func:`summarize_log`). A run that mostly fell
+    back (:func:`fallback_warning`) warns a :class:`FallbackWarning` and appends the message to
+    ``notes``. Shared by ``track`` and the scenario runner."""
     log = loop.run(duration)
     metrics = summarize_log(log, loop.plant.tau_limit)
     msg = fallback_warning(log)
@@ -437,7 +439,7 @@ def simulate_and_measure(
     if swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
-        sv = swept_volume(geometry_from_robot(robot), log.x)
+        sv = swept_volume(geometry_from_robot(robot), log.x if log.x_sweep is None else log.x_sweep)
     return log, metrics, sv
 
 
@@ -476,11 +478,10 @@ def figure_notes(spec: Any, log: SimLog) -> tuple[str, ...]:
         out.append(f"simulated {simulated:g} s: the duration {spec.duration:g} s is not a whole "
                    f"number of steps of {spec.dt:g} s ({log.sim_steps} steps)")  # fmt: skip
     if spec.log_every > 1:
-        timed = "control_step_us" if log.control_us_all is not None else ""
-        every = ", ".join(x for x in ("steps", "qp_failures", timed) if x)
-        out.append(f"path_length_m and swept_volume_m3 come from the logged rows (one every "
-                   f"{spec.log_every} steps, {len(log.t)} rows): they can underestimate the "
-                   f"full-rate path; {every} cover every step")  # fmt: skip
+        timed = "control_step_us, " if log.control_us_all is not None else ""
+        out.append(f"logged one row every {spec.log_every} steps ({len(log.t)} rows: the plots, "
+                   f"run.npz and the scene); steps, qp_failures, {timed}path_length_m and "
+                   "swept_volume_m3 cover every simulation step")  # fmt: skip
         if log.control_us_all is None:
             out.append(
                 "control_step_us comes from the logged rows only (this backend times "

@@ -649,6 +649,7 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     Model errors are: the plant is ``sim.robot``, the controller's model ``ctrl.robot``.
     """
     from ..errors import SimulationError
+    from ..sim import motion
     from ..sim.arm import SimLog, _continuous_sign, _errors, _same_kinematics
 
     if sim.noise_q or sim.noise_v or sim.delay:
@@ -684,14 +685,17 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
     reuse = _same_kinematics(ctrl.robot, robot)
     fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
+    core.set_motion_steps(motion.STEP_M, motion.STEP_RAD)
     try:
         r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)
     finally:
         ctrl.sync_observer()
     if r < 0:
         raise SimulationError(f"simulation left the finite numbers at t={(-r) * dt:.6f} s")
+    path_m, keys = core.motion()  # every step's motion (sim/motion.py's rule)
     L = {k: a[:r] for k, a in logs.items()}
     _continuous_sign(L["x"])
+    _continuous_sign(keys)
     pos_err, rot_err = _errors(L["x"], L["x_ref"])
     pairs = list(zip(L["status"].tolist(), L["osqp_status"].tolist(), strict=True))
     names = {p: status_string(*p) for p in set(pairs)}
@@ -717,4 +721,6 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
         ctrl.steps - cs0,
         qp_inaccurate_count=ctrl.inaccurate_count - ia0,
         sim_steps=n,  # control_us_all: the native core times only the logged rows
+        path_length_m=float(path_m),
+        x_sweep=keys,
     )

@@ -22,16 +22,19 @@ Faults (issue 8), all off by default:
   with the reduced limits and the plant saturates at them).
 
 Logs go to preallocated arrays (:class:`SimLog`), one row every ``log_every`` simulation steps
-plus the final state. The wall time of each control step (State + controller) is measured with
-``time.perf_counter_ns``; the QP's own solve time, status and iterations come from the
-controller's :attr:`~dq_taskspace.control.base.Controller.last_qp`. The simulator asks nothing
-of the controller beyond the :class:`~dq_taskspace.control.base.Controller` protocol.
+plus the final state; the end effector's path length and the swept volume's keyframes are taken
+at every step whatever ``log_every`` (:mod:`dq_taskspace.sim.motion`). The wall time of each
+control step (State + controller) is measured with ``time.perf_counter_ns``; the QP's own solve
+time, status and iterations come from the controller's
+:attr:`~dq_taskspace.control.base.Controller.last_qp`. The simulator asks nothing of the
+controller beyond the :class:`~dq_taskspace.control.base.Controller` protocol.
 
 Per-step cost outside the controller is kept small (it bounds the real-time factor): the
-logged pose of a control row is the controller's State pose when the measurement is exact
-(no noise, no delay) and the controller's robot has the plant's kinematics (a
-:meth:`~dq_taskspace.robot.model.Robot.variant`; bit-identical to a forward-kinematics pass), other
-rows run forward kinematics; the pose's sign is made continuous in one batched pass after the
+pose of a control step is the controller's State pose when the measurement is exact (no noise,
+no delay) and the controller's robot has the plant's kinematics (a
+:meth:`~dq_taskspace.robot.model.Robot.variant`; bit-identical to a forward-kinematics pass),
+other steps run forward kinematics (every step needs its pose: the path length and keyframes);
+the pose's sign is made continuous in one batched pass after the
 run; q and v are rebound each step, never modified in place, so the State and the delay buffer
 hold them without copies; one reduction checks the torque for NaN and saturation.
 """
@@ -53,6 +56,7 @@ from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.geometry._fast import dq_from_xyzquat_list
 from dq_taskspace.qp.torque_qp import INACCURATE
 from dq_taskspace.robot.model import Robot
+from dq_taskspace.sim.motion import MotionTrack
 
 __all__ = ["SimLog", "Simulator", "fault_models"]
 
@@ -111,6 +115,13 @@ class SimLog(NamedTuple):
     logged rows or not: the timing statistics cover the whole run with any ``log_every``."""
     sim_steps: int | None = None
     """Simulation steps over the run (the simulated time is ``sim_steps * dt``)."""
+    path_length_m: float | None = None
+    """Length of the end effector's base-frame path over every simulation step [m] (logged rows
+    or not; :class:`~dq_taskspace.sim.motion.MotionTrack`)."""
+    x_sweep: np.ndarray | None = None
+    """(K, 8) end-effector poses for the swept volume, from every simulation step: a keyframe
+    whenever the pose has moved 1 mm or turned 0.01 rad from the last one, plus the first and
+    final poses (sign kept continuous; :class:`~dq_taskspace.sim.motion.MotionTrack`)."""
 
 
 def fault_models(
@@ -273,6 +284,7 @@ class Simulator:
         lsw = 0
         fallback_count = inaccurate_count = 0
         control_steps = 0
+        motion = MotionTrack()
         perf = time.perf_counter_ns
         _sum = np.add.reduce
         _max = np.maximum.reduce
@@ -334,12 +346,11 @@ class Simulator:
                     L_us[row] = ctrl_us
                     if res is not None:
                         L_qpus[row] = res.solve_time_s * 1e6
+            xk = state.x if now and reuse_pose else pose(q)  # the pose at step k
+            motion.add(xk)
             if k % every == 0 or k == n:
                 t = k * dt
-                if now and reuse_pose:
-                    L_x[row] = state.x
-                else:
-                    L_x[row] = pose(q)
+                L_x[row] = xk
                 r_row = ref if now else None
                 if r_row is None:
                     r_row = ctrl.reference(t)
@@ -372,6 +383,8 @@ class Simulator:
 
         L_x = L_x[:row]
         _continuous_sign(L_x)
+        keys = motion.keyframes()
+        _continuous_sign(keys)
         L_xr = L_xr[:row]
         L_xr[L_noref[:row]] = L_x[0]  # rows logged before any reference: the initial pose
         pos_err, rot_err = _errors(L_x, L_xr)
@@ -397,6 +410,8 @@ class Simulator:
             inaccurate_count,
             A_us[:control_steps],
             n,
+            motion.path_m,
+            keys,
         )
 
 

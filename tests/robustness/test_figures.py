@@ -7,7 +7,8 @@
   RuntimeWarnings (``rigid --twist0 1e300``, ``rigid --kp 1e6``, ``DualQuaternion.exp``).
 * The figures are those of the simulation, not of the log: ``steps``, ``qp_failures`` and the
   control-step timing cover every step whatever ``--log-every``; ``--dt 0.6 --duration 1``
-  reports the 1.2 s simulated; a decimated log's path figures carry a note.
+  reports the 1.2 s simulated; path length and swept volume come from every simulation step on
+  both backends (the same with ``--log-every 1000`` as with 1).
 * ``track --view``: the streaming hook is outside the control-step timing, the run plays at
   real time, and the server keeps serving after the run (``--linger``).
 """
@@ -113,9 +114,38 @@ def test_log_every_does_not_change_the_run_figures(cli) -> None:
     assert full["qp_failures"] == dec["qp_failures"]
     assert full["duration_s"] == dec["duration_s"] == 1.0
     assert full["notes"] == []
-    assert any("come from the logged rows (one every 100 steps, 11 rows)" in n
-               for n in dec["notes"])  # fmt: skip
-    assert dec["path_length_m"] < full["path_length_m"]  # why the note is there
+    assert any("logged one row every 100 steps (11 rows" in n for n in dec["notes"])
+    # the same simulation, so the same sums over every step (to round-off: 1e-12 relative)
+    assert dec["path_length_m"] == pytest.approx(full["path_length_m"], rel=1e-12)
+    assert dec["swept_volume_m3"] == pytest.approx(full["swept_volume_m3"], rel=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["python", "native"])
+def test_path_length_and_swept_volume_come_from_every_simulation_step(backend) -> None:
+    """``--log-every 1000`` keeps 3 rows of a 2 s run of a 1 s circle: the polyline through
+    them is far shorter than the path (the issue's 1.143 m -> 0.965 m). The reported path
+    length and swept volume come from every simulation step on both backends: K = 1 and
+    K = 1000 agree to 1e-12 (relative), the path equals the polyline through K = 1's 2001 rows
+    to 1e-9, and the swept volume of the full-rate keyframes is within 1 % of the volume swept
+    along every logged pose of K = 1 (measured: 0.07 % on a 30 s circle)."""
+    from dq_taskspace.analysis.metrics import path_length
+    from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
+    from dq_taskspace.native import resolve_backend
+
+    if backend == "native" and resolve_backend(None) != "native":
+        pytest.skip("the native module is not built")
+    spec = {"duration": 2.0, "period": 1.0, "ramp": 0.5, "observer": False, "backend": backend}
+    full = run_track(TrackSpec(**spec))
+    dec = run_track(TrackSpec(**spec, log_every=1000))
+    assert full.backend == dec.backend == backend
+    assert (len(full.log.t), len(dec.log.t)) == (2001, 3)
+    rows = path_length(full.log.x)
+    assert path_length(dec.log.x) < 0.7 * rows  # what the decimated log alone would report
+    assert full.metrics.path_length_m == pytest.approx(rows, rel=1e-9)
+    assert dec.metrics.path_length_m == pytest.approx(full.metrics.path_length_m, rel=1e-12)
+    assert dec.swept_volume_m3 == pytest.approx(full.swept_volume_m3, rel=1e-12)
+    every_row = swept_volume(geometry_from_robot(full.robot), full.log.x).volume_m3
+    assert full.swept_volume_m3 == pytest.approx(every_row, rel=0.01)
 
 
 def test_control_step_timing_covers_every_step() -> None:

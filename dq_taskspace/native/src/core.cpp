@@ -53,6 +53,7 @@ extern "C" {
 #include "osqp.h"
 }
 
+#include "motion.hpp"
 #include "robot.hpp"
 
 namespace py = pybind11;
@@ -1199,6 +1200,8 @@ class Controller {
     bool sat = false, any_res = false;
     long row = 0;
     double* o = out_.data();
+    double xk[8], tk[3];
+    motion_.reset();
     for (long k = 0; k <= n_steps; ++k) {
       const bool now = k < n_steps && k % control_every == 0;
       double ctrl_us = NaN;
@@ -1222,13 +1225,17 @@ class Controller {
         }
         any_res = true;
       }
+      // the pose at step k (every step: the path length and swept-volume keyframes)
+      if (now && reuse_pose) {
+        std::memcpy(xk, o + L.x, 8 * sizeof(double));
+      } else {
+        plant_->pose(q.data(), xk);
+      }
+      dq_translation(xk, tk);
+      motion_.add(xk, tk);
       if (k % log_every == 0 || k == n_steps) {
         const double t = k * dt;
-        if (now && reuse_pose) {
-          std::memcpy(L_x + 8 * row, o + L.x, 8 * sizeof(double));
-        } else {
-          plant_->pose(q.data(), L_x + 8 * row);
-        }
+        std::memcpy(L_x + 8 * row, xk, 8 * sizeof(double));
         if (now) {
           std::memcpy(L_xr + 8 * row, o + L.x_d, 8 * sizeof(double));
         } else {
@@ -1267,8 +1274,13 @@ class Controller {
       q = qn;
       if (!std::isfinite(v.sum())) return -(k + 1);  // left the finite numbers at t = (k + 1) dt
     }
+    motion_.finish();
     return row;
   }
+
+  // the last simulate's full-rate motion (motion.hpp) and its keyframe rule
+  const MotionTrack& motion() const { return motion_; }
+  void set_motion_steps(double step_m, double step_rad) { motion_.set_steps(step_m, step_rad); }
 
   py::tuple state_py(py::array_t<double, py::array::c_style | py::array::forcecast> q,
                      py::array_t<double, py::array::c_style | py::array::forcecast> v) {
@@ -1749,6 +1761,7 @@ class Controller {
   OSQPSolver* solver_ = nullptr;
   std::unique_ptr<RobotTerms> robot_, plant_;
   Vec plim_;
+  MotionTrack motion_;
   int frame_id_ = 0;
   int n_ = 0;
   std::unique_ptr<Layout> lay_;
@@ -1849,6 +1862,15 @@ PYBIND11_MODULE(_core, m) {
       .def("set_observer_memory", &Controller::set_observer_memory, py::arg("memory"))
       .def("state", &Controller::state_py, py::arg("q"), py::arg("v"))
       .def("set_plant", &Controller::set_plant, py::arg("model"), py::arg("tau_limit"))
+      .def("set_motion_steps", &Controller::set_motion_steps, py::arg("step_m"), py::arg("step_rad"))
+      .def("motion",
+           [](const Controller& c) {  // (path length [m], (K, 8) keyframes) of the last simulate
+             const auto& mt = c.motion();
+             const long k = static_cast<long>(mt.keys.size() / 8);
+             py::array_t<double> keys({k, 8L});
+             if (k) std::memcpy(keys.mutable_data(), mt.keys.data(), mt.keys.size() * sizeof(double));
+             return py::make_tuple(mt.path, keys);
+           })
       .def(
           "simulate",
           [](Controller& c, const Arr& q0, const Arr& v0, long n_steps, double dt, long control_every, long log_every,
