@@ -72,6 +72,7 @@ def _summary(res: Any) -> str:
         ("joint position / velocity violations",
          f"{res.position_limit_violations} / {res.velocity_limit_violations}"),
         ("QP fallbacks", f"{res.qp_fallbacks}"),
+        ("QP steps inaccurate (refinement unverified)", f"{res.qp_inaccurate}"),
         ("max |v|/v_max, max |τ|/τ_max", f"{res.max_speed_ratio:.3f}, {res.max_torque_ratio:.3f}"),
         ("largest |v| at the end of a hold", f"{res.max_final_speed:.4f} rad/s"),
         ("reached targets at rest (≤ 0.05 rad/s)",
@@ -111,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
                 f"target {rec.index:4d}: final error {rec.final_position_error_m * 1e3:8.3f} mm "
                 f"{rec.final_orientation_error_rad:7.4f} rad, max |v|/v_max "
                 f"{rec.max_speed_ratio:.3f}, final |v| {rec.final_speed:.3f} rad/s, "
-                f"fallbacks {rec.qp_fallbacks}, {rec.route}, "
+                f"fallbacks {rec.qp_fallbacks}, inaccurate {rec.qp_inaccurate}, {rec.route}, "
                 f"RSS {rec.rss_mb:.1f} MB  {flag}\n"
             )
             text_out.flush()

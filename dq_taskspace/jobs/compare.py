@@ -189,6 +189,9 @@ class RunRecord:
     """Median control step (State + law + QP) over the run [µs] (wall time)."""
     qp_failures: int | None
     """QP fallbacks to the safe torque."""
+    qp_inaccurate: int | None
+    """Control steps whose QP answer was used unverified (status ``"inaccurate"``; None on the
+    rigid body)."""
     lambda_switches: int
     """λ flips of the dq law (0 for the others)."""
 
@@ -560,6 +563,7 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
         qp_solve_us=float(np.median(solve)) if solve.size else None,
         control_step_us=m.control_step_us["median"],
         qp_failures=m.qp_failures,
+        qp_inaccurate=m.qp_inaccurate,
         lambda_switches=m.lambda_switches,
     )
     e = job.trace_every
@@ -596,6 +600,7 @@ def _rigid_run(job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
         qp_solve_us=None,
         control_step_us=None,
         qp_failures=None,
+        qp_inaccurate=None,
         lambda_switches=int(res.lambda_switches),
     )
     e = job.trace_every
@@ -670,6 +675,7 @@ def summarize_law(runs: Sequence[RunRecord], n_tasks: int) -> dict[str, Any]:
     for key in METRICS:
         out[key] = describe([getattr(r, key) for r in runs])
     out["qp_failures"] = sum(r.qp_failures or 0 for r in runs)
+    out["qp_inaccurate"] = sum(r.qp_inaccurate or 0 for r in runs)
     out["lambda_switches"] = sum(r.lambda_switches for r in runs)
     return out
 

@@ -184,6 +184,8 @@ class TargetRecord(NamedTuple):
     """What failed on this target (empty when all checks passed)."""
     route: str = "screw"
     """The route taken to it (``"screw"`` or ``"joint"``)."""
+    qp_inaccurate: int = 0
+    """Control steps whose QP answer was used unverified (status ``"inaccurate"``)."""
 
 
 @dataclass(frozen=True)
@@ -226,6 +228,9 @@ class SoakResult:
     """Targets approached by each route."""
     backend: str = "python"
     """The backend the loop ran (``native`` or ``python``)."""
+    qp_inaccurate: int = 0
+    """Control steps whose QP answer was used unverified (status ``"inaccurate"``: OSQP's
+    answer, its refinement did not verify)."""
 
     @property
     def passed(self) -> bool:
@@ -286,7 +291,7 @@ def run_soak(
     records: list[TargetRecord] = []
     routes = {"screw": 0, "joint": 0}
     failures: list[str] = []
-    nan_count = tau_viol = q_viol = v_viol = fallbacks = mem_fail = 0
+    nan_count = tau_viol = q_viol = v_viol = fallbacks = inaccurate = mem_fail = 0
     speed_max = torque_max = 0.0
     worst_pe = 0.0
     baseline = rss_mb()
@@ -327,17 +332,18 @@ def run_soak(
             q_viol += n_q
             v_viol += n_v
             fallbacks += log.fallback_count
+            inaccurate += log.qp_inaccurate_count
             steps += log.control_steps
             sr = float(np.max(np.abs(log.v) / vlim))
             vf = float(np.max(np.abs(log.v[-1])))
             tr = float(np.max(np.abs(log.tau) / lim))
             pe, re = float(log.pos_err[-1]), float(log.rot_err[-1])
             q, v = log.q[-1].copy(), log.v[-1].copy()
-            fb = log.fallback_count
+            fb, ia = log.fallback_count, log.qp_inaccurate_count
             log = arrays = None  # free the logs before the memory check
         else:
             sr = tr = pe = re = vf = math.nan
-            fb = 0
+            fb = ia = 0
         elapsed += seg
         rss = rss_mb()
         if index + 1 == spec.warmup_targets:
@@ -353,7 +359,7 @@ def run_soak(
                 )
         reached = pe <= spec.reach_tol_m and re <= spec.reach_tol_rad
         rec = TargetRecord(index, target7, seg, pe, re, bool(reached), sr, vf, tr, fb, rss,
-                           tuple(fails), route)  # fmt: skip
+                           tuple(fails), route, ia)  # fmt: skip
         records.append(rec)
         failures.extend(fails)
         speed_max = max(speed_max, sr) if math.isfinite(sr) else speed_max
@@ -390,6 +396,7 @@ def run_soak(
         records=tuple(records),
         routes=routes,
         backend="python" if loop is None else loop.backend,
+        qp_inaccurate=inaccurate,
     )
 
 
@@ -421,6 +428,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "position_limit_violations": result.position_limit_violations,
         "velocity_limit_violations": result.velocity_limit_violations,
         "qp_fallbacks": result.qp_fallbacks,
+        "qp_inaccurate": result.qp_inaccurate,
         "max_speed_ratio": result.max_speed_ratio,
         "max_final_speed_rad_s": result.max_final_speed,
         "max_torque_ratio": result.max_torque_ratio,

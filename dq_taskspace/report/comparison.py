@@ -134,6 +134,14 @@ def summary_table(study: StudyResult) -> str:
             [_fmt(summ[law]["swept_volume_m3"]["mean"], 1e6) for law in study.laws],
         )
     )
+    if not study.rigid:  # the rigid body has no QP
+        rows.append(
+            (
+                "QP failures / inaccurate steps, all runs",
+                [f"{summ[law]['qp_failures']} / {summ[law]['qp_inaccurate']}"
+                 for law in study.laws],
+            )
+        )  # fmt: skip
     w = max(len(k) for k, _ in rows)
     lines = [head, f"{'':<{w}}  " + "  ".join(f"{law:>10}" for law in study.laws)]
     lines += [f"{k:<{w}}  " + "  ".join(f"{v:>10}" for v in vals) for k, vals in rows]

@@ -104,6 +104,26 @@ def test_json_contract(studies):
     assert "dq_vs_geodesic" in js["paired"]
 
 
+def test_qp_inaccurate_is_reported_per_run_per_law_and_in_the_table(studies):
+    """Control steps whose QP answer was used unverified are counted in each run (the loop's
+    count), summed per law in the JSON, and printed in the summary table with the failures."""
+    from dq_taskspace.report.comparison import summary_table
+
+    study, _ = studies
+    js = json.loads(json.dumps(study.to_json()))
+    for law in LAWS:
+        runs = [r for r in js["runs"] if r["law"] == law]
+        assert all(isinstance(r["qp_inaccurate"], int) and r["qp_inaccurate"] >= 0 for r in runs)
+        assert js["laws"][law]["qp_inaccurate"] == sum(r["qp_inaccurate"] for r in runs)
+        assert js["laws"][law]["qp_failures"] == sum(r["qp_failures"] for r in runs)
+    row = next(line for line in summary_table(study).splitlines()
+               if line.startswith("QP failures / inaccurate steps, all runs"))  # fmt: skip
+    cells = row.split("runs", 1)[1].split()  # "F / I" per law, in the table's law order
+    assert cells == [c for law in study.laws
+                     for c in (str(js["laws"][law]["qp_failures"]), "/",
+                               str(js["laws"][law]["qp_inaccurate"]))]  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("less", "more", "p"),
     [(0, 0, None), (3, 3, 1.0), (0, 5, 2 / 32), (1, 9, 2 * 11 / 1024), (10, 0, 2 / 1024)],

@@ -60,6 +60,7 @@ def test_short_soak_passes_and_reports_the_counts(tmp_path, capsys) -> None:
         assert data[key] == 0, key
     assert 0.0 < data["max_speed_ratio"] <= 1.0 + 1e-6
     assert 0.0 < data["max_torque_ratio"] <= 1.0
+    assert isinstance(data["qp_inaccurate"], int) and data["qp_inaccurate"] >= 0
     mem = data["memory"]
     assert mem["failures"] == 0 and mem["rss_max_growth_mb"] <= 64.0
     assert mem["rss_baseline_mb"] > 0.0
@@ -86,6 +87,21 @@ def test_soak_fails_with_exit_1_when_the_arm_cannot_hold_itself(tmp_path, capsys
     assert data["qp_fallbacks"] > 0
     assert any("limit violations" in f for f in data["failures"])
     assert "FAILED" in text
+
+
+def test_soak_reports_qp_inaccurate_steps_per_target_and_in_total(capsys) -> None:
+    """The count of control steps whose QP answer was used unverified: per target (the loop's
+    count), their sum in the JSON, and a line of the printed summary."""
+    from dq_taskspace.cli.soak import _summary
+    from dq_taskspace.jobs.soak import soak_json
+
+    res = run_soak(SoakSpec(minutes=0.05, hold=1.5, ramp=0.8, seed=3))
+    data = soak_json(res, targets=True)
+    per = [t["qp_inaccurate"] for t in data["per_target"]]
+    assert len(per) == 2 and all(isinstance(n, int) and n >= 0 for n in per)
+    assert data["qp_inaccurate"] == res.qp_inaccurate == sum(per)
+    line = next(x for x in _summary(res).splitlines() if x.startswith("QP steps inaccurate"))
+    assert line.split()[-1] == str(res.qp_inaccurate)
 
 
 @pytest.mark.parametrize(
