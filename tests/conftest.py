@@ -13,11 +13,18 @@ robot.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import pytest
+from hypothesis import settings
 
 from dq_taskspace.robot.model import Robot, available_robots, load_robot
+
+# CI (``.ci/run`` sets HYPOTHESIS_PROFILE=ci) draws the same examples on every run, so a red CI
+# is reproducible; a local run draws new ones each time (and keeps failures in .hypothesis/).
+settings.register_profile("ci", derandomize=True, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 SHIPPED_ROBOTS = tuple(available_robots())
 

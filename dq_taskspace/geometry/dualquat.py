@@ -151,14 +151,19 @@ def quat_conj(q: ArrayLike) -> Array:
     return np.asarray(q, dtype=float) * _QCONJ
 
 
-def _sinc_half_factor(s: Array, w: Array) -> Array:
-    """``atan2(s, w) / s`` with the series near s = 0 (no 0/0); 0 at exactly −O."""
+def _half_angle_times_axis(s: Array, w: Array, v: Array) -> Array:
+    """``atan2(s, w) · v/s`` with the series near s = 0 (no 0/0); 0 at exactly −O.
+
+    Near −O (w < 0, tiny s) the factor ``atan2(s, w)/s ≈ π/s`` overflows, so there the axis
+    ``v/s`` is formed first and scaled by the angle.
+    """
     safe = np.where(s > 0.0, s, 1.0)
-    exact = np.arctan2(s, w) / safe
+    exact = (np.arctan2(s, w) / np.where(s >= _SMALL, s, 1.0))[..., None] * v
     w_safe = np.where(w != 0.0, w, 1.0)
-    series = (1.0 - s * s / (3.0 * w_safe * w_safe)) / w_safe
-    near_zero = np.where(w > 0.0, series, np.where(s > 0.0, exact, 0.0))
-    return np.where(s < _SMALL, near_zero, exact)
+    series = ((1.0 - s * s / (3.0 * w_safe * w_safe)) / w_safe)[..., None] * v
+    axis_first = np.arctan2(s, w)[..., None] * (v / safe[..., None])
+    near_zero = np.where((w > 0.0)[..., None], series, axis_first)
+    return np.where((s < _SMALL)[..., None], near_zero, exact)
 
 
 def quat_log(q: ArrayLike) -> Array:
@@ -173,14 +178,13 @@ def quat_log(q: ArrayLike) -> Array:
         w, x, y, z = q.tolist()
         s = math.hypot(x, y, z)  # no underflow of x² for |v| ~ 1e-160 (near ±O)
         if s >= _SMALL:
-            f = math.atan2(s, w) / s
-        elif w > 0.0:
-            f = (1.0 - s * s / (3.0 * w * w)) / w
-        else:
-            f = math.atan2(s, w) / s if s > 0.0 else 0.0
-        return f * v
+            return (math.atan2(s, w) / s) * v
+        if w > 0.0:
+            return ((1.0 - s * s / (3.0 * w * w)) / w) * v
+        # near −O: atan2(s, w)/s ≈ π/s overflows for s ~ 1e-308, so form the axis first
+        return math.atan2(s, w) * (v / s) if s > 0.0 else 0.0 * v
     s = np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])  # no underflow near ±O
-    return _sinc_half_factor(s, q[..., 0])[..., None] * v
+    return _half_angle_times_axis(s, q[..., 0], v)
 
 
 def _sinc(a: Array) -> Array:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from dq_taskspace import DualQuaternion, InvalidPose
@@ -89,7 +89,15 @@ def test_xyzquat_matches_pinocchio(T):
     )
 
 
+def _rot_z_sin(s: float) -> pin.SE3:
+    """A rotation about z whose matrix has ``s`` off the diagonal (s ~ 1e-308: near identity)."""
+    R = np.eye(3)
+    R[0, 1], R[1, 0] = -s, s
+    return pin.SE3(R, np.zeros(3))
+
+
 @given(se3s(), st.booleans())
+@example(_rot_z_sin(2.22507386e-308), True)  # hypothesis found it: atan2(s, w)/s overflowed
 def test_exp_log_round_trip(T, flip):
     """exp(log x) = x exactly (not only up to sign), except at −Ô whose log the paper defines
     as 0 (exp gives +Ô, the same pose)."""
@@ -371,3 +379,14 @@ def test_batch_class_api():
     np.testing.assert_allclose(X[1].to_se3().homogeneous, Ts[1].homogeneous, atol=1e-12)
     assert X.log().shape == (4, 6)
     assert [x.shape for x in X] == [()] * 4
+
+
+@pytest.mark.parametrize("s", [2.2250738585072014e-308, 5e-324, 1e-200, 1e-12, 9.9e-7])
+def test_log_near_minus_identity_is_finite(s):
+    """Near −O (w < 0, tiny |q_v| = s) the factor ``atan2(s, w)/s ≈ π/s`` overflowed to inf
+    for s ~ 1e-308; the log must be ``π n`` (φ/2 ≈ π about the axis n), finite, in both the
+    one-quaternion and the batched paths, within 1e-12."""
+    q = np.array([-math.sqrt(1.0 - s * s), 0.0, 0.0, s])
+    expected = np.array([0.0, 0.0, math.atan2(s, q[0])])
+    np.testing.assert_allclose(dq.quat_log(q), expected, atol=1e-12)
+    np.testing.assert_allclose(dq.quat_log(np.stack([q, q])), [expected, expected], atol=1e-12)
