@@ -13,9 +13,10 @@ the file must be a regular file of at most 1 MiB); ``run_scenario(spec)`` runs i
 
 The file format (segments numbered from 1 in messages and in the JSON)::
 
-    robot = "panda"        # name or TOML path; optional: law, kp, kd, dt, q0, observer, name,
-                           # description, settle, position_tolerance, orientation_tolerance,
-                           # avoidance_kp, avoidance_kd
+    robot = "panda"        # name or TOML path (relative: to this file's folder); optional:
+                           # law, kp, kd, dt, q0, observer (default true), mass_error, payload,
+                           # name, description, settle, position_tolerance,
+                           # orientation_tolerance, avoidance_kp, avoidance_kd
     [[obstacle]]           # kind = plane (point, normal) | sphere (center, radius)
     kind = "plane"         #        | box (center, size: axis-aligned); margin (default 0.01 m)
     point = [0.0, 0.0, 0.10]
@@ -124,8 +125,16 @@ class ScenarioSpec:
     kd: tuple[float, ...] | None = None
     dt: float = 1e-3
     q0: tuple[float, ...] | None = None
-    observer: bool = False
-    """Disturbance observer (not in this version: only ``false`` is accepted)."""
+    observer: bool = True
+    """Feed the generalized-momentum disturbance observer's estimate into the QP's dynamics,
+    as ``track``, ``demo`` and ``soak`` do by default (``observer = false``: the plain model;
+    :attr:`~dq_taskspace.jobs.loop.LoopSpec.observer`)."""
+    mass_error: float = 1.0
+    """Controller-side scale of the link masses and inertias, in [0.1, 10] (1 = exact model;
+    ``track --mass-error``)."""
+    payload: float = 0.0
+    """Point mass at the end effector that only the simulated arm has, in [0, MAX_PAYLOAD] kg
+    (``track --payload``)."""
     name: str = "scenario"
     description: str = ""
     settle: float = 0.5
@@ -150,8 +159,8 @@ class ScenarioSpec:
 class RunSpec:
     """A scenario run seen as a ``track`` run: the fields of
     :class:`~dq_taskspace.jobs.track.TrackSpec` that ``track``'s JSON, table, notes and output
-    files read (the scenario injects no faults, keeps the reference governor and logs every
-    step)."""
+    files read (the scenario's faults are its model errors ``mass_error`` and ``payload``, no
+    measurement faults; it keeps the reference governor and logs every step)."""
 
     robot: str
     law: str
@@ -159,13 +168,21 @@ class RunSpec:
     dt: float
     trajectory: str = "scenario"
     faults: Faults = field(default_factory=Faults)
-    """No faults (the shared record of :mod:`dq_taskspace.jobs.loop`)."""
+    """The model errors (the shared record of :mod:`dq_taskspace.jobs.loop`)."""
     governor: bool = True
     log_every: int = 1
 
     @property
     def law_name(self) -> str:
         return self.law
+
+    @property
+    def payload(self) -> float:
+        return self.faults.payload
+
+    @property
+    def torque_scale(self) -> float:
+        return self.faults.torque_scale
 
 
 class SegmentResult(NamedTuple):
@@ -223,9 +240,9 @@ class ScenarioResult:
 # --------------------------------------------------------------------------------------------
 
 _TOP = {
-    "robot", "law", "kp", "kd", "dt", "q0", "observer", "name", "description", "settle",
-    "position_tolerance", "orientation_tolerance", "avoidance_kp", "avoidance_kd", "obstacle",
-    "segment",
+    "robot", "law", "kp", "kd", "dt", "q0", "observer", "mass_error", "payload", "name",
+    "description", "settle", "position_tolerance", "orientation_tolerance", "avoidance_kp",
+    "avoidance_kd", "obstacle", "segment",
 }  # fmt: skip
 _OBSTACLE_KEYS = {
     "plane": ({"point", "normal"}, set()),
@@ -279,6 +296,9 @@ MAX_REACH = 10.0
 MAX_WORLD = 100.0
 #: Largest obstacle margin [m].
 MAX_MARGIN = 1.0
+#: Largest unmodelled payload [kg] (the shipped arms carry a few kg; an arm that cannot hold
+#: it against gravity at q0 is refused when the run starts).
+MAX_PAYLOAD = 100.0
 #: Largest circle / figure-eight radius [m].
 MAX_RADIUS = 10.0
 #: Most circle / figure-eight periods in one segment.
@@ -426,8 +446,12 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
             kw[k] = _num(path, k, raw[k], lo=0.0, lo_open=lo_open, hi=hi)
     if "observer" in raw:
         kw["observer"] = _bool(path, "observer", raw["observer"])
-        if kw["observer"]:
-            raise _err(path, "observer", "this version has no disturbance observer; use false")
+    if "mass_error" in raw:
+        kw["mass_error"] = _num(path, "mass_error", raw["mass_error"], lo=0.1, lo_open=False,
+                                hi=10.0)  # fmt: skip
+    if "payload" in raw:
+        kw["payload"] = _num(path, "payload", raw["payload"], lo=0.0, lo_open=False,
+                             hi=MAX_PAYLOAD)  # fmt: skip
     if "description" in raw:
         d = raw["description"]
         if not isinstance(d, str):
@@ -524,9 +548,11 @@ def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
 def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
                  viewer: Any = None) -> ScenarioResult:  # fmt: skip
     """Run ``spec`` in closed loop (the same loop as ``track``: law, torque QP with the
-    obstacle rows when there are obstacles, controller with its reference governor, simulator)
-    and compute its figures."""
+    obstacle rows when there are obstacles, disturbance observer unless ``observer = false``,
+    controller with its reference governor, simulator; the model errors ``mass_error`` and
+    ``payload`` as ``track``'s) and compute its figures."""
     from dq_taskspace.jobs.loop import LoopSpec, _check_q0, build_loop
+    from dq_taskspace.jobs.track import _check_holdable
     from dq_taskspace.robot.model import load_robot
 
     base = robot if robot is not None else load_robot(spec.robot)
@@ -537,21 +563,31 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
                    spec.q0) from None  # fmt: skip
     traj = build_segments(base.ee_pose(q0), spec.segments)
     obstacles = [o.obstacle() for o in spec.obstacles]
+    faults = Faults(mass_error=spec.mass_error, payload=spec.payload)
+    tspec = RunSpec(robot=spec.robot, law=spec.law, duration=spec.duration, dt=spec.dt,
+                    faults=faults)  # fmt: skip
     loop = build_loop(
         LoopSpec(robot=spec.robot, law=spec.law, kp=spec.kp, kd=spec.kd, reference=traj,
                  q0=None if spec.q0 is None else spec.q0, dt=spec.dt,
                  obstacles=tuple(obstacles), avoidance_kp=spec.avoidance_kp,
-                 avoidance_kd=spec.avoidance_kd),
+                 avoidance_kd=spec.avoidance_kd, observer=spec.observer, faults=faults),
         robot=base,
         on_control_step=None if viewer is None else viewer.callback,
     )  # fmt: skip
+    try:
+        _check_holdable(loop.plant, loop.q0, tspec)  # type: ignore[arg-type]
+    except ConfigError:  # the robot file's own torque limits: named by that file
+        raise
+    except InvalidInput as e:  # the payload: the scenario file and key, not the Python name
+        raise _err(spec.path or Path("<scenario>"), "payload", str(e).removeprefix("payload: "),
+                   spec.payload) from None  # fmt: skip
     notes = _safety_notes(base, spec, traj, obstacles)
     for msg in notes:
         warnings.warn(msg, ScenarioWarning, stacklevel=2)
     log, metrics, sv = simulate_and_measure(loop, base, spec.duration, notes, swept=swept)
-    tspec = RunSpec(robot=spec.robot, law=spec.law, duration=spec.duration, dt=spec.dt)
+    stats = None if loop.observer is None else loop.observer.stats()
     track = TrackResult(tspec, loop.plant, traj, log, metrics, sv, tuple(notes), loop.backend,
-                        notes=figure_notes(tspec, log))  # fmt: skip
+                        stats, notes=figure_notes(tspec, log))  # fmt: skip
     dists = None
     dmin = None
     if obstacles:

@@ -68,6 +68,10 @@ BAD = [
     (GOOD.replace("duration = 2.5", "duration = 2.5\noffset = [0, 0, 0.1]"), "segment[1].target"),
     ('law = "pid"\n' + GOOD, "'law'"),
     ("observer = 1\n" + GOOD, "'observer'"),
+    ('observer = "yes"\n' + GOOD, "'observer'"),
+    ("mass_error = 0.05\n" + GOOD, "'mass_error'"),
+    ("payload = -1.0\n" + GOOD, "'payload'"),
+    ("payload = 1e300\n" + GOOD, "'payload'"),
     (GOOD.split("[[segment]]")[0], "'segment'"),
     ("[[segment]\nkind = 1", "malformed TOML"),
 ]
@@ -233,3 +237,54 @@ def test_json_without_obstacles_has_null_distance(tmp_path, capsys):
     js = json.loads(cap.out)
     assert js["min_obstacle_distance_m"] is None
     assert js["segments"][0]["reached"] is True
+
+
+PAYLOAD = """
+payload = 2.0
+observer = {observer}
+[[segment]]
+kind = "move"
+offset = [0.0, 0.1, -0.05]
+duration = 1.0
+[[segment]]
+kind = "circle"
+radius = 0.05
+period = 2.0
+ramp = 0.5
+"""
+
+
+def test_observer_with_an_unknown_payload_tracks_at_least_as_well_as_without(tmp_path):
+    """``observer = true`` (the default, as ``track``'s) against ``false``, the plant carrying
+    2 kg the controller does not know: without the observer the payload is a steady gravity
+    error the PD cannot remove (tens of mm, no segment reached); with it the error stays about
+    1 mm and every segment is reached. Tolerance: the observer's maximum position error is at
+    most the plain model's (no margin needed: measured 1.3 mm against 50.7 mm). The segmented
+    reference runs on the Python backend (the native step has no SegmentedTrajectory), the
+    same observer as the native one (tests/unit/test_observer.py)."""
+    runs = {}
+    for observer in ("true", "false"):
+        path = tmp_path / f"observer_{observer}.toml"
+        path.write_text(PAYLOAD.format(observer=observer))
+        spec = load_scenario(path)
+        assert spec.observer is (observer == "true") and spec.payload == 2.0
+        runs[observer] = run_scenario(spec, swept=False)
+    on, off = runs["true"], runs["false"]
+    pe_on, pe_off = on.track.metrics.position_error_m, off.track.metrics.position_error_m
+    assert pe_on.max <= pe_off.max
+    assert pe_on.steady_max < 1e-3 < 1e-2 < pe_off.steady_max  # 0.35 mm against 50.7 mm
+    assert all(s.reached for s in on.segments)
+    assert not any(s.reached for s in off.segments)
+    js_on, js_off = scenario_json(on), scenario_json(off)
+    assert js_on["observer"] is True and js_off["observer"] is False
+    assert js_on["observer_estimate"]["max_ratio"] > 0.05  # it did estimate the payload
+    assert js_on["faults"]["payload"] == 2.0
+    for r in (on, off):
+        assert r.track.metrics.torque_limit_violations == 0 and r.track.metrics.qp_failures == 0
+
+
+def test_observer_defaults_to_on_as_in_track():
+    from dq_taskspace.jobs.track import TrackSpec
+
+    assert parse_scenario(GOOD).observer is TrackSpec().observer is True
+    assert parse_scenario("observer = false\n" + GOOD).observer is False
