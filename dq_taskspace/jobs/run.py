@@ -25,6 +25,8 @@ The file format (segments numbered from 1 in messages and in the JSON)::
     kind = "move"          #        | hold (duration) | circle | figure8 (radius, period,
     target = [0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]   # cycles, plane, tilt, ramp)
     duration = 2.5
+    route = "screw"        # auto | screw (both the screw); joint is refused (why:
+                           # reference.segments.JOINT_ROUTE_UNSUPPORTED)
 
 Frames: targets are ``[x, y, z, qw, qx, qy, qz]`` in the base frame, offsets base-frame
 translations [m]; obstacles are fixed in the base frame.
@@ -61,6 +63,7 @@ from dq_taskspace.jobs.track import (
 from dq_taskspace.laws import ARM_LAWS
 from dq_taskspace.qp.constraints.obstacles import DEFAULT_MARGIN, Obstacle, ObstacleAvoidance
 from dq_taskspace.reference.segments import (
+    JOINT_ROUTE_UNSUPPORTED,
     ROUTES,
     SEGMENT_KINDS,
     SegmentedTrajectory,
@@ -374,6 +377,8 @@ def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
         if not isinstance(r, str) or r not in ROUTES:
             raise _err(path, pre + "route", f"unknown route {r!r}; expected one of "
                        f"{', '.join(ROUTES)}", r)  # fmt: skip
+        if r == "joint":
+            raise _err(path, pre + "route", JOINT_ROUTE_UNSUPPORTED, r)
         kw["route"] = r
     for k, hi in (("radius", MAX_RADIUS), ("period", MAX_TIME), ("cycles", MAX_CYCLES)):
         if k in raw:

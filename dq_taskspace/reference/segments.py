@@ -48,6 +48,7 @@ from dq_taskspace.reference.trajectory import (
 )
 
 __all__ = [
+    "JOINT_ROUTE_UNSUPPORTED",
     "ROUTES",
     "SEGMENT_KINDS",
     "Piece",
@@ -59,8 +60,21 @@ __all__ = [
 
 #: Segment kinds of a scenario.
 SEGMENT_KINDS: tuple[str, ...] = ("move", "hold", "line", "circle", "figure8")
-#: Routes of a ``move`` (``auto`` is the screw in this version).
+#: Routes of a ``move``: ``auto`` and ``screw`` are the screw; ``joint`` is refused
+#: (:data:`JOINT_ROUTE_UNSUPPORTED` says why).
 ROUTES: tuple[str, ...] = ("auto", "screw", "joint")
+#: Why a scenario's ``move`` has no joint route, and what works instead. The joint route
+#: (:mod:`dq_taskspace.reference.joint_route`) is planned by inverse kinematics from the joint
+#: positions the arm has when the move starts and lasts as long as the joint speed and
+#: acceleration limits require; a segmented reference is built from poses before the run, with
+#: the durations of the file, so neither the start posture nor the timing is known then.
+JOINT_ROUTE_UNSUPPORTED = (
+    "'joint' is not available in a scenario: the joint route is planned from the arm's joint "
+    "positions when the move starts and takes as long as the joint limits require, but a "
+    "scenario's reference is built from poses before the run, with the file's durations; use "
+    "route = 'screw' (or 'auto', the screw here), or `dq-taskspace track --trajectory pose "
+    "--route joint` for a joint-space move to one target"
+)
 
 
 class StraightLine(Trajectory):
@@ -123,7 +137,8 @@ class SegmentSpec:
     target: tuple[float, ...] | None = None
     offset: tuple[float, float, float] | None = None
     route: str = "auto"
-    """move: ``auto`` | ``screw`` | ``joint``."""
+    """move: ``auto`` | ``screw`` (both the screw); ``joint`` is refused
+    (:data:`JOINT_ROUTE_UNSUPPORTED`)."""
     radius: float = 0.05
     """circle / figure8 [m]."""
     period: float = 4.0
@@ -186,12 +201,8 @@ def _piece_trajectory(spec: SegmentSpec, x: np.ndarray) -> Trajectory:
         if kind == "line":
             return StraightLine(x, goal, spec.duration_s)
         if spec.route == "joint":
-            raise InvalidInput(
-                "route: 'joint' needs the joint-space route of reference/joint_route.py, "
-                "which this version does not have; use 'screw' or 'auto'",
-                name="route",
-                value=spec.route,
-            )
+            raise InvalidInput(f"route: {JOINT_ROUTE_UNSUPPORTED}", name="route",
+                               value=spec.route)  # fmt: skip
         return PoseTarget(x, goal, spec.duration_s)
     if kind in ("circle", "figure8"):
         return make_trajectory(

@@ -288,3 +288,23 @@ def test_observer_defaults_to_on_as_in_track():
 
     assert parse_scenario(GOOD).observer is TrackSpec().observer is True
     assert parse_scenario("observer = false\n" + GOOD).observer is False
+
+
+def test_joint_route_is_refused_naming_the_segment_and_what_works(tmp_path, capsys):
+    """``route = "joint"`` on a move: exit 2 before the run, one line naming the file and
+    ``segment[1].route``, why (the joint route is planned from the joint positions at the
+    move's start, unknown when the scenario's reference is built) and what works instead."""
+    path = tmp_path / "joint.toml"
+    path.write_text(GOOD.replace("duration = 2.5", 'duration = 2.5\nroute = "joint"'))
+    rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    (line,) = err.strip().splitlines()
+    assert line.startswith(f"dq-taskspace run: error: {path}: key 'segment[1].route': "
+                           "'joint' is not available in a scenario: "), line  # fmt: skip
+    assert "joint positions when the move starts" in line
+    assert "route = 'screw'" in line and "track --trajectory pose --route joint" in line
+    assert not (tmp_path / "out").exists()
+    for route in ("screw", "auto"):  # what works instead
+        spec = parse_scenario(GOOD.replace("duration = 2.5", f'duration = 2.5\nroute = "{route}"'))
+        assert spec.segments[0].route == route
