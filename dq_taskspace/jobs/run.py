@@ -123,6 +123,8 @@ class ScenarioSpec:
     segments: tuple[SegmentSpec, ...]
     obstacles: tuple[ObstacleSpec, ...] = ()
     robot: str = "panda"
+    """A shipped robot's name, or a robot TOML path (a relative path in the file is taken
+    relative to the file's folder; kept here joined to it)."""
     law: str = "dq"
     kp: tuple[float, ...] | None = None
     kd: tuple[float, ...] | None = None
@@ -427,7 +429,7 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
         "name": _folder_name(path, raw.get("name", path.stem)),
     }
     if "robot" in raw:
-        kw["robot"] = _str(path, "robot", raw["robot"])
+        kw["robot"] = _robot_path(path, _str(path, "robot", raw["robot"]))
     if "law" in raw:
         law = raw["law"]
         if not isinstance(law, str) or law not in ARM_LAWS:
@@ -467,6 +469,16 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
         raise _err(path, "segment", f"the segments and settle last {spec.duration:g} s, longer "
                    f"than {MAX_TIME:g} s", spec.duration)  # fmt: skip
     return spec
+
+
+def _robot_path(path: Path, robot: str) -> str:
+    """A robot name as it is; a relative robot TOML path (ends in ``.toml`` or holds a path
+    separator, as :func:`~dq_taskspace.robot.model.load_robot` reads it) joined to the scenario
+    file's folder, as include paths are, so the file runs from any working directory."""
+    if not (robot.endswith(".toml") or "/" in robot or "\\" in robot):
+        return robot
+    p = Path(robot).expanduser()
+    return str(p if p.is_absolute() else path.parent / p)
 
 
 def _folder_name(path: Path, v: Any) -> str:

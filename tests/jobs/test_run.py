@@ -308,3 +308,27 @@ def test_joint_route_is_refused_naming_the_segment_and_what_works(tmp_path, caps
     for route in ("screw", "auto"):  # what works instead
         spec = parse_scenario(GOOD.replace("duration = 2.5", f'duration = 2.5\nroute = "{route}"'))
         assert spec.segments[0].route == route
+
+
+def test_a_relative_robot_path_is_relative_to_the_scenario_file(tmp_path, monkeypatch, capsys):
+    """``robot = "arms/arm.toml"`` names the file beside the scenario, whatever the working
+    directory: run from another folder that has its own ``arms/arm.toml`` (another robot
+    name), the scenario's robot is the one loaded; an absolute path and a name are kept."""
+    panda = (ROOT / "robots" / "panda.toml").read_text()
+    scen, other = tmp_path / "scen", tmp_path / "other"
+    for folder, name in ((scen, "scenario_arm"), (other, "cwd_arm")):
+        (folder / "arms").mkdir(parents=True)
+        (folder / "arms" / "arm.toml").write_text(
+            panda.replace('name = "panda"', f'name = "{name}"'))  # fmt: skip
+    path = scen / "s.toml"
+    path.write_text('robot = "arms/arm.toml"\n[[segment]]\nkind = "hold"\nduration = 0.05\n')
+    monkeypatch.chdir(other)
+    rc = main(["run", "../scen/s.toml", "--out", "o", "--json", "-", "--quiet", "--no-plots",
+               "--no-scene"])  # fmt: skip
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert json.loads(cap.out)["robot"] == "scenario_arm"
+    assert load_scenario("../scen/s.toml").robot == str(Path("../scen/arms/arm.toml"))
+    absolute = str(scen / "arms" / "arm.toml")
+    assert parse_scenario(f'robot = "{absolute}"\n' + GOOD, path).robot == absolute
+    assert parse_scenario('robot = "ur5"\n' + GOOD, path).robot == "ur5"
