@@ -648,21 +648,32 @@ def scenario_json(result: ScenarioResult) -> dict[str, Any]:
 
 
 def summary_table(result: ScenarioResult) -> str:
-    """The track table plus one line per segment."""
-    from dq_taskspace.jobs.track import summary_table as track_table
+    """The track table with a ``min obstacle distance`` row in its columns, then a table of
+    one line per segment (:func:`_columns`)."""
+    from dq_taskspace.jobs.track import format_rows, summary_rows
 
-    lines = [track_table(result.track)]
     d = result.min_obstacle_distance_m
-    lines.append(f"min obstacle distance{'':18}{'n/a' if d is None else f'{d * 1e3:.1f} mm'}")
-    lines.append("segment  kind     start–end [s]   pos err max/final [mm]   rot final [rad]  "
-                 "reached")  # fmt: skip
-    for s in result.segments:
-        lines.append(
-            f"{s.index:>7}  {s.kind:<8} {s.start_s:6.2f}–{s.end_s:<6.2f}   "
-            f"{s.position_error_max_m * 1e3:8.2f} / {s.position_error_final_m * 1e3:<8.2f}"
-            f"   {s.orientation_error_final_rad:13.4f}  {'yes' if s.reached else 'NO'}"
-        )
-    return "\n".join(lines)
+    rows = [*summary_rows(result.track),
+            ("min obstacle distance", "n/a" if d is None else f"{d * 1e3:.1f} mm")]  # fmt: skip
+    head = ("segment", "kind", "start [s]", "end [s]", "pos err max [mm]", "final [mm]",
+            "rot final [rad]", "reached")  # fmt: skip
+    segs = [(str(s.index), s.kind, f"{s.start_s:.2f}", f"{s.end_s:.2f}",
+             f"{s.position_error_max_m * 1e3:.2f}", f"{s.position_error_final_m * 1e3:.2f}",
+             f"{s.orientation_error_final_rad:.4f}", "yes" if s.reached else "NO")
+            for s in result.segments]  # fmt: skip
+    left = (False, True, False, False, False, False, False, True)
+    return format_rows(rows) + "\n" + _columns(head, segs, left)
+
+
+def _columns(head: tuple[str, ...], rows: list[tuple[str, ...]], left: tuple[bool, ...]) -> str:
+    """A plain-text table: each column as wide as its widest cell, two spaces apart, text
+    (``left``) left-aligned and numbers right-aligned under their headers."""
+    widths = [max(len(c) for c in col) for col in zip(head, *rows, strict=True)]
+    return "\n".join(
+        "  ".join(c.ljust(w) if lf else c.rjust(w)
+                  for c, w, lf in zip(r, widths, left, strict=True)).rstrip()
+        for r in (head, *rows)
+    )  # fmt: skip
 
 
 def write_outputs(result: ScenarioResult, out: str | Path, *, plots: bool = True,

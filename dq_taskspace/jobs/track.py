@@ -39,8 +39,10 @@ __all__ = [
     "WorkspaceWarning",
     "fallback_warning",
     "figure_notes",
+    "format_rows",
     "run_track",
     "simulate_and_measure",
+    "summary_rows",
     "track_json",
     "write_outputs",
     "write_run_files",
@@ -561,7 +563,19 @@ def _observer_row(stats: Any) -> str:
 
 
 def summary_table(result: TrackResult) -> str:
-    """A short human-readable table of a run's figures."""
+    """A short human-readable table of a run's figures (:func:`summary_rows`, aligned by
+    :func:`format_rows`)."""
+    return format_rows(summary_rows(result))
+
+
+def format_rows(rows: list[tuple[str, str]]) -> str:
+    """``label  value`` lines, the values in one column two spaces after the longest label."""
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
+
+
+def summary_rows(result: TrackResult) -> list[tuple[str, str]]:
+    """The (label, value) rows of :func:`summary_table`."""
     m = result.metrics
     s = result.spec
     pe, oe = m.position_error_m, m.orientation_error_rad
@@ -589,8 +603,7 @@ def summary_table(result: TrackResult) -> str:
         ("final max |v_i|", f"{float(np.max(np.abs(result.log.v[-1]))):.4f} rad/s"),
         ("disturbance observer", _observer_row(result.observer)),
     ]  # fmt: skip
-    w = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
+    return rows
 
 
 #: every file ``write_outputs`` may write (an earlier run's that this one does not write are

@@ -332,3 +332,39 @@ def test_a_relative_robot_path_is_relative_to_the_scenario_file(tmp_path, monkey
     absolute = str(scen / "arms" / "arm.toml")
     assert parse_scenario(f'robot = "{absolute}"\n' + GOOD, path).robot == absolute
     assert parse_scenario('robot = "ur5"\n' + GOOD, path).robot == "ur5"
+
+
+def _cells(line: str) -> list[tuple[int, int]]:
+    """(start, end) of the cells of a table line: runs of text separated by 2+ spaces."""
+    import re
+
+    return [m.span() for m in re.finditer(r"\S+(?: \S+)*", line)]
+
+
+def test_the_summary_table_is_aligned(through_table):
+    """Every label row, ``min obstacle distance`` included, has its value in one column (two
+    spaces after the longest label); in the segment table every header and row has the same
+    cells, text left-aligned (same start) and numbers right-aligned (same end) under their
+    headers."""
+    from dq_taskspace.jobs.run import summary_table
+
+    result, _ = through_table
+    lines = summary_table(result).splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("segment"))
+    top, segs = lines[:k], lines[k:]
+    assert top[-1].startswith("min obstacle distance") and top[-1].endswith(" mm")
+    from dq_taskspace.jobs.track import summary_rows
+
+    labels = [k for k, _ in summary_rows(result.track)] + ["min obstacle distance"]
+    w = max(len(k) for k in labels)
+    assert len(top) == len(labels)
+    for ln, label in zip(top, labels, strict=True):  # every value starts in column w + 2
+        assert ln[:w].rstrip() == label and ln[w : w + 2] == "  " and ln[w + 2] != " ", ln
+    assert len(segs) == 1 + len(result.segments)
+    head = _cells(segs[0])
+    assert len(head) == 8
+    for ln in segs[1:]:
+        cells = _cells(ln)
+        assert len(cells) == len(head), ln
+        for (hs, he), (cs, ce), text in zip(head, cells, (0, 1, 0, 0, 0, 0, 0, 1), strict=True):
+            assert (cs == hs) if text else (ce == he), (segs[0], ln)
