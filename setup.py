@@ -8,6 +8,11 @@ Everything comes from the build requirements of pyproject.toml, nothing is downl
   the library itself is the wheel's ``ext_builtin``, loaded at run time (core.cpp);
 - pybind11 for the module.
 
+A second module, ``dq_taskspace.native._sweep`` (``sweep.cpp``: the swept volume's voxel
+marking), needs neither Pinocchio nor OSQP; it is compiled with ``-ffp-contract=off`` so that its
+floating-point operations are the numpy reference's, one by one (no fused multiply-add), and
+``-fno-trapping-math``, which changes no result and lets the compiler vectorise its comparisons.
+
 The ``pin`` and ``osqp`` of the build must be the ones installed at run time (the same pinned
 versions in ``[build-system] requires`` and ``dependencies``): the extension uses Pinocchio's C++
 ABI and OSQP's struct layouts. At run time ``libpinocchio_default`` is found through the rpath
@@ -85,7 +90,13 @@ def _extensions() -> list:
             runtime_library_dirs=["$ORIGIN/../../cmeel.prefix/lib"],
             extra_compile_args=["-O3", "-Wno-deprecated-declarations"],
             cxx_std=17,
-        )
+        ),
+        Pybind11Extension(
+            "dq_taskspace.native._sweep",
+            [str(src / "sweep.cpp")],
+            extra_compile_args=["-O3", "-ffp-contract=off", "-fno-trapping-math"],
+            cxx_std=17,
+        ),
     ]
 
 

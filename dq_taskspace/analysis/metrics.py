@@ -129,8 +129,11 @@ def screw_deviation(x: ArrayLike, x_start: ArrayLike, x_goal: ArrayLike, n: int 
     """Largest distance (m) of the executed positions from the ScLERP screw path start → goal.
 
     The screw path is sampled at ``n`` points; each executed position is compared with its
-    nearest sample.
+    nearest sample (found with a k-d tree: the same Euclidean distance as the brute-force
+    comparison of every position with every sample, to round-off).
     """
+    from scipy.spatial import cKDTree
+
     from dq_taskspace.geometry.dualquat import sclerp
 
     t = dq_translation(np.asarray(x, dtype=float))
@@ -138,8 +141,8 @@ def screw_deviation(x: ArrayLike, x_start: ArrayLike, x_goal: ArrayLike, n: int 
     x0 = np.broadcast_to(np.asarray(x_start, float), (n, 8))
     x1 = np.broadcast_to(np.asarray(x_goal, float), (n, 8))
     path = dq_translation(sclerp(x0, x1, s))
-    d = np.linalg.norm(t[:, None, :] - path[None, :, :], axis=-1).min(axis=1)
-    return float(d.max())
+    d, _ = cKDTree(path).query(t)
+    return float(np.max(d))
 
 
 def time_to_converge(

@@ -22,7 +22,10 @@ Method (issue 6):
    holds and a 1 kHz log costs no more than a 100 Hz one.
 3. *Occupancy.* Every sample is transformed by every kept pose (batched); a voxel is occupied
    when a transformed sample lies within ``ρ = voxel / 2`` of its **centre** (so each sample marks
-   at most one voxel). The volume is the number of occupied voxels × voxel³.
+   at most one voxel). The volume is the number of occupied voxels × voxel³. The marking runs
+   in double precision, compiled (``native/src/sweep.cpp``, ``dq_taskspace.native._sweep``)
+   when built, else in numpy (:func:`_mark_python`, the reference): the same IEEE operations
+   in the same order, so the same voxels either way.
 
 Why the erosion: marking "the voxel that contains a sample" dilates the solid by about half a
 voxel per face (+15 % for a 10 cm box at 5 mm voxels). Marking voxel centres within ρ of a
@@ -55,6 +58,7 @@ nearest surface sample).
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Sequence
@@ -80,6 +84,7 @@ from dq_taskspace.geometry.dualquat import (
 )
 
 __all__ = [
+    "KERNELS",
     "Box",
     "Compound",
     "Mesh",
@@ -92,6 +97,7 @@ __all__ = [
     "geometry_from_model",
     "geometry_from_robot",
     "swept_volume",
+    "with_samples",
 ]
 
 Array = NDArray[np.float64]
@@ -526,6 +532,22 @@ def body_samples(geometry: Any, voxel: float) -> tuple[Array, Array]:
     return np.concatenate(pts), np.concatenate(depth)
 
 
+def with_samples(geometry: Any, voxel: float) -> Compound:
+    """``geometry`` as a Compound of copies of its parts that hold their body samples for
+    ``voxel`` (computed here once, :func:`body_samples`) and nothing else of their caches: what
+    a worker process needs for :func:`swept_volume` at that voxel, small to pickle (the
+    samples, not the meshes' search trees). The same samples, so the same volumes."""
+    body_samples(geometry, voxel)
+    key = (float(voxel), _SPACING, _EROSION, _RADIUS, _FEATURE)
+    parts = []
+    for p in _parts(geometry):
+        c = copy.copy(p)
+        object.__setattr__(c, "_cache", {key: p._cache[key]})
+        parts.append(c)
+    name = geometry.name if isinstance(geometry, Compound) else "compound"
+    return Compound(tuple(parts), name=name)
+
+
 def geometry_from_model(
     model: Any, collision_model: Any, frame_id: int, geometry_names: Sequence[str]
 ) -> Compound:
@@ -686,30 +708,83 @@ class SweptVolume(NamedTuple):
         return verts.astype(float), faces[:, ::-1].astype(np.int64)
 
 
-def _mark(
+#: the kernels of the voxel marking (:func:`swept_volume`'s ``kernel``)
+KERNELS: tuple[str, ...] = ("native", "python")
+
+
+def _mark_python(
     occ: NDArray[np.bool_],
-    R: NDArray[np.float32],
-    t: NDArray[np.float32],
-    S: NDArray[np.float32],
-    r2: NDArray[np.float32],
+    R: Array,
+    t: Array,
+    S: Array,
+    r2: Array,
     strides: NDArray[np.int64],
-) -> None:
-    """occ[flat index of the voxel centre nearest R_k S_m + t_k] = True where that centre is
-    within sqrt(r2_m) (voxel units) of the point; batched over poses k and samples m."""
+) -> int:
+    """occ[flat index of the voxel centre nearest u = R_k S_m + t_k] = True where that centre
+    is within sqrt(r2_m) (voxel units) of u; batched over poses k and samples m. The reference
+    of the native kernel (``native/src/sweep.cpp``): IEEE double operations in a fixed order,
+    ``u_i = ((R_i0 s_0 + R_i1 s_1) + R_i2 s_2) + t_i``, ``c = rint(u)``, ``f = u − c``,
+    ``|f|² = (f_0² + f_1²) + f_2²``, flat index ``(c_0 st_0 + c_1 st_1) + c_2``: both mark the
+    same voxels bit for bit. Returns the number of marking (pose, sample) pairs."""
     st = strides.astype(np.float64)
     chunk = max(1, _BATCH // len(S))
-    ST = np.ascontiguousarray(S.T)
+    s0, s1, s2 = (np.ascontiguousarray(S[:, i]) for i in range(3))
+    hits = 0
     for k in range(0, len(R), chunk):
-        u = np.matmul(R[k : k + chunk], ST)  # (K, 3, M)
-        u += t[k : k + chunk, :, None]
-        iu = np.rint(u)
-        u -= iu
-        u *= u
-        m = u.sum(axis=1) <= r2  # (K, M) against (M,)
-        flat = iu[:, 0, :] * st[0]
-        flat += iu[:, 1, :] * st[1]
-        flat += iu[:, 2, :]
+        Rk, tk = R[k : k + chunk], t[k : k + chunk]
+        d2 = None
+        flat = None
+        for i in range(3):
+            u = Rk[:, i, 0, None] * s0  # (K, M)
+            u += Rk[:, i, 1, None] * s1
+            u += Rk[:, i, 2, None] * s2
+            u += tk[:, i, None]
+            c = np.rint(u)
+            u -= c
+            u *= u
+            if d2 is None:
+                d2, flat = u, c * st[0]
+            else:
+                d2 += u
+                if i == 1:
+                    flat += c * st[1]
+                else:
+                    flat += c
+        m = d2 <= r2  # (K, M) against (M,)
+        hits += int(np.count_nonzero(m))
         occ[flat[m].astype(np.int64)] = True
+    return hits
+
+
+def _mark(kernel: str, occ: NDArray[np.bool_], *args: Any) -> int:
+    """:func:`_mark_python` ``(occ, R, t, S, r2, strides)``, or the same marking compiled
+    (``kernel == "native"``)."""
+    if kernel == "native":
+        return int(_native_sweep().mark(occ.view(np.uint8), *args))
+    return _mark_python(occ, *args)
+
+
+def _native_sweep() -> Any:
+    """The compiled marking kernel ``dq_taskspace.native._sweep``, or None when not built."""
+    import importlib
+
+    try:
+        return importlib.import_module("dq_taskspace.native._sweep")
+    except ImportError:
+        return None
+
+
+def _kernel(kernel: str | None) -> str:
+    """The marking kernel to use: ``native`` by default when built, else ``python``."""
+    if kernel is None:
+        return "native" if _native_sweep() is not None else "python"
+    if kernel not in KERNELS:
+        raise InvalidInput(f"kernel: expected one of {', '.join(KERNELS)} or None, got "
+                           f"{kernel!r}", name="kernel", value=kernel)  # fmt: skip
+    if kernel == "native" and _native_sweep() is None:
+        raise InvalidInput("kernel: the native marking kernel (dq_taskspace.native._sweep) is "
+                           "not built", name="kernel", value=kernel)  # fmt: skip
+    return kernel
 
 
 def swept_volume(
@@ -718,6 +793,7 @@ def swept_volume(
     voxel: float = 0.005,
     *,
     max_cells: int = 200_000_000,
+    kernel: str | None = None,
 ) -> SweptVolume:
     """Volume swept by ``geometry`` (EE frame) along ``poses`` (base frame), by voxel occupancy.
 
@@ -727,10 +803,13 @@ def swept_volume(
             (T_base_ee). Consecutive poses are joined by ScLERP (module doc: gap rule).
         voxel: voxel edge [m] (default 5 mm).
         max_cells: largest dense grid allowed (InvalidInput beyond).
+        kernel: the voxel marking: ``native`` (compiled, ``native/src/sweep.cpp``), ``python``
+            (numpy, the reference) or None (native when built); the same voxels either way.
     """
     voxel = positive(voxel, "voxel")  # [m]
     x = as_pose_array(poses)
     parts = _parts(geometry)
+    kernel = _kernel(kernel)
     n_est = sum(p._box_volume() for p in parts) / (_SPACING * voxel) ** 3
     if n_est > max_cells / 10:
         raise InvalidInput(
@@ -767,18 +846,18 @@ def swept_volume(
     # deeper than σ (the samples' covering radius) in the eroded solid at pose k-1, so some
     # sample marks it there too; by induction it is marked at pose 0 or by a shallow sample.
     deep = depth > (_EROSION + _RADIUS + 0.5 + _SPACING * math.sqrt(3) / 2) * voxel * 1.05
-    S_all = (samples / voxel).astype(np.float32)  # (M, 3) in voxel units
-    S_shallow = S_all[~deep]
+    S_all = samples / voxel  # (M, 3) in voxel units
+    S_shallow = np.ascontiguousarray(S_all[~deep])
     # marking radius: ρ, or less for samples shallower than e (edges), so that no sample's
     # ball pokes more than ρ - e out of the solid
     rad = np.minimum(_RADIUS, depth / voxel + (_RADIUS - _EROSION))
-    r2_all = (rad * rad).astype(np.float32)
-    r2_shallow = r2_all[~deep]
-    Rs = R.astype(np.float32)
-    ts = ((t - lo) / voxel - 0.5).astype(np.float32)  # voxel centres at integer coordinates
-    _mark(occ, Rs[:1], ts[:1], S_all, r2_all, strides)
+    r2_all = rad * rad
+    r2_shallow = np.ascontiguousarray(r2_all[~deep])
+    Rs = np.ascontiguousarray(R)
+    ts = (t - lo) / voxel - 0.5  # voxel centres at integer coordinates
+    _mark(kernel, occ, Rs[:1], ts[:1], S_all, r2_all, strides)
     if len(keys) > 1 and len(S_shallow):
-        _mark(occ, Rs[1:], ts[1:], S_shallow, r2_shallow, strides)
+        _mark(kernel, occ, Rs[1:], ts[1:], S_shallow, r2_shallow, strides)
     grid = occ.reshape(shape)
     grid.setflags(write=False)
     origin = lo + 0.5 * voxel

@@ -381,8 +381,37 @@ class StudyResult:
 # --------------------------------------------------------------------------------------------
 
 
+class _Model(NamedTuple):
+    """What a worker needs of the study's robot, loaded once in the study's process: the
+    robot's config, its full Pinocchio model and collision model (the URDF and its meshes are
+    not parsed again in every worker; the visual meshes are left out), and the EE geometry
+    with its body samples for :data:`VOXEL` already computed (:func:`sweep.with_samples`).
+    Pickled once per chunk of jobs."""
+
+    config: Any
+    model: Any
+    collision_model: Any
+    geometry: Any
+
+    @classmethod
+    def of(cls, robot) -> _Model:
+        from dq_taskspace.analysis.sweep import geometry_from_robot, with_samples
+
+        full, _, collision = robot._source
+        return cls(robot.config, full, collision, with_samples(geometry_from_robot(robot), VOXEL))
+
+    def robot(self):
+        """The study's :class:`~dq_taskspace.robot.model.Robot` (the same model and limits;
+        no visual meshes)."""
+        import pinocchio as pin
+
+        from dq_taskspace.robot.model import Robot
+
+        return Robot(self.config, _source=(self.model, pin.GeometryModel(), self.collision_model))
+
+
 class _Job(NamedTuple):
-    robot: str
+    robot: _Model
     task: Task
     laws: tuple[str, ...]
     duration: float
@@ -608,44 +637,17 @@ def _rigid_run(job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
     return rec, trace
 
 
-def _memoized_geometry(geometry):
-    """``geometry`` with each part's body samples computed once for all the runs of a job.
-
-    :func:`swept_volume.swept_volume` samples the solid on every call (for the Panda's hand
-    meshes that is most of its time); the parts here are copies whose sampling methods
-    remember their result, so every run of a task uses the very same samples. Falls back to
-    ``geometry`` itself if the parts do not have the expected sampling methods.
-    """
-    import copy
-    import functools
-
-    from dq_taskspace.analysis.sweep import Compound
-
-    parts = []
-    try:
-        for p in geometry.parts:
-            c = copy.copy(p)
-            for name in ("_local_samples", "_feature_samples"):
-                object.__setattr__(c, name, functools.lru_cache(maxsize=4)(getattr(p, name)))
-            parts.append(c)
-        return Compound(tuple(parts), name=geometry.name)
-    except (AttributeError, TypeError):
-        return geometry
-
-
 def _run_chunk(jobs: tuple[_Job, ...]) -> list[tuple[int, list[RunRecord], list[Trace]]]:
-    """Every law of each task of ``jobs`` (all for one robot), loading the robot and sampling
-    the EE geometry once for the chunk. Module-level so that any executor can pickle it."""
+    """Every law of each task of ``jobs`` (all for one robot), building the robot once for the
+    chunk (the rigid body needs only the EE geometry). Module-level so that any executor can
+    pickle it."""
     return list(_iter_chunk(jobs))
 
 
 def _iter_chunk(jobs: Sequence[_Job]):
     """Generator behind :func:`_run_chunk`: yields (task index, records, traces) per task."""
-    from dq_taskspace.analysis.sweep import geometry_from_robot
-    from dq_taskspace.robot.model import load_robot
-
-    robot = load_robot(jobs[0].robot)
-    geometry = _memoized_geometry(geometry_from_robot(robot))
+    robot = None if all(j.rigid for j in jobs) else jobs[0].robot.robot()
+    geometry = jobs[0].robot.geometry
     for job in jobs:
         recs, traces = [], []
         for law in job.laws:
@@ -725,7 +727,7 @@ def _execute(
     jobs: list[_Job], pool: Executor | None, bar, n_workers: int
 ) -> dict[int, tuple[list, list]]:
     """Run ``jobs`` on ``pool`` (None: in this process), in chunks of consecutive tasks
-    (about three chunks per worker; each chunk loads the robot and samples the geometry once);
+    (about three chunks per worker; each chunk builds the robot once);
     results keyed by task index. The chunking only groups work: every task's figures are the
     same in any chunk."""
     out: dict[int, tuple[list, list]] = {}
@@ -889,6 +891,7 @@ def run_study(
     if backend == "native":
         importlib.import_module("dq_taskspace.native")
     rob = load_robot(robot)
+    shipped = _Model.of(rob)
     kp_t = validate_gain(rob.config.kp if kp is None else kp, "kp")
     kd_t = validate_gain(rob.config.kd if kd is None else kd, "kd")
 
@@ -904,7 +907,7 @@ def run_study(
 
     def job(i: int) -> _Job:
         task = design[i] if design is not None else sample_task(rob, seed, i, bounds)
-        return _Job(str(robot), task, laws, float(duration), float(dt), kp_t, kd_t,
+        return _Job(shipped, task, laws, float(duration), float(dt), kp_t, kd_t,
                     bool(rigid), int(trace_every), bool(governor), backend, tol)  # fmt: skip
 
     client = None

@@ -261,3 +261,52 @@ def test_as_pose_array_normalises():
     x = as_pose_array(2.0 * np.array([1.0, 0, 0, 0, 0, 0.1, 0, 0]))
     assert x.shape == (1, 8)
     assert np.allclose(np.linalg.norm(x[0, :4]), 1.0)
+
+
+native_sweep = pytest.mark.skipif(
+    not __import__("importlib").util.find_spec("dq_taskspace.native._sweep"),
+    reason="the native marking kernel is not built",
+)
+
+
+@native_sweep
+@pytest.mark.parametrize("which", ["box", "sphere", "panda"])
+def test_native_marking_is_the_python_reference_voxel_for_voxel(which, panda):
+    """The compiled marking kernel (native/src/sweep.cpp) performs the numpy reference's IEEE
+    operations in the same order: the occupancy grids are identical, voxel for voxel (no
+    tolerance), on a box, an off-centre sphere and the Panda's hand mesh + finger boxes, along
+    a tilting circle and a fast turn (the gap rule inserts poses)."""
+    from dq_taskspace.analysis.sweep import geometry_from_robot
+
+    geom = {
+        "box": Box(SIZE, dq_from_rt(Q_TILT, [0.01, 0.02, -0.03])),
+        "sphere": Sphere(0.03, (0.05, 0.0, 0.02)),
+        "panda": geometry_from_robot(panda),
+    }[which]
+    turn = dq_from_rt(quat_axis_angle((1, 2, -0.5), np.linspace(0, 2.5, 40)), [0.3, 0.1, 0.5])
+    for poses in (benchmark_poses(duration=2.0, rate_hz=100.0), turn):
+        a = swept_volume(geom, poses, kernel="python")
+        b = swept_volume(geom, poses, kernel="native")
+        assert a.occupancy.shape == b.occupancy.shape and a.n_voxels > 0
+        assert np.array_equal(a.occupancy, b.occupancy)
+        assert a.volume_m3 == b.volume_m3
+
+
+def test_unknown_kernel_is_refused():
+    with pytest.raises(InvalidInput, match="kernel"):
+        swept_volume(Box(SIZE), benchmark_poses(1.0, 10.0), kernel="gpu")
+
+
+def test_with_samples_ships_the_same_samples(panda):
+    """with_samples: a pickled copy that keeps only the body samples sweeps the same voxels."""
+    import pickle
+
+    from dq_taskspace.analysis.sweep import body_samples, geometry_from_robot, with_samples
+
+    geom = geometry_from_robot(panda)
+    shipped = pickle.loads(pickle.dumps(with_samples(geom, 0.005)))
+    for (p, d), (q, e) in [(body_samples(geom, 0.005), body_samples(shipped, 0.005))]:
+        assert np.array_equal(p, q) and np.array_equal(d, e)
+    poses = benchmark_poses(duration=1.0, rate_hz=100.0)
+    assert np.array_equal(swept_volume(geom, poses).occupancy,
+                          swept_volume(shipped, poses).occupancy)  # fmt: skip
