@@ -516,17 +516,50 @@ class _StepProbe:
 
     def __call__(self, t: float, state) -> np.ndarray:
         tau = self._inner(t, state)
+        self.record(t, self._inner.last_qp, self._inner.last_law.accel, state.J, state.Jdot_qdot)
+        return tau
+
+    def record(self, t: float, res, demand: np.ndarray, J: np.ndarray, Jdot_qdot: np.ndarray):
+        """Record one control step: its QPResult ``res``, the law's demand ``a*`` (6,), the
+        LOCAL Jacobian ``J`` (6, nv) and ``J̇ q̇`` (6,) of its state."""
         k = self.k
         if k < self.t.size:
-            res = self._inner.last_qp
-            demand = self._inner.last_law.accel
             self.t[k] = t
             self.active[k] = res.fallback or bool(res.active_constraints)
             self.demand[k] = math.sqrt(float(demand @ demand))
-            d = state.J @ res.qdd + state.Jdot_qdot - demand
+            d = J @ res.qdd + Jdot_qdot - demand
             self.miss[k] = math.sqrt(float(d @ d))
         self.k = k + 1
-        return tau
+
+    @classmethod
+    def replay(cls, controller, log) -> _StepProbe:
+        """The probe of a run that did not call it (the native closed loop): ``controller``, a
+        fresh native controller of the same loop, steps again through the logged control
+        steps (every control step logged: ``log_every`` 1). Its steps are the loop's own, bit
+        for bit (the same deterministic step, the same states in the same order, from the
+        same initial controller state); the Jacobian and J̇ q̇ are its native State's, and
+        ``a − a*`` is formed for all steps at once (the same sums, to round-off)."""
+        rows = np.flatnonzero(log.control_step)
+        n, nv = rows.size, log.v.shape[1]
+        probe = cls(controller, n)
+        J = np.empty((n, 6, nv))
+        jdq = np.empty((n, 6))
+        qdd = np.empty((n, nv))
+        demand = np.empty((n, 6))
+        step, terms = controller.step_raw, controller.state_terms
+        for i, k in enumerate(rows.tolist()):
+            q, v = log.q[k], log.v[k]
+            step(float(log.t[k]), q, v)
+            probe.active[i] = controller.last_active
+            qdd[i] = controller.last_qdd
+            demand[i] = controller.last_accel
+            _, _, J[i], jdq[i], _, _ = terms(q, v)
+        probe.t[:] = log.t[rows]
+        probe.demand[:] = np.sqrt(np.einsum("ki,ki->k", demand, demand))
+        d = np.einsum("kij,kj->ki", J, qdd) + jdq - demand
+        probe.miss[:] = np.sqrt(np.einsum("ki,ki->k", d, d))
+        probe.k = n
+        return probe
 
     def figures(self, window: float = 0.05) -> dict[str, float | None]:
         """``active_bound_fraction``, ``accel_miss_50ms``, ``accel_miss`` (RunRecord)."""
@@ -568,7 +601,8 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
         backend=job.backend,
     )
     # on the python backend the loop's controller (task-space route, no observer) runs inside
-    # a probe that records the QP bounds and the realised task acceleration of every step
+    # a probe that records the QP bounds and the realised task acceleration of every step; the
+    # native closed loop calls no Python, so a fresh twin of its controller replays its steps
     probes: list[_StepProbe] = []
 
     def probe(inner) -> _StepProbe:
@@ -577,8 +611,9 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
 
     wrap = probe if job.backend == "python" else None
     log = build_loop(spec, robot=robot, wrap=wrap).run(duration)
-    none = dict.fromkeys(("active_bound_fraction", "accel_miss_50ms", "accel_miss"))
-    figures = probes[0].figures() if probes else none
+    if not probes:
+        probes.append(_StepProbe.replay(build_loop(spec, robot=robot).controller, log))
+    figures = probes[0].figures()
     m = summarize_log(log, robot.tau_limit)
     solve = log.qp_solve_us[np.isfinite(log.qp_solve_us)]
     rec = RunRecord(
@@ -811,8 +846,10 @@ def run_study(
             default, the Python path with a warning when the module is missing) or
             ``python``; the same runs to round-off (the native runs skip OSQP where no limit
             is active, so their ``qp_solve_us`` is mostly 0). The per-step probe of the QP
-            bounds and of the realised task acceleration needs the Python controller: on the
-            native backend ``active_bound_fraction`` and ``accel_miss*`` are None.
+            bounds and of the realised task acceleration (``active_bound_fraction``,
+            ``accel_miss*``) wraps the Python controller; on the native backend a fresh
+            native controller replays the closed loop's logged steps after the run
+            (:meth:`_StepProbe.replay`).
         tracking: run the tracking tasks of this design instead of sampled regulation tasks
             (``n_tasks``, ``duration`` and the reachability replacement do not apply; each
             task runs for its ramp + period; ``task_indices`` selects among them).

@@ -278,12 +278,14 @@ def _step(
         if mask is not None:
             k1 = k1 * mask
         w2 = w + h * k1
-        e = dq.dq_exp_screw(np.stack([(0.5 * h) * w, (0.5 * h) * w2]))
-        xe = dq.dq_mul(x, e[0])
-        k2 = np.asarray(accel(t + h, dq.dq_mul(xe, e[0]), w2), dtype=float)
+        # one twist per call: dq_exp_screw's plain-float path (the batched one costs more for
+        # two twists than two scalar calls)
+        e0, e1 = dq.dq_exp_screw((0.5 * h) * w), dq.dq_exp_screw((0.5 * h) * w2)
+        xe = dq.dq_mul(x, e0)
+        k2 = np.asarray(accel(t + h, dq.dq_mul(xe, e0), w2), dtype=float)
         if mask is not None:
             k2 = k2 * mask
-        return np.asarray(dq.dq_mul(xe, e[1]), dtype=float), w + (0.5 * h) * (k1 + k2), k1
+        return np.asarray(dq.dq_mul(xe, e1), dtype=float), w + (0.5 * h) * (k1 + k2), k1
     ks: list[np.ndarray] = []
     ws: list[np.ndarray] = []
     for i in range(len(b)):

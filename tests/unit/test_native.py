@@ -562,7 +562,9 @@ def test_missing_module_warns_and_uses_python(monkeypatch) -> None:
 
 def test_compare_study_backends_give_the_same_runs() -> None:
     """The comparison study on the arm: native and Python runs agree to round-off (the
-    trajectory figures; the timings are wall clock)."""
+    trajectory figures, and the per-step probe's active-bound fraction and acceleration miss,
+    which the native backend gets by replaying its logged steps; the timings are wall
+    clock)."""
     import dataclasses
 
     from dq_taskspace.jobs.compare import run_study
@@ -571,10 +573,9 @@ def test_compare_study_backends_give_the_same_runs() -> None:
     a = run_study("panda", backend="python", **kw)
     b = run_study("panda", backend="native", **kw)
     assert len(a.runs) == len(b.runs) > 0
-    # timings are wall clock; the per-step QP diagnostics need the Python controller (None
-    # on the native backend, jobs/compare.py)
-    timing = {"qp_solve_us", "control_step_us", "active_bound_fraction", "accel_miss_50ms",
-              "accel_miss"}  # fmt: skip
+    timing = {"qp_solve_us", "control_step_us"}  # wall clock
+    assert all(r.active_bound_fraction is not None and r.accel_miss is not None for r in b.runs)
+    assert any(r.active_bound_fraction > 0 for r in a.runs)  # the limits bind at these gains
     for ra, rb in zip(a.runs, b.runs, strict=True):
         da, db = dataclasses.asdict(ra), dataclasses.asdict(rb)
         for k, va in da.items():
