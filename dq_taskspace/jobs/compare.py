@@ -95,6 +95,7 @@ __all__ = [
     "VOXEL",
     "RunRecord",
     "StudyResult",
+    "StudyRobot",
     "Trace",
     "paired_differences",
     "run_study",
@@ -381,12 +382,13 @@ class StudyResult:
 # --------------------------------------------------------------------------------------------
 
 
-class _Model(NamedTuple):
-    """What a worker needs of the study's robot, loaded once in the study's process: the
-    robot's config, its full Pinocchio model and collision model (the URDF and its meshes are
-    not parsed again in every worker; the visual meshes are left out), and the EE geometry
-    with its body samples for :data:`VOXEL` already computed (:func:`sweep.with_samples`).
-    Pickled once per chunk of jobs."""
+class StudyRobot(NamedTuple):
+    """A study's robot, loaded once: its config, its full Pinocchio model and collision model
+    (the URDF and its meshes are not parsed again in every worker; the visual meshes are left
+    out), and the EE geometry with its body samples for :data:`VOXEL` already computed
+    (:func:`sweep.with_samples`). What the workers get (pickled once per chunk of jobs); pass
+    one as :func:`run_study`'s ``robot`` to share it between studies (``scripts/compare_laws``
+    runs seven)."""
 
     config: Any
     model: Any
@@ -394,7 +396,15 @@ class _Model(NamedTuple):
     geometry: Any
 
     @classmethod
-    def of(cls, robot) -> _Model:
+    def load(cls, name_or_path: Any) -> StudyRobot:
+        """The StudyRobot of a robot name or TOML path (:func:`~dq_taskspace.load_robot`)."""
+        from dq_taskspace.robot.model import load_robot
+
+        return cls.of(load_robot(name_or_path))
+
+    @classmethod
+    def of(cls, robot) -> StudyRobot:
+        """The StudyRobot of a loaded nominal :class:`~dq_taskspace.robot.model.Robot`."""
         from dq_taskspace.analysis.sweep import geometry_from_robot, with_samples
 
         full, _, collision = robot._source
@@ -411,7 +421,7 @@ class _Model(NamedTuple):
 
 
 class _Job(NamedTuple):
-    robot: _Model
+    robot: StudyRobot
     task: Task
     laws: tuple[str, ...]
     duration: float
@@ -790,7 +800,7 @@ def candidate_cap(n_tasks: int) -> int:
 
 
 def run_study(
-    robot: str = "panda",
+    robot: str | StudyRobot = "panda",
     n_tasks: int = 50,
     *,
     seed: int = 0,
@@ -822,7 +832,8 @@ def run_study(
     candidates by index, whatever the executor.
 
     Args:
-        robot: robot name (``robots/<name>.toml``) or TOML path.
+        robot: robot name (``robots/<name>.toml``) or TOML path, or a :class:`StudyRobot`
+            (loaded once for several studies).
         n_tasks: number of reachable tasks wanted (≥ 1).
         seed: study seed; candidate i uses ``SeedSequence(seed, spawn_key=(i,))``.
         duration: simulated time per run [s].
@@ -927,8 +938,11 @@ def run_study(
     backend = "python" if rigid else resolve_backend(backend)
     if backend == "native":
         importlib.import_module("dq_taskspace.native")
-    rob = load_robot(robot)
-    shipped = _Model.of(rob)
+    if isinstance(robot, StudyRobot):
+        shipped, rob = robot, robot.robot()
+    else:
+        rob = load_robot(robot)
+        shipped = StudyRobot.of(rob)
     kp_t = validate_gain(rob.config.kp if kp is None else kp, "kp")
     kd_t = validate_gain(rob.config.kd if kd is None else kd, "kd")
 

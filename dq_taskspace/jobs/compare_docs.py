@@ -107,19 +107,23 @@ class DocsSpec:
 
 def _run_all(spec: DocsSpec, workers: int, progress: bool) -> tuple[dict[str, Any], dict]:
     """Every study of the page, and the wall time of each [s]."""
-    from dq_taskspace.jobs.compare import ROT_TOL, run_study
+    from dq_taskspace.jobs.compare import ROT_TOL, StudyRobot, run_study
     from dq_taskspace.reference.tasks import SamplingBounds, TrackingDesign
 
     common = {"seed": spec.seed, "workers": workers, "progress": progress}
     studies: dict[str, Any] = {}
     wall: dict[str, float] = {}
+    t0 = time.perf_counter()
+    robot = StudyRobot.load("panda")  # loaded and its EE geometry sampled once for all studies
+    load_s = time.perf_counter() - t0
 
     def timed(key: str, **kw: Any) -> None:
         t0 = time.perf_counter()
-        studies[key] = run_study("panda", **common, **kw)
+        studies[key] = run_study(robot, **common, **kw)
         wall[key] = time.perf_counter() - t0
 
     timed("arm", n_tasks=spec.tasks, duration=spec.duration)
+    wall["arm"] += load_s  # the robot's load counts with the first study
     idx = [t.index for t in studies["arm"].tasks]
     timed("rigid", duration=spec.duration, rigid=True, task_indices=idx)
     timed("soft", duration=spec.soft_duration, kp=spec.soft_kp, kd=spec.soft_kd,
@@ -364,7 +368,8 @@ def _report(studies: dict[str, Any], figs: dict, cmd: str, wall: dict, load: flo
         f"gains; success = no QP fallback. `track_rigid` runs them on the free rigid body.",
         "* Wall time: " + ", ".join(f"{k} {wall[k]:.0f} s" for k in all_keys) + f" on "
         f"{os.cpu_count()} cores ({platform.processor() or platform.machine()}), load average "
-        f"at start {load:.1f} (a shared machine), {workers} worker processes.",
+        f"at start {load:.1f} (a shared machine), {workers} worker processes; the arm on the "
+        f"{arm.backend} backend.",
         "",
         "Every run is in `docs/comparison/compare_<study>.json` and `runs_<study>.csv`.",
         "",

@@ -244,6 +244,24 @@ def _law_accel(law, reference) -> tuple[Accel, Callable]:
     return accel, reference
 
 
+def _recent(reference: Callable) -> Callable:
+    """``reference`` remembering its two latest evaluations: a step evaluates it at t and
+    t + h and the log at t again (the same pure function at the same t: the same Reference)."""
+    memo: list[tuple[float, Any]] = []
+
+    def recent(t: float):
+        for tm, r in memo:
+            if tm == t:
+                return r
+        r = reference(t)
+        memo.append((t, r))
+        if len(memo) > 2:
+            del memo[0]
+        return r
+
+    return recent
+
+
 def _check_stiffness(law: Any, dt: float) -> None:
     """Refuse gains the step cannot resolve: ``max K_p · dt² ≤ 0.1`` and ``max K_d · dt ≤
     0.5`` (the explicit step of ẍ = −K_p x − K_d ẋ is unstable well before K_p dt² = 4; with
@@ -370,7 +388,7 @@ def simulate(
                 f"x0: {x.tolist()} is not in SE(2) (needs q_x = q_y = q°_w = q°_z = 0)", name="x0"
             )
         w = w * _PLANAR
-    ref = reference if reference is not None else constant_reference(target)
+    ref = _recent(reference if reference is not None else constant_reference(target))
     if accel is None:
         if law is None:
             raise InvalidInput("simulate needs a law or an accel callable", name="law")

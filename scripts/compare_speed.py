@@ -1,0 +1,114 @@
+"""Time ``scripts/compare_laws.py`` against a baseline checkout, alternating, in one run, and
+check that both give the same runs (issue 14: ``make compare`` >= 4x faster, same runs).
+
+    .venv/bin/python scripts/compare_speed.py --baseline /tmp/base [--rounds 2] \\
+        [--out /tmp/compare-speed] -- --tasks 4 --soft-tasks 4 --gentle-tasks 3 \\
+        --track-starts 1 --track-periods 4 --workers 2
+
+``--baseline`` is another checkout with its own ``.venv`` (for the Python-era study: the
+commit before the native work, or any commit installed with ``DQ_TASKSPACE_NO_NATIVE=1``, whose
+jobs then run the Python path). Each round runs the baseline, then this checkout, with the same
+arguments after ``--`` (their reports go to ``--out``/<side>-<round>, not to docs/); it prints
+the wall time and the CPU time of each run (the process and its workers), the load average
+before it, the ratios, and the largest relative difference of any figure of any run between
+the two sides (the wall-clock timings excepted), and the swept-volume voxel counts that differ.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+TIMINGS = ("qp_solve_us", "control_step_us")
+VOXEL = 0.005
+
+
+def _run(checkout: Path, args: list[str], docs: Path) -> dict[str, float]:
+    docs.mkdir(parents=True, exist_ok=True)
+    py, script = checkout / ".venv" / "bin" / "python", checkout / "scripts" / "compare_laws.py"
+    cmd = [str(py), str(script), *args, "--docs", str(docs)]
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    load = os.getloadavg()[0]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, cwd=checkout, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)  # fmt: skip
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu, "load_before": load}
+
+
+def _differences(a: Path, b: Path) -> dict[str, object]:
+    """Largest relative difference of any run figure between the reports in ``a`` and ``b``."""
+    worst = (0.0, "")
+    voxels: list[tuple[str, int, str, int, int]] = []
+    for fa in sorted((a / "comparison").glob("compare_*.json")):
+        ja = json.loads(fa.read_text())
+        jb = json.loads((b / "comparison" / fa.name).read_text())
+        if [t["index"] for t in ja["task_list"]] != [t["index"] for t in jb["task_list"]]:
+            raise SystemExit(f"{fa.name}: the two sides chose different tasks")
+        for ra, rb in zip(ja["runs"], jb["runs"], strict=True):
+            for key, va in ra.items():
+                vb = rb[key]
+                if key in TIMINGS:
+                    continue
+                if isinstance(va, float) and isinstance(vb, float):
+                    rel = abs(va - vb) / max(abs(va), abs(vb), 1e-300)
+                    if rel > worst[0]:
+                        worst = (rel, f"{fa.stem} task {ra['task']} {ra['law']} {key}")
+                    if key == "swept_volume_m3":
+                        na, nb = round(va / VOXEL**3), round(vb / VOXEL**3)
+                        if na != nb:
+                            voxels.append((fa.stem, ra["task"], ra["law"], na, nb))
+                elif va != vb:
+                    raise SystemExit(f"{fa.name} task {ra['task']} {ra['law']} {key}: {va!r} != "
+                                     f"{vb!r}")  # fmt: skip
+    return {"largest_relative_difference": worst[0], "where": worst[1],
+            "voxel_counts_that_differ": voxels}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    rest: list[str] = []
+    if "--" in argv:
+        i = argv.index("--")
+        argv, rest = argv[:i], argv[i + 1 :]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", required=True, help="baseline checkout with its own .venv")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out", default="/tmp/compare-speed")
+    args = ap.parse_args(argv)
+    base, out = Path(args.baseline).resolve(), Path(args.out)
+    rows = []
+    for r in range(args.rounds):
+        for side, checkout in (("baseline", base), ("this", REPO)):
+            res = _run(checkout, rest, out / f"{side}-{r}")
+            rows.append((side, r, res))
+            print(f"round {r} {side:8s} wall {res['wall_s']:7.1f} s  cpu {res['cpu_s']:7.1f} s  "
+                  f"load before {res['load_before']:.1f}", flush=True)  # fmt: skip
+
+    def total(side: str, key: str) -> float:
+        return sum(res[key] for s, _, res in rows if s == side)
+
+    wall = total("baseline", "wall_s") / total("this", "wall_s")
+    cpu = total("baseline", "cpu_s") / total("this", "cpu_s")
+    diff = _differences(out / "baseline-0", out / "this-0")
+    print(f"baseline / this: wall {wall:.2f}x, cpu {cpu:.2f}x over {args.rounds} rounds")
+    print(json.dumps(diff, indent=1))
+    summary = {"args": rest, "runs": [{"side": s, "round": r, **res} for s, r, res in rows],
+               "ratio_wall": wall, "ratio_cpu": cpu, **diff}  # fmt: skip
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return 0 if math.isfinite(wall) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
