@@ -48,23 +48,33 @@ def _run(checkout: Path, args: list[str], docs: Path) -> dict[str, float]:
 
 
 def _differences(a: Path, b: Path) -> dict[str, object]:
-    """Largest relative difference of any run figure between the reports in ``a`` and ``b``."""
-    worst = (0.0, "")
+    """Per figure, the largest difference between the runs of the reports in ``a`` and ``b``:
+    relative to the larger of the two values, relative to the figure's largest magnitude over
+    the study, and absolute (a final error of 1e-12 m that moves by 1e-16 m is a relative
+    change of 1e-4 and round-off); the swept-volume voxel counts that differ."""
+    per: dict[str, list[float]] = {}
     voxels: list[tuple[str, int, str, int, int]] = []
     for fa in sorted((a / "comparison").glob("compare_*.json")):
         ja = json.loads(fa.read_text())
         jb = json.loads((b / "comparison" / fa.name).read_text())
         if [t["index"] for t in ja["task_list"]] != [t["index"] for t in jb["task_list"]]:
             raise SystemExit(f"{fa.name}: the two sides chose different tasks")
+        scale: dict[str, float] = {}
+        for r in ja["runs"] + jb["runs"]:
+            for key, v in r.items():
+                if isinstance(v, float):
+                    scale[key] = max(scale.get(key, 0.0), abs(v))
         for ra, rb in zip(ja["runs"], jb["runs"], strict=True):
             for key, va in ra.items():
                 vb = rb[key]
                 if key in TIMINGS:
                     continue
                 if isinstance(va, float) and isinstance(vb, float):
-                    rel = abs(va - vb) / max(abs(va), abs(vb), 1e-300)
-                    if rel > worst[0]:
-                        worst = (rel, f"{fa.stem} task {ra['task']} {ra['law']} {key}")
+                    d = abs(va - vb)
+                    rel = d / max(abs(va), abs(vb), 1e-300)
+                    at_scale = d / max(scale[key], 1e-300)
+                    w = per.setdefault(f"{fa.stem.removeprefix('compare_')}.{key}", [0.0] * 3)
+                    w[0], w[1], w[2] = max(w[0], rel), max(w[1], at_scale), max(w[2], d)
                     if key == "swept_volume_m3":
                         na, nb = round(va / VOXEL**3), round(vb / VOXEL**3)
                         if na != nb:
@@ -72,8 +82,15 @@ def _differences(a: Path, b: Path) -> dict[str, object]:
                 elif va != vb:
                     raise SystemExit(f"{fa.name} task {ra['task']} {ra['law']} {key}: {va!r} != "
                                      f"{vb!r}")  # fmt: skip
-    return {"largest_relative_difference": worst[0], "where": worst[1],
-            "voxel_counts_that_differ": voxels}  # fmt: skip
+    worst = sorted(per.items(), key=lambda kv: -kv[1][0])[:8]
+    return {
+        "largest_relative_difference": worst[0][1][0] if worst else 0.0,
+        "largest_difference_at_the_figures_scale": max((w[1] for w in per.values()), default=0.0),
+        "worst_figures_relative_at_scale_absolute": {k: v for k, v in worst},
+        "swept_volume_largest_relative_difference": max(
+            (w[0] for k, w in per.items() if k.endswith("swept_volume_m3")), default=0.0),
+        "voxel_counts_that_differ": voxels,
+    }  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
