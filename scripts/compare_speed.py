@@ -54,6 +54,7 @@ def _differences(a: Path, b: Path) -> dict[str, object]:
     change of 1e-4 and round-off); the swept-volume voxel counts that differ."""
     per: dict[str, list[float]] = {}
     voxels: list[tuple[str, int, str, int, int]] = []
+    n_volumes = 0
     for fa in sorted((a / "comparison").glob("compare_*.json")):
         ja = json.loads(fa.read_text())
         jb = json.loads((b / "comparison" / fa.name).read_text())
@@ -76,6 +77,7 @@ def _differences(a: Path, b: Path) -> dict[str, object]:
                     w = per.setdefault(f"{fa.stem.removeprefix('compare_')}.{key}", [0.0] * 3)
                     w[0], w[1], w[2] = max(w[0], rel), max(w[1], at_scale), max(w[2], d)
                     if key == "swept_volume_m3":
+                        n_volumes += 1
                         na, nb = round(va / VOXEL**3), round(vb / VOXEL**3)
                         if na != nb:
                             voxels.append((fa.stem, ra["task"], ra["law"], na, nb))
@@ -90,6 +92,7 @@ def _differences(a: Path, b: Path) -> dict[str, object]:
         "swept_volume_largest_relative_difference": max(
             (w[0] for k, w in per.items() if k.endswith("swept_volume_m3")), default=0.0),
         "voxel_counts_that_differ": voxels,
+        "swept_volumes": n_volumes,
     }  # fmt: skip
 
 
@@ -103,11 +106,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", required=True, help="baseline checkout with its own .venv")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--out", default="/tmp/compare-speed")
+    ap.add_argument("--label", default="baseline", help="what the baseline is, for the report")
+    ap.add_argument("--first", choices=("baseline", "this"), default="baseline",
+                    help="which side runs first in each round")  # fmt: skip
+    ap.add_argument("--record", default=None,
+                    help="also write the summary there (docs/comparison/speed.json) and update "
+                         "the speed section of the comparison.md beside its folder")  # fmt: skip
     args = ap.parse_args(argv)
     base, out = Path(args.baseline).resolve(), Path(args.out)
     rows = []
     for r in range(args.rounds):
-        for side, checkout in (("baseline", base), ("this", REPO)):
+        sides = [("baseline", base), ("this", REPO)]
+        for side, checkout in sides if args.first == "baseline" else sides[::-1]:
             res = _run(checkout, rest, out / f"{side}-{r}")
             rows.append((side, r, res))
             print(f"round {r} {side:8s} wall {res['wall_s']:7.1f} s  cpu {res['cpu_s']:7.1f} s  "
@@ -121,9 +131,18 @@ def main(argv: list[str] | None = None) -> int:
     diff = _differences(out / "baseline-0", out / "this-0")
     print(f"baseline / this: wall {wall:.2f}x, cpu {cpu:.2f}x over {args.rounds} rounds")
     print(json.dumps(diff, indent=1))
-    summary = {"args": rest, "runs": [{"side": s, "round": r, **res} for s, r, res in rows],
+    labels = {"baseline": args.label, "this": "this tree"}
+    summary = {"args": rest, "labels": labels,
+               "runs": [{"side": s, "round": r, **res} for s, r, res in rows],
                "ratio_wall": wall, "ratio_cpu": cpu, **diff}  # fmt: skip
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    text = json.dumps(summary, indent=1) + "\n"
+    (out / "summary.json").write_text(text)
+    if args.record:
+        from dq_taskspace.jobs.compare_docs import update_speed_section
+
+        record = Path(args.record)
+        record.write_text(text)
+        update_speed_section(record.parent.parent / "comparison.md", record)
     return 0 if math.isfinite(wall) else 1
 
 

@@ -35,7 +35,8 @@ import numpy as np
 
 from dq_taskspace.errors import InvalidInput
 
-__all__ = ["STUDIES", "DocsSpec", "update_scale_section", "write_comparison_docs"]
+__all__ = ["STUDIES", "DocsSpec", "update_scale_section", "update_speed_section",
+           "write_comparison_docs"]  # fmt: skip
 
 #: The studies of the page, in page order.
 STUDIES: tuple[str, ...] = ("arm", "rigid", "soft", "gentle", "gentle_rigid", "track",
@@ -198,18 +199,77 @@ def update_scale_section(md: str | Path, scale_json: str | Path) -> bool:
     """Replace the scale section of an existing ``comparison.md`` with the figures of
     ``scale_json`` (what ``scripts/compare_scale.py`` does when it finishes after the report);
     False when the report or its markers are missing."""
+    return _update_section(md, _SCALE_BEGIN, _SCALE_END, _scale_section(Path(scale_json)))
+
+
+def update_speed_section(md: str | Path, speed_json: str | Path) -> bool:
+    """Replace the speed section of an existing ``comparison.md`` with the figures of
+    ``speed_json`` (``scripts/compare_speed.py --record``); False when the report or its
+    markers are missing."""
+    return _update_section(md, _SPEED_BEGIN, _SPEED_END, _speed_section(Path(speed_json)))
+
+
+def _update_section(md: str | Path, begin: str, end: str, lines: list[str]) -> bool:
     from dq_taskspace.report.jsonio import write_text_atomic
 
     md = Path(md)
     if not md.exists():
         return False
     text = md.read_text()
-    i, j = text.find(_SCALE_BEGIN), text.find(_SCALE_END)
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
         return False
-    new = "\n".join(_scale_section(Path(scale_json)))
-    write_text_atomic(md, text[:i] + new + text[j + len(_SCALE_END) :])
+    write_text_atomic(md, text[:i] + "\n".join(lines) + text[j + len(end) :])
     return True
+
+
+#: Markers around the speed section of comparison.md (:func:`update_speed_section`).
+_SPEED_BEGIN, _SPEED_END = "<!-- speed: generated from comparison/speed.json -->", "<!-- /speed -->"
+
+
+def _speed_section(path: Path) -> list[str]:
+    """The timing of ``scripts/compare_laws.py`` against a baseline (``compare_speed.py``)."""
+    if not path.exists():
+        return [_SPEED_BEGIN, "## Speed: against the Python-era study", "",
+                "Not measured yet: `scripts/compare_speed.py --record` writes this section.", "",
+                _SPEED_END, ""]  # fmt: skip
+    js = json.loads(path.read_text())
+    rows = [
+        f"| {r['round'] + 1} | {js['labels'][r['side']]} | {r['wall_s']:,.1f} | "
+        f"{r['cpu_s']:,.1f} | {r['load_before']:.1f} |"
+        for r in js["runs"]
+    ]
+    vox = js["voxel_counts_that_differ"]
+    n_sv = js["swept_volumes"]
+    rel, at_scale = js["largest_relative_difference"], js["largest_difference_at_the_figures_scale"]
+    worst = js["worst_figures_relative_at_scale_absolute"]
+    where = next(iter(worst), "")
+    absolute = worst[where][2] if where else 0.0
+    return [
+        _SPEED_BEGIN,
+        "## Speed: against the Python-era study",
+        "",
+        f"`scripts/compare_laws.py {' '.join(js['args'])}`, timed by "
+        f"`scripts/compare_speed.py` in one run, the baseline and this tree alternating "
+        f"({len(js['runs']) // 2} round(s)); CPU is the process's and its workers':",
+        "",
+        "| round | tree | wall [s] | CPU [s] | load average before |",
+        "|---|---|---|---|---|",
+        *rows,
+        "",
+        f"Baseline / this tree: **{js['ratio_wall']:.2f}× in wall time**, "
+        f"{js['ratio_cpu']:.2f}× in CPU time. The runs are the same: the same tasks, every flag "
+        f"and count equal, the largest relative difference of any figure {rel:.1e} "
+        f"(`{where}`, {absolute:.1e} absolute), and {at_scale:.1e} at most relative to a "
+        f"figure's largest value in its study; {len(vox)} of "
+        f"{n_sv} swept volumes differ, by "
+        + (", ".join(f"{abs(a - b)} voxel of {a:,}" for _, _, _, a, b in vox) or "nothing")
+        + " (the baseline marked voxels in float32, this tree in double precision: a sample "
+        "within float32's error of a marking radius decides differently).",
+        "",
+        _SPEED_END,
+        "",
+    ]
 
 
 def _scale_section(path: Path) -> list[str]:
@@ -491,6 +551,7 @@ def _report(studies: dict[str, Any], figs: dict, cmd: str, wall: dict, load: flo
         if k2 == "swept_volume_m3" and st.median_rel_diff is not None
     ]
     L += _scale_section(scale)
+    L += _speed_section(scale.with_name("speed.json"))
     L += [
         "## Reading the numbers",
         "",

@@ -333,6 +333,29 @@ def test_the_scale_section_is_filled_in_when_the_timing_finishes(tmp_path):
     assert not update_scale_section(tmp_path / "missing.md", js)
 
 
+def test_the_speed_section_is_filled_in_from_compare_speed(tmp_path):
+    from dq_taskspace.jobs.compare_docs import _speed_section, update_speed_section
+
+    md, js = tmp_path / "comparison.md", tmp_path / "speed.json"
+    md.write_text("# head\n\n" + "\n".join(_speed_section(js)) + "## after\n")
+    assert "Not measured yet" in md.read_text()
+    run = {"side": "baseline", "round": 0, "wall_s": 80.0, "cpu_s": 90.0, "load_before": 2.5}
+    js.write_text(json.dumps({
+        "args": ["--tasks", "5"], "labels": {"baseline": "main (Python)", "this": "this tree"},
+        "runs": [run, {**run, "side": "this", "wall_s": 20.0, "cpu_s": 30.0}],
+        "ratio_wall": 4.0, "ratio_cpu": 3.0, "largest_relative_difference": 2e-5,
+        "largest_difference_at_the_figures_scale": 1e-5, "swept_volumes": 75,
+        "worst_figures_relative_at_scale_absolute": {"arm.swept_volume_m3": [2e-5, 1e-5, 1e-7]},
+        "voxel_counts_that_differ": [["compare_arm", 3, "dq", 52001, 52002]],
+    }))  # fmt: skip
+    assert update_speed_section(md, js)
+    text = md.read_text()
+    assert "Not measured yet" not in text and "| 1 | main (Python) | 80.0 | 90.0 | 2.5 |" in text
+    assert "**4.00× in wall time**" in text and "1 of 75 swept volumes differ" in text
+    assert text.startswith("# head") and text.rstrip().endswith("## after")
+    assert not update_speed_section(tmp_path / "missing.md", js)
+
+
 @pytest.mark.parametrize(
     ("x", "text"),
     [(None, "n/a"), (0.0126, "+1.26 %"), (-0.5, "-50.00 %"), (0.0, "+0.00 %"),
