@@ -2,7 +2,9 @@
 
 Checks after every target: finite state, torque, joint position and velocity limits, steady
 memory (RSS); see :mod:`dq_taskspace.jobs.soak`. Prints the counts (on stderr when ``--json -``
-takes stdout); exit status 0 when every check passed, 1 on any failure, 2 on bad input.
+takes stdout); exit status 0 when every check passed, 1 on any failure or when the QP failed in
+more than 10 % of the control steps (a warning on stderr and in the JSON, as ``track``'s), 2 on
+bad input.
 """
 
 from __future__ import annotations
@@ -79,7 +81,7 @@ def _summary(res: Any) -> str:
          f"{sum(r.reached and r.final_speed <= 0.05 for r in res.records)} / {res.reached}"),
         ("RSS baseline / final / max growth",
          f"{res.rss_baseline_mb:.1f} / {res.rss_final_mb:.1f} / {res.rss_max_growth_mb:.1f} MB"),
-        ("result", "PASSED" if res.passed else f"FAILED ({len(res.failures)} failures)"),
+        ("result", _verdict(res)),
     ]  # fmt: skip
     w = max(len(k) for k, _ in rows)
     lines = [f"{k:<{w}}  {v}" for k, v in rows]
@@ -87,8 +89,21 @@ def _summary(res: Any) -> str:
     return "\n".join(lines)
 
 
+def _verdict(res: Any) -> str:
+    if res.passed:
+        return "PASSED"
+    why = [f"{len(res.failures)} failures"] if res.failures else []
+    if res.fell_back:
+        why.append(f"the QP failed in {res.fallback_share:.0%} of the control steps")
+    return f"FAILED ({'; '.join(why)})"
+
+
 def run(args: argparse.Namespace) -> int:
+    import warnings
+
+    from dq_taskspace.cli.track import print_warnings
     from dq_taskspace.jobs.soak import SoakSpec, run_soak, soak_json
+    from dq_taskspace.jobs.track import FallbackWarning
 
     spec = SoakSpec(
         minutes=args.minutes,
@@ -117,7 +132,10 @@ def run(args: argparse.Namespace) -> int:
             )
             text_out.flush()
 
-    result = run_soak(spec, progress=progress)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FallbackWarning)
+        result = run_soak(spec, progress=progress)
+    print_warnings("soak", caught)
     if not args.quiet:
         text_out.write(_summary(result) + "\n")
     write_json(soak_json(result, targets=args.verbose), args.json)

@@ -29,13 +29,18 @@ After every target the log of every simulation step is checked:
 QP fallbacks (safe torque) and targets not reached within ``reach_tol_m`` / ``reach_tol_rad``
 by the end of their hold are counted and reported but are not failures: a random target may
 lie where the torque or joint limits do not let the arm settle in time. Any failure makes
-:attr:`SoakResult.passed` false (``dq-taskspace soak`` exits 1).
+:attr:`SoakResult.passed` false (``dq-taskspace soak`` exits 1); so does a soak whose QP failed
+in more than :data:`~dq_taskspace.jobs.track.FALLBACK_LIMIT` (10 %) of all its control steps,
+as in ``track`` and ``run``: the controller mostly applied the safe torque, so the soak did not
+exercise it; a :class:`~dq_taskspace.jobs.track.FallbackWarning` and
+:attr:`SoakResult.warnings` say so (:func:`~dq_taskspace.jobs.track.fallback_message`).
 """
 
 from __future__ import annotations
 
 import math
 import resource
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -231,10 +236,26 @@ class SoakResult:
     qp_inaccurate: int = 0
     """Control steps whose QP answer was used unverified (status ``"inaccurate"``: OSQP's
     answer, its refinement did not verify)."""
+    warnings: tuple[str, ...] = ()
+    """The fallback warning when the QP failed in more than 10 % of the control steps."""
+
+    @property
+    def fallback_share(self) -> float:
+        """Share of all control steps whose QP failed (the safe torque was applied)."""
+        return self.qp_fallbacks / max(self.steps, 1)
+
+    @property
+    def fell_back(self) -> bool:
+        """Did the controller mostly fall back (share above
+        :data:`~dq_taskspace.jobs.track.FALLBACK_LIMIT`)?"""
+        from dq_taskspace.jobs.track import FALLBACK_LIMIT
+
+        return self.fallback_share > FALLBACK_LIMIT
 
     @property
     def passed(self) -> bool:
-        return not self.failures
+        """No check failed and the controller did not mostly fall back."""
+        return not self.failures and not self.fell_back
 
 
 def reachable_configuration(
@@ -370,6 +391,11 @@ def run_soak(
         index += 1
         if lost:  # the state is gone: stop here
             break
+    from dq_taskspace.jobs.track import FallbackWarning, fallback_message
+
+    msg = fallback_message(fallbacks, steps)
+    if msg:
+        warnings.warn(msg, FallbackWarning, stacklevel=2)
     return SoakResult(
         spec=spec,
         robot=robot.name,
@@ -397,6 +423,7 @@ def run_soak(
         routes=routes,
         backend="python" if loop is None else loop.backend,
         qp_inaccurate=inaccurate,
+        warnings=() if msg is None else (msg,),
     )
 
 
@@ -428,6 +455,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "position_limit_violations": result.position_limit_violations,
         "velocity_limit_violations": result.velocity_limit_violations,
         "qp_fallbacks": result.qp_fallbacks,
+        "qp_fallback_share": result.fallback_share,
         "qp_inaccurate": result.qp_inaccurate,
         "max_speed_ratio": result.max_speed_ratio,
         "max_final_speed_rad_s": result.max_final_speed,
@@ -442,6 +470,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
             "failures": result.memory_failures,
         },
         "failures": list(result.failures),
+        "warnings": list(result.warnings),
     }
     if targets:
         out["per_target"] = [r._asdict() for r in result.records]

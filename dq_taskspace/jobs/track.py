@@ -37,6 +37,7 @@ __all__ = [
     "TrackResult",
     "TrackSpec",
     "WorkspaceWarning",
+    "fallback_message",
     "fallback_warning",
     "figure_notes",
     "format_rows",
@@ -50,7 +51,7 @@ __all__ = [
 
 
 #: Share of control steps whose QP failed above which a run "mostly fell back": a warning, and
-#: exit status 1 from ``track`` / ``demo``.
+#: exit status 1 from ``track`` / ``demo`` / ``run`` / ``soak``.
 FALLBACK_LIMIT = 0.1
 
 
@@ -448,10 +449,16 @@ def simulate_and_measure(
 def fallback_warning(log: SimLog) -> str | None:
     """The warning of a run whose torque QP failed in more than :data:`FALLBACK_LIMIT` of its
     control steps (None otherwise): those steps applied the safe torque, not the task."""
-    share = log.fallback_count / max(log.control_steps, 1)
+    return fallback_message(log.fallback_count, log.control_steps)
+
+
+def fallback_message(fallbacks: int, control_steps: int) -> str | None:
+    """:func:`fallback_warning` from the counts: ``fallbacks`` of ``control_steps`` control
+    steps applied the safe torque (``soak`` sums them over its targets)."""
+    share = fallbacks / max(control_steps, 1)
     if share <= FALLBACK_LIMIT:
         return None
-    return (f"the torque QP failed in {log.fallback_count} of {log.control_steps} control "
+    return (f"the torque QP failed in {fallbacks} of {control_steps} control "
             f"steps ({share:.0%}): those steps applied the safe torque (gravity and "
             "damping), not the task; the run did not track")  # fmt: skip
 

@@ -50,8 +50,10 @@ def test_short_soak_passes_and_reports_the_counts(tmp_path, capsys) -> None:
     code, _, err = _main(["soak", "--minutes", "0.05", "--hold", "1.5", "--ramp", "0.8",
                           "--seed", "3", "--json", str(out), "--quiet"], capsys)  # fmt: skip
     assert code == 0, err
+    assert err == ""
     data = json.loads(out.read_text())
     assert data["passed"] is True and data["failures"] == []
+    assert data["warnings"] == [] and data["qp_fallback_share"] == 0.0
     assert data["targets"] == 2
     assert data["simulated_s"] == pytest.approx(3.0)
     assert data["steps"] == 3000
@@ -87,6 +89,46 @@ def test_soak_fails_with_exit_1_when_the_arm_cannot_hold_itself(tmp_path, capsys
     assert data["qp_fallbacks"] > 0
     assert any("limit violations" in f for f in data["failures"])
     assert "FAILED" in text
+
+
+def test_a_soak_that_mostly_fell_back_warns_and_exits_1(tmp_path, capsys) -> None:
+    """The QP failed in more than 10 % of the soak's control steps (here all 1200: the Panda
+    with 5 % of its torque limits falls against its joint limits, where no torque within the
+    limits brakes it): the fallback warning of ``track`` and ``run`` (one stderr line, the
+    JSON's ``warnings``, ``qp_fallback_share``) and exit 1; the verdict names it beside the
+    check failures, and it alone fails the soak (``passed`` without the check failures)."""
+    from dataclasses import replace
+
+    from dq_taskspace.cli.soak import _summary
+    from dq_taskspace.jobs.track import FallbackWarning
+
+    weak = tmp_path / "weak_panda.toml"
+    weak.write_text((ROBOTS_DIR / "panda.toml").read_text()
+                    .replace("torque_limit_scale = 1.0", "torque_limit_scale = 0.05"))  # fmt: skip
+    out = tmp_path / "soak.json"
+    code, text, err = _main(["soak", "--robot", str(weak), "--minutes", "0.02", "--hold", "1.2",
+                             "--ramp", "0.5", "--json", str(out), "--quiet"], capsys)  # fmt: skip
+    assert code == 1, err
+    warning = (
+        "the torque QP failed in 1200 of 1200 control steps (100%): those steps applied "
+        "the safe torque (gravity and damping), not the task; the run did not track"
+    )
+    assert err.splitlines() == [f"dq-taskspace soak: warning: {warning}"]
+    assert text == ""
+    data = json.loads(out.read_text())
+    assert data["warnings"] == [warning]
+    assert data["qp_fallback_share"] == 1.0 and data["qp_fallbacks"] == data["steps"] == 1200
+    assert data["passed"] is False
+    with pytest.warns(FallbackWarning, match="failed in 1200 of 1200"):
+        res = run_soak(SoakSpec(robot=str(weak), minutes=0.02, hold=1.2, ramp=0.5))
+    assert res.fell_back and res.warnings == (warning,)
+    verdict = _summary(res).splitlines()[-1 - len(res.failures)]  # then the failure lines
+    n = len(res.failures)
+    assert verdict.endswith(f"FAILED ({n} failures; the QP failed in 100% of the control steps)")
+    only = replace(res, failures=())  # the fallbacks alone
+    assert not only.passed
+    assert _summary(only).splitlines()[-1].endswith(
+        "FAILED (the QP failed in 100% of the control steps)")  # fmt: skip
 
 
 def test_soak_reports_qp_inaccurate_steps_per_target_and_in_total(capsys) -> None:
