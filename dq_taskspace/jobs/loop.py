@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from dq_taskspace._checks import integer, number_in
+from dq_taskspace._checks import integer, number_in, real_array
 from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import TaskSpaceController
 from dq_taskspace.control.observer import MomentumObserver
@@ -66,16 +66,9 @@ def _set(obj: Any, name: str, value: Any) -> None:
 
 
 def _floats(value: Any, name: str) -> tuple[float, ...]:
-    """A flat tuple of finite floats (the form the specs keep vectors in)."""
-    try:
-        a = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name}: expected a list of numbers, got {value!r}", name=name, value=value
-        ) from None
-    if not np.all(np.isfinite(a)):
-        raise InvalidInput(f"{name}: must be finite, got {a.tolist()}", name=name, value=value)
-    return tuple(float(v) for v in a)
+    """A flat tuple of finite real floats (the form the specs keep vectors in);
+    :func:`~dq_taskspace._checks.real_array` checks them."""
+    return tuple(float(v) for v in real_array(value, name).reshape(-1))
 
 
 @dataclass(frozen=True)
