@@ -11,12 +11,10 @@ at real time and the server keeps serving until Ctrl-C or ``--linger``.
 from __future__ import annotations
 
 import argparse
-import sys
 import warnings
 from typing import Any
 
-from dq_taskspace._checks import printable
-from dq_taskspace.cli._common import add_json_flag, check_writable, write_json
+from dq_taskspace.cli._common import add_json_flag, check_writable
 from dq_taskspace.cli.track import add_view_flags
 
 __all__ = ["add_parser", "run"]
@@ -45,7 +43,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Exit status 0, or 1 when the controller mostly fell back (the QP failed in more than
     10 % of the control steps: a warning says so, as ``track``'s)."""
-    from dq_taskspace.cli.track import _linger, print_warnings
+    from dq_taskspace.cli.track import live_view, print_warnings, report
     from dq_taskspace.jobs.run import (
         ScenarioWarning,
         load_scenario,
@@ -62,28 +60,17 @@ def run(args: argparse.Namespace) -> int:
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
-    viewer = None
-    if args.view:
-        from dq_taskspace.viz.meshcat import LiveView
-
-        viewer = LiveView(robot, realtime=True)
-        sys.stderr.write(f"Meshcat (live, 127.0.0.1, real time): {viewer.url}\n")
-    try:
+    with live_view(robot, args.view) as viewer:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ScenarioWarning)
             warnings.simplefilter("always", FallbackWarning)
             result = run_scenario(spec, robot=robot, viewer=viewer)
         print_warnings("run", caught, result.track.notes)
-        text_out = sys.stderr if args.json == "-" else sys.stdout
-        if not args.quiet:
-            text_out.write(summary_table(result) + "\n")
-        paths = write_outputs(result, out, plots=not args.no_plots, scene=not args.no_scene)
-        if not args.quiet:
-            text_out.write(f"wrote {', '.join(printable(p) for p in paths)}\n")
-        write_json(scenario_json(result), args.json)
-        if viewer is not None:
-            _linger(viewer, args.linger)
-    finally:
-        if viewer is not None:
-            viewer.close()
+        report(
+            args,
+            summary_table(result),
+            lambda: write_outputs(result, out, plots=not args.no_plots, scene=not args.no_scene),
+            scenario_json(result),
+            viewer,
+        )
     return 1 if result.track.fell_back else 0

@@ -8,8 +8,10 @@ Meshcat ``scene.html`` into ``--out``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import warnings
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from dq_taskspace._checks import printable
@@ -257,32 +259,15 @@ def execute(args: argparse.Namespace) -> int:
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
-    viewer = None
-    if getattr(args, "view", False):
-        from dq_taskspace.viz.meshcat import LiveView
-
-        viewer = LiveView(robot, realtime=True)
-        sys.stderr.write(f"Meshcat (live, 127.0.0.1, real time): {viewer.url}\n")
-    try:
+    with live_view(robot, getattr(args, "view", False)) as viewer:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", WorkspaceWarning)
             warnings.simplefilter("always", FallbackWarning)
             result = run_track(spec, robot=robot, viewer=viewer)
         print_warnings(args.command, caught, result.notes)
-        text_out = sys.stderr if args.json == "-" else sys.stdout
-        if not args.quiet:
-            text_out.write(summary_table(result) + "\n")
-        if args.out:
-            paths = write_outputs(result, args.out, plots=not args.no_plots,
-                                  scene=not args.no_scene)  # fmt: skip
-            if not args.quiet:
-                text_out.write(f"wrote {', '.join(str(p) for p in paths)}\n")
-        write_json(track_json(result), args.json)
-        if viewer is not None:
-            _linger(viewer, args.linger)
-    finally:
-        if viewer is not None:
-            viewer.close()
+        out, plots, scene = args.out, not args.no_plots, not args.no_scene
+        write = (lambda: write_outputs(result, out, plots=plots, scene=scene)) if out else None
+        report(args, summary_table(result), write, track_json(result), viewer)
     return 1 if result.fell_back else 0
 
 
@@ -322,6 +307,45 @@ def _linger(viewer: Any, seconds: float | None) -> None:
         raise
     except KeyboardInterrupt:
         pass
+
+
+@contextlib.contextmanager
+def live_view(robot: Any, enabled: bool) -> Iterator[Any]:
+    """The live Meshcat view of a run (``track --view``, ``run --view``), or None when not
+    ``enabled``; its server is closed on the way out, whatever ends the run."""
+    if not enabled:
+        yield None
+        return
+    from dq_taskspace.viz.meshcat import LiveView
+
+    viewer = LiveView(robot, realtime=True)
+    sys.stderr.write(f"Meshcat (live, 127.0.0.1, real time): {viewer.url}\n")
+    try:
+        yield viewer
+    finally:
+        viewer.close()
+
+
+def report(
+    args: argparse.Namespace,
+    summary: str,
+    write: Callable[[], Iterable[Any]] | None,
+    doc: Any,
+    viewer: Any,
+) -> None:
+    """The tail of a run's command: the summary table (stderr when the JSON goes to stdout),
+    ``write()`` of the output files (None: no ``--out``) and the list of what it wrote, the
+    JSON document, then the live view kept up for ``--linger``."""
+    text_out = sys.stderr if args.json == "-" else sys.stdout
+    if not args.quiet:
+        text_out.write(summary + "\n")
+    if write is not None:
+        paths = write()
+        if not args.quiet:
+            text_out.write(f"wrote {', '.join(printable(p) for p in paths)}\n")
+    write_json(doc, args.json)
+    if viewer is not None:
+        _linger(viewer, args.linger)
 
 
 def run(args: argparse.Namespace) -> int:
