@@ -132,6 +132,8 @@ def shutdown_pool(pool: Executor, *, abort: bool) -> None:
         pool.shutdown(wait=True, cancel_futures=True)
         return
     procs = list((getattr(pool, "_processes", None) or {}).values())
+    # Taken before shutdown(), which drops the executor's reference to it.
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         with contextlib.suppress(Exception):
@@ -146,6 +148,6 @@ def shutdown_pool(pool: Executor, *, abort: bool) -> None:
     # Wait for the executor's manager thread to see the dead workers and close its wake-up
     # pipe: otherwise concurrent.futures' atexit hook can race that close and print an
     # "OSError: [Errno 9] Bad file descriptor" traceback on the way out (seen under load).
-    manager = getattr(pool, "_executor_manager_thread", None)
-    if manager is not None:
-        manager.join(max(0.0, deadline + 1.0 - time.monotonic()))
+    # The workers are dead by now, so the thread ends promptly; 30 s bounds a stuck one.
+    if manager is not None and manager.is_alive():
+        manager.join(30.0)
