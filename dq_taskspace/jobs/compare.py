@@ -542,32 +542,18 @@ class _StepProbe:
         self.k = k + 1
 
     @classmethod
-    def replay(cls, controller, log) -> _StepProbe:
-        """The probe of a run that did not call it (the native closed loop): ``controller``, a
-        fresh native controller of the same loop, steps again through the logged control
-        steps (every control step logged: ``log_every`` 1). Its steps are the loop's own, bit
-        for bit (the same deterministic step, the same states in the same order, from the
-        same initial controller state); the Jacobian and J̇ q̇ are its native State's, and
-        ``a − a*`` is formed for all steps at once (the same sums, to round-off)."""
-        rows = np.flatnonzero(log.control_step)
-        n, nv = rows.size, log.v.shape[1]
+    def of_native(cls, controller) -> _StepProbe:
+        """The probe of a native closed loop (which calls no Python): ``controller``'s
+        :meth:`~dq_taskspace.native.NativeController.probe` of its last run, recorded inside
+        the compiled loop per control step with the same quantities as :meth:`record` (its
+        native State's ``J`` and ``J̇ q̇``, the QP's q̈, the law's a*)."""
+        log = controller.probe()
+        n = log.t.size
         probe = cls(controller, n)
-        J = np.empty((n, 6, nv))
-        jdq = np.empty((n, 6))
-        qdd = np.empty((n, nv))
-        demand = np.empty((n, 6))
-        step, terms = controller.step_raw, controller.state_terms
-        for i, k in enumerate(rows.tolist()):
-            q, v = log.q[k], log.v[k]
-            step(float(log.t[k]), q, v)
-            probe.active[i] = controller.last_active
-            qdd[i] = controller.last_qdd
-            demand[i] = controller.last_accel
-            _, _, J[i], jdq[i], _, _ = terms(q, v)
-        probe.t[:] = log.t[rows]
-        probe.demand[:] = np.sqrt(np.einsum("ki,ki->k", demand, demand))
-        d = np.einsum("kij,kj->ki", J, qdd) + jdq - demand
-        probe.miss[:] = np.sqrt(np.einsum("ki,ki->k", d, d))
+        probe.t[:] = log.t
+        probe.active[:] = log.active
+        probe.demand[:] = log.demand
+        probe.miss[:] = log.miss
         probe.k = n
         return probe
 
@@ -612,7 +598,7 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
     )
     # on the python backend the loop's controller (task-space route, no observer) runs inside
     # a probe that records the QP bounds and the realised task acceleration of every step; the
-    # native closed loop calls no Python, so a fresh twin of its controller replays its steps
+    # native closed loop calls no Python and records the same per step in its compiled loop
     probes: list[_StepProbe] = []
 
     def probe(inner) -> _StepProbe:
@@ -620,9 +606,10 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
         return probes[-1]
 
     wrap = probe if job.backend == "python" else None
-    log = build_loop(spec, robot=robot, wrap=wrap).run(duration)
+    loop = build_loop(spec, robot=robot, wrap=wrap)
+    log = loop.run(duration)
     if not probes:
-        probes.append(_StepProbe.replay(build_loop(spec, robot=robot).controller, log))
+        probes.append(_StepProbe.of_native(loop.controller))
     figures = probes[0].figures()
     m = summarize_log(log, robot.tau_limit)
     solve = log.qp_solve_us[np.isfinite(log.qp_solve_us)]
@@ -858,9 +845,8 @@ def run_study(
             ``python``; the same runs to round-off (the native runs skip OSQP where no limit
             is active, so their ``qp_solve_us`` is mostly 0). The per-step probe of the QP
             bounds and of the realised task acceleration (``active_bound_fraction``,
-            ``accel_miss*``) wraps the Python controller; on the native backend a fresh
-            native controller replays the closed loop's logged steps after the run
-            (:meth:`_StepProbe.replay`).
+            ``accel_miss*``) wraps the Python controller; on the native backend the
+            compiled closed loop records it per control step (:meth:`_StepProbe.of_native`).
         tracking: run the tracking tasks of this design instead of sampled regulation tasks
             (``n_tasks``, ``duration`` and the reachability replacement do not apply; each
             task runs for its ramp + period; ``task_indices`` selects among them).

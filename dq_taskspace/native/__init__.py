@@ -39,7 +39,7 @@ import importlib
 import importlib.metadata
 import math
 import warnings
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -58,6 +58,7 @@ __all__ = [
     "NativeController",
     "NativeUnavailableWarning",
     "NativeUnsupported",
+    "StepProbeLog",
     "native_available",
     "native_controller",
     "resolve_backend",
@@ -314,6 +315,24 @@ def _osqp_library() -> str:
     return osqp.ext_builtin.__file__
 
 
+class StepProbeLog(NamedTuple):
+    """Per control step of the last native closed loop (``core.cpp`` ``StepProbe``), what the
+    comparison study's probe records (:class:`dq_taskspace.jobs.compare._StepProbe`).
+
+    Fields (K = control steps run):
+        t: (K,) time of the step [s].
+        active: (K,) bool, the QP fell back or had a torque or joint-limit row active.
+        demand: (K,) ``|a*|``, the law's body-twist-derivative demand (LOCAL) [rad/s², m/s²].
+        miss: (K,) ``|J q̈ + J̇ q̇ − a*|`` with the QP's q̈ and the controller model's ``J`` and
+            ``J̇ q̇`` (LOCAL) [rad/s², m/s²].
+    """
+
+    t: np.ndarray
+    active: np.ndarray
+    demand: np.ndarray
+    miss: np.ndarray
+
+
 class NativeController:
     """A :class:`~dq_taskspace.control.controller.TaskSpaceController` whose whole step runs
     natively: ``step(t, q, v) -> τ`` (nv,) [N·m], or ``__call__(t, state)`` (only ``state.q``
@@ -436,6 +455,10 @@ class NativeController:
     def state_terms(self, q: Any, v: Any) -> tuple[np.ndarray, ...]:
         """The native State ``(x, twist, J, Jdot_qdot, M, h)`` at (q, v) (for tests)."""
         return self._core.state(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+
+    def probe(self) -> StepProbeLog:
+        """The last native :func:`simulate`'s per-control-step probe (copies; empty before)."""
+        return StepProbeLog(*self._core.probe())
 
     # ------------------------------------------------------------------ diagnostics
     @property

@@ -852,6 +852,44 @@ inline py::array_t<double> to_numpy(const Mat& m) {
 // ------------------------------------------------------------------------------------------
 // the controller: State + sign + reference + governor + law + torque QP
 // ------------------------------------------------------------------------------------------
+// Per control step of a simulate (jobs/compare.py _StepProbe, its Python twin): the time, whether
+// the QP fell back or had a torque or joint-limit row active, the demand |a*| and the miss
+// |J q̈ + J̇ q̇ − a*| of the body-twist derivative (LOCAL, the controller's model) [rad/s², m/s²].
+// Sized once before the loop (no allocation in it).
+struct StepProbe {
+  std::vector<double> t, demand, miss;
+  std::vector<uint8_t> active;
+  long n = 0;
+
+  void reset(long capacity) {
+    t.assign(capacity, NaN);
+    demand.assign(capacity, 0.0);
+    miss.assign(capacity, 0.0);
+    active.assign(capacity, 0);
+    n = 0;
+  }
+
+  void record(double tk, const double* o, const Layout& L, const Mat& J, const double* jdqd) {
+    if (n >= static_cast<long>(t.size())) return;
+    const double* os = o + L.scalars;
+    const double* a = o + L.accel;
+    const double* qdd = o + L.qdd;
+    double dd = 0.0, mm = 0.0;
+    for (int i = 0; i < 6; ++i) {
+      double s = 0.0;
+      for (Eigen::Index j = 0; j < J.cols(); ++j) s += J(i, j) * qdd[j];
+      const double d = (s + jdqd[i]) - a[i];
+      dd += a[i] * a[i];
+      mm += d * d;
+    }
+    t[n] = tk;
+    active[n] = (os[S_FALLBACK] != 0.0 || os[S_ACTIVE_TORQUE] != 0.0 || os[S_ACTIVE_JOINT] != 0.0) ? 1 : 0;
+    demand[n] = std::sqrt(dd);
+    miss[n] = std::sqrt(mm);
+    ++n;
+  }
+};
+
 class Controller {
  public:
   Controller(const py::bytes& model_bytes, int frame_id, const std::string& osqp_path, const py::dict& cfg)
@@ -1202,6 +1240,7 @@ class Controller {
     double* o = out_.data();
     double xk[8], tk[3];
     motion_.reset();
+    probe_.reset(n_steps / control_every + 1);
     for (long k = 0; k <= n_steps; ++k) {
       const bool now = k < n_steps && k % control_every == 0;
       double ctrl_us = NaN;
@@ -1210,6 +1249,7 @@ class Controller {
         const auto t0 = std::chrono::steady_clock::now();
         step(t, q.data(), v.data());
         ctrl_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+        probe_.record(t, o, L, J_, jdqd_);
         double worst = -INF;
         const double* cmd = o + L.tau;
         for (int i = 0; i < n; ++i) worst = std::max(worst, std::abs(cmd[i]) - plim_[i]);
@@ -1280,6 +1320,8 @@ class Controller {
 
   // the last simulate's full-rate motion (motion.hpp) and its keyframe rule
   const MotionTrack& motion() const { return motion_; }
+  // the last simulate's per-control-step probe (jobs/compare.py _StepProbe)
+  const StepProbe& probe() const { return probe_; }
   void set_motion_steps(double step_m, double step_rad) { motion_.set_steps(step_m, step_rad); }
 
   py::tuple state_py(py::array_t<double, py::array::c_style | py::array::forcecast> q,
@@ -1769,6 +1811,7 @@ class Controller {
   // state
   double x_[8] = {}, twist_[6] = {}, jdqd_[6] = {};
   Mat M_, J_, Jp_;
+  StepProbe probe_;
   Vec h_;
   // controller memory
   bool have_prev_ = false, have_law_ = false;
@@ -1870,6 +1913,19 @@ PYBIND11_MODULE(_core, m) {
              py::array_t<double> keys({k, 8L});
              if (k) std::memcpy(keys.mutable_data(), mt.keys.data(), mt.keys.size() * sizeof(double));
              return py::make_tuple(mt.path, keys);
+           })
+      .def("probe",
+           [](const Controller& c) {  // (t, active, |a*|, |a − a*|) per control step of the last simulate
+             const auto& p = c.probe();
+             py::array_t<double> t(p.n), dem(p.n), miss(p.n);
+             py::array_t<bool> act(p.n);
+             for (long i = 0; i < p.n; ++i) {
+               t.mutable_data()[i] = p.t[i];
+               dem.mutable_data()[i] = p.demand[i];
+               miss.mutable_data()[i] = p.miss[i];
+               act.mutable_data()[i] = p.active[i] != 0;
+             }
+             return py::make_tuple(t, act, dem, miss);
            })
       .def(
           "simulate",
