@@ -19,7 +19,8 @@ Runs
     along the same screw path and the comparison would measure the governor, not the laws.
 
     ``rigid=True`` runs the same tasks on the paper's free rigid body
-    (:func:`dq_taskspace.sim.rigid_body.simulate`, eq. 22, Crouch–Grossman order 2, dt = 1 ms):
+    (:func:`dq_taskspace.sim.rigid_body.simulate`, eq. 22, Crouch–Grossman order 2, dt = 1 ms,
+    compiled on the native backend):
     the laws' accelerations are applied exactly, with no arm dynamics, QP or limits, so what
     differs there is the geometry of the laws alone. The swept volume uses the same EE geometry
     (the robot's ``[ee_geometry]``) along the rigid-body path.
@@ -244,7 +245,8 @@ class StudyResult:
     tracking: TrackingDesign | None = None
     """The tracking design (None: regulation tasks)."""
     backend: str = "python"
-    """The arm's backend (``python`` or ``native``)."""
+    """The backend the runs took (``python`` or ``native``; on the rigid body the compiled
+    integrator, :func:`dq_taskspace.native.rigid_simulate`)."""
     executor: str = "local"
     """What ran the tasks: ``local`` (this process or local worker processes), ``executor``
     (a caller's Executor) or ``dask <address>``."""
@@ -644,9 +646,10 @@ def _rigid_run(job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
     law = make_law(law_name, job.kp, job.kd)
     if task.tracking:
         res = simulate(law, task.x_start, duration=_duration(job), dt=job.dt,
-                       reference=task.trajectory())  # fmt: skip
+                       reference=task.trajectory(), backend=job.backend)  # fmt: skip
     else:
-        res = simulate(law, task.x_start, duration=job.duration, dt=job.dt, target=task.x_target)
+        res = simulate(law, task.x_start, duration=job.duration, dt=job.dt, target=task.x_target,
+                       backend=job.backend)  # fmt: skip
     pos, rot = pose_errors(res.x, res.x_ref)
     rec = RunRecord(
         task=task.index,
@@ -840,10 +843,11 @@ def run_study(
         governor: keep the controller's reference governor (which replaces a far target by
             a pose on the screw path from the arm toward it); off by default, so that each
             law sees the step itself.
-        backend: ``native`` (the arm runs compiled, :mod:`dq_taskspace.native`; None: the
-            default, the Python path with a warning when the module is missing) or
-            ``python``; the same runs to round-off (the native runs skip OSQP where no limit
-            is active, so their ``qp_solve_us`` is mostly 0). The per-step probe of the QP
+        backend: ``native`` (the arm's closed loop runs compiled, :mod:`dq_taskspace.native`,
+            and so does the rigid body's integrator; None: the default, the Python path with a
+            warning when the module is missing) or ``python``; the same runs to round-off
+            (the native runs skip OSQP where no limit is active, so their ``qp_solve_us`` is
+            mostly 0). The per-step probe of the QP
             bounds and of the realised task acceleration (``active_bound_fraction``,
             ``accel_miss*``) wraps the Python controller; on the native backend the
             compiled closed loop records it per control step (:meth:`_StepProbe.of_native`).
@@ -921,7 +925,7 @@ def run_study(
         importlib.import_module(f"dq_taskspace.{mod}")
     from dq_taskspace.native import resolve_backend
 
-    backend = "python" if rigid else resolve_backend(backend)
+    backend = resolve_backend(backend)
     if backend == "native":
         importlib.import_module("dq_taskspace.native")
     if isinstance(robot, StudyRobot):

@@ -62,6 +62,7 @@ __all__ = [
     "native_available",
     "native_controller",
     "resolve_backend",
+    "rigid_simulate",
     "simulate",
     "unavailable_reason",
 ]
@@ -70,7 +71,7 @@ __all__ = [
 BACKENDS: tuple[str, ...] = ("native", "python")
 
 _LAW_KINDS = {"dq": 0, "se3": 1, "geodesic": 2, "decoupled": 3}
-_TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3, "joint": 4}
+_TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3, "joint": 4, "constant": 5}
 # status codes of core.cpp (enum Status) -> QPResult.status
 (_SOLVED, _REFINED, _FB_NONFINITE, _FB_TORQUE_SOLVED, _FB_TORQUE_REFINED, _FB_OSQP, _INACCURATE,
  _FB_TORQUE_INACCURATE) = range(8)  # fmt: skip
@@ -764,3 +765,45 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
         path_length_m=float(path_m),
         x_sweep=keys,
     )
+
+
+def rigid_simulate(
+    law: Any, x0: np.ndarray, twist0: np.ndarray, n_steps: int, dt: float, reference: Any
+) -> tuple[dict[str, np.ndarray], int]:
+    """:func:`dq_taskspace.sim.rigid_body.simulate`'s loop compiled (scheme ``cg2``, no planar
+    mask, every step recorded): the same Crouch–Grossman step, the same law (``core.cpp``
+    ``Law``, one of the four of :mod:`dq_taskspace.laws`) and reference (a
+    :class:`~dq_taskspace.reference.trajectory.PoseTarget`, ``Line``, ``Circle`` or ``Figure8``,
+    or an (8,) pose held at rest), so the same run to round-off.
+
+    Inputs are the Python loop's, already validated there. Returns the rows ``t`` (N,), ``x``
+    (N, 8), ``twist`` (N, 6), ``accel`` (N, 6), ``x_ref`` (N, 8) with N = ``n_steps + 1``, and
+    the law's λ switches. Raises :class:`NativeUnsupported` for another law or reference,
+    :class:`~dq_taskspace.errors.SimulationError` when the state leaves the finite numbers.
+    """
+    from ..errors import SimulationError
+
+    core, why = _load()
+    if core is None:
+        raise NativeUnsupported(f"the native module is unavailable: {why}")
+    if isinstance(reference, np.ndarray):
+        traj = {"traj_kind": _TRAJ_KINDS["constant"], "ramp": 0.0, "xs": _floats(reference)}
+    else:
+        traj = _trajectory_config(reference)
+        if traj["traj_kind"] == _TRAJ_KINDS["joint"]:
+            raise NativeUnsupported("the native rigid body has no joint route")
+    rows = int(n_steps) + 1
+    logs = {
+        "t": np.empty(rows),
+        "x": np.empty((rows, 8)),
+        "twist": np.empty((rows, 6)),
+        "accel": np.empty((rows, 6)),
+        "x_ref": np.empty((rows, 8)),
+    }
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    w0 = np.ascontiguousarray(twist0, dtype=float)
+    r, switches = core.rigid_simulate({**_law_config(law), **traj}, x0, w0, int(n_steps),
+                                      float(dt), logs)  # fmt: skip
+    if r < 0:
+        raise SimulationError(f"rigid body state became non-finite at t = {(-r) * dt:.6g} s")
+    return logs, int(switches)

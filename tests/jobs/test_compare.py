@@ -31,7 +31,7 @@ def _without_timings(study) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def studies():
-    # the python backend: the per-step probe of the QP bounds runs there only
+    # the python backend, the reference path (tests/unit/test_native.py holds native to it)
     kw = {"seed": SEED, "duration": DURATION, "progress": False, "backend": "python"}
     serial = run_study("panda", N_TASKS, workers=1, **kw)
     with ProcessPoolExecutor(max_workers=2) as pool:

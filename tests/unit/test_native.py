@@ -563,7 +563,7 @@ def test_missing_module_warns_and_uses_python(monkeypatch) -> None:
 def test_compare_study_backends_give_the_same_runs() -> None:
     """The comparison study on the arm: native and Python runs agree to round-off (the
     trajectory figures, and the per-step probe's active-bound fraction and acceleration miss,
-    which the native backend gets by replaying its logged steps; the timings are wall
+    which the native closed loop records per control step; the timings are wall
     clock)."""
     import dataclasses
 
@@ -586,3 +586,103 @@ def test_compare_study_backends_give_the_same_runs() -> None:
                 assert vb == pytest.approx(va, rel=1e-6, abs=1e-9), (k, va, vb)
             else:
                 assert vb == va, (k, va, vb)
+
+
+RIGID_TOL = 1e-11  # the same Crouch–Grossman step; the laws' sums in another order
+
+
+def _rigid_references():
+    from dq_taskspace.sim.rigid_body import paper_line_reference
+
+    circle = make_trajectory("circle", np.array([1.0, 0, 0, 0, 0, 0.2, 0, 0.1]), radius=0.1)
+    return {"target": None, "line": paper_line_reference(), "circle": circle}
+
+
+@pytest.mark.parametrize("law", ["dq", "se3", "geodesic", "decoupled"])
+@pytest.mark.parametrize("ref", ["target", "line", "circle"])
+def test_rigid_body_native_matches_python(law: str, ref: str) -> None:
+    """The compiled rigid-body loop (``core.cpp`` ``rigid_simulate``) against
+    ``sim/rigid_body.simulate``: every recorded sample to ``RIGID_TOL`` and the same λ
+    switches, from the paper's Fig. 1 start (a large error: the dq law's λ starts at −1) with
+    a spinning initial twist, regulating to a pose or tracking a line or a circle."""
+    from dq_taskspace.sim.rigid_body import paper_fig1_start
+    from dq_taskspace.sim.rigid_body import simulate as rigid
+
+    x0 = paper_fig1_start()[1]
+    target = np.array([0.0, 0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.0]) if ref == "target" else None
+    kw = {"duration": 2.0, "dt": 1e-3, "target": target, "reference": _rigid_references()[ref],
+          "twist0": np.array([0.5, -1.0, 2.0, 0.1, 0.0, -0.3])}  # fmt: skip
+    a = rigid(make_law(law, [2.0, 1.5, 1.0, 3.0, 2.5, 2.0], 1.2), x0, **kw)
+    b = rigid(make_law(law, [2.0, 1.5, 1.0, 3.0, 2.5, 2.0], 1.2), x0, **kw, backend="native")
+    assert a.lambda_switches == b.lambda_switches
+    for f in ("t", "x", "twist", "accel", "x_ref", "error", "log_error_norm"):
+        np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=0, atol=RIGID_TOL, err_msg=f)
+
+
+def test_rigid_body_native_counts_lambda_switches() -> None:
+    """A run in which the dq law's λ flips (a half-turn error with a spin through it): the
+    native loop counts the same flips."""
+    from dq_taskspace.sim.rigid_body import simulate as rigid
+
+    x0 = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    kw = {"duration": 3.0, "twist0": np.array([6.0, 0.0, 0.0, 0.0, 0.0, 0.0])}
+    a = rigid(make_law("dq", 1.0, 0.2), x0, **kw)
+    b = rigid(make_law("dq", 1.0, 0.2), x0, **kw, backend="native")
+    assert a.lambda_switches >= 1
+    assert b.lambda_switches == a.lambda_switches
+    np.testing.assert_allclose(b.x, a.x, rtol=0, atol=RIGID_TOL)
+
+
+def test_rigid_body_native_refuses_what_it_does_not_run() -> None:
+    from dq_taskspace.errors import InvalidInput
+    from dq_taskspace.sim.rigid_body import IDENTITY
+    from dq_taskspace.sim.rigid_body import simulate as rigid
+
+    law = make_law("dq", 1.0, 1.0)
+    for kw in ({"scheme": "cg3"}, {"planar": True}, {"record_every": 2},
+               {"accel": lambda t, x, w: np.zeros(6)}):  # fmt: skip
+        with pytest.raises(NativeUnsupported, match="native rigid body"):
+            rigid(law, IDENTITY, duration=0.01, backend="native", **kw)
+    with pytest.raises(InvalidInput, match="backend"):
+        rigid(law, IDENTITY, duration=0.01, backend="fortran")
+
+
+@pytest.mark.parametrize("law", ["dq", "se3", "geodesic", "decoupled"])
+def test_rigid_body_native_reports_a_state_that_left_the_finite_numbers(law: str) -> None:
+    from dq_taskspace.errors import SimulationError
+    from dq_taskspace.sim.rigid_body import IDENTITY
+    from dq_taskspace.sim.rigid_body import simulate as rigid
+
+    # a target 1.6e308 m away: the law's demand overflows at the first step on both backends
+    kw = {"duration": 1.0, "target": np.array([1.0, 0, 0, 0, 0, 8e307, 0, 0])}
+    with pytest.raises(SimulationError) as a, np.errstate(over="ignore", invalid="ignore"):
+        rigid(make_law(law, 1.0, 1.0), IDENTITY, **kw)
+    with pytest.raises(SimulationError) as b:
+        rigid(make_law(law, 1.0, 1.0), IDENTITY, **kw, backend="native")
+    assert str(a.value) == str(b.value)
+
+
+def test_compare_rigid_study_backends_give_the_same_runs() -> None:
+    """The comparison study on the free rigid body, regulation and tracking: native and
+    Python runs give the same records (every figure to 1e-9 relative)."""
+    import dataclasses
+
+    from dq_taskspace.jobs.compare import run_study
+    from dq_taskspace.reference.tasks import TrackingDesign
+
+    track = TrackingDesign(starts=1, periods_s=(2.0,))
+    for kw in ({"duration": 1.0, "task_indices": [0, 1]},
+               {"tracking": track, "task_indices": [0]}):  # fmt: skip
+        common = {"seed": 5, "workers": 1, "progress": False, "rigid": True, **kw}
+        a = run_study("panda", backend="python", **common)
+        b = run_study("panda", backend="native", **common)
+        assert b.backend == "native" and a.backend == "python"
+        assert len(a.runs) == len(b.runs) > 0
+        for ra, rb in zip(a.runs, b.runs, strict=True):
+            da, db = dataclasses.asdict(ra), dataclasses.asdict(rb)
+            for k, va in da.items():
+                vb = db[k]
+                if isinstance(va, float):
+                    assert vb == pytest.approx(va, rel=1e-9, abs=1e-12), (k, va, vb)
+                else:
+                    assert vb == va, (k, va, vb)

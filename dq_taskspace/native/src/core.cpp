@@ -434,7 +434,7 @@ struct JointProfile {
 // ------------------------------------------------------------------------------------------
 // references (reference/trajectory.py; the joint route's JointPath above)
 // ------------------------------------------------------------------------------------------
-enum TrajKind { TRAJ_POSE = 0, TRAJ_LINE = 1, TRAJ_CIRCLE = 2, TRAJ_FIGURE8 = 3, TRAJ_JOINT = 4 };
+enum TrajKind { TRAJ_POSE = 0, TRAJ_LINE = 1, TRAJ_CIRCLE = 2, TRAJ_FIGURE8 = 3, TRAJ_JOINT = 4, TRAJ_CONST = 5 };
 
 struct Trajectory {
   int kind = TRAJ_POSE;
@@ -472,6 +472,11 @@ struct Trajectory {
   }
 
   void eval(double t, double* x8, double* tw, double* dtw) const {
+    if (kind == TRAJ_CONST) {  // rigid_body.constant_reference: the pose xs at rest
+      std::memcpy(x8, xs, 8 * sizeof(double));
+      for (int i = 0; i < 6; ++i) tw[i] = dtw[i] = 0.0;
+      return;
+    }
     if (kind == TRAJ_JOINT) {  // JointPath.__call__: FK of the path, sign from the table
       double qj[NMAX], vj[NMAX], aj[NMAX];
       path.posture(t, qj, vj, aj);
@@ -890,6 +895,116 @@ struct StepProbe {
   }
 };
 
+// ------------------------------------------------------------------------------------------
+// the configuration dicts of native/__init__.py (_law_config, _trajectory_config)
+// ------------------------------------------------------------------------------------------
+inline std::vector<double> cfg_vec(const py::dict& cfg, const char* key, int size) {
+  auto a = py::cast<std::vector<double>>(cfg[key]);
+  if (static_cast<int>(a.size()) != size)
+    throw std::invalid_argument(std::string("config ") + key + ": expected " + std::to_string(size));
+  return a;
+}
+
+inline void cfg_copy(const py::dict& cfg, const char* key, double* dst, int size) {
+  auto a = cfg_vec(cfg, key, size);
+  std::copy(a.begin(), a.end(), dst);
+}
+
+inline void read_law(const py::dict& cfg, Law& law) {
+  law.kind = static_cast<int>(py::cast<long>(cfg["law_kind"]));
+  cfg_copy(cfg, "kp", law.kp, 6);
+  cfg_copy(cfg, "kd", law.kd, 6);
+  law.delta = py::cast<double>(cfg["delta"]);
+  law.paper_sign = py::cast<long>(cfg["paper_sign"]) != 0;
+  law.iso = py::cast<long>(cfg["iso"]) != 0;
+}
+
+// kind, ramp and the data of a pose, line, circle or figure-eight trajectory (not the joint
+// route, whose kinematics the Controller owns) or of a constant pose (TRAJ_CONST: "xs")
+inline void read_cartesian_trajectory(const py::dict& cfg, Trajectory& tr) {
+  tr.kind = static_cast<int>(py::cast<long>(cfg["traj_kind"]));
+  tr.ramp = py::cast<double>(cfg["ramp"]);
+  if (tr.kind == TRAJ_CONST) {
+    cfg_copy(cfg, "xs", tr.xs, 8);
+  } else if (tr.kind == TRAJ_POSE) {
+    cfg_copy(cfg, "xs", tr.xs, 8);
+    cfg_copy(cfg, "xt", tr.xt, 8);
+    cfg_copy(cfg, "xend", tr.xend, 8);
+    cfg_copy(cfg, "xi", tr.xi, 6);
+  } else if (tr.kind == TRAJ_LINE || tr.kind == TRAJ_CIRCLE || tr.kind == TRAJ_FIGURE8) {
+    cfg_copy(cfg, "q0", tr.q, 4);
+    cfg_copy(cfg, "t0", tr.t0, 3);
+    if (tr.kind == TRAJ_LINE) {
+      cfg_copy(cfg, "u", tr.u, 3);
+      cfg_copy(cfg, "ub", tr.ub, 3);
+    } else {
+      cfg_copy(cfg, "e1", tr.e1, 3);
+      cfg_copy(cfg, "e2", tr.e2, 3);
+      tr.r = py::cast<double>(cfg["radius"]);
+      tr.w0 = py::cast<double>(cfg["w0"]);
+      tr.tilt = py::cast<double>(cfg["tilt"]);
+    }
+  } else {
+    throw std::invalid_argument("config traj_kind: not a Cartesian trajectory");
+  }
+}
+
+// ------------------------------------------------------------------------------------------
+// the free rigid body (sim/rigid_body.py simulate, scheme "cg2", no planar mask, every step
+// recorded): 2 ẋ = x ∘ ω̂, ω̂̇ = a(t, x, ω̂) the law's output, Crouch–Grossman with Heun's
+// tableau, products on the right (body twists), no renormalisation:
+//   K1 = a(t, x, w);  W2 = w + h K1;  K2 = a(t + h, x ∘ exp(½h w) ∘ exp(½h w), W2)
+//   x ← x ∘ exp(½h w) ∘ exp(½h W2);   w ← w + ½h (K1 + K2)
+// Writes rows 0..n_steps (t, x, w, a = K1 or the last a, x_d); returns n_steps + 1, or −(k+1)
+// when the state left the finite numbers at step k.
+// ------------------------------------------------------------------------------------------
+long rigid_simulate(Law& law, const Trajectory& traj, const double* x0, const double* w0, long n_steps, double dt,
+                    double* L_t, double* L_x, double* L_w, double* L_a, double* L_xr) {
+  double x[8], w[6], xd[8], twd[6], dtwd[6], xd2[8], twd2[6], dtwd2[6];
+  double k1[6], k2[6], w2[6], hw[6], hw2[6], e0[8], e1[8], xe[8], x2[8], xn[8], wn[6];
+  double pe, re;
+  std::memcpy(x, x0, sizeof x);
+  std::memcpy(w, w0, sizeof w);
+  law.reset();
+  const double h = dt, hh = 0.5 * dt;
+  traj.eval(0.0, xd, twd, dtwd);
+  for (long step = 0; step <= n_steps; ++step) {
+    const double t = step * dt;
+    law.compute(x, w, xd, twd, dtwd, k1, pe, re);
+    std::memcpy(L_x + 8 * step, x, sizeof x);
+    std::memcpy(L_w + 6 * step, w, sizeof w);
+    std::memcpy(L_a + 6 * step, k1, sizeof k1);
+    std::memcpy(L_xr + 8 * step, xd, sizeof xd);
+    L_t[step] = t;
+    if (step == n_steps) break;
+    for (int i = 0; i < 6; ++i) {
+      w2[i] = w[i] + h * k1[i];
+      hw[i] = hh * w[i];
+      hw2[i] = hh * w2[i];
+    }
+    dq_exp_screw_1(hw, e0);
+    dq_exp_screw_1(hw2, e1);
+    dq_mul(x, e0, xe);
+    dq_mul(xe, e0, x2);
+    traj.eval(t + h, xd2, twd2, dtwd2);
+    law.compute(x2, w2, xd2, twd2, dtwd2, k2, pe, re);
+    dq_mul(xe, e1, xn);
+    bool finite = true;
+    for (int i = 0; i < 6; ++i) {
+      wn[i] = w[i] + hh * (k1[i] + k2[i]);
+      finite = finite && std::isfinite(wn[i]);
+    }
+    for (int i = 0; i < 8; ++i) finite = finite && std::isfinite(xn[i]);
+    if (!finite) return -(step + 1);
+    std::memcpy(x, xn, sizeof x);
+    std::memcpy(w, wn, sizeof w);
+    // the next step's reference at (step + 1) dt, which need not round to t + h (the Python
+    // loop evaluates both times too)
+    traj.eval((step + 1) * dt, xd, twd, dtwd);
+  }
+  return n_steps + 1;
+}
+
 class Controller {
  public:
   Controller(const py::bytes& model_bytes, int frame_id, const std::string& osqp_path, const py::dict& cfg)
@@ -996,21 +1111,12 @@ class Controller {
     setup_osqp(py::cast<py::dict>(cfg["osqp_settings"]));
 
     // --- law
-    law_.kind = static_cast<int>(ivalue("law_kind"));
-    auto kpv = vec("kp", 6), kdv = vec("kd", 6);
-    std::copy(kpv.begin(), kpv.end(), law_.kp);
-    std::copy(kdv.begin(), kdv.end(), law_.kd);
-    law_.delta = num("delta");
-    law_.paper_sign = ivalue("paper_sign") != 0;
-    law_.iso = ivalue("iso") != 0;
+    read_law(cfg, law_);
 
     // --- trajectory
     traj_.kind = static_cast<int>(ivalue("traj_kind"));
     traj_.ramp = num("ramp");
-    auto copyn = [&](const char* key, double* dst, int size) {
-      auto a = vec(key, size);
-      std::copy(a.begin(), a.end(), dst);
-    };
+    auto copyn = [&](const char* key, double* dst, int size) { cfg_copy(cfg, key, dst, size); };
     auto profile = [&](const std::string& pre, JointProfile& jp) {
       jp.n = n;
       copyn((pre + "q0").c_str(), jp.q0, n);
@@ -1033,24 +1139,8 @@ class Controller {
       traj_.n_ref = static_cast<int>(ivalue("joint_nref"));
       if (traj_.n_ref < 0) throw std::invalid_argument("joint_nref must be >= 0");
       traj_.xref = vec("joint_xref", 4 * (traj_.n_ref + 1));
-    } else if (traj_.kind == TRAJ_POSE) {
-      copyn("xs", traj_.xs, 8);
-      copyn("xt", traj_.xt, 8);
-      copyn("xend", traj_.xend, 8);
-      copyn("xi", traj_.xi, 6);
     } else {
-      copyn("q0", traj_.q, 4);
-      copyn("t0", traj_.t0, 3);
-      if (traj_.kind == TRAJ_LINE) {
-        copyn("u", traj_.u, 3);
-        copyn("ub", traj_.ub, 3);
-      } else {
-        copyn("e1", traj_.e1, 3);
-        copyn("e2", traj_.e2, 3);
-        traj_.r = num("radius");
-        traj_.w0 = num("w0");
-        traj_.tilt = num("tilt");
-      }
+      read_cartesian_trajectory(cfg, traj_);
     }
 
     // --- governor (TaskSpaceController)
@@ -1864,6 +1954,32 @@ PYBIND11_MODULE(_core, m) {
   m.attr("NMAX") = dqt::NMAX;
   m.attr("BUILD_PIN_VERSION") = DQ_BUILD_PIN_VERSION;
   m.attr("BUILD_OSQP_VERSION") = DQ_BUILD_OSQP_VERSION;
+  m.def(
+      "rigid_simulate",
+      [](const py::dict& cfg, const Arr& x0, const Arr& w0, long n_steps, double dt, py::dict logs) {
+        if (x0.ndim() != 1 || x0.shape(0) != 8 || w0.ndim() != 1 || w0.shape(0) != 6)
+          throw std::invalid_argument("x0 must have shape (8,) and twist0 (6,)");
+        if (n_steps < 0) throw std::invalid_argument("n_steps must be >= 0");
+        dqt::Law law;
+        dqt::read_law(cfg, law);
+        dqt::Trajectory traj;
+        dqt::read_cartesian_trajectory(cfg, traj);
+        const long rows = n_steps + 1;
+        auto A = [&](const char* k) { return py::cast<py::array>(logs[k]); };
+        py::array t = A("t"), x = A("x"), w = A("twist"), a = A("accel"), xr = A("x_ref");
+        double *pt = ptr<double>(t, "t", rows, 1), *px = ptr<double>(x, "x", rows, 8),
+               *pw = ptr<double>(w, "twist", rows, 6), *pa = ptr<double>(a, "accel", rows, 6),
+               *pxr = ptr<double>(xr, "x_ref", rows, 8);
+        std::vector<double> xa(x0.data(), x0.data() + 8), wa(w0.data(), w0.data() + 6);
+        long r;
+        {
+          py::gil_scoped_release release;  // no Python object is touched below
+          r = dqt::rigid_simulate(law, traj, xa.data(), wa.data(), n_steps, dt, pt, px, pw, pa, pxr);
+        }
+        return py::make_tuple(r, law.switches);
+      },
+      py::arg("config"), py::arg("x0"), py::arg("twist0"), py::arg("n_steps"), py::arg("dt"), py::arg("logs"),
+      "The free rigid body under a law (sim/rigid_body.py simulate, cg2): (rows or -(k+1), λ switches).");
   py::class_<Controller>(m, "Controller")
       .def(py::init<const py::bytes&, int, const std::string&, const py::dict&>(), py::arg("model"),
            py::arg("frame_id"), py::arg("osqp_library"), py::arg("config"))
