@@ -30,10 +30,12 @@ sees the states it sees in use:
 * ``pinocchio_floor_us``: ``computeAllTerms`` + ``updateFramePlacements`` + frame Jacobian +
   frame acceleration alone (what Pinocchio itself costs);
 * ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz
-  (``run_track`` of the backend: with ``native`` the whole closed loop is compiled), and
-  ``python_sim_realtime_factor`` the same run on the Python path; ``sim_realtime_factor_cpu``
-  is the first per second of process CPU time (what the run costs when other processes share
-  the cores; ``load_average_1min`` says how loaded the machine was);
+  (``run_track`` of the backend: with ``native`` the whole closed loop is compiled), the median
+  of :data:`SIM_REPEATS` runs (one such run takes about 0.1 s, short enough for a scheduler
+  hiccup to halve a single sample; ``sim_realtime_factor_runs`` lists them all), and
+  ``python_sim_realtime_factor`` the same run on the Python path, once;
+  ``sim_realtime_factor_cpu`` is the median per second of process CPU time (what the run costs
+  when other processes share the cores; ``load_average_1min`` says how loaded the machine was);
 * ``swept_volume_s``: the swept volume of the end effector along that run (5 mm voxels).
 
 Timings are wall-clock ``time.perf_counter_ns`` medians and 99th percentiles after a warm-up.
@@ -53,7 +55,10 @@ import numpy as np
 
 from dq_taskspace._checks import integer, number_in
 
-__all__ = ["TARGETS", "run_bench"]
+__all__ = ["SIM_REPEATS", "TARGETS", "run_bench"]
+
+#: Runs of the closed-loop simulation behind ``sim_realtime_factor`` (the median is reported).
+SIM_REPEATS = 5
 
 #: Targets on the 2-core development machine (issue 7).
 TARGETS = {
@@ -219,15 +224,19 @@ def run_bench(
 
     # real-time factor and swept volume of a full run (sim_duration 0: skipped, None)
     rtf = rtf_cpu = py_rtf = sv_s = sv_m3 = None
+    rtf_runs: list[float] | None = None
     if sim_duration > 0:
-        t0, c0 = time.perf_counter(), time.process_time()
-        res = run_track(
-            TrackSpec(robot=robot_name, duration=sim_duration, backend=backend),
-            robot=robot,
-            swept=False,
-        )
-        rtf = sim_duration / (time.perf_counter() - t0)
-        rtf_cpu = sim_duration / max(time.process_time() - c0, 1e-9)
+        rtf_runs, cpu_runs = [], []
+        for _ in range(SIM_REPEATS):
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = run_track(
+                TrackSpec(robot=robot_name, duration=sim_duration, backend=backend),
+                robot=robot,
+                swept=False,
+            )
+            rtf_runs.append(sim_duration / (time.perf_counter() - t0))
+            cpu_runs.append(sim_duration / max(time.process_time() - c0, 1e-9))
+        rtf, rtf_cpu = float(np.median(rtf_runs)), float(np.median(cpu_runs))
         if backend == "native":
             t0 = time.perf_counter()
             run_track(
@@ -290,6 +299,7 @@ def run_bench(
         "ratio_step_over_floor": step["median"] / floor["median"],
         "sim_realtime_factor": rtf,
         "sim_realtime_factor_cpu": rtf_cpu,
+        "sim_realtime_factor_runs": rtf_runs,
         "python_sim_realtime_factor": py_rtf,
         "sim_duration_s": sim_duration,
         "swept_volume_s": sv_s,

@@ -39,6 +39,8 @@ def test_bench_json_has_every_field():
         assert set(data[key]) >= {"median", "p99"}
         assert data[key]["median"] > 0 and math.isfinite(data[key]["p99"])
     assert data["sim_realtime_factor"] > 0 and data["swept_volume_s"] > 0
+    runs = data["sim_realtime_factor_runs"]
+    assert len(runs) == 5 and data["sim_realtime_factor"] == sorted(runs)[2]  # their median
     assert data["qp_fallbacks"] == 0 and data["naive_steps"] == 5
     assert data["speedup_native_qp_vs_qpsolvers"] > 0
     # the child process ran with single-threaded BLAS
