@@ -12,8 +12,9 @@ Defaults: ``--x0`` is the paper's Fig. 1 start projected onto the unit dual quat
 JSON (``--json``): ``final_dq`` (8), ``final_log_norm`` (min(‖log ê‖, ‖log(−ê)‖) at the end,
 log = [½φn, ½p]), ``equilibrium`` ("+" for ê → Ô, "-" for ê → −Ô, null when not converged),
 ``converged`` (final_log_norm < 1e-6), ``path_length_m`` (base-frame path of the body origin),
-``rotation_angle_rad`` (total angle turned), ``lambda_switches``, and a trace decimated to at
-most 501 samples (``t`` [s], ``dq`` (n, 8)).
+``rotation_angle_rad`` (total angle turned), ``lambda_switches``, ``backend`` (``--backend``:
+the compiled loop by default, or the Python reference), and a trace decimated to at most 501
+samples (``t`` [s], ``dq`` (n, 8)).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import sys
 import numpy as np
 
 from dq_taskspace.cli._common import (
+    add_backend_flag,
     add_json_flag,
     check_writable,
     parse_floats,
@@ -64,6 +66,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--kd", default="0.8", help="K_d: one number or six (default 0.8)")
     p.add_argument("--duration", type=positive("--duration"), default=20.0, help="seconds")
     p.add_argument("--dt", type=positive("--dt"), default=1e-3, help="integration step, s")
+    add_backend_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -104,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
         reference=args.reference,
         duration=args.duration,
         dt=args.dt,
+        backend=args.backend,
     )
     for note in notes:
         if note:

@@ -5,7 +5,9 @@ Regulates to ``target`` (default Ô) or tracks ``reference="line"`` (the paper's
 at 0.2 m/s per axis along (1,1,1) with constant rotation), from ``x0`` with body twist
 ``twist0``, integrated by the geometric Crouch–Grossman step of
 :mod:`dq_taskspace.sim.rigid_body`. Poses are unit dual quaternions (8, DESIGN.md §3), twists
-``[ω, v]`` in the body frame [rad/s, m/s], gains 6-vectors in the paper's order.
+``[ω, v]`` in the body frame [rad/s, m/s], gains 6-vectors in the paper's order. The loop
+runs compiled by default (``backend``: :func:`dq_taskspace.native.rigid_simulate`, the same
+run to round-off) or as the Python reference (``backend="python"``).
 """
 
 from __future__ import annotations
@@ -61,8 +63,14 @@ class RigidSpec:
     """Simulated time [s]."""
     dt: float = 1e-3
     """Integration step [s]."""
+    backend: str | None = None
+    """``native`` (the compiled loop; None: the default, the Python loop with a warning when
+    the module is missing) or ``python``."""
 
     def __post_init__(self) -> None:
+        if self.backend is not None and self.backend not in ("native", "python"):
+            raise InvalidInput(f"backend: expected one of native, python, got {self.backend!r}",
+                               name="backend", value=self.backend)  # fmt: skip
         if self.dt > self.duration:
             raise InvalidInput(
                 f"--dt {self.dt} is larger than --duration {self.duration}",
@@ -86,11 +94,16 @@ class RigidResult:
     spec: RigidSpec
     simulation: RigidBodyResult
     summary: dict[str, Any]
-    """See :func:`summarize`."""
+    """See :func:`summarize` (plus ``backend``)."""
+    backend: str = "python"
+    """The backend the loop ran on."""
 
 
 def run_rigid(spec: RigidSpec) -> RigidResult:
     """Simulate ``spec`` and summarise it."""
+    from dq_taskspace.native import resolve_backend
+
+    backend = resolve_backend(spec.backend)
     if spec.x0 is not None:
         x0 = np.asarray(spec.x0, dtype=float)
     elif spec.reference == "line":
@@ -107,8 +120,10 @@ def run_rigid(spec: RigidSpec) -> RigidResult:
         dt=spec.dt,
         target=target,
         reference=reference,
+        backend=backend,
     )
-    return RigidResult(spec, result, summarize(result, spec.law))
+    return RigidResult(spec, result, {**summarize(result, spec.law), "backend": backend},
+                       backend)  # fmt: skip
 
 
 def summarize(result: RigidBodyResult, law_name: str) -> dict[str, Any]:

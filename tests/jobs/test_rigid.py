@@ -31,3 +31,29 @@ def test_spec_validates_the_step_count_when_built(kw, name) -> None:
         RigidSpec(**kw)
     assert ei.value.name == name
     assert 100.0 / 1e-6 > MAX_STEPS
+
+
+@pytest.mark.parametrize("reference", [None, "line"])
+def test_backends_give_the_same_summary(reference) -> None:
+    """``backend``: native by default (when built), the same summary as the Python loop to
+    round-off; the summary says which ran."""
+    from dq_taskspace.native import native_available
+
+    kw = {"reference": reference, "duration": 8.0, "law": "se3", "twist0": (0.3, 0, 0, 0, 0.1, 0)}
+    a = run_rigid(RigidSpec(backend="python", **kw))
+    b = run_rigid(RigidSpec(**kw))
+    assert a.summary["backend"] == a.backend == "python"
+    assert b.summary["backend"] == ("native" if native_available() else "python")
+    for key, va in a.summary.items():
+        vb = b.summary[key]
+        if key == "backend":
+            continue
+        if isinstance(va, float) or hasattr(va, "shape"):
+            assert vb == pytest.approx(va, rel=1e-9, abs=1e-12), key
+        else:
+            assert vb == va, key
+
+
+def test_spec_refuses_an_unknown_backend() -> None:
+    with pytest.raises(InvalidInput, match="backend: expected one of native, python, got 'gpu'"):
+        RigidSpec(backend="gpu")
