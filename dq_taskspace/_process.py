@@ -127,7 +127,8 @@ def worker_init(parent: int) -> None:
 def shutdown_pool(pool: Executor, *, abort: bool) -> None:
     """Shut ``pool`` down. ``abort`` (an exception or a signal is unwinding): cancel the queued
     work and terminate the worker processes instead of waiting for their running tasks, then
-    reap them (SIGKILL after 5 s)."""
+    reap them (SIGKILL after 5 s) and wait (at most 30 s more) for the pool's manager thread
+    to close its wake-up pipe, which concurrent.futures' exit hook would otherwise race."""
     if not abort:
         pool.shutdown(wait=True, cancel_futures=True)
         return

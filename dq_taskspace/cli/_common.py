@@ -150,6 +150,6 @@ def add_backend_flag(parser: argparse.ArgumentParser) -> None:
         "--backend",
         choices=("native", "python"),
         default=None,
-        help="control step: native (compiled, the default when built) or python (the "
+        help="native (the compiled step and loop, the default when built) or python (the "
         "reference implementation)",
     )

@@ -31,9 +31,10 @@ sees the states it sees in use:
   frame acceleration alone (what Pinocchio itself costs);
 * ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz
   (``run_track`` of the backend: with ``native`` the whole closed loop is compiled), the median
-  of :data:`SIM_REPEATS` runs (one such run takes about 0.1 s, short enough for a scheduler
+  of :data:`SIM_REPEATS` runs (a native run takes about 0.1 s, short enough for a scheduler
   hiccup to halve a single sample; ``sim_realtime_factor_runs`` lists them all), and
-  ``python_sim_realtime_factor`` the same run on the Python path, once;
+  ``python_sim_realtime_factor`` the same run on the Python path (once after the native runs;
+  with ``--backend python`` it is ``sim_realtime_factor`` itself);
   ``sim_realtime_factor_cpu`` is the median per second of process CPU time (what the run costs
   when other processes share the cores; ``load_average_1min`` says how loaded the machine was);
 * ``swept_volume_s``: the swept volume of the end effector along that run (5 mm voxels).

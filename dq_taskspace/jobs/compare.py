@@ -309,6 +309,7 @@ class StudyResult:
         return {
             "robot": self.robot,
             "mode": "rigid_body" if self.rigid else "arm",
+            "backend": self.backend,
             "tasks": len(self.tasks),
             "seed": self.seed,
             "duration_s": self.duration_s,
@@ -544,13 +545,17 @@ class _StepProbe:
         self.k = k + 1
 
     @classmethod
-    def of_native(cls, controller) -> _StepProbe:
+    def of_native(cls, controller, steps: int) -> _StepProbe:
         """The probe of a native closed loop (which calls no Python): ``controller``'s
-        :meth:`~dq_taskspace.native.NativeController.probe` of its last run, recorded inside
-        the compiled loop per control step with the same quantities as :meth:`record` (its
-        native State's ``J`` and ``J̇ q̇``, the QP's q̈, the law's a*)."""
+        :meth:`~dq_taskspace.native.NativeController.probe` of its last run (recorded with
+        :meth:`~dq_taskspace.native.NativeController.record_probe` on), taken inside the
+        compiled loop per control step with the same quantities as :meth:`record` (its native
+        State's ``J`` and ``J̇ q̇``, the QP's q̈, the law's a*); ``steps``, the run's control
+        steps, which it must hold."""
         log = controller.probe()
         n = log.t.size
+        if n != steps:
+            raise RuntimeError(f"the native probe holds {n} control steps, the run had {steps}")
         probe = cls(controller, n)
         probe.t[:] = log.t
         probe.active[:] = log.active
@@ -609,9 +614,11 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
 
     wrap = probe if job.backend == "python" else None
     loop = build_loop(spec, robot=robot, wrap=wrap)
+    if wrap is None:
+        loop.controller.record_probe()
     log = loop.run(duration)
     if not probes:
-        probes.append(_StepProbe.of_native(loop.controller))
+        probes.append(_StepProbe.of_native(loop.controller, log.control_steps))
     figures = probes[0].figures()
     m = summarize_log(log, robot.tau_limit)
     solve = log.qp_solve_us[np.isfinite(log.qp_solve_us)]

@@ -428,8 +428,8 @@ def _report(studies: dict[str, Any], figs: dict, cmd: str, wall: dict, load: flo
         f"gains; success = no QP fallback. `track_rigid` runs them on the free rigid body.",
         "* Wall time: " + ", ".join(f"{k} {wall[k]:.0f} s" for k in all_keys) + f" on "
         f"{os.cpu_count()} cores ({platform.processor() or platform.machine()}), load average "
-        f"at start {load:.1f} (a shared machine), {workers} worker processes; the arm on the "
-        f"{arm.backend} backend.",
+        f"at start {load:.1f} (a shared machine), {workers} worker processes; the runs on the "
+        f"{arm.backend} backend (the arm's closed loop and the rigid body's integrator).",
         "",
         "Every run is in `docs/comparison/compare_<study>.json` and `runs_<study>.csv`.",
         "",

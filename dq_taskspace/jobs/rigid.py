@@ -68,9 +68,11 @@ class RigidSpec:
     the module is missing) or ``python``."""
 
     def __post_init__(self) -> None:
-        if self.backend is not None and self.backend not in ("native", "python"):
-            raise InvalidInput(f"backend: expected one of native, python, got {self.backend!r}",
-                               name="backend", value=self.backend)  # fmt: skip
+        from dq_taskspace.native import BACKENDS
+
+        if self.backend is not None and self.backend not in BACKENDS:
+            raise InvalidInput(f"backend: expected one of {', '.join(BACKENDS)}, got "
+                               f"{self.backend!r}", name="backend", value=self.backend)  # fmt: skip
         if self.dt > self.duration:
             raise InvalidInput(
                 f"--dt {self.dt} is larger than --duration {self.duration}",

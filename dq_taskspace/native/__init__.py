@@ -25,8 +25,12 @@ native run (:meth:`NativeController.sync_observer`), so a retargeted loop keeps 
 (same parameters, read from its objects); :func:`simulate` runs a
 :class:`~dq_taskspace.sim.arm.Simulator`'s closed loop natively (Pinocchio ABA, semi-implicit
 Euler on the manifold, zero-order hold, the plant's torque saturation) when its faults are
-off. :func:`resolve_backend` picks the backend of a job: ``"native"`` by default when the
-module is built, else the Python path with a :class:`NativeUnavailableWarning`.
+off, and records the comparison study's per-control-step probe when asked
+(:meth:`NativeController.record_probe`, :meth:`NativeController.probe` ->
+:class:`StepProbeLog`). :func:`rigid_simulate` runs the free rigid body's loop of
+:func:`dq_taskspace.sim.rigid_body.simulate` (scheme cg2) compiled -> :class:`RigidLog`.
+:func:`resolve_backend` picks the backend of a job: ``"native"`` by default when the module is
+built, else the Python path with a :class:`NativeUnavailableWarning`.
 
 The Pinocchio model crosses the boundary as ``Model.saveToString()`` text (Pinocchio's own
 serialisation): the Python bindings' objects are not handed to C++.
@@ -58,6 +62,7 @@ __all__ = [
     "NativeController",
     "NativeUnavailableWarning",
     "NativeUnsupported",
+    "RigidLog",
     "StepProbeLog",
     "native_available",
     "native_controller",
@@ -457,8 +462,15 @@ class NativeController:
         """The native State ``(x, twist, J, Jdot_qdot, M, h)`` at (q, v) (for tests)."""
         return self._core.state(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
 
+    def record_probe(self, on: bool = True) -> None:
+        """Record the per-control-step probe (:meth:`probe`) in the following native
+        :func:`simulate` runs; off by default (it keeps 25 bytes a control step)."""
+        self._core.set_record_probe(bool(on))
+
     def probe(self) -> StepProbeLog:
-        """The last native :func:`simulate`'s per-control-step probe (copies; empty before)."""
+        """The per-control-step probe of the last native :func:`simulate` run with
+        :meth:`record_probe` on (copies); empty otherwise, and after a step called from
+        Python."""
         return StepProbeLog(*self._core.probe())
 
     # ------------------------------------------------------------------ diagnostics
@@ -767,32 +779,73 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     )
 
 
+class RigidLog(NamedTuple):
+    """The rows of :func:`rigid_simulate` (N = ``n_steps + 1``; fresh arrays).
+
+    Fields:
+        t: (N,) time [s].
+        x: (N, 8) pose, a unit dual quaternion (base ← body).
+        twist: (N, 6) body twist ``[ω, v]`` [rad/s, m/s].
+        accel: (N, 6) the law's output applied at each row [rad/s², m/s²].
+        x_ref: (N, 8) the reference pose at each row.
+        lambda_switches: the law's λ flips over the run.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    twist: np.ndarray
+    accel: np.ndarray
+    x_ref: np.ndarray
+    lambda_switches: int
+
+
 def rigid_simulate(
-    law: Any, x0: np.ndarray, twist0: np.ndarray, n_steps: int, dt: float, reference: Any
-) -> tuple[dict[str, np.ndarray], int]:
+    law: Any, x0: Any, twist0: Any, n_steps: int, dt: float, reference: Any
+) -> RigidLog:
     """:func:`dq_taskspace.sim.rigid_body.simulate`'s loop compiled (scheme ``cg2``, no planar
     mask, every step recorded): the same Crouch–Grossman step, the same law (``core.cpp``
     ``Law``, one of the four of :mod:`dq_taskspace.laws`) and reference (a
     :class:`~dq_taskspace.reference.trajectory.PoseTarget`, ``Line``, ``Circle`` or ``Figure8``,
-    or an (8,) pose held at rest), so the same run to round-off.
+    or an (8,) unit dual quaternion held at rest), so the same run to round-off.
 
-    Inputs are the Python loop's, already validated there. Returns the rows ``t`` (N,), ``x``
-    (N, 8), ``twist`` (N, 6), ``accel`` (N, 6), ``x_ref`` (N, 8) with N = ``n_steps + 1``, and
-    the law's λ switches. Raises :class:`NativeUnsupported` for another law or reference,
-    :class:`~dq_taskspace.errors.SimulationError` when the state leaves the finite numbers.
+    ``x0`` (8,) a unit dual quaternion, ``twist0`` (6,) within ±``MAX_TWIST`` of
+    :mod:`~dq_taskspace.sim.rigid_body`, ``n_steps`` >= 0 steps of ``dt`` > 0 [s]; checked here
+    (:class:`~dq_taskspace.errors.InvalidInput` / ``InvalidPose`` naming the value; the gains'
+    stiffness check is ``simulate``'s). Raises :class:`NativeUnsupported` for another law or
+    reference, :class:`~dq_taskspace.errors.SimulationError` when the state leaves the finite
+    numbers.
     """
-    from ..errors import SimulationError
+    from .._checks import integer
+    from ..errors import InvalidPose, SimulationError
+    from ..sim.rigid_body import MAX_TWIST, project_unit
 
     core, why = _load()
     if core is None:
         raise NativeUnsupported(f"the native module is unavailable: {why}")
+
+    def unit(x: Any, name: str) -> np.ndarray:
+        _, dist = project_unit(x, name=name)
+        if dist > 1e-9:
+            raise InvalidPose(f"{name}: {np.asarray(x).tolist()} is not a unit dual quaternion "
+                              f"(off by {dist:.3g})", name=name, value=x)  # fmt: skip
+        return np.array(x, dtype=float)
+
+    x0 = unit(x0, "x0")
+    w0 = np.array(twist0, dtype=float)
+    if w0.shape != (6,) or not (np.all(np.isfinite(w0)) and np.abs(w0).max() <= MAX_TWIST):
+        raise InvalidInput(f"twist0: expected 6 finite numbers within ±{MAX_TWIST:g}, got "
+                           f"{twist0!r}", name="twist0", value=twist0)  # fmt: skip
+    n_steps = integer(n_steps, "n_steps", 0)
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+        raise InvalidInput(f"dt: must be a positive number, got {dt!r}", name="dt", value=dt)
     if isinstance(reference, np.ndarray):
-        traj = {"traj_kind": _TRAJ_KINDS["constant"], "ramp": 0.0, "xs": _floats(reference)}
+        traj = {"traj_kind": _TRAJ_KINDS["constant"], "ramp": 0.0,
+                "xs": _floats(unit(reference, "target"))}  # fmt: skip
     else:
         traj = _trajectory_config(reference)
         if traj["traj_kind"] == _TRAJ_KINDS["joint"]:
             raise NativeUnsupported("the native rigid body has no joint route")
-    rows = int(n_steps) + 1
+    rows = n_steps + 1
     logs = {
         "t": np.empty(rows),
         "x": np.empty((rows, 8)),
@@ -800,10 +853,9 @@ def rigid_simulate(
         "accel": np.empty((rows, 6)),
         "x_ref": np.empty((rows, 8)),
     }
-    x0 = np.ascontiguousarray(x0, dtype=float)
-    w0 = np.ascontiguousarray(twist0, dtype=float)
-    r, switches = core.rigid_simulate({**_law_config(law), **traj}, x0, w0, int(n_steps),
-                                      float(dt), logs)  # fmt: skip
+    r, switches = core.rigid_simulate({**_law_config(law), **traj}, x0, w0, n_steps, float(dt),
+                                      logs)  # fmt: skip
     if r < 0:
         raise SimulationError(f"rigid body state became non-finite at t = {(-r) * dt:.6g} s")
-    return logs, int(switches)
+    return RigidLog(logs["t"], logs["x"], logs["twist"], logs["accel"], logs["x_ref"],
+                    int(switches))  # fmt: skip

@@ -329,12 +329,23 @@ def _step(
     return np.asarray(x_next, dtype=float), w_next, ks[0]
 
 
-def _simulate_native(law, x, w, duration, dt, target, reference, accel, planar, scheme,
-                     record_every) -> RigidBodyResult:  # fmt: skip
+def _simulate_native(
+    law: Any,
+    x: np.ndarray,
+    w: np.ndarray,
+    duration: float,
+    dt: float,
+    target: np.ndarray | None,
+    reference: Callable | None,
+    accel: Accel | None,
+    planar: bool,
+    scheme: str,
+    record_every: int,
+) -> RigidBodyResult:
     """:func:`simulate` on the native backend (its arguments validated there)."""
     from dq_taskspace.native import NativeUnsupported, rigid_simulate
 
-    if accel is not None or law is None or planar or scheme != "cg2" or record_every != 1:
+    if accel is not None or planar or scheme != "cg2" or record_every != 1:
         raise NativeUnsupported(
             "the native rigid body runs a law with scheme cg2, no accel callable, not planar, "
             "record_every 1"
@@ -342,17 +353,17 @@ def _simulate_native(law, x, w, duration, dt, target, reference, accel, planar, 
     _check_stiffness(law, dt)
     law.reset()
     ref = reference if reference is not None else constant_reference(target)(0.0).x_d
-    logs, switches = rigid_simulate(law, x, w, round(duration / dt), dt, ref)
-    err = np.asarray(dq.dq_error(logs["x_ref"], logs["x"]), dtype=float)
+    log = rigid_simulate(law, x, w, round(duration / dt), dt, ref)
+    err = np.asarray(dq.dq_error(log.x_ref, log.x), dtype=float)
     return RigidBodyResult(
-        t=logs["t"],
-        x=logs["x"],
-        twist=logs["twist"],
-        accel=logs["accel"],
-        x_ref=logs["x_ref"],
+        t=log.t,
+        x=log.x,
+        twist=log.twist,
+        accel=log.accel,
+        x_ref=log.x_ref,
         error=err,
         log_error_norm=double_cover_log_norm(err),
-        lambda_switches=switches,
+        lambda_switches=log.lambda_switches,
         dt=float(dt),
         scheme=scheme,
     )
@@ -371,7 +382,7 @@ def simulate(
     planar: bool = False,
     scheme: str = "cg2",
     record_every: int = 1,
-    backend: str = "python",
+    backend: str | None = "python",
 ) -> RigidBodyResult:
     """Integrate the free rigid body (22) in closed loop with ``law``.
 
@@ -391,7 +402,8 @@ def simulate(
         planar: keep the motion in SE(2) (zero the ω_x, ω_y, v_z input components).
         scheme: "euler", "cg2" (default) or "cg3".
         record_every: keep every n-th sample (the last step is always kept).
-        backend: ``"python"`` (this loop, the reference) or ``"native"``: the same loop
+        backend: ``"python"`` (this loop, the reference), ``"native"`` or None (native when
+            built, else this loop with a warning, as every job's ``--backend``): the same loop
             compiled (:func:`dq_taskspace.native.rigid_simulate`; the same run to round-off),
             for a law of :mod:`dq_taskspace.laws` with scheme ``cg2``, no ``accel``, not
             ``planar``, ``record_every`` 1 and a target or a Cartesian trajectory; other
@@ -424,16 +436,20 @@ def simulate(
                 f"x0: {x.tolist()} is not in SE(2) (needs q_x = q_y = q°_w = q°_z = 0)", name="x0"
             )
         w = w * _PLANAR
-    if backend not in ("python", "native"):
-        raise InvalidInput(f"backend: expected python or native, got {backend!r}",
-                           name="backend", value=backend)  # fmt: skip
+    if reference is not None and not callable(reference):
+        raise InvalidInput(f"reference: expected a callable t -> Reference (a Trajectory), got "
+                           f"{type(reference).__name__}", name="reference")  # fmt: skip
+    if law is None and accel is None:
+        raise InvalidInput("simulate needs a law or an accel callable", name="law")
+    if backend != "python":
+        from dq_taskspace.native import resolve_backend
+
+        backend = resolve_backend(backend)  # refuses an unknown name, warns when not built
     if backend == "native":
         return _simulate_native(law, x, w, duration, dt, target, reference, accel, planar,
                                 scheme, int(record_every))  # fmt: skip
     ref = _recent(reference if reference is not None else constant_reference(target))
     if accel is None:
-        if law is None:
-            raise InvalidInput("simulate needs a law or an accel callable", name="law")
         _check_stiffness(law, dt)
         law.reset()
         fn, _ = _law_accel(law, ref)

@@ -7,6 +7,8 @@ import math
 import subprocess
 import sys
 
+import numpy as np
+
 FIELDS = (
     "backend",
     "python_step_us",
@@ -40,7 +42,9 @@ def test_bench_json_has_every_field():
         assert data[key]["median"] > 0 and math.isfinite(data[key]["p99"])
     assert data["sim_realtime_factor"] > 0 and data["swept_volume_s"] > 0
     runs = data["sim_realtime_factor_runs"]
-    assert len(runs) == 5 and data["sim_realtime_factor"] == sorted(runs)[2]  # their median
+    from dq_taskspace.jobs.bench import SIM_REPEATS
+
+    assert len(runs) == SIM_REPEATS and data["sim_realtime_factor"] == float(np.median(runs))
     assert data["qp_fallbacks"] == 0 and data["naive_steps"] == 5
     assert data["speedup_native_qp_vs_qpsolvers"] > 0
     # the child process ran with single-threaded BLAS

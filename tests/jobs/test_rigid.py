@@ -36,14 +36,22 @@ def test_spec_validates_the_step_count_when_built(kw, name) -> None:
 @pytest.mark.parametrize("reference", [None, "line"])
 def test_backends_give_the_same_summary(reference) -> None:
     """``backend``: native by default (when built), the same summary as the Python loop to
-    round-off; the summary says which ran."""
-    from dq_taskspace.native import native_available
+    round-off; the summary says which ran. Without the module this skips, unless
+    ``DQ_REQUIRE_NATIVE=1`` (CI) makes that a failure."""
+    import os
 
+    from dq_taskspace.native import native_available, unavailable_reason
+
+    if not native_available():
+        if os.environ.get("DQ_REQUIRE_NATIVE") == "1":
+            pytest.fail(f"DQ_REQUIRE_NATIVE=1 but the native module is unavailable: "
+                        f"{unavailable_reason()}")  # fmt: skip
+        pytest.skip(f"native module unavailable: {unavailable_reason()}")
     kw = {"reference": reference, "duration": 8.0, "law": "se3", "twist0": (0.3, 0, 0, 0, 0.1, 0)}
     a = run_rigid(RigidSpec(backend="python", **kw))
     b = run_rigid(RigidSpec(**kw))
     assert a.summary["backend"] == a.backend == "python"
-    assert b.summary["backend"] == ("native" if native_available() else "python")
+    assert b.summary["backend"] == b.backend == "native"
     for key, va in a.summary.items():
         vb = b.summary[key]
         if key == "backend":

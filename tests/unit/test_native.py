@@ -686,3 +686,67 @@ def test_compare_rigid_study_backends_give_the_same_runs() -> None:
                     assert vb == pytest.approx(va, rel=1e-9, abs=1e-12), (k, va, vb)
                 else:
                     assert vb == va, (k, va, vb)
+
+
+@pytest.mark.parametrize(("control_every", "log_every"), [(1, 1), (3, 7)])
+def test_native_probe_matches_the_python_probe(control_every: int, log_every: int) -> None:
+    """The study's per-step probe recorded inside the compiled loop (``StepProbe``,
+    :meth:`NativeController.probe`) against the Python probe wrapped around the Python
+    controller on the same run: the same control steps and times, the same active flags, |a*|
+    and |J q̈ + J̇ q̇ − a*| to round-off; a step toward a far pose, so the limits bind. Off by
+    default, and cleared by a step called from Python."""
+    from dq_taskspace.jobs.compare import _StepProbe
+
+    r = robot()
+    x0 = r.state(r.q_home, np.zeros(r.nv)).x
+    far = np.asarray(make_trajectory("circle", x0, radius=0.25)(1.2).x_d)
+    traj = make_trajectory("pose", x0, target=far, ramp=0.0)
+    py_ctrl, nat = pair(r, law="se3", traj=traj)
+    steps = round(0.6 / 1e-3)
+    probe = _StepProbe(py_ctrl, steps + 1)
+    kw = {"control_period": control_every * 1e-3, "log_every": log_every}
+    a = Simulator(r, probe, **kw).run(r.q_home, np.zeros(r.nv), 0.6)
+    simulate(Simulator(r, nat, **kw), nat, r.q_home, np.zeros(r.nv), 0.6)
+    assert nat.probe().t.size == 0  # not asked for
+    nat.reset()
+    nat.record_probe()
+    b = simulate(Simulator(r, nat, **kw), nat, r.q_home, np.zeros(r.nv), 0.6)
+    log = nat.probe()
+    assert log.t.size == probe.k == a.control_steps == b.control_steps
+    np.testing.assert_array_equal(log.t, probe.t[: probe.k])
+    np.testing.assert_array_equal(log.active, probe.active[: probe.k])
+    assert log.active.any() and not log.active.all()
+    np.testing.assert_allclose(log.demand, probe.demand[: probe.k], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(log.miss, probe.miss[: probe.k], rtol=1e-9, atol=1e-9)
+    nat.step(0.0, r.q_home, np.zeros(r.nv))
+    assert nat.probe().t.size == 0  # a Python-called step clears it
+
+
+def test_rigid_simulate_checks_its_inputs() -> None:
+    """``native.rigid_simulate`` is public: it refuses what the Python loop would, naming the
+    value; ``simulate`` refuses a reference that is not callable on both backends."""
+    from dq_taskspace.errors import InvalidInput, InvalidPose
+    from dq_taskspace.native import rigid_simulate
+    from dq_taskspace.sim.rigid_body import IDENTITY
+    from dq_taskspace.sim.rigid_body import simulate as rigid
+
+    law = make_law("dq", 1.0, 1.0)
+    z = np.zeros(6)
+    bad = [
+        ({"x0": [3.0, 0, 0, 0, 0, 0, 0, 0]}, InvalidPose, "x0"),
+        ({"twist0": np.full(6, 1e6)}, InvalidInput, "twist0"),
+        ({"dt": -1.0}, InvalidInput, "dt"),
+        ({"n_steps": 2.5}, InvalidInput, "n_steps"),
+        ({"reference": np.array([2.0, 0, 0, 0, 0, 0.3, 0, 0])}, InvalidPose, "target"),
+    ]
+    for change, err, name in bad:
+        kw = {"x0": IDENTITY, "twist0": z, "n_steps": 3, "dt": 1e-3, "reference": IDENTITY,
+              **change}  # fmt: skip
+        with pytest.raises(err) as ei:
+            rigid_simulate(law, **kw)
+        assert ei.value.name == name, (change, ei.value)
+    for backend in ("python", "native"):
+        with pytest.raises(InvalidInput, match="reference: expected a callable"):
+            rigid(law, IDENTITY, duration=0.01, reference=IDENTITY, backend=backend)
+    with pytest.raises(InvalidInput, match="needs a law"):
+        rigid(None, IDENTITY, duration=0.01, backend="native")

@@ -1115,6 +1115,7 @@ class Controller {
 
     // --- trajectory
     traj_.kind = static_cast<int>(ivalue("traj_kind"));
+    if (traj_.kind == TRAJ_CONST) throw std::invalid_argument("config traj_kind: the controller takes no constant pose");
     traj_.ramp = num("ramp");
     auto copyn = [&](const char* key, double* dst, int size) { cfg_copy(cfg, key, dst, size); };
     auto profile = [&](const std::string& pre, JointProfile& jp) {
@@ -1330,7 +1331,7 @@ class Controller {
     double* o = out_.data();
     double xk[8], tk[3];
     motion_.reset();
-    probe_.reset(n_steps / control_every + 1);
+    probe_.reset(record_probe_ ? n_steps / control_every + 1 : 0);
     for (long k = 0; k <= n_steps; ++k) {
       const bool now = k < n_steps && k % control_every == 0;
       double ctrl_us = NaN;
@@ -1339,7 +1340,7 @@ class Controller {
         const auto t0 = std::chrono::steady_clock::now();
         step(t, q.data(), v.data());
         ctrl_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-        probe_.record(t, o, L, J_, jdqd_);
+        if (record_probe_) probe_.record(t, o, L, J_, jdqd_);
         double worst = -INF;
         const double* cmd = o + L.tau;
         for (int i = 0; i < n; ++i) worst = std::max(worst, std::abs(cmd[i]) - plim_[i]);
@@ -1410,8 +1411,11 @@ class Controller {
 
   // the last simulate's full-rate motion (motion.hpp) and its keyframe rule
   const MotionTrack& motion() const { return motion_; }
-  // the last simulate's per-control-step probe (jobs/compare.py _StepProbe)
+  // the last simulate's per-control-step probe (jobs/compare.py _StepProbe), recorded only
+  // when asked (25 bytes a control step); a step called from Python clears it
   const StepProbe& probe() const { return probe_; }
+  void set_record_probe(bool on) { record_probe_ = on; }
+  void clear_probe() { probe_.reset(0); }
   void set_motion_steps(double step_m, double step_rad) { motion_.set_steps(step_m, step_rad); }
 
   py::tuple state_py(py::array_t<double, py::array::c_style | py::array::forcecast> q,
@@ -1902,6 +1906,7 @@ class Controller {
   double x_[8] = {}, twist_[6] = {}, jdqd_[6] = {};
   Mat M_, J_, Jp_;
   StepProbe probe_;
+  bool record_probe_ = false;
   Vec h_;
   // controller memory
   bool have_prev_ = false, have_law_ = false;
@@ -2013,6 +2018,7 @@ PYBIND11_MODULE(_core, m) {
           "step",
           [](Controller& c, double t, const Arr& q, const Arr& v) {
             c.check_qv(q, v);
+            c.clear_probe();  // a Python loop over the native step: no probe of it
             return c.step(t, q.data(), v.data());
           },
           py::arg("t"), py::arg("q"), py::arg("v"))
@@ -2021,6 +2027,7 @@ PYBIND11_MODULE(_core, m) {
       .def("set_observer_memory", &Controller::set_observer_memory, py::arg("memory"))
       .def("state", &Controller::state_py, py::arg("q"), py::arg("v"))
       .def("set_plant", &Controller::set_plant, py::arg("model"), py::arg("tau_limit"))
+      .def("set_record_probe", &Controller::set_record_probe, py::arg("on"))
       .def("set_motion_steps", &Controller::set_motion_steps, py::arg("step_m"), py::arg("step_rad"))
       .def("motion",
            [](const Controller& c) {  // (path length [m], (K, 8) keyframes) of the last simulate
@@ -2065,6 +2072,8 @@ PYBIND11_MODULE(_core, m) {
                     *post = ptr<int64_t>(ost, "osqp_status", rows, 1);
             py::array qpus = A("qp_solve_us");
             double* pqpus = ptr<double>(qpus, "qp_solve_us", rows, 1);
+            if (n_steps < 0 || control_every < 1 || log_every < 1)
+              throw std::invalid_argument("simulate: n_steps must be >= 0, control_every and log_every >= 1");
             const long need = n_steps / log_every + 1 + (n_steps % log_every ? 1 : 0);
             if (rows < need) throw std::invalid_argument("log arrays too short");
             std::vector<double> qa(q0.data(), q0.data() + n), va(v0.data(), v0.data() + n);
