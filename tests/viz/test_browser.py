@@ -63,6 +63,25 @@ PRELUDE = """<script>
 """
 
 
+#: Virtual time of the shots of a scene file [ms]. The scenes are animated (the arm plays its
+#: run), so headless Chromium renders 60 frames per virtual second in software (SwiftShader):
+#: at 10 s the demo's 1280×800 shot took 215 s on a quiet 2-core machine and over 400 s under
+#: load, at 3 s about 20 s. A scene file's data is inline, so it has loaded well before then.
+#: (The live server's page keeps ``CHROMIUM_FLAGS``' 10 s: its scene arrives over a socket.)
+SCENE_BUDGET_MS = 3000
+
+
+def scene_flags(window: str | None = None) -> list[str]:
+    """``CHROMIUM_FLAGS`` for a scene file: :data:`SCENE_BUDGET_MS` of virtual time, and the
+    window size ``window`` (``"W,H"``) when given."""
+    drop = ("--virtual-time-budget", "--window-size") if window else ("--virtual-time-budget",)
+    flags = [f for f in CHROMIUM_FLAGS if not f.startswith(drop)]
+    flags.append(f"--virtual-time-budget={SCENE_BUDGET_MS}")
+    if window:
+        flags.append(f"--window-size={window}")
+    return flags
+
+
 def chromium() -> str:
     for name in ("chromium", "chromium-browser"):
         path = shutil.which(name)
@@ -90,7 +109,7 @@ def screenshot(html: Path, png: Path) -> str:
                 proc = subprocess.run(
                     [
                         exe,
-                        *CHROMIUM_FLAGS,
+                        *scene_flags(),
                         f"--user-data-dir={profile}",
                         f"--screenshot={png}",
                         html.resolve().as_uri(),
@@ -238,12 +257,11 @@ def screenshot_1280(html: Path, png: Path) -> None:
     """As :func:`screenshot`, at the 1280×800 window of a laptop browser (three tries of 180 s:
     at this size software WebGL on a loaded 2-core machine stalls more often)."""
     exe = chromium()
-    flags = [f for f in CHROMIUM_FLAGS if not f.startswith("--window-size")]
     for attempt in (1, 2, 3):
         with tempfile.TemporaryDirectory() as profile:
             try:
                 subprocess.run(
-                    [exe, *flags, "--window-size=1280,800", f"--user-data-dir={profile}",
+                    [exe, *scene_flags("1280,800"), f"--user-data-dir={profile}",
                      f"--screenshot={png}", html.resolve().as_uri()],
                     capture_output=True, text=True, timeout=180,
                 )  # fmt: skip
