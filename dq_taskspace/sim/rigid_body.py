@@ -354,19 +354,7 @@ def _simulate_native(
     law.reset()
     ref = reference if reference is not None else constant_reference(target)(0.0).x_d
     log = rigid_simulate(law, x, w, round(duration / dt), dt, ref)
-    err = np.asarray(dq.dq_error(log.x_ref, log.x), dtype=float)
-    return RigidBodyResult(
-        t=log.t,
-        x=log.x,
-        twist=log.twist,
-        accel=log.accel,
-        x_ref=log.x_ref,
-        error=err,
-        log_error_norm=double_cover_log_norm(err),
-        lambda_switches=log.lambda_switches,
-        dt=float(dt),
-        scheme=scheme,
-    )
+    return _result(log.t, log.x, log.twist, log.accel, log.x_ref, log.lambda_switches, dt, scheme)
 
 
 def simulate(
@@ -492,14 +480,29 @@ def simulate(
         if not (np.all(np.isfinite(x_next)) and np.all(np.isfinite(w_next))):
             raise SimulationError(f"rigid body state became non-finite at t = {t + dt:.6g} s")
         x, w = x_next, w_next
-    err = np.asarray(dq.dq_error(xr, xs), dtype=float)
     switches = int(getattr(law, "lambda_switches", 0)) if law is not None else 0
+    return _result(ts, xs, tw, ac, xr, switches, dt, scheme)
+
+
+def _result(
+    t: np.ndarray,
+    x: np.ndarray,
+    twist: np.ndarray,
+    accel: np.ndarray,
+    x_ref: np.ndarray,
+    switches: int,
+    dt: float,
+    scheme: str,
+) -> RigidBodyResult:
+    """The :class:`RigidBodyResult` of recorded rows (both backends): the error ê = x_d* ∘ x
+    and its double-cover-aware size are formed here."""
+    err = np.asarray(dq.dq_error(x_ref, x), dtype=float)
     return RigidBodyResult(
-        t=ts,
-        x=xs,
-        twist=tw,
-        accel=ac,
-        x_ref=xr,
+        t=t,
+        x=x,
+        twist=twist,
+        accel=accel,
+        x_ref=x_ref,
         error=err,
         log_error_norm=double_cover_log_norm(err),
         lambda_switches=switches,
