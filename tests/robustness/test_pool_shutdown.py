@@ -27,16 +27,15 @@ def test_abort_waits_for_the_manager_thread_to_close_the_wakeup_pipe() -> None:
     wakeup = pool._executor_manager_thread_wakeup
     procs = list(pool._processes.values())
     assert manager is not None and manager.is_alive()
-    joins: list[float | None] = []
-    join = manager.join
+    # the manager thread closes the pipe late (as under load): the abort must still wait for it
+    close = manager.join_executor_internals
 
-    def spy(timeout: float | None = None) -> None:  # the wait itself, whatever its timing
-        joins.append(timeout)
-        join(timeout)
+    def slow_close() -> None:
+        time.sleep(1.0)
+        close()
 
-    manager.join = spy
+    manager.join_executor_internals = slow_close
     shutdown_pool(pool, abort=True)
-    assert joins, "shutdown_pool did not wait for the manager thread"
     assert not manager.is_alive()
     assert wakeup._closed
     assert all(not p.is_alive() for p in procs)
