@@ -522,23 +522,6 @@ class NativeController:
         return bool(self._sc[_S_FALLBACK])
 
     @property
-    def last_active(self) -> bool:
-        """The last step's QP fell back or had a row of a constraint in its active set
-        (``last_qp.fallback or bool(last_qp.active_constraints)``, without building it)."""
-        sc = self._sc
-        return bool(sc[_S_FALLBACK] or sc[_S_ACTIVE_TORQUE] or sc[_S_ACTIVE_JOINT])
-
-    @property
-    def last_qdd(self) -> np.ndarray:
-        """(nv,) the last step's QP joint acceleration ``last_qp.qdd`` [rad/s²] (a copy)."""
-        return self._qdd.copy()
-
-    @property
-    def last_accel(self) -> np.ndarray:
-        """(6,) the last step's law demand ``last_law.accel`` [rad/s², m/s²] (a copy)."""
-        return self._accel.copy()
-
-    @property
     def lam(self) -> int:
         """The dq law's current λ (0 before the first step)."""
         return int(self._sc[_S_LAMBDA])
