@@ -15,8 +15,10 @@ __all__ = [
     "DQTaskspaceError",
     "InvalidInput",
     "InvalidPose",
+    "NativeUnsupported",
     "QPFailure",
     "SimulationError",
+    "require_own_maths",
 ]
 
 
@@ -77,3 +79,25 @@ class QPFailure(DQTaskspaceError, RuntimeError):
 
 class SimulationError(DQTaskspaceError, RuntimeError):
     """The simulated state left the finite numbers (NaN or inf) or another run-time fault."""
+
+
+class NativeUnsupported(DQTaskspaceError):
+    """The controller uses something the compiled core does not implement (a user's own law,
+    trajectory or constraint, a subclass that overrides a built-in's maths, a qpsolvers
+    backend); the message names it in one line. Raised by a built-in piece's
+    ``native_config()`` (the protocol of :mod:`dq_taskspace.laws.base`) and by
+    :func:`dq_taskspace.native.native_controller`; with the default backend the job then runs
+    on the Python path and its ``notes`` say why."""
+
+
+def require_own_maths(obj: object, base: type, *methods: str) -> None:
+    """Raise :class:`NativeUnsupported` when ``type(obj)`` overrides one of ``base``'s
+    ``methods`` (a user subclass that changes the maths the compiled core has its own copy
+    of). Called by each built-in piece's ``native_config`` in its own module."""
+    cls = type(obj)
+    for name in methods:
+        if getattr(cls, name) is not getattr(base, name):
+            raise NativeUnsupported(
+                f"{cls.__name__} overrides {base.__name__}.{name} (the compiled core has only "
+                f"the built-in {base.__name__}'s maths)"
+            )

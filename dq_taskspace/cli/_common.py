@@ -15,7 +15,7 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 
 from dq_taskspace._checks import gain
-from dq_taskspace.errors import InvalidInput, InvalidPose
+from dq_taskspace.errors import ConfigError, InvalidInput, InvalidPose
 from dq_taskspace.report.jsonio import write_json
 
 __all__ = [
@@ -114,7 +114,7 @@ def flag_errors() -> Iterator[None]:
         yield
     except InvalidInput as exc:
         name, msg = exc.name, str(exc)
-        if type(exc) not in (InvalidInput, InvalidPose) or not isinstance(name, str):
+        if isinstance(exc, ConfigError) or not isinstance(name, str):  # a file key, not a flag
             raise
         if not (name.isidentifier() and msg.startswith(f"{name}:")):
             raise

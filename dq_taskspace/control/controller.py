@@ -189,7 +189,7 @@ class TaskSpaceController:
     def trajectory(self, value) -> None:
         self._trajectory = value
         # per step: a Trajectory's unchecked path (t is the simulator's finite float time)
-        self._ref_at = value._at if isinstance(value, Trajectory) else value
+        self._ref_at = value.at if isinstance(value, Trajectory) else value
 
     @property
     def lambda_switches(self) -> int:
@@ -287,4 +287,4 @@ class GravityCompensation:
 
     def __call__(self, t: float, state: State) -> np.ndarray:
         # the measured q of the simulator, finite and of shape (nv,): the unchecked path
-        return np.clip(self.robot._gravity(state.q), -self._lim, self._lim)
+        return np.clip(self.robot.gravity_unchecked(state.q), -self._lim, self._lim)

@@ -40,7 +40,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from dq_taskspace._checks import positive
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import InvalidInput, require_own_maths
 from dq_taskspace.robot.model import Robot, State
 
 __all__ = ["MomentumObserver", "ObserverMemory", "ObserverStats"]
@@ -127,6 +127,21 @@ class MomentumObserver:
         self._bound = self.max_ratio * robot.tau_limit
         self._inv_lim = 1.0 / robot.tau_limit
         self.reset()
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's observer keys (the protocol of :mod:`dq_taskspace.laws.base`):
+        its own α = 1 − e^(−gain·dt), 1/dt [1/s], the bound ``max_ratio · τ_max`` [N·m] and
+        1/τ_max, to the last bit; :class:`~dq_taskspace.errors.NativeUnsupported` when a subclass
+        overrides its update."""
+        require_own_maths(self, MomentumObserver, "compensate", "applied", "reset")
+        return {
+            "observer": 1,
+            "observer_alpha": float(self._alpha),
+            "observer_inv_dt": 1.0 / self.dt,
+            "observer_max_ratio": float(self.max_ratio),
+            "observer_bound": np.asarray(self._bound, dtype=float).reshape(-1).tolist(),
+            "observer_inv_limit": np.asarray(self._inv_lim, dtype=float).reshape(-1).tolist(),
+        }
 
     def reset(self) -> None:
         """Forget the estimate and the previous step (``r = 0``; the next step only records)."""

@@ -164,7 +164,7 @@ def run_bench(
         # the whole step, as the controller runs it
         a = perf()
         st = robot.state(q, v)
-        ref = traj._at(t)
+        ref = traj.at(t)
         out = dq_law.compute(st.x, st.twist, ref)
         qp.solve(st, out.accel)
         b = perf()
@@ -187,7 +187,7 @@ def run_bench(
         # the whole step with TorqueQP(unconstrained_first=True)
         a = perf()
         st = robot.state(q, v)
-        out = dq_law.compute(st.x, st.twist, traj._at(t))
+        out = dq_law.compute(st.x, st.twist, traj.at(t))
         qp_first.solve(st, out.accel)
         n_first[i] = perf() - a
         if nat is not None:  # the native step: one call

@@ -79,7 +79,7 @@ from dq_taskspace.reference.tasks import (
     SamplingBounds,
     Task,
     TrackingDesign,
-    _readonly,
+    readonly,
     sample_task,
     tracking_tasks,
 )
@@ -410,7 +410,7 @@ class StudyRobot(NamedTuple):
         """The StudyRobot of a loaded nominal :class:`~dq_taskspace.robot.model.Robot`."""
         from dq_taskspace.analysis.sweep import geometry_from_robot, with_samples
 
-        full, _, collision = robot._source
+        full, _, collision = robot.source
         return cls(robot.config, full, collision, with_samples(geometry_from_robot(robot), VOXEL))
 
     def robot(self):
@@ -638,8 +638,8 @@ def _arm_run(robot, job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trac
     )
     e = job.trace_every
     trace = Trace(
-        _readonly(log.t[::e]), _readonly(log.q[::e]), _readonly(log.x[::e]),
-        _readonly(log.x_ref[::e]),
+        readonly(log.t[::e]), readonly(log.q[::e]), readonly(log.x[::e]),
+        readonly(log.x_ref[::e]),
     )  # fmt: skip
     return rec, trace
 
@@ -675,7 +675,7 @@ def _rigid_run(job: _Job, law_name: str, geometry) -> tuple[RunRecord, Trace]:
         lambda_switches=int(res.lambda_switches),
     )
     e = job.trace_every
-    trace = Trace(_readonly(res.t[::e]), None, _readonly(res.x[::e]), _readonly(res.x_ref[::e]))
+    trace = Trace(readonly(res.t[::e]), None, readonly(res.x[::e]), readonly(res.x_ref[::e]))
     return rec, trace
 
 

@@ -352,7 +352,7 @@ class Loop:
         return replace(self.retarget(choice.trajectory, choice.posture), route=choice)
 
 
-def _check_q0(robot: Robot, q: tuple[float, ...]) -> np.ndarray:
+def check_q0(robot: Robot, q: tuple[float, ...]) -> np.ndarray:
     a = np.array(q, dtype=float)
     if a.shape != (robot.nq,):
         raise InvalidInput(
@@ -458,7 +458,7 @@ def build_loop(
         )
     else:
         plant = ctrl_robot = base
-    q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+    q0 = base.q_home.copy() if spec.q0 is None else check_q0(base, spec.q0)
     v0 = np.zeros(base.nv)
     ref = spec.reference
     x0 = base.state(q0, v0).x

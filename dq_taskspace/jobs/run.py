@@ -71,7 +71,13 @@ from dq_taskspace.reference.segments import (
     build_segments,
 )
 from dq_taskspace.reference.trajectory import PLANES
-from dq_taskspace.robot.model import _check_keys, _err, _label, _num, _nums, _str, read_config_text
+from dq_taskspace.robot.model import check_keys as _check_keys
+from dq_taskspace.robot.model import config_error as _err
+from dq_taskspace.robot.model import label_value as _label
+from dq_taskspace.robot.model import number_value as _num
+from dq_taskspace.robot.model import numbers_value as _nums
+from dq_taskspace.robot.model import read_config_text
+from dq_taskspace.robot.model import string_value as _str
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -568,13 +574,13 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     obstacle rows when there are obstacles, disturbance observer unless ``observer = false``,
     controller with its reference governor, simulator; the model errors ``mass_error`` and
     ``payload`` as ``track``'s) and compute its figures."""
-    from dq_taskspace.jobs.loop import LoopSpec, _check_q0, build_loop
-    from dq_taskspace.jobs.track import _check_holdable
+    from dq_taskspace.jobs.loop import LoopSpec, build_loop, check_q0
+    from dq_taskspace.jobs.track import check_holdable
     from dq_taskspace.robot.model import load_robot
 
     base = robot if robot is not None else load_robot(spec.robot)
     try:
-        q0 = base.q_home.copy() if spec.q0 is None else _check_q0(base, spec.q0)
+        q0 = base.q_home.copy() if spec.q0 is None else check_q0(base, spec.q0)
     except InvalidInput as e:  # the file and key, not the Python argument
         raise _err(spec.path or Path("<scenario>"), "q0", str(e).removeprefix("q0: "),
                    spec.q0) from None  # fmt: skip
@@ -592,7 +598,7 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
         on_control_step=None if viewer is None else viewer.callback,
     )  # fmt: skip
     try:
-        _check_holdable(loop.plant, loop.q0, tspec)  # type: ignore[arg-type]
+        check_holdable(loop.plant, loop.q0, tspec)  # type: ignore[arg-type]
     except ConfigError:  # the robot file's own torque limits: named by that file
         raise
     except InvalidInput as e:  # the payload: the scenario file and key, not the Python name

@@ -274,7 +274,7 @@ class TrackResult:
         return None if self.swept is None else float(self.swept.volume_m3)
 
 
-def _check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
+def check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
     """Refuse a run whose torque limits cannot even hold the arm against gravity at q0: no
     controller (and no safe torque) could keep it from falling."""
     g = np.abs(plant.gravity(q0))
@@ -396,7 +396,7 @@ def run_track(
         on_control_step=None if viewer is None else viewer.callback,
     )
     traj, plant = loop.trajectory, loop.plant
-    _check_holdable(plant, loop.q0, spec)
+    check_holdable(plant, loop.q0, spec)
     route = route_reason = None
     if loop.route is not None:
         route, route_reason = loop.route.route, loop.route.reason

@@ -9,12 +9,26 @@ realises ``J q̈ + J̇ q̇ = ω̂̇*`` (Pinocchio's LOCAL spatial acceleration, 
 Gains ``K_p``, ``K_d`` are 6-vectors in the paper's order ``(k1, k2, k3 | k4, k5, k6)`` =
 ``(rotation | translation)``; a scalar means all six equal. They act component-wise on the
 6-vector of the error, whose half-sums are the paper's special dot product (eq. 6).
+
+**The native protocol.** A built-in piece (the four laws here, the trajectories of
+:mod:`dq_taskspace.reference.trajectory`, the joint route's
+:class:`~dq_taskspace.reference.joint_route.JointPath`, the
+:class:`~dq_taskspace.control.observer.MomentumObserver`, the
+:class:`~dq_taskspace.qp.torque_qp.TorqueQP` and its default constraints) defines one public
+method, ``native_config(self) -> dict[str, Any]``: the flat keys it contributes to the compiled
+core's configuration dict (its parameters, handed over once when a native controller is
+built), or :class:`~dq_taskspace.errors.NativeUnsupported` with a one-line reason when it
+cannot run natively — in particular when a subclass overrides the piece's maths (decided in the
+piece's own module, :func:`~dq_taskspace.errors.require_own_maths`). :mod:`dq_taskspace.native`
+reads nothing else of these objects. A law of your own (a :class:`Law` subclass implementing
+:meth:`Law.compute`, as ``examples/custom_law.py``) has no ``native_config`` and runs on the
+Python path; the job's ``backend`` is then ``"python"`` and its ``notes`` say why.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -95,6 +109,20 @@ class Law(ABC):
     @abstractmethod
     def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
         """Desired body-twist derivative for pose ``x`` (8,), body twist ``twist`` (6,)."""
+
+    def _native_keys(
+        self, kind: int, *, delta: float = 0.2, paper_sign: bool = False, iso: bool = True
+    ) -> dict[str, Any]:
+        """The law keys of the compiled core's config (``kind``: the core's law code; dq 0,
+        se3 1, geodesic 2, decoupled 3), for the built-in laws' ``native_config``."""
+        return {
+            "law_kind": kind,
+            "kp": list(self._kp),
+            "kd": list(self._kd),
+            "delta": float(delta),
+            "paper_sign": int(bool(paper_sign)),
+            "iso": int(bool(iso)),
+        }
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(kp={list(self._kp)}, kd={list(self._kd)})"

@@ -34,8 +34,9 @@ holds only with this body-frame translation.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
+from dq_taskspace.errors import require_own_maths
 from dq_taskspace.geometry._fast import rotation_log
 from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
@@ -47,6 +48,13 @@ class DecoupledLaw(Law):
     """Paper Fig. 3 "conventional" law: PD on (log3 R_e, body-frame p_e) with velocity ṗ_e."""
 
     name: ClassVar[str] = "decoupled"
+
+    def native_config(self) -> dict[str, Any]:
+        """This law's keys of the compiled core's config (the protocol of
+        :mod:`dq_taskspace.laws.base`); :class:`~dq_taskspace.errors.NativeUnsupported` when a
+        subclass overrides its maths."""
+        require_own_maths(self, DecoupledLaw, "compute")
+        return self._native_keys(3)
 
     def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
         """Desired body-twist derivative (EE frame, [rad/s², m/s²])."""

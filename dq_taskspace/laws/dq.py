@@ -37,11 +37,11 @@ dual part of eq. 30 with ``ω̇ = −2k_p r − k_d ω`` gives ``p̈ = −k_p p 
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 from numpy.typing import ArrayLike
 
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import InvalidInput, require_own_maths
 from dq_taskspace.geometry._fast import rotation_log
 from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
@@ -63,6 +63,13 @@ class DQLaw(Law):
     """
 
     name: ClassVar[str] = "dq"
+
+    def native_config(self) -> dict[str, Any]:
+        """This law's keys of the compiled core's config (the protocol of
+        :mod:`dq_taskspace.laws.base`); :class:`~dq_taskspace.errors.NativeUnsupported` when a
+        subclass overrides its maths."""
+        require_own_maths(self, DQLaw, "compute", "reset")
+        return self._native_keys(0, delta=self._delta, paper_sign=self._paper_sign)
 
     def __init__(
         self,

@@ -23,10 +23,11 @@ gains), with the same convergence rate (``|t − t_d| = |p_e|``).
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from numpy.typing import ArrayLike
 
+from dq_taskspace.errors import require_own_maths
 from dq_taskspace.geometry._fast import as_floats, rotation_log
 from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
@@ -38,6 +39,13 @@ class GeodesicLaw(Law):
     """Double-geodesic PD: SO(3) log for rotation, base-frame ``t − t_d`` for translation."""
 
     name: ClassVar[str] = "geodesic"
+
+    def native_config(self) -> dict[str, Any]:
+        """This law's keys of the compiled core's config (the protocol of
+        :mod:`dq_taskspace.laws.base`); :class:`~dq_taskspace.errors.NativeUnsupported` when a
+        subclass overrides its maths."""
+        require_own_maths(self, GeodesicLaw, "compute")
+        return self._native_keys(2, iso=self._iso)
 
     def __init__(self, kp: ArrayLike, kd: ArrayLike) -> None:
         super().__init__(kp, kd)

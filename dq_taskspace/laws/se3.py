@@ -15,8 +15,9 @@ those of eq. 38–39, so ``ω̂̇_e = −K_p∘ξ − K_d∘ω̂_e`` with ξ the
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import Any, ClassVar
 
+from dq_taskspace.errors import require_own_maths
 from dq_taskspace.geometry._fast import rotation_log
 from dq_taskspace.laws._kernel import error_terms, law_output
 from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
@@ -59,6 +60,13 @@ class SE3Law(Law):
     """``ω̂̇* = U_tr − K_p∘log6(T_d⁻¹T) − K_d∘ω̂_e`` (Bullo & Murray's SE(3) PD, body frame)."""
 
     name: ClassVar[str] = "se3"
+
+    def native_config(self) -> dict[str, Any]:
+        """This law's keys of the compiled core's config (the protocol of
+        :mod:`dq_taskspace.laws.base`); :class:`~dq_taskspace.errors.NativeUnsupported` when a
+        subclass overrides its maths."""
+        require_own_maths(self, SE3Law, "compute")
+        return self._native_keys(1)
 
     def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
         """Desired body-twist derivative (EE frame, [rad/s², m/s²])."""

@@ -22,7 +22,11 @@ is taken from the Python observer when a native controller is built and handed b
 native run (:meth:`NativeController.sync_observer`), so a retargeted loop keeps its estimate.
 
 :func:`native_controller` turns a ``TaskSpaceController`` into a :class:`NativeController`
-(same parameters, read from its objects); :func:`simulate` runs a
+(same parameters, handed over by its objects through the one documented protocol: each
+built-in piece's public ``native_config()``, see :mod:`dq_taskspace.laws.base`; this module
+reads no private state of other modules' objects and picks no path by ``type(x) is``; an
+object without ``native_config`` — a user's own law, trajectory or constraint — is
+:class:`NativeUnsupported`, with the reason); :func:`simulate` runs a
 :class:`~dq_taskspace.sim.arm.Simulator`'s closed loop natively (Pinocchio ABA, semi-implicit
 Euler on the manifold, zero-order hold, the plant's torque saturation) when its faults are
 off, and records the comparison study's per-control-step probe when asked
@@ -47,7 +51,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from ..errors import DQTaskspaceError, InvalidInput
+from ..errors import InvalidInput, NativeUnsupported
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..control.controller import TaskSpaceController
@@ -75,7 +79,7 @@ __all__ = [
 #: Backends of ``--backend``: the compiled step or the Python reference path.
 BACKENDS: tuple[str, ...] = ("native", "python")
 
-_LAW_KINDS = {"dq": 0, "se3": 1, "geodesic": 2, "decoupled": 3}
+# reference codes of the core (core.cpp TrajKind); each built-in hands its own over
 _TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3, "joint": 4, "constant": 5}
 # status codes of core.cpp (enum Status) -> QPResult.status
 (_SOLVED, _REFINED, _FB_NONFINITE, _FB_TORQUE_SOLVED, _FB_TORQUE_REFINED, _FB_OSQP, _INACCURATE,
@@ -90,11 +94,6 @@ _TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3, "joint": 4, "con
 class NativeUnavailableWarning(UserWarning):
     """The native module is missing or does not match the installed Pinocchio/OSQP; the Python
     reference path runs instead."""
-
-
-class NativeUnsupported(DQTaskspaceError):
-    """The controller uses something the native step does not implement (a custom law or
-    trajectory, a qpsolvers backend); the message names it."""
 
 
 @functools.lru_cache(maxsize=1)
@@ -154,165 +153,38 @@ def _floats(a: Any) -> list[float]:
     return [float(v) for v in np.asarray(a, dtype=float).reshape(-1)]
 
 
-def _law_config(law: Any) -> dict[str, Any]:
-    from ..laws import DecoupledLaw, DQLaw, GeodesicLaw, SE3Law
-
-    kind = {DQLaw: "dq", SE3Law: "se3", GeodesicLaw: "geodesic", DecoupledLaw: "decoupled"}.get(
-        type(law)
-    )
-    if kind is None:
-        raise NativeUnsupported(f"the native step has no law {type(law).__name__}")
-    return {
-        "law_kind": _LAW_KINDS[kind],
-        "kp": list(law._kp),
-        "kd": list(law._kd),
-        "delta": float(getattr(law, "_delta", 0.2)),
-        "paper_sign": int(bool(getattr(law, "_paper_sign", False))),
-        "iso": int(bool(getattr(law, "_iso", True))),
-    }
-
-
-def _profile_config(path: Any, prefix: str) -> dict[str, Any]:
-    """The time scaling and end points of a JointPath, as core.cpp's JointProfile reads them."""
-    sc = path._sc
-    return {
-        f"{prefix}q0": _floats(path._q0),
-        f"{prefix}dq": _floats(path._dq),
-        f"{prefix}q1": _floats(path._q1),
-        f"{prefix}scaling": [float(sc.V), float(sc.A), float(sc.ta), float(sc.tc), float(sc.k)],
-        f"{prefix}still": int(path.duration == 0.0),
-    }
-
-
-def _trajectory_config(traj: Any) -> dict[str, Any]:
-    from ..reference.joint_route import JointPath
-    from ..reference.trajectory import Circle, Figure8, Line, PoseTarget
-
-    if type(traj) is JointPath:
-        return {
-            "traj_kind": _TRAJ_KINDS["joint"],
-            "ramp": 0.0,
-            **_profile_config(traj, "joint_"),
-            "joint_model": traj._model.saveToString().encode(),
-            "joint_frame": int(traj._fid),
-            "joint_nref": int(traj._n_ref),
-            "joint_xref": _floats(traj._xref),
-        }
-    if type(traj) is PoseTarget:
-        return {
-            "traj_kind": _TRAJ_KINDS["pose"],
-            "ramp": traj.ramp,
-            "xs": list(traj._xs_t),
-            "xt": list(traj._xt_t),
-            "xend": list(traj._xend_t),
-            "xi": list(traj._xi),
-        }
-    if type(traj) is Line:
-        return {
-            "traj_kind": _TRAJ_KINDS["line"],
-            "ramp": traj._ramp,
-            "q0": list(traj._q),
-            "t0": list(traj._t0),
-            "u": list(traj._u),
-            "ub": list(traj._ub),
-        }
-    if type(traj) in (Circle, Figure8):
-        return {
-            "traj_kind": _TRAJ_KINDS[traj.kind],
-            "ramp": traj._ramp,
-            "q0": list(traj._q),
-            "t0": list(traj._t0),
-            "e1": list(traj._e1),
-            "e2": list(traj._e2),
-            "radius": traj.radius,
-            "w0": traj._w0,
-            "tilt": traj.tilt,
-        }
-    raise NativeUnsupported(f"the native step has no trajectory {type(traj).__name__}")
+def _config_of(piece: Any, what: str) -> dict[str, Any]:
+    """``piece.native_config()`` (the protocol of :mod:`dq_taskspace.laws.base`): the keys a
+    built-in piece hands the core; a piece without it (a user's own) is NativeUnsupported."""
+    config = getattr(piece, "native_config", None)
+    if config is None:
+        raise NativeUnsupported(
+            f"the {what} {type(piece).__name__} has no native_config (a Python {what})"
+        )
+    return config()
 
 
 def _posture_config(posture: Any) -> dict[str, Any]:
-    """The posture reference: None, or the ``posture`` method of a JointPath."""
-    from ..reference.joint_route import JointPath
-
+    """The posture reference: None, or the ``posture`` method of an object that hands the core
+    its posture keys (a JointPath's ``native_posture_config``)."""
     if posture is None:
         return {"posture": 0}
-    path = getattr(posture, "__self__", None)
-    if type(path) is not JointPath or getattr(posture, "__func__", None) is not JointPath.posture:
+    owner = getattr(posture, "__self__", None)
+    config = getattr(owner, "native_posture_config", None)
+    if config is None or getattr(posture, "__func__", None) is not getattr(
+        type(owner), "posture", None
+    ):
         raise NativeUnsupported(
             f"the native step's posture reference is a JointPath's posture, not {posture!r}"
         )
-    return {"posture": 1, **_profile_config(path, "posture_")}
+    return config()
 
 
 def _observer_config(observer: Any) -> dict[str, Any]:
-    """The MomentumObserver's constants (its own α, 1/dt and bound, to the last bit)."""
+    """The disturbance observer's keys (``{"observer": 0}`` without one)."""
     if observer is None:
         return {"observer": 0}
-    return {
-        "observer": 1,
-        "observer_alpha": float(observer._alpha),
-        "observer_inv_dt": 1.0 / observer.dt,
-        "observer_max_ratio": float(observer.max_ratio),
-        "observer_bound": _floats(observer._bound),
-        "observer_inv_limit": _floats(observer._inv_lim),
-    }
-
-
-def _osqp_settings(qp: Any) -> dict[str, Any]:
-    """Every OSQP setting of the Python TorqueQP's solver, as the C library reads them."""
-    ext = qp._ext if qp._ext is not None else getattr(qp._prob, "_solver", None)
-    if ext is None:  # pragma: no cover - osqp 1.x always has it
-        raise NativeUnsupported("cannot read the OSQP settings of the Python TorqueQP")
-    s = ext.get_settings()
-    out: dict[str, Any] = {}
-    for name in dir(s):
-        if name.startswith("_"):
-            continue
-        val = getattr(s, name)
-        if isinstance(val, bool | int | float):
-            out[name] = val
-        elif hasattr(val, "value"):  # pybind11 enums
-            out[name] = int(val.value)
-        else:
-            out[name] = int(val)
-    return out
-
-
-def _qp_config(qp: Any) -> dict[str, Any]:
-    from ..qp.constraints import JointLimits, TorqueLimits
-
-    if qp.solver != "osqp":
-        raise NativeUnsupported(f"the native step solves with OSQP only, not {qp.solver!r}")
-    kinds = tuple(type(c) for c in qp.constraints)
-    if kinds != (TorqueLimits, JointLimits):
-        names = ", ".join(type(c).__name__ for c in qp.constraints) or "none"
-        raise NativeUnsupported(
-            f"the native step implements the default constraints (TorqueLimits, JointLimits), "
-            f"not {names}"
-        )
-    joint = qp.constraints[1]
-    r = qp.robot
-    return {
-        "tau_limit": _floats(qp._tau_lim),
-        "q_home": _floats(qp._q_home),
-        "v_limit": _floats(r.v_limit),
-        "accel_limit": _floats(r.accel_limit),
-        "q_lower": _floats(r.q_lower),
-        "q_upper": _floats(r.q_upper),
-        "task_weight": _floats(qp.task_weight),
-        "w_posture": qp.w_posture,
-        "w_tau": qp.w_tau,
-        "posture_kp": qp.posture_kp,
-        "posture_kd": qp.posture_kd,
-        "dt": qp.dt,
-        "position_margin": joint.position_margin,
-        "max_braking": joint.max_braking,
-        "fallback_damping": qp._damp,
-        "braking_fraction": r.config.qp.braking_fraction,
-        "unconstrained_first": int(qp.unconstrained_first),
-        "osqp_settings": _osqp_settings(qp),
-    }
+    return _config_of(observer, "observer")
 
 
 def _osqp_library() -> str:
@@ -365,14 +237,14 @@ class NativeController:
         self.law = _LawView(ctrl.law, self)
         self.trajectory = ctrl.trajectory
         self.qp = ctrl.qp
-        qp_cfg = _qp_config(ctrl.qp)
+        qp_cfg = _config_of(ctrl.qp, "QP")
         if unconstrained_first is not None:
             qp_cfg["unconstrained_first"] = int(bool(unconstrained_first))
         self.unconstrained_first = bool(qp_cfg["unconstrained_first"])
         cfg: dict[str, Any] = {
             **qp_cfg,
-            **_law_config(ctrl.law),
-            **_trajectory_config(ctrl.trajectory),
+            **_config_of(ctrl.law, "law"),
+            **_config_of(ctrl.trajectory, "trajectory"),
             **_posture_config(ctrl.posture),
             **_observer_config(ctrl.observer),
             "max_position_error": math.inf
@@ -648,9 +520,9 @@ def status_string(code: int, osqp_status: int) -> str:
     if code == _FB_TORQUE_INACCURATE:
         return "fallback:torque_violation:inaccurate"
     if code == _FB_OSQP:
-        from ..qp.torque_qp import _OSQP_STATUS
+        from ..qp.torque_qp import osqp_status_name
 
-        return "fallback:" + _OSQP_STATUS.get(osqp_status, str(osqp_status))
+        return "fallback:" + osqp_status_name(osqp_status)
     return ""
 
 
@@ -686,7 +558,7 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     """
     from ..errors import SimulationError
     from ..sim import motion
-    from ..sim.arm import SimLog, _continuous_sign, _errors, _same_kinematics
+    from ..sim.arm import SimLog, continuous_sign, log_errors, same_kinematics
 
     if sim.noise_q or sim.noise_v or sim.delay:
         raise NativeUnsupported("the native simulation has no measurement noise or delay")
@@ -719,7 +591,7 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     }
     core = ctrl._core
     core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
-    reuse = _same_kinematics(ctrl.robot, robot)
+    reuse = same_kinematics(ctrl.robot, robot)
     fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
     core.set_motion_steps(motion.STEP_M, motion.STEP_RAD)
     try:
@@ -730,9 +602,9 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
         raise SimulationError(f"simulation left the finite numbers at t={(-r) * dt:.6f} s")
     path_m, keys = core.motion()  # every step's motion (sim/motion.py's rule)
     L = {k: a[:r] for k, a in logs.items()}
-    _continuous_sign(L["x"])
-    _continuous_sign(keys)
-    pos_err, rot_err = _errors(L["x"], L["x_ref"])
+    continuous_sign(L["x"])
+    continuous_sign(keys)
+    pos_err, rot_err = log_errors(L["x"], L["x_ref"])
     pairs = list(zip(L["status"].tolist(), L["osqp_status"].tolist(), strict=True))
     names = {p: status_string(*p) for p in set(pairs)}
     st = np.array([names[p] for p in pairs], dtype="<U40")
@@ -825,7 +697,7 @@ def rigid_simulate(
         traj = {"traj_kind": _TRAJ_KINDS["constant"], "ramp": 0.0,
                 "xs": _floats(unit(reference, "target"))}  # fmt: skip
     else:
-        traj = _trajectory_config(reference)
+        traj = _config_of(reference, "trajectory")
         if traj["traj_kind"] == _TRAJ_KINDS["joint"]:
             raise NativeUnsupported("the native rigid body has no joint route")
     rows = n_steps + 1
@@ -836,8 +708,8 @@ def rigid_simulate(
         "accel": np.empty((rows, 6)),
         "x_ref": np.empty((rows, 8)),
     }
-    r, switches = core.rigid_simulate({**_law_config(law), **traj}, x0, w0, n_steps, float(dt),
-                                      logs)  # fmt: skip
+    cfg = {**_config_of(law, "law"), **traj}
+    r, switches = core.rigid_simulate(cfg, x0, w0, n_steps, float(dt), logs)
     if r < 0:
         raise SimulationError(f"rigid body state became non-finite at t = {(-r) * dt:.6g} s")
     return RigidLog(logs["t"], logs["x"], logs["twist"], logs["accel"], logs["x_ref"],

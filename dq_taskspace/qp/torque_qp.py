@@ -92,11 +92,20 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
 from dq_taskspace._checks import boolean, instance, is_complex, nonnegative, positive
-from dq_taskspace.errors import InvalidInput, QPFailure
+from dq_taskspace.errors import InvalidInput, NativeUnsupported, QPFailure, require_own_maths
 from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.robot.model import Robot, State
 
-__all__ = ["INACCURATE", "OSQP_SETTINGS", "SOLVERS", "QPProblem", "QPResult", "TorqueQP"]
+__all__ = [
+    "INACCURATE",
+    "NATIVE_ROWS",
+    "OSQP_SETTINGS",
+    "SOLVERS",
+    "QPProblem",
+    "QPResult",
+    "TorqueQP",
+    "osqp_status_name",
+]
 
 #: Status of a step whose refinement did not verify: OSQP's own answer (its 1e-4 tolerances),
 #: used as it is but never reported as solved; counted in :attr:`TorqueQP.inaccurate_count`.
@@ -121,6 +130,10 @@ OSQP_SETTINGS: dict[str, Any] = {
     "adaptive_rho_interval": 25,
     "scaling": 5,
 }
+
+#: The constraint blocks the compiled core implements, in its row order, each named by the
+#: first key its constraint's ``native_config`` hands over (TorqueLimits, JointLimits).
+NATIVE_ROWS: tuple[str, ...] = ("tau_limit", "position_margin")
 
 # further OSQP settings accepted in osqp_settings (OSQP 1.x names)
 _OTHER_OSQP_SETTINGS = frozenset(
@@ -857,7 +870,7 @@ class TorqueQP:
             if not np.all(np.isfinite(tau)):
                 q = state.q
                 ok = isinstance(q, np.ndarray) and q.shape == (self.n,) and np.isfinite(q).all()
-                tau = self.robot._gravity(q) if ok else np.zeros(self.n)
+                tau = self.robot.gravity_unchecked(q) if ok else np.zeros(self.n)
             tau = np.clip(tau, -lim, lim)
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(self.n)
@@ -915,6 +928,54 @@ class TorqueQP:
         side[(pr.upper - Ax <= tol) & (Ax - pr.lower <= tol)] = 1.0  # an equality row
         return self._finish(state, x, "solved", 0, dt_s, side)
 
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's QP keys (the protocol of :mod:`dq_taskspace.laws.base`): this
+        QP's weights, gains, period, fallback damping, ``unconstrained_first`` and every OSQP
+        setting of its solver, merged with each constraint's own ``native_config``.
+
+        The core has the torque rows then the joint-limit rows (:data:`NATIVE_ROWS`, each block
+        named by the first key its constraint hands over);
+        :class:`~dq_taskspace.errors.NativeUnsupported` names what else is asked for (another
+        solver, a constraint without ``native_config``, another set or order of constraints,
+        a subclass overriding the QP's maths)."""
+        require_own_maths(self, TorqueQP, "solve", "problem", "reset")
+        if self.solver != "osqp":
+            raise NativeUnsupported(f"the native step solves with OSQP only, not {self.solver!r}")
+        blocks = []
+        for c in self.constraints:
+            cfg = getattr(c, "native_config", None)
+            if cfg is None:
+                raise NativeUnsupported(
+                    f"constraint {c.name!r} ({type(c).__name__}) has no native_config: a Python "
+                    f"constraint"
+                )
+            blocks.append(cfg())
+        if tuple(next(iter(b), None) for b in blocks) != NATIVE_ROWS:
+            names = ", ".join(type(c).__name__ for c in self.constraints) or "none"
+            raise NativeUnsupported(
+                f"the native step implements the default constraints (TorqueLimits, "
+                f"JointLimits), not {names}"
+            )
+        ext = self._ext if self._ext is not None else getattr(self._prob, "_solver", None)
+        if ext is None:  # pragma: no cover - osqp 1.x always has it
+            raise NativeUnsupported("cannot read the OSQP settings of the Python TorqueQP")
+        out: dict[str, Any] = {}
+        for b in blocks:
+            out.update(b)
+        return {
+            **out,
+            "q_home": self._q_home.astype(float).tolist(),
+            "task_weight": np.asarray(self.task_weight, dtype=float).reshape(-1).tolist(),
+            "w_posture": self.w_posture,
+            "w_tau": self.w_tau,
+            "posture_kp": self.posture_kp,
+            "posture_kd": self.posture_kd,
+            "dt": self.dt,
+            "fallback_damping": self._damp,
+            "unconstrained_first": int(self.unconstrained_first),
+            "osqp_settings": _settings_dict(ext.get_settings()),
+        }
+
     def reset(self) -> None:
         """Forget the warm start, the counters and the posture reference."""
         self._post_delta = None
@@ -926,6 +987,23 @@ class TorqueQP:
         self._last_qdd = None
         if self._ext is not None:
             self._ext.warm_start(np.zeros(self.n), np.zeros(self.n_rows))
+
+
+def _settings_dict(s: Any) -> dict[str, Any]:
+    """Every public OSQP setting of an extension's settings object, as plain numbers (the
+    C library's fields; enums as their integer values)."""
+    out: dict[str, Any] = {}
+    for name in dir(s):
+        if name.startswith("_"):
+            continue
+        val = getattr(s, name)
+        if isinstance(val, bool | int | float):
+            out[name] = val
+        elif hasattr(val, "value"):  # pybind11 enums
+            out[name] = int(val.value)
+        else:
+            out[name] = int(val)
+    return out
 
 
 def _active_guess(y: np.ndarray) -> np.ndarray:
@@ -949,3 +1027,9 @@ _OSQP_STATUS = {
     10: "interrupted",
     11: "unsolved",
 }
+
+
+def osqp_status_name(code: int) -> str:
+    """OSQP's name of a non-solved status code (its ``OSQP_*`` enum; the code itself as text
+    when unknown), as a fallback status reads it: ``"fallback:" + name``."""
+    return _OSQP_STATUS.get(code, str(code))

@@ -46,7 +46,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from dq_taskspace._checks import nonnegative, positive
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import InvalidInput, require_own_maths
 from dq_taskspace.laws.base import Reference
 from dq_taskspace.reference.trajectory import PoseTarget, Trajectory
 from dq_taskspace.robot.model import Robot, dq_from_xyzquat_list
@@ -360,6 +360,46 @@ class JointPath(Trajectory):
         s, sd, sdd = _profile(self._sc, t)
         dq = self._dq
         return self._q0 + s * dq, sd * dq, sdd * dq
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's reference keys (kind 4, the protocol of
+        :mod:`dq_taskspace.laws.base`): the time scaling and end points (``joint_`` keys of
+        :meth:`native_profile`), the model as Pinocchio's text, the frame and the 257 sign
+        references of the pose along the path."""
+        self._native_own_maths(JointPath)
+        require_own_maths(self, JointPath, "posture")
+        return {
+            "traj_kind": 4,
+            "ramp": 0.0,
+            **self.native_profile("joint_"),
+            "joint_model": self._model.saveToString().encode(),
+            "joint_frame": int(self._fid),
+            "joint_nref": int(self._n_ref),
+            "joint_xref": self._xref.astype(float).reshape(-1).tolist(),
+        }
+
+    def native_posture_config(self) -> dict[str, Any]:
+        """The compiled core's posture-reference keys when the QP's posture reference is this
+        path's :meth:`posture` (``posture_`` keys of :meth:`native_profile`)."""
+        require_own_maths(self, JointPath, "posture")
+        return {"posture": 1, **self.native_profile("posture_")}
+
+    def native_profile(self, prefix: str) -> dict[str, Any]:
+        """The time scaling and end points as the core's JointProfile reads them, each key
+        prefixed with ``prefix``: q0, Δq, q1 [rad], the scaling ``[V, A, t_a, t_c, k]`` and
+        whether the path stands still."""
+        sc = self._sc
+
+        def floats(a: Array) -> list[float]:
+            return np.asarray(a, dtype=float).reshape(-1).tolist()
+
+        return {
+            f"{prefix}q0": floats(self._q0),
+            f"{prefix}dq": floats(self._dq),
+            f"{prefix}q1": floats(self._q1),
+            f"{prefix}scaling": [float(sc.V), float(sc.A), float(sc.ta), float(sc.tc), float(sc.k)],
+            f"{prefix}still": int(self.duration == 0.0),
+        }
 
     def _at(self, t: float) -> Reference:
         q, v, a = self.posture(t)

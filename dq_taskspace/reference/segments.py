@@ -42,9 +42,9 @@ from dq_taskspace.reference.trajectory import (
     Array,
     PoseTarget,
     Trajectory,
-    _unit_pose,
     make_trajectory,
     min_jerk,
+    unit_pose,
 )
 
 __all__ = [
@@ -89,8 +89,8 @@ class StraightLine(Trajectory):
     kind: ClassVar[str] = "line"
 
     def __init__(self, x_start: ArrayLike, x_target: ArrayLike, duration: float) -> None:
-        self._xs = _unit_pose(x_start, "x_start")
-        xt = _unit_pose(x_target, "target")
+        self._xs = unit_pose(x_start, "x_start")
+        xt = unit_pose(x_target, "target")
         self._T = positive(duration, "duration")
         self._q0 = self._xs[:4].copy()
         qt = xt[:4] if float(self._q0 @ xt[:4]) >= 0.0 else -xt[:4]
@@ -229,7 +229,7 @@ class SegmentedTrajectory(Trajectory):
     kind: ClassVar[str] = "scenario"
 
     def __init__(self, x0: ArrayLike, pieces: Sequence[Piece]) -> None:
-        self._x0 = _unit_pose(x0, "x0")
+        self._x0 = unit_pose(x0, "x0")
         if not pieces:
             raise InvalidInput("segments: a scenario needs at least one segment",
                                name="segments")  # fmt: skip
@@ -259,7 +259,7 @@ class SegmentedTrajectory(Trajectory):
         if t >= self._last.end:
             return self._after
         p = self.pieces[self.index(t)]
-        return p.trajectory._at(t - p.start)
+        return p.trajectory.at(t - p.start)
 
     def _sample(self, ts: Array) -> tuple[Array, Array, Array]:
         n = ts.size
@@ -270,7 +270,7 @@ class SegmentedTrajectory(Trajectory):
             sel = (idx == i) & (ts > 0.0)
             if np.any(sel):
                 local = np.minimum(ts[sel] - p.start, p.end - p.start)
-                x[sel], tw[sel], dtw[sel] = p.trajectory._sample(local)
+                x[sel], tw[sel], dtw[sel] = p.trajectory.sample(local)
         after = ts >= self._last.end
         x[after], tw[after], dtw[after] = self._last.x_end, 0.0, 0.0
         return x, tw, dtw
@@ -278,7 +278,7 @@ class SegmentedTrajectory(Trajectory):
 
 def build_segments(x0: ArrayLike, specs: Sequence[SegmentSpec]) -> SegmentedTrajectory:
     """Place ``specs`` one after the other from the pose ``x0`` (8,) at ``t = 0``."""
-    x = _unit_pose(x0, "x0")
+    x = unit_pose(x0, "x0")
     t = 0.0
     pieces = []
     for i, spec in enumerate(specs):

@@ -193,7 +193,7 @@ class Task(NamedTuple):
         return [*dq_translation(self.x_target).tolist(), *dq_rotation(self.x_target).tolist()]
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
+def readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -252,8 +252,8 @@ def sample_task(robot, seed: int, index: int, bounds: SamplingBounds | None = No
         smin = _sigma_min(robot, q)
         if smin < b.sigma_min:
             continue
-        return Task(index, _readonly(q), _readonly(x0), _readonly(x), a, d, smin, attempt,
-                    _readonly(qs))  # fmt: skip
+        return Task(index, readonly(q), readonly(x0), readonly(x), a, d, smin, attempt,
+                    readonly(qs))  # fmt: skip
     raise InvalidInput(
         f"tasks: no configuration of {robot.name!r} met the sampling bounds {b} in "
         f"{b.max_attempts} draws (task {index}, seed {seed})",
@@ -282,11 +282,11 @@ def tracking_tasks(
     for s in range(design.starts):
         spread = 0.0 if s == 0 else float(design.start_spread_rad)
         qs = _start_posture(robot, task_rng(seed, s), spread, b, f"tracking start {s}")
-        x0 = _readonly(np.asarray(robot.ee_pose(qs), dtype=float))
+        x0 = readonly(np.asarray(robot.ee_pose(qs), dtype=float))
         smin = _sigma_min(robot, qs)
         for shape in design.shapes:
             for period in design.periods_s:
-                out.append(Task(len(out), _readonly(qs), x0, x0, 0.0, 0.0, smin, 1,
-                                _readonly(qs), shape, float(period), float(design.radius_m),
+                out.append(Task(len(out), readonly(qs), x0, x0, 0.0, 0.0, smin, 1,
+                                readonly(qs), shape, float(period), float(design.radius_m),
                                 float(design.tilt_rad), float(design.ramp_s), s))  # fmt: skip
     return tuple(out)

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dq_taskspace._checks import finite_number, nonnegative, positive, real_array, vector3
-from dq_taskspace.errors import InvalidInput, InvalidPose
+from dq_taskspace.errors import InvalidInput, InvalidPose, NativeUnsupported, require_own_maths
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry._fast import cross, dq_mul, exp_screw, pose8, qmul, rot_t
 from dq_taskspace.laws.base import Reference
@@ -95,7 +95,7 @@ def _ramp_time(value: Any) -> float:
     return r
 
 
-def _unit_pose(value: Any, name: str) -> Array:
+def unit_pose(value: Any, name: str) -> Array:
     """A unit dual quaternion (8,), read-only, projected exactly onto the unit set.
 
     Accepts an 8-vector or a DualQuaternion within 1e-6 of unit (|q| = 1, q·q° = 0), or the
@@ -200,11 +200,20 @@ class Trajectory(ABC):
     The public :meth:`__call__` and :meth:`sample` check their times and raise
     :class:`~dq_taskspace.errors.InvalidInput` naming a bad one; the per-step callers (the
     controller, a segmented trajectory's pieces) call the unchecked :meth:`_at` with the
-    simulator's finite float time. A subclass implements :meth:`_at`, :meth:`_sample` and
-    :attr:`x0`.
+    simulator's finite float time (through :meth:`at`). A subclass implements :meth:`_at`,
+    :meth:`_sample` and :attr:`x0`. The built-in kinds also define ``native_config`` (the
+    protocol of :mod:`dq_taskspace.laws.base`); a trajectory of your own runs on the Python path.
     """
 
     kind: ClassVar[str]
+
+    def at(self, t: float) -> Reference:
+        """The reference at the finite float time ``t`` [s], unchecked (the per-step path)."""
+        return self._at(t)
+
+    def _native_own_maths(self, base: type) -> None:
+        """NativeUnsupported when this object's class overrides ``base``'s evaluation."""
+        require_own_maths(self, base, "__call__", "at", "sample", "_at", "_sample")
 
     def __call__(self, t: float) -> Reference:
         """The reference at time ``t`` [s], a finite real number."""
@@ -242,8 +251,8 @@ class PoseTarget(Trajectory):
     kind: ClassVar[str] = "pose"
 
     def __init__(self, x_start: ArrayLike, x_target: ArrayLike, ramp: float = 1.0) -> None:
-        self._xs = _unit_pose(x_start, "x_start")
-        self._xt = _unit_pose(x_target, "target")
+        self._xs = unit_pose(x_start, "x_start")
+        self._xt = unit_pose(x_target, "target")
         self._ramp = _ramp_time(ramp)
         xi = dq.dq_log_screw(dq.dq_error(self._xs, self._xt))
         self._xi = tuple(xi.tolist())
@@ -263,6 +272,19 @@ class PoseTarget(Trajectory):
     @property
     def ramp(self) -> float:
         return self._ramp
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's reference keys (kind 0): start, target, end of the screw, ξ and
+        the ramp [s] (the protocol of :mod:`dq_taskspace.laws.base`)."""
+        self._native_own_maths(PoseTarget)
+        return {
+            "traj_kind": 0,
+            "ramp": self._ramp,
+            "xs": list(self._xs_t),
+            "xt": list(self._xt_t),
+            "xend": list(self._xend_t),
+            "xi": list(self._xi),
+        }
 
     def _at(self, t: float) -> Reference:
         ramp = self._ramp
@@ -302,7 +324,7 @@ class Line(Trajectory):
     kind: ClassVar[str] = "line"
 
     def __init__(self, x0: ArrayLike, velocity: ArrayLike, ramp: float = 0.0) -> None:
-        self._x0 = _unit_pose(x0, "x0")
+        self._x0 = unit_pose(x0, "x0")
         self._u = vector3(velocity, "velocity")
         self._ramp = _ramp_time(ramp)
         self._q = tuple(self._x0[:4].tolist())
@@ -317,6 +339,19 @@ class Line(Trajectory):
     def velocity(self) -> Array:
         """(3,) base-frame velocity (m/s), a copy."""
         return np.array(self._u)
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's reference keys (kind 1): rotation, start, base and body
+        velocity [m/s], ramp [s] (the protocol of :mod:`dq_taskspace.laws.base`)."""
+        self._native_own_maths(Line)
+        return {
+            "traj_kind": 1,
+            "ramp": self._ramp,
+            "q0": list(self._q),
+            "t0": list(self._t0),
+            "u": list(self._u),
+            "ub": list(self._ub),
+        }
 
     def _at(self, t: float) -> Reference:
         g, gd, gdd = _warp(t, self._ramp)
@@ -362,7 +397,7 @@ class _Planar(Trajectory):
         ramp: float = 0.0,
         cycles: float | None = None,
     ) -> None:
-        self._x0 = _unit_pose(x0, "x0")
+        self._x0 = unit_pose(x0, "x0")
         self._r = positive(radius, "radius")
         self._period = positive(period, "period")
         if self._period < MIN_TIME:
@@ -426,6 +461,27 @@ class _Planar(Trajectory):
         """Time at which the curve stops (``cycles · period + ramp``) [s]; inf without
         ``cycles``."""
         return self._stop
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's reference keys (circle 2, figure8 3): rotation, start, plane,
+        radius [m], ω₀ = 2π/period [rad/s], tilt [rad], ramp [s] (the protocol of
+        :mod:`dq_taskspace.laws.base`). A curve with ``cycles`` (it stops) is not in the core."""
+        base = Circle if isinstance(self, Circle) else Figure8
+        self._native_own_maths(base)
+        require_own_maths(self, base, "_time", "_shape")
+        if self._cycles is not None:
+            raise NativeUnsupported(f"the native step has no {self.kind} that stops after cycles")
+        return {
+            "traj_kind": 2 if base is Circle else 3,
+            "ramp": self._ramp,
+            "q0": list(self._q),
+            "t0": list(self._t0),
+            "e1": list(self._e1),
+            "e2": list(self._e2),
+            "radius": self._r,
+            "w0": self._w0,
+            "tilt": self._tilt,
+        }
 
     def _time(self, t: float) -> tuple[float, float, float]:
         """The time warp ``(g, ġ, g̈)``: ramped in; with ``cycles``, ramped out over the last

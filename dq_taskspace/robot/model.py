@@ -326,6 +326,15 @@ def _strs(path: Path, key: str, v: Any) -> tuple[str, ...]:
     return tuple(_str(path, key, e) for e in v)
 
 
+# The TOML field readers, public for the other TOML readers of the package (the scenario files
+# of jobs/run.py): each raises ConfigError naming the file and the key.
+config_error = _err
+check_keys = _check_keys
+string_value = _str
+number_value = _num
+numbers_value = _nums
+label_value = _label
+
 #: Largest robot TOML read [bytes] (the packaged ones are about 2 KiB).
 MAX_CONFIG_BYTES = 1 << 20
 
@@ -739,6 +748,13 @@ class Robot:
         return self.config.name
 
     @property
+    def source(self) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+        """The models as loaded, before locking joints: (full model, visual, collision); never
+        modified, shared by this Robot's :meth:`variant` s (one identity = the same
+        kinematics source)."""
+        return self._source
+
+    @property
     def ee_geometry(self) -> EEGeometry:
         """The EE geometry description of the TOML."""
         return self.config.ee_geometry
@@ -835,9 +851,9 @@ class Robot:
         """Generalised gravity torque ``g(q)`` (nv,) [N·m] at ``q`` (nq,) [rad] (own data; not
         the hot path). ``q`` must be nq finite real numbers, else
         :class:`~dq_taskspace.errors.InvalidInput` naming it."""
-        return self._gravity(real_array(q, "q", (self.nq,)))
+        return self.gravity_unchecked(real_array(q, "q", (self.nq,)))
 
-    def _gravity(self, q: np.ndarray) -> np.ndarray:
+    def gravity_unchecked(self, q: np.ndarray) -> np.ndarray:
         """:meth:`gravity` without the check of ``q``: the per-step path of
         ``GravityCompensation`` and the QP's safe torque, whose callers guarantee (or check)
         a finite (nq,) float ``q``."""

@@ -274,7 +274,7 @@ class Simulator:
         buf: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=delay + 1)
         # the controller's State is the plant's pose when it sees the true, current (q, v)
         # through the same kinematics (a variant of the plant: only inertias differ)
-        reuse_pose = not (nqs or nvs or delay) and _same_kinematics(crobot, robot)
+        reuse_pose = not (nqs or nvs or delay) and same_kinematics(crobot, robot)
         control_every = self.control_every
         tau = np.zeros(nv)
         sat = False
@@ -382,12 +382,12 @@ class Simulator:
                 )
 
         L_x = L_x[:row]
-        _continuous_sign(L_x)
+        continuous_sign(L_x)
         keys = motion.keyframes()
-        _continuous_sign(keys)
+        continuous_sign(keys)
         L_xr = L_xr[:row]
         L_xr[L_noref[:row]] = L_x[0]  # rows logged before any reference: the initial pose
-        pos_err, rot_err = _errors(L_x, L_xr)
+        pos_err, rot_err = log_errors(L_x, L_xr)
         return SimLog(
             L_t[:row],
             L_q[:row],
@@ -415,10 +415,10 @@ class Simulator:
         )
 
 
-def _same_kinematics(a: Robot, b: Robot) -> bool:
+def same_kinematics(a: Robot, b: Robot) -> bool:
     """Do two Robots have the same kinematics (one a :meth:`Robot.variant` of the other)?"""
     return a is b or (
-        getattr(a, "_source", None) is getattr(b, "_source", None) and a.config == b.config
+        getattr(a, "source", None) is getattr(b, "source", None) and a.config == b.config
     )
 
 
@@ -428,7 +428,7 @@ def _bad_torque(t: float, cmd: np.ndarray) -> SimulationError:
     )
 
 
-def _continuous_sign(x: np.ndarray) -> None:
+def continuous_sign(x: np.ndarray) -> None:
     """Flip rows of the (N, 8) pose log in place so consecutive real parts never point
     against each other (``x`` and ``−x`` are the same pose): row i is flipped when
     ``q_i · q'_{i−1} < 0`` with ``q'_{i−1}`` the already-corrected previous row."""
@@ -439,7 +439,7 @@ def _continuous_sign(x: np.ndarray) -> None:
     x[1:] *= s[:, None]
 
 
-def _errors(x: np.ndarray, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def log_errors(x: np.ndarray, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Batched position error |t − t_r| [m] and rotation angle of q_r* q [rad]."""
 
     def trans(d: np.ndarray) -> np.ndarray:  # t = 2 q° q*

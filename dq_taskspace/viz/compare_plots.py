@@ -1,7 +1,7 @@
 """The comparison study's figures (PNG, matplotlib's object API with the Agg canvas).
 
 Each function takes a :class:`~dq_taskspace.jobs.compare.StudyResult` and an output path,
-writes one PNG through :func:`dq_taskspace.viz.plots._save` and returns the path.
+writes one PNG through :func:`dq_taskspace.viz.plots.save_figure` and returns the path.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from dq_taskspace.geometry.dualquat import dq_translation, sclerp
-from dq_taskspace.viz.plots import _save
+from dq_taskspace.viz.plots import save_figure
 
 if TYPE_CHECKING:
     from dq_taskspace.jobs.compare import StudyResult
@@ -43,7 +43,7 @@ def box_plot(study: StudyResult, key: str, path) -> Path:
     sub = " (converged runs)" if key == "time_to_converge_s" else ""
     ax.set_title(f"{what}, {len(study.tasks)} tasks{sub}", fontsize=9)
     ax.grid(True, axis="y", alpha=0.3)
-    return _save(fig, path, "")
+    return save_figure(fig, path, "")
 
 
 def paired_plot(study: StudyResult, path, a: str = "dq", b: str = "geodesic") -> Path:
@@ -72,7 +72,7 @@ def paired_plot(study: StudyResult, path, a: str = "dq", b: str = "geodesic") ->
     ax2.set_ylabel("tasks")
     ax2.set_title(f"{a} sweeps less where < 0", fontsize=9)
     ax2.grid(True, alpha=0.3)
-    return _save(fig, path, "")
+    return save_figure(fig, path, "")
 
 
 def path_plot(study: StudyResult, task: int, path) -> Path:
@@ -111,4 +111,4 @@ def path_plot(study: StudyResult, task: int, path) -> Path:
         title = (f"task {task}: rotation {math.degrees(t.rotation_rad):.0f}°, translation "
                  f"{t.translation_m:.3f} m")  # fmt: skip
     fig.suptitle(title, fontsize=9)
-    return _save(fig, path, "")
+    return save_figure(fig, path, "")

@@ -20,7 +20,7 @@ from dq_taskspace.geometry.dualquat import dq_translation
 __all__ = ["plot_errors", "plot_path", "plot_torques"]
 
 
-def _save(fig: Figure, path: str | Path, title: str) -> Path:
+def save_figure(fig: Figure, path: str | Path, title: str) -> Path:
     """Title (if any), tight layout, write the PNG; return its path."""
     if title:
         fig.suptitle(title)
@@ -64,7 +64,7 @@ def plot_errors(
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     _mark(axes, marks)
-    return _save(fig, path, title)
+    return save_figure(fig, path, title)
 
 
 def plot_torques(
@@ -99,7 +99,7 @@ def plot_torques(
         _mark([ax], marks)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    return _save(fig, path, title)
+    return save_figure(fig, path, title)
 
 
 def plot_path(path: str | Path, x: ArrayLike, x_ref: ArrayLike, title: str = "") -> Path:
@@ -124,4 +124,4 @@ def plot_path(path: str | Path, x: ArrayLike, x_ref: ArrayLike, title: str = "")
     ax.legend(loc="upper left")
     if title:
         ax.set_title(title)
-    return _save(fig, path, "")
+    return save_figure(fig, path, "")

@@ -223,7 +223,7 @@ def test_torque_limits_below_gravity_fall_back_without_nan_or_violation(panda) -
 
 def test_torque_limits_below_gravity_are_refused_up_front(panda) -> None:
     """Regression: run_track used to start such a run; the arm then fell through its joint
-    limits at up to 11x v_max (measured). Fixed by the lead in 7f2ebb3 (_check_holdable)."""
+    limits at up to 11x v_max (measured). Fixed by the lead in 7f2ebb3 (check_holdable)."""
     from dq_taskspace.errors import InvalidInput
 
     with pytest.raises(InvalidInput, match="torque_scale"):

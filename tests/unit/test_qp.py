@@ -226,7 +226,7 @@ def test_nan_state_never_reaches_the_robot_as_nan() -> None:
 
 def test_safe_torque_when_the_dynamics_are_not_finite() -> None:
     """h not finite: the safe torque is clip(g(q)) at a finite q, and zero at a NaN q (never
-    handed to Pinocchio: the QP uses Robot._gravity, which does not check its q)."""
+    handed to Pinocchio: the QP uses Robot.gravity_unchecked, which does not check its q)."""
     r = robot("panda")
     qp = TorqueQP(r)
     s, _ = next(states(r, 8, 1))

@@ -26,6 +26,15 @@ per step, warm start). One class per constraint:
 :meth:`Constraint.bind` (called by the QP) returns a set-up copy, so one constraint object can
 configure several QPs. Adding a constraint is one subclass plus a test; nothing in the QP
 knows which constraints exist.
+
+**The native protocol** (as for the laws, :mod:`dq_taskspace.laws.base`): a built-in
+constraint the compiled core also implements defines ``native_config(self) -> dict[str, Any]``,
+the flat keys of its rows' parameters in the core's config, or raises
+:class:`~dq_taskspace.errors.NativeUnsupported` with a one-line reason (a subclass overriding
+:meth:`Constraint.setup` or :meth:`Constraint.compute`). The QP's own ``native_config`` merges
+them in the core's row order (:data:`~dq_taskspace.qp.torque_qp.NATIVE_ROWS`). A constraint of
+your own has no ``native_config``: the controller then runs on the Python path, and the job's
+``backend`` is ``"python"`` with the reason in its ``notes``.
 """
 
 from __future__ import annotations

@@ -30,12 +30,12 @@ infeasible step falls back, see :mod:`dq_taskspace.qp.torque_qp`).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dq_taskspace._checks import nonnegative, positive
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import InvalidInput, NativeUnsupported, require_own_maths
 from dq_taskspace.qp.constraints.base import Constraint, ConstraintRows
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -72,6 +72,29 @@ class JointLimits(Constraint):
                 name="max_braking",
                 value=max_braking,
             )
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's joint-row keys (the protocol of
+        :mod:`dq_taskspace.qp.constraints.base`): ``position_margin`` [rad], ``max_braking``,
+        the bound robot's position [rad], velocity [rad/s] and acceleration [rad/s²] limits and
+        its ``braking_fraction``."""
+        require_own_maths(self, JointLimits, "setup", "compute")
+        r = self.robot
+        if r is None:
+            raise NativeUnsupported(f"constraint {self.name!r} is not bound to a robot")
+
+        def floats(a: Any) -> list[float]:
+            return np.asarray(a, dtype=float).reshape(-1).tolist()
+
+        return {
+            "position_margin": self.position_margin,
+            "max_braking": self.max_braking,
+            "v_limit": floats(r.v_limit),
+            "accel_limit": floats(r.accel_limit),
+            "q_lower": floats(r.q_lower),
+            "q_upper": floats(r.q_upper),
+            "braking_fraction": r.config.qp.braking_fraction,
+        }
 
     def setup(self, robot: Robot, dt: float) -> int:
         m = self.position_margin

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dq_taskspace.errors import require_own_maths
 from dq_taskspace.qp.constraints.base import Constraint, ConstraintRows
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -37,3 +38,9 @@ class TorqueLimits(Constraint):
         np.subtract(self._nlim, state.h, out=out.lower)
         np.subtract(self._lim, state.h, out=out.upper)
         return out
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's torque-row keys (the protocol of
+        :mod:`dq_taskspace.qp.constraints.base`): ``tau_limit`` τ_max [N·m]."""
+        require_own_maths(self, TorqueLimits, "setup", "compute")
+        return {"tau_limit": self._lim.astype(float).tolist()}
