@@ -20,6 +20,7 @@ from dq_taskspace.report.jsonio import write_json
 
 __all__ = [
     "add_backend_flag",
+    "add_force_flag",
     "add_json_flag",
     "check_writable",
     "flag_errors",
@@ -93,16 +94,33 @@ def positive(flag: str, *, allow_zero: bool = False):
 
 
 def check_writable(*, out_dir: str | None = None, json_path: str | None = None,
-                   names: Iterable[str] = (), **files: str | None) -> None:  # fmt: skip
+                   names: Iterable[str] = (), source: str | None = None,
+                   patterns: Iterable[str] = (), force: bool = False,
+                   **files: str | None) -> None:  # fmt: skip
     """Fail before any work (InvalidInput naming the flag) when ``--out`` cannot be a
     writable directory, one of ``names`` in it is a directory or another non-regular file, or
     ``--json`` (or another single-file flag, ``md="docs/x.md"`` for ``--md``) cannot be
     written there; so a long run never ends in "cannot write" (probe files, see
-    :func:`dq_taskspace.report.outputs.check_outputs`)."""
+    :func:`dq_taskspace.report.outputs.check_outputs`). Given the writing command
+    ``source``, a file of ``names`` or ``patterns`` in ``--out`` that the project's manifest
+    does not list as that command's is refused unless ``force`` (``--force``)."""
     from dq_taskspace.report.outputs import check_outputs
 
     flags = {"--json": json_path, **{f"--{k.replace('_', '-')}": v for k, v in files.items()}}
-    check_outputs(out_dir=out_dir, names=names, files=flags)
+    check_outputs(out_dir=out_dir, names=names, files=flags, source=source, patterns=patterns,
+                  force=force)  # fmt: skip
+
+
+def add_force_flag(parser: argparse.ArgumentParser) -> None:
+    """``--force``: overwrite files in ``--out`` that dq-taskspace did not write there
+    (:mod:`dq_taskspace.report.outputs`, the manifest)."""
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite files in --out that this command did not write there (by default such "
+        "a file with an output's name is refused before the run; a file that is not an output "
+        "is never touched)",
+    )
 
 
 @contextlib.contextmanager

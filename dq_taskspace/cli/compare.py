@@ -17,6 +17,7 @@ from typing import Any
 
 from dq_taskspace.cli._common import (
     add_backend_flag,
+    add_force_flag,
     add_json_flag,
     check_writable,
     integer,
@@ -110,6 +111,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="task index of the scene and path plot (default: the task whose "
         "dq-vs-geodesic swept-volume difference is the median one)",
     )
+    add_force_flag(p)
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -141,8 +143,9 @@ def run(args: argparse.Namespace) -> int:
         tracking = TrackingDesign(periods_s=tuple(float(v) for v in periods), starts=args.starts,
                                   start_spread_rad=args.start_spread or 0.4)  # fmt: skip
     bounds = SamplingBounds(start_spread_rad=args.start_spread)
-    check_writable(out_dir=args.out, json_path=args.json,
-                   names=output_names())  # fmt: skip
+    check_writable(out_dir=args.out, json_path=args.json, names=output_names(),
+                   source="compare", patterns=("paths_task*.png",),
+                   force=args.force)  # fmt: skip
     study = run_study(
         args.robot,
         args.tasks,
@@ -168,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
             plots=not args.no_plots,
             scene=not args.no_scene,
             scene_task=args.scene_task,
+            force=args.force,
         )
         for n in notes:
             table.write(n + "\n")

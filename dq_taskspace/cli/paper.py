@@ -20,7 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from dq_taskspace.cli._common import add_json_flag, check_writable, write_json
+from dq_taskspace.cli._common import add_force_flag, add_json_flag, check_writable, write_json
 from dq_taskspace.jobs.paper import reproduce
 
 __all__ = ["add_parser", "run"]
@@ -35,6 +35,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="directory for the PNGs and paper.json")
     p.add_argument("--md", default=None, help="markdown report to write (default DIR/paper.md)")
     p.add_argument("--quick", action="store_true", help="short runs, coarse raster (for tests)")
+    add_force_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -45,9 +46,11 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     md = Path(args.md) if args.md else out / "paper.md"
-    check_writable(out_dir=str(out), json_path=args.json, md=str(md), names=OUTPUT_NAMES)
+    names = (*OUTPUT_NAMES, *(() if args.md else ("paper.md",)))
+    check_writable(out_dir=str(out), json_path=args.json, md=str(md), names=names,
+                   source="paper", force=args.force)  # fmt: skip
     data = reproduce(out, md_path=md, quick=bool(args.quick), json_path=args.json,
-                     log=sys.stderr)  # fmt: skip
+                     log=sys.stderr, force=args.force)  # fmt: skip
     if args.json == "-":
         write_json(data, "-")
     if args.json != "-":

@@ -14,7 +14,7 @@ import argparse
 import warnings
 from typing import Any
 
-from dq_taskspace.cli._common import add_json_flag, check_writable
+from dq_taskspace.cli._common import add_force_flag, add_json_flag, check_writable
 from dq_taskspace.cli.track import add_view_flags
 
 __all__ = ["add_parser", "run"]
@@ -31,6 +31,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("file", metavar="FILE", help="scenario TOML (see examples/scenarios/)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default results/<scenario name>)")  # fmt: skip
+    add_force_flag(p)
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--quiet", action="store_true", help="no summary table")
@@ -47,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from dq_taskspace.jobs.run import (
         ScenarioWarning,
         load_scenario,
+        output_source,
         run_scenario,
         scenario_json,
         summary_table,
@@ -56,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_scenario(args.file)
     out = args.out if args.out is not None else f"results/{spec.name}"
-    check_writable(out_dir=out, json_path=args.json, names=OUTPUT_NAMES)
+    check_writable(out_dir=out, json_path=args.json, names=OUTPUT_NAMES,
+                   source=output_source(spec), force=args.force)  # fmt: skip
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
@@ -69,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
         report(
             args,
             summary_table(result),
-            lambda: write_outputs(result, out, plots=not args.no_plots, scene=not args.no_scene),
+            lambda: write_outputs(
+                result, out, plots=not args.no_plots, scene=not args.no_scene, force=args.force
+            ),
             scenario_json(result),
             viewer,
         )

@@ -17,6 +17,7 @@ from typing import Any
 from dq_taskspace._checks import printable
 from dq_taskspace.cli._common import (
     add_backend_flag,
+    add_force_flag,
     add_json_flag,
     check_writable,
     flag_errors,
@@ -108,6 +109,7 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         metavar="DIR",
         help="write metrics.json, plots, run.npz and scene.html here",
     )
+    add_force_flag(p)
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--quiet", action="store_true", help="no summary table")
@@ -255,7 +257,8 @@ def execute(args: argparse.Namespace) -> int:
     )
 
     spec = spec_from_args(args)
-    check_writable(out_dir=args.out, json_path=args.json, names=OUTPUT_NAMES)
+    check_writable(out_dir=args.out, json_path=args.json, names=OUTPUT_NAMES,
+                   source=args.command, force=args.force)  # fmt: skip
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
@@ -266,7 +269,8 @@ def execute(args: argparse.Namespace) -> int:
             result = run_track(spec, robot=robot, viewer=viewer)
         print_warnings(args.command, caught, result.notes)
         out, plots, scene = args.out, not args.no_plots, not args.no_scene
-        write = (lambda: write_outputs(result, out, plots=plots, scene=scene)) if out else None
+        write = (lambda: write_outputs(result, out, plots=plots, scene=scene, source=args.command,
+                                       force=args.force)) if out else None  # fmt: skip
         report(args, summary_table(result), write, track_json(result), viewer)
     return 1 if result.fell_back else 0
 

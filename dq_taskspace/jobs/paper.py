@@ -137,7 +137,7 @@ def run_paper(spec: PaperSpec = PaperSpec(), *, log: TextIO | None = None) -> Pa
 
 def reproduce(
     out_dir: str | os.PathLike, *, md_path: str | os.PathLike | None = None, quick: bool = False,
-    json_path: str | os.PathLike | None = None, log: TextIO | None = None,
+    json_path: str | os.PathLike | None = None, log: TextIO | None = None, force: bool = False,
 ) -> dict[str, Any]:  # fmt: skip
     """Run every study, then write the figures, ``paper.json`` and the Markdown report
     (``md_path``, default ``out_dir/paper.md``) into ``out_dir``, and the JSON to
@@ -147,7 +147,8 @@ def reproduce(
     Returns the JSON data (without the arrays). ``log`` (a text stream) gets progress lines.
     """
     result = run_paper(PaperSpec(quick=quick), log=log)
-    return write_report(result, out_dir, md_path=md_path, json_path=json_path, log=log)
+    return write_report(result, out_dir, md_path=md_path, json_path=json_path, log=log,
+                        force=force)  # fmt: skip
 
 
 def _progress(log: TextIO | None):

@@ -683,10 +683,11 @@ def _columns(head: tuple[str, ...], rows: list[tuple[str, ...]], left: tuple[boo
 
 
 def write_outputs(result: ScenarioResult, out: str | Path, *, plots: bool = True,
-                  scene: bool = True) -> list[Path]:  # fmt: skip
+                  scene: bool = True, force: bool = False) -> list[Path]:  # fmt: skip
     """``metrics.json`` (:func:`scenario_json`), ``run.npz``, the plots (segment boundaries
     dotted) and ``scene.html`` (obstacles and waypoints drawn) into ``out``, all together or
-    none (as ``track``'s outputs)."""
+    none (as ``track``'s outputs; written as :func:`output_source`'s, ``force`` as
+    :class:`~dq_taskspace.report.outputs.OutputDir`'s)."""
     from dq_taskspace.jobs.track import run_for_viz, write_run_files
 
     def write_scene(track: TrackResult, path: Path) -> Path:
@@ -705,4 +706,12 @@ def write_outputs(result: ScenarioResult, out: str | Path, *, plots: bool = True
         result.track, out, scenario_json(result), plots=plots,
         scene=write_scene if scene else None, title=title,
         marks=tuple(p.end for p in result.trajectory.pieces[:-1]),
+        source=output_source(result.spec), force=force,
     )  # fmt: skip
+
+
+def output_source(spec: ScenarioSpec) -> str:
+    """Who writes a scenario's outputs, for the output folder's manifest: ``run <the
+    scenario file's absolute path>``; another scenario (one with the same ``name``, say) or
+    another command may not replace them without ``--force``."""
+    return f"run {Path(spec.path).resolve()}" if spec.path is not None else "run"

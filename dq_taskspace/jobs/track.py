@@ -619,17 +619,20 @@ OUTPUT_NAMES = ("metrics.json", "run.npz", "errors.png", "torques.png", "path.pn
 
 
 def write_outputs(result: TrackResult, out: str | Path, *, plots: bool = True,
-                  scene: bool = True) -> list[Path]:  # fmt: skip
+                  scene: bool = True, source: str = "track",
+                  force: bool = False) -> list[Path]:  # fmt: skip
     """Write ``metrics.json``, ``run.npz``, the PNG plots and ``scene.html`` into ``out``.
 
     Returns the written paths. Files are written only under ``out``, all together or none
     (:class:`~dq_taskspace.report.outputs.OutputDir`); the files of :data:`OUTPUT_NAMES` an
-    earlier run left there and this one does not write (e.g. PNGs with ``plots=False``) are
-    removed.
+    earlier run of ``source`` wrote there and this one does not write (e.g. PNGs with
+    ``plots=False``) are removed; a file with an output's name that the folder's manifest does
+    not list as ``source``'s is overwritten only with ``force`` (InvalidInput otherwise).
     """
 
     return write_run_files(result, out, track_json(result), plots=plots,
-                           scene=write_track_scene if scene else None)  # fmt: skip
+                           scene=write_track_scene if scene else None, source=source,
+                           force=force)  # fmt: skip
 
 
 def write_run_files(
@@ -641,16 +644,19 @@ def write_run_files(
     scene: Any = None,
     title: str | None = None,
     marks: tuple[float, ...] = (),
+    source: str = "track",
+    force: bool = False,
 ) -> list[Path]:
     """The files of :func:`write_outputs` with a given JSON ``document`` (``metrics.json``),
     plot ``title`` and time ``marks`` [s] (dotted lines on the time plots), and ``scene`` a
-    function ``(result, path)`` writing ``scene.html`` (None: no scene); shared with the
-    scenario runner."""
+    function ``(result, path)`` writing ``scene.html`` (None: no scene); ``source`` and
+    ``force`` as :class:`~dq_taskspace.report.outputs.OutputDir`'s; shared with the scenario
+    runner."""
     from dq_taskspace.report.jsonio import json_text
     from dq_taskspace.report.outputs import OutputDir
 
     log = result.log
-    with OutputDir(out, stale=OUTPUT_NAMES) as d:
+    with OutputDir(out, stale=OUTPUT_NAMES, source=source, force=force) as d:
         d.write_text("metrics.json", json_text(document))
         np.savez_compressed(
             d.path("run.npz"), t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,

@@ -219,13 +219,14 @@ def output_names() -> tuple[str, ...]:
 
 def write_outputs(
     study: StudyResult, out: str | Path, *, plots: bool = True, scene: bool = True,
-    scene_task: int | None = None,
+    scene_task: int | None = None, force: bool = False,
 ) -> tuple[list[Path], list[str]]:  # fmt: skip
     """Write ``compare.json``, ``runs.csv``, the box plots (``box_<metric>.png``), the paired
     swept-volume plot, the path plot and (arm only) ``scene.html`` of one task into ``out``.
 
     Returns (written paths, notes). The files appear together or not at all, and those of
-    :data:`OUTPUT_PATTERNS` an earlier run left and this one does not write are removed
+    :data:`OUTPUT_PATTERNS` an earlier ``compare`` wrote and this one does not write are
+    removed; a foreign file with an output's name is overwritten only with ``force``
     (:class:`~dq_taskspace.report.outputs.OutputDir`). The scene needs
     :mod:`dq_taskspace.viz.meshcat`; without it (or on the rigid body, which has no joint
     trajectory) it is skipped with a note.
@@ -244,7 +245,7 @@ def write_outputs(
             value=task,
         )
     notes: list[str] = []
-    with OutputDir(out, stale=OUTPUT_PATTERNS) as d:
+    with OutputDir(out, stale=OUTPUT_PATTERNS, source="compare", force=force) as d:
         d.write_text("compare.json", json_text(study.to_json()))
         write_csv(study, d.path("runs.csv"))
         if plots:

@@ -46,7 +46,7 @@ def write_figures(result: PaperResult, out: str | os.PathLike | OutputDir) -> di
     :class:`~dq_taskspace.report.outputs.OutputDir` (the figures join its commit) or a folder
     (the figures appear there together, the stale ones of :data:`STALE` removed)."""
     if not isinstance(out, OutputDir):
-        with OutputDir(out, stale=STALE) as d:
+        with OutputDir(out, stale=STALE, source="paper") as d:
             return write_figures(result, d)
     fig1(result.fig1, out.path(FIGURES["fig1"]))
     fig1_printed(result.fig1, out.path(FIGURES["fig1_printed_sign"]))
@@ -63,6 +63,7 @@ def write_report(
     md_path: str | os.PathLike | None = None,
     json_path: str | os.PathLike | None = None,
     log: TextIO | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Write the figures, ``paper.json``, the Markdown report (``md_path``, default
     ``out_dir/paper.md``) and, given ``json_path`` (a file; not ``-``), a copy of the JSON
@@ -74,13 +75,14 @@ def write_report(
     (:class:`~dq_taskspace.report.outputs.OutputDir`); an interrupted run leaves the folder as
     it was. The files of :data:`STALE` in ``out_dir`` that this run does not write (the
     ``paper.md`` of an earlier run when the report now goes elsewhere, a figure an earlier
-    version drew) are removed in the same commit."""
+    version drew; listed in the folder's manifest as ``paper``'s) are removed in the same
+    commit; a foreign file with an output's name is overwritten only with ``force``."""
     out = Path(out_dir)
     md = Path(md_path) if md_path is not None else out / "paper.md"
     if log is not None:
         log.write("paper: figures\n")
         log.flush()
-    with OutputDir(out, stale=STALE) as d:
+    with OutputDir(out, stale=STALE, source="paper", force=force) as d:
         figures = write_figures(result, d)
         data = {"quick": result.spec.quick, "figures": figures, **result.json_sections()}
         text = json_text(data)

@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from dq_taskspace.errors import InvalidInput
-from dq_taskspace.report.outputs import OutputDir, check_outputs
+from dq_taskspace.report.outputs import MANIFEST, OutputDir, check_outputs
 
 TRACK = ["track", "--duration", "0.2", "--quiet"]
 
@@ -34,6 +34,11 @@ TRACK = ["track", "--duration", "0.2", "--quiet"]
 def _digest(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.iterdir()) if p.is_file()}  # fmt: skip
+
+
+def _names(folder: Path) -> list[str]:
+    """The files in ``folder`` but the project's manifest."""
+    return sorted(p.name for p in folder.iterdir() if p.name != MANIFEST)
 
 
 def _sys_unwritable() -> bool:
@@ -72,17 +77,22 @@ def test_output_dir_commits_together_and_discards_on_interrupt(tmp_path) -> None
     (tmp_path / "a.txt").write_text("old a")
     (tmp_path / "b.png").write_text("old b")
     (tmp_path / "mine.txt").write_text("not an output")
+    with OutputDir(tmp_path, force=True) as d:  # an earlier run of this source wrote them
+        d.write_text("a.txt", "old a")
+        d.write_text("b.png", "old b")
     with pytest.raises(KeyboardInterrupt), OutputDir(tmp_path, stale=("*.txt", "*.png")) as d:
         d.write_text("a.txt", "new a")
         assert (tmp_path / "a.txt").read_text() == "old a"  # nothing in place before commit
         raise KeyboardInterrupt
-    assert _digest(tmp_path) == {n: hashlib.sha256(t.encode()).hexdigest() for n, t in
-                                 (("a.txt", "old a"), ("b.png", "old b"),
-                                  ("mine.txt", "not an output"))}  # fmt: skip
-    with OutputDir(tmp_path, stale=("a.txt", "b.png")) as d:
+    before = _digest(tmp_path)
+    assert {n: before[n] for n in _names(tmp_path)} == {
+        n: hashlib.sha256(t.encode()).hexdigest() for n, t in
+        (("a.txt", "old a"), ("b.png", "old b"), ("mine.txt", "not an output"))}  # fmt: skip
+    with OutputDir(tmp_path, stale=("*.txt", "b.png")) as d:
         d.write_text("a.txt", "new a")
     assert d.written == [tmp_path / "a.txt"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "mine.txt"]  # b.png stale
+    # b.png stale (the manifest lists it); mine.txt matches "*.txt" but is not listed: kept
+    assert _names(tmp_path) == ["a.txt", "mine.txt"]
     assert (tmp_path / "a.txt").read_text() == "new a"
 
 
@@ -90,7 +100,7 @@ def test_output_dir_removes_the_temporary_files_of_a_killed_run(tmp_path) -> Non
     (tmp_path / ".metrics.partial-12345.json").write_text("{")
     with OutputDir(tmp_path) as d:
         d.write_text("metrics.json", "{}")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [MANIFEST, "metrics.json"]
 
 
 def test_check_outputs_refuses_directories_and_unwritable_folders(tmp_path) -> None:
@@ -103,7 +113,7 @@ def test_check_outputs_refuses_directories_and_unwritable_folders(tmp_path) -> N
     with pytest.raises(InvalidInput, match=r"--out: .* is not a directory"):
         check_outputs(out_dir=tmp_path / "file")
     check_outputs(out_dir=tmp_path / "new" / "dir", files={"--json": tmp_path / "x" / "m.json"})
-    assert (tmp_path / "new" / "dir").is_dir()
+    assert not (tmp_path / "new").exists() and not (tmp_path / "x").exists()  # probed, removed
 
 
 # ---------------------------------------------------------------------------------------------
@@ -120,7 +130,7 @@ def test_no_plots_rerun_removes_the_earlier_pngs(tmp_path, cli) -> None:
     assert {"errors.png", "torques.png", "path.png", "run.npz"} <= {p.name for p in out.iterdir()}
     code, _, err = cli([*TRACK, "--out", str(out), "--no-plots", "--no-scene"])
     assert code == 0, err
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "notes.txt", "run.npz"]
+    assert _names(out) == ["metrics.json", "notes.txt", "run.npz"]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -213,6 +223,7 @@ def test_interrupted_paper_leaves_the_earlier_outputs_intact(tmp_path, paper_bef
     shutil.copytree(paper_before, out)
     before = _digest(out)
     assert set(before) == {
+        MANIFEST,
         "fig1_regulation.png",
         "fig1_printed_sign.png",
         "fig2_tracking.png",
@@ -231,13 +242,21 @@ def test_paper_rerun_replaces_every_output_and_removes_stale_ones(tmp_path, pape
                                                                   cli) -> None:  # fmt: skip
     """A finished re-run with the report elsewhere: every figure and paper.json are the new
     run's, the earlier run's paper.md and a figure only an earlier run drew are gone, the
-    user's own file stays; the report and --json file appear in the same commit."""
+    user's own file stays (even one named like a figure); the report and --json file appear
+    in the same commit."""
+    import json
     import shutil
 
     out = tmp_path / "out"
     shutil.copytree(paper_before, out)
-    (out / "fig4_from_an_earlier_version.png").write_bytes(b"old figure")
+    old_fig = out / "fig4_from_an_earlier_version.png"
+    old_fig.write_bytes(b"old figure")
+    manifest = json.loads((out / MANIFEST).read_text())
+    manifest["files"][old_fig.name] = {"sha256": hashlib.sha256(b"old figure").hexdigest(),
+                                       "size": 10, "by": "paper"}  # fmt: skip
+    (out / MANIFEST).write_text(json.dumps(manifest))
     (out / "notes.txt").write_text("mine")
+    (out / "fig9_mine.png").write_text("mine")
     old = _digest(out)
     md, js = tmp_path / "report" / "paper.md", tmp_path / "j" / "paper.json"
     started = time.time_ns() - 10**7  # file times may be coarser than the clock (10 ms)
@@ -245,18 +264,20 @@ def test_paper_rerun_replaces_every_output_and_removes_stale_ones(tmp_path, pape
     assert code == 0, err
     new = _digest(out)
     assert sorted(new) == [
+        MANIFEST,
         "fig1_printed_sign.png",
         "fig1_regulation.png",
         "fig2_tracking.png",
         "fig3_se2_paths.png",
         "fig3_swept.png",
+        "fig9_mine.png",
         "notes.txt",
         "paper.json",
     ]
-    assert new["notes.txt"] == old["notes.txt"]
+    assert new["notes.txt"] == old["notes.txt"] and new["fig9_mine.png"] == old["fig9_mine.png"]
     # the studies are deterministic, so the bytes match the earlier run's: the file times say
     # that every output is this run's (no earlier figure left beside the new ones)
-    for name in new.keys() - {"notes.txt"}:
+    for name in new.keys() - {"notes.txt", "fig9_mine.png"}:
         assert (out / name).stat().st_mtime_ns >= started, name
     assert js.read_text() == (out / "paper.json").read_text()
     assert "](../out/fig1_regulation.png)" in md.read_text()

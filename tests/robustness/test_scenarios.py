@@ -110,7 +110,7 @@ def test_absurd_values_are_refused_with_the_key_and_the_range(tmp_path, cli, tex
     out = tmp_path / "o"
     line = _one_error(cli, ["run", str(path), "--out", str(out), *QUIET])
     assert line == f"dq-taskspace run: error: {path}: {msg}"
-    assert not out.exists() or list(out.iterdir()) == []  # q0 needs the robot: after the probe
+    assert not out.exists()  # q0 needs the robot: refused after the probe, no folder left
 
 
 def test_a_run_that_mostly_fell_back_warns_and_exits_1(tmp_path, cli) -> None:
