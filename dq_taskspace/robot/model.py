@@ -60,6 +60,7 @@ __all__ = [
     "CollisionSphere",
     "EEGeometry",
     "ObserverConfig",
+    "PlantConfig",
     "QPConfig",
     "Robot",
     "RobotConfig",
@@ -168,6 +169,41 @@ class ObserverConfig:
 
 
 @dataclass(frozen=True)
+class PlantConfig:
+    """The simulated arm's own physics for a plant that is not the controller's model
+    (``[plant]`` of a robot TOML; used by the MuJoCo plant, :mod:`dq_taskspace.sim.mujoco_model`).
+
+    Per-joint tuples have one entry per joint of the reduced model (a TOML scalar means all
+    equal); empty means zero on every joint.
+
+    Attributes:
+        damping: (nv,) viscous joint damping [N·m·s/rad], ``τ_f = −d q̇``.
+        frictionloss: (nv,) dry (Coulomb) joint friction [N·m], the largest friction torque.
+        armature: (nv,) reflected rotor inertia added to the diagonal of ``M`` [kg·m²].
+        timestep: the plant's integration step [s]; the control period must be a whole
+            number of them.
+        integrator: MuJoCo integrator name (``implicitfast``, ``Euler``, ``implicit``, ``RK4``).
+        noise_q: standard deviation of the joint-position measurement noise [rad].
+        noise_v: standard deviation of the joint-velocity measurement noise [rad/s].
+        known_armature: the controller's model includes ``armature`` (Pinocchio's
+            ``model.armature``); false: the controller does not know it.
+    """
+
+    damping: tuple[float, ...] = ()
+    frictionloss: tuple[float, ...] = ()
+    armature: tuple[float, ...] = ()
+    timestep: float = 1e-3
+    integrator: str = "implicitfast"
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    known_armature: bool = False
+
+
+#: MuJoCo integrators a ``[plant]`` table may name.
+PLANT_INTEGRATORS: tuple[str, ...] = ("implicitfast", "Euler", "implicit", "RK4")
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """One robot description, parsed from ``robots/<name>.toml``.
 
@@ -185,6 +221,8 @@ class RobotConfig:
         kp, kd: (6,) default law gains, paper order ``[rot, trans]`` [1/s², 1/s].
         qp: default torque-QP settings.
         observer: default disturbance-observer settings.
+        plant: the simulated arm's own physics (friction, armature, noise) for the MuJoCo
+            plant.
         description: free text.
         collision_spheres: spheres attached to links, for the obstacle constraints.
         path: the TOML file.
@@ -206,6 +244,7 @@ class RobotConfig:
     ee_geometry: EEGeometry = field(default_factory=EEGeometry)
     qp: QPConfig = field(default_factory=QPConfig)
     observer: ObserverConfig = field(default_factory=ObserverConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
     description: str = ""
     collision_spheres: tuple[CollisionSphere, ...] = ()
     path: Path | None = None
@@ -229,11 +268,22 @@ _TOP_KEYS = {
     "gains",
     "qp",
     "observer",
+    "plant",
 }
 _REQUIRED_TOP = ("name", "ee_frame", "home", "gains")
 _GEOM_KEYS = {"collision", "box", "box_offset"}
 _SPHERE_KEYS = {"frame", "center", "radius", "name"}
 _OBSERVER_KEYS = {"gain", "max_ratio"}
+_PLANT_KEYS = {
+    "damping",
+    "frictionloss",
+    "armature",
+    "timestep",
+    "integrator",
+    "noise_q",
+    "noise_v",
+    "known_armature",
+}
 _GAIN_KEYS = {"kp", "kd"}
 _QP_KEYS = {
     "task_weight",
@@ -362,6 +412,44 @@ def read_config_text(path: Path, what: str) -> str:
         raise ConfigError(f"{str(path)!r}: cannot read: {e}", path=path) from None
 
 
+def _plant_config(path: Path, t: dict) -> PlantConfig:
+    """The ``[plant]`` table: per-joint lists (or one number for every joint, kept as a
+    1-tuple; :meth:`Robot.plant_joint_values` expands it), non-negative."""
+
+    def per_joint(key: str) -> tuple[float, ...]:
+        v = t.get(key, [])
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            v = [v]
+        return _nums(path, f"plant.{key}", v, positive=False, hi=1e4) if v else ()
+
+    d = PlantConfig()
+    values = {k: per_joint(k) for k in ("damping", "frictionloss", "armature")}
+    for k, vals in values.items():
+        bad = [x for x in vals if x < 0.0]
+        if bad:
+            raise _err(path, f"plant.{k}", f"must be >= 0, got {bad[0]!r}", bad[0])
+    integrator = t.get("integrator", d.integrator)
+    if integrator not in PLANT_INTEGRATORS:
+        raise _err(path, "plant.integrator",
+                   f"expected one of {', '.join(PLANT_INTEGRATORS)}, got {integrator!r}",
+                   integrator)  # fmt: skip
+    known = t.get("known_armature", d.known_armature)
+    if not isinstance(known, bool):
+        raise _err(path, "plant.known_armature", f"expected true or false, got {known!r}", known)
+
+    def bounded(key: str, lo: float, hi: float) -> float:
+        return _num(path, f"plant.{key}", t.get(key, getattr(d, key)), lo=lo, lo_open=False, hi=hi)
+
+    return PlantConfig(
+        **values,
+        timestep=bounded("timestep", 1e-5, 0.1),
+        integrator=integrator,
+        noise_q=bounded("noise_q", 0.0, 1.0),
+        noise_v=bounded("noise_v", 0.0, 10.0),
+        known_armature=known,
+    )
+
+
 def load_config(path: str | Path) -> RobotConfig:
     """Parse and validate one robot TOML (no model is loaded; sizes are checked later).
 
@@ -436,6 +524,7 @@ def load_config(path: str | Path) -> RobotConfig:
             path, "observer.max_ratio", obs_raw.get("max_ratio", od.max_ratio), lo=0.0, hi=1.0
         ),
     )
+    plant = _plant_config(path, _table(path, raw, "plant", _PLANT_KEYS))
 
     lock = _strs(path, "lock_joints", raw.get("lock_joints", []))
     lock_pos = _nums(path, "lock_positions", raw.get("lock_positions", [0.0] * len(lock)))
@@ -482,6 +571,7 @@ def load_config(path: str | Path) -> RobotConfig:
         ee_geometry=geom,
         qp=qp,
         observer=observer,
+        plant=plant,
         description=desc,
         collision_spheres=tuple(spheres),
         path=path,
