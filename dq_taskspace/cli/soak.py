@@ -62,10 +62,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def _summary(res: Any) -> str:
+    from dq_taskspace.jobs.track import backend_row
+
     rows = [
         ("robot / law", f"{printable(res.robot)} / {res.spec.law_name}"),
         ("disturbance observer", "on" if res.spec.observer else "off"),
-        ("backend", res.backend),
+        backend_row(res.backend, res.backend_note),
         ("routes (screw / joint)", f"{res.routes['screw']} / {res.routes['joint']}"),
         ("simulated", f"{res.simulated_s:g} s ({res.steps} steps), {res.targets} targets"),
         ("targets reached (5 mm, 0.05 rad)", f"{res.reached} / {res.targets}"),
@@ -135,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FallbackWarning)
         result = run_soak(spec, progress=progress)
-    print_warnings("soak", caught)
+    print_warnings("soak", caught, () if result.backend_note is None else (result.backend_note,))
     if not args.quiet:
         text_out.write(_summary(result) + "\n")
     write_json(soak_json(result, targets=args.verbose), args.json)

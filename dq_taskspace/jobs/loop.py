@@ -195,9 +195,11 @@ class LoopSpec:
     """Log one row every this many simulation steps, integer >= 1."""
     backend: str | None = None
     """``native`` (the compiled control step and closed loop, :mod:`dq_taskspace.native`),
-    ``python`` (the reference implementation) or None (native when built; the Python path
-    with a :class:`~dq_taskspace.native.NativeUnavailableWarning` when the module is missing,
-    and silently for what the native step does not implement, a qpsolvers backend)."""
+    ``python`` (the reference implementation) or None (native when it can run the loop, else
+    the Python path, with the reason in :attr:`Loop.backend_note`: the module is missing, or
+    the loop uses something the native step does not implement — a user's own law or
+    constraint, a qpsolvers backend). An explicit ``native`` that cannot be honoured is an
+    :class:`~dq_taskspace.errors.InvalidInput` naming why."""
     obstacles: tuple[Obstacle, ...] = ()
     """Obstacles the robot's collision spheres keep their margin from (the QP then has the
     rows of :class:`~dq_taskspace.qp.constraints.ObstacleAvoidance` after the default ones)."""
@@ -303,6 +305,10 @@ class Loop:
     route: RouteChoice | None = None
     """The route taken to a pose target (None: not routed, e.g. a circle or a given
     Trajectory)."""
+    backend_note: str | None = None
+    """Why the loop runs on the Python backend although the default (native) was asked for
+    (one line, e.g. ``"python backend: the law MyLaw has no native_config (a Python law)"``);
+    None when it runs the backend asked for. The jobs put it in their ``notes``."""
 
     def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
@@ -334,12 +340,13 @@ class Loop:
         if not isinstance(trajectory, Trajectory):
             raise InvalidInput(f"trajectory: expected a Trajectory, got {trajectory!r}",
                                name="trajectory", value=trajectory)  # fmt: skip
-        controller, simulator, backend = _control(
+        controller, simulator, backend, note = _control(
             self.spec, self.plant, self.robot, self.law, trajectory, self.qp,
             self.simulator.on_control_step, self.wrap, self.observer, posture,
         )  # fmt: skip
         return replace(self, trajectory=trajectory, controller=controller, simulator=simulator,
-                       backend=backend, posture=posture, route=None)  # fmt: skip
+                       backend=backend, posture=posture, route=None,
+                       backend_note=note)  # fmt: skip
 
     def route_to(self, q: Any, target: Any, *, ramp: float, route: str | None = None) -> Loop:
         """:meth:`retarget` to the pose ``target`` (8, or 7 ``[x, y, z, qw, qx, qy, qz]``) from
@@ -383,9 +390,9 @@ def _control(
     wrap: Callable[[TaskSpaceController], Controller] | None = None,
     observer: MomentumObserver | None = None,
     posture: Any = None,
-) -> tuple[Any, Simulator, str]:
+) -> tuple[Any, Simulator, str, str | None]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
-    controller, backend = _backend(
+    controller, backend, note = _backend(
         TaskSpaceController(robot, law, trajectory, qp, observer=observer, posture=posture, **off),
         spec.backend,
     )
@@ -405,28 +412,30 @@ def _control(
         log_every=spec.log_every,
         on_control_step=on_control_step,
     )
-    return controller, simulator, backend
+    return controller, simulator, backend, note
 
 
-def _backend(controller: TaskSpaceController, backend: str | None) -> tuple[Any, str]:
-    """The controller of the backend and its name (see :attr:`LoopSpec.backend`)."""
-    import warnings
-
+def _backend(controller: TaskSpaceController, backend: str | None) -> tuple[Any, str, str | None]:
+    """The controller of the backend, its name and the note saying why the native backend
+    was not taken (None when the backend asked for runs; see :attr:`LoopSpec.backend`)."""
     from dq_taskspace.native import (
-        NativeUnavailableWarning,
         NativeUnsupported,
         native_controller,
         resolve_backend,
+        unavailable_reason,
     )
 
-    if resolve_backend(backend) == "python":
-        return controller, "python"
+    if backend == "python":
+        return controller, "python", None
+    if resolve_backend(backend) == "python":  # the module is missing (warned)
+        return controller, "python", f"python backend: {unavailable_reason()}"
     try:  # OSQP only on the steps with an active constraint (the same τ, DESIGN.md §5)
-        return native_controller(controller, unconstrained_first=True), "native"
-    except NativeUnsupported as e:  # asked for explicitly: say why it is not used
-        if backend is not None:
-            warnings.warn(f"{e}; using the Python backend", NativeUnavailableWarning, stacklevel=4)
-        return controller, "python"
+        return native_controller(controller, unconstrained_first=True), "native", None
+    except NativeUnsupported as e:
+        if backend is not None:  # asked for explicitly: refused, naming why
+            raise InvalidInput(f"backend: native cannot run this loop: {e}", name="backend",
+                               value=backend) from None  # fmt: skip
+        return controller, "python", f"python backend: {e}"
 
 
 def build_loop(
@@ -477,13 +486,13 @@ def build_loop(
         constraints = (*default_constraints(), avoid)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)
     observer = MomentumObserver(ctrl_robot, dt=spec.period) if spec.observer else None
-    controller, simulator, backend = _control(spec, plant, ctrl_robot, law, trajectory, qp,
-                                              on_control_step, wrap, observer,
-                                              posture)  # fmt: skip
+    controller, simulator, backend, note = _control(spec, plant, ctrl_robot, law, trajectory, qp,
+                                                    on_control_step, wrap, observer,
+                                                    posture)  # fmt: skip
     q0.setflags(write=False)
     v0.setflags(write=False)
     return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0,
-                backend, wrap, observer, posture, choice)  # fmt: skip
+                backend, wrap, observer, posture, choice, note)  # fmt: skip
 
 
 def run_loop(spec: LoopSpec, duration: float, *, robot: Robot | None = None) -> SimLog:

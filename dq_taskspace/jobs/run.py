@@ -57,7 +57,7 @@ from dq_taskspace.jobs.loop import Faults
 from dq_taskspace.jobs.track import (
     TrackResult,
     WorkspaceWarning,
-    figure_notes,
+    run_notes,
     simulate_and_measure,
 )
 from dq_taskspace.laws import ARM_LAWS
@@ -610,7 +610,8 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     log, metrics, sv = simulate_and_measure(loop, base, spec.duration, notes, swept=swept)
     stats = None if loop.observer is None else loop.observer.stats()
     track = TrackResult(tspec, loop.plant, traj, log, metrics, sv, tuple(notes), loop.backend,
-                        stats, notes=figure_notes(tspec, log))  # fmt: skip
+                        stats, notes=run_notes(loop, tspec, log),
+                        backend_note=loop.backend_note)  # fmt: skip
     dists = None
     dmin = None
     if obstacles:

@@ -238,6 +238,9 @@ class SoakResult:
     answer, its refinement did not verify)."""
     warnings: tuple[str, ...] = ()
     """The fallback warning when the QP failed in more than 10 % of the control steps."""
+    backend_note: str | None = None
+    """Why the Python backend ran although the default (native) was asked for (None when the
+    backend asked for ran); also the JSON's ``notes``."""
 
     @property
     def fallback_share(self) -> float:
@@ -424,6 +427,7 @@ def run_soak(
         backend="python" if loop is None else loop.backend,
         qp_inaccurate=inaccurate,
         warnings=() if msg is None else (msg,),
+        backend_note=None if loop is None else loop.backend_note,
     )
 
 
@@ -471,6 +475,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         },
         "failures": list(result.failures),
         "warnings": list(result.warnings),
+        "notes": [] if result.backend_note is None else [result.backend_note],
     }
     if targets:
         out["per_target"] = [r._asdict() for r in result.records]

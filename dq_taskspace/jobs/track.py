@@ -251,7 +251,12 @@ class TrackResult:
     """Why that route (:func:`~dq_taskspace.reference.joint_route.choose_route`)."""
 
     notes: tuple[str, ...] = ()
-    """How to read the figures (e.g. path length from a decimated log)."""
+    """How to read the figures (e.g. path length from a decimated log), and why the run took
+    the Python backend when the default asked for the native one (:attr:`backend_note`)."""
+    backend_note: str | None = None
+    """Why the Python backend ran although the default (native) was asked for (the
+    :class:`~dq_taskspace.errors.NativeUnsupported` reason; also first in :attr:`notes`);
+    None when the backend asked for ran."""
 
     @property
     def fallback_share(self) -> float:
@@ -419,7 +424,24 @@ def run_track(
     observer = loop.observer
     stats = None if observer is None else observer.stats()
     return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend, stats,
-                       route, route_reason, notes=figure_notes(spec, log))  # fmt: skip
+                       route, route_reason, notes=run_notes(loop, spec, log),
+                       backend_note=loop.backend_note)  # fmt: skip
+
+
+def run_notes(loop: Any, spec: Any, log: SimLog) -> tuple[str, ...]:
+    """The ``notes`` of a run: why the Python backend ran (``loop.backend_note``), then how
+    to read the figures (:func:`figure_notes`)."""
+    first = () if loop.backend_note is None else (loop.backend_note,)
+    return (*first, *figure_notes(spec, log))
+
+
+def backend_row(backend: str, note: str | None) -> tuple[str, str]:
+    """The table's ``backend`` row: the backend that ran, with the reason when it is the
+    Python one although the default asked for the native one."""
+    return (
+        "backend",
+        backend if note is None else f"{backend} ({note.removeprefix('python backend: ')})",
+    )
 
 
 def simulate_and_measure(
@@ -590,6 +612,7 @@ def summary_rows(result: TrackResult) -> list[tuple[str, str]]:
     rows = [
         ("robot / law / trajectory",
          f"{printable(result.robot.name)} / {s.law_name} / {s.trajectory}"),
+        backend_row(result.backend, result.backend_note),
         ("simulated", f"{result.simulated_s:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
         ("position error max / rms / final",
          f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),
