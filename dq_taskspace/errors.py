@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "Busy",
     "ConfigError",
     "DQTaskspaceError",
     "InvalidInput",
@@ -79,6 +80,12 @@ class QPFailure(DQTaskspaceError, RuntimeError):
 
 class SimulationError(DQTaskspaceError, RuntimeError):
     """The simulated state left the finite numbers (NaN or inf) or another run-time fault."""
+
+
+class Busy(DQTaskspaceError, RuntimeError):
+    """An object that runs one call at a time (a :class:`~dq_taskspace.jobs.loop.Loop`, a
+    :class:`~dq_taskspace.native.NativeController`) is already running in another thread;
+    the message names it. Build one per thread."""
 
 
 class NativeUnsupported(DQTaskspaceError):

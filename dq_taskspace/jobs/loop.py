@@ -34,6 +34,7 @@ joint positions [rad], velocities [rad/s], torques [N·m], masses [kg].
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -44,7 +45,7 @@ from dq_taskspace._checks import integer, number_in, real_array
 from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import TaskSpaceController
 from dq_taskspace.control.observer import MomentumObserver
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import Busy, InvalidInput
 from dq_taskspace.laws import Law, make_law, validate_gain
 from dq_taskspace.laws.registry import law_class
 from dq_taskspace.qp.constraints import Obstacle, ObstacleAvoidance, default_constraints
@@ -309,6 +310,8 @@ class Loop:
     """Why the loop runs on the Python backend although the default (native) was asked for
     (one line, e.g. ``"python backend: the law MyLaw has no native_config (a Python law)"``);
     None when it runs the backend asked for. The jobs put it in their ``notes``."""
+    _running: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False,
+                                     compare=False)  # fmt: skip
 
     def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
@@ -316,7 +319,22 @@ class Loop:
         The controller is not reset: a freshly built or :meth:`retarget` ed loop starts clean.
         With the native backend the whole loop is compiled unless the simulator has
         measurement faults or a hook (then the Python loop calls the native step).
+
+        One run at a time: a call while another thread runs this loop raises
+        :class:`~dq_taskspace.errors.Busy` at once (build one loop per thread;
+        :meth:`retarget` gives a new one).
         """
+        if not self._running.acquire(blocking=False):
+            raise Busy(
+                f"Loop at 0x{id(self):x} ({self.plant.name}, law {self.law.name}) is busy: "
+                f"another thread is running it (one run at a time; build one loop per thread)"
+            )
+        try:
+            return self._run(duration, q0, v0)
+        finally:
+            self._running.release()
+
+    def _run(self, duration: float, q0: Any, v0: Any) -> SimLog:
         q0 = self.q0 if q0 is None else q0
         v0 = self.v0 if v0 is None else v0
         sim = self.simulator

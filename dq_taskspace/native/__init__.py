@@ -42,16 +42,19 @@ serialisation): the Python bindings' objects are not handed to C++.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import importlib.metadata
 import math
+import threading
 import warnings
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from ..errors import InvalidInput, NativeUnsupported
+from ..errors import Busy, InvalidInput, NativeUnsupported
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..control.controller import TaskSpaceController
@@ -75,6 +78,9 @@ __all__ = [
     "simulate",
     "unavailable_reason",
 ]
+
+#: Most steps of one :func:`rigid_simulate` run (its rows take 232 bytes each: 4.6 GB).
+RIGID_MAX_STEPS = 20_000_000
 
 #: Backends of ``--backend``: the compiled step or the Python reference path.
 BACKENDS: tuple[str, ...] = ("native", "python")
@@ -287,22 +293,66 @@ class NativeController:
         self._sc = out[lay["scalars"] : lay["scalars"] + 19]
         # QPResult.active_constraints names, in the QP's order (torque rows, then joint rows)
         self._names = tuple(c.name for c in ctrl.qp.constraints)
-        self.step_raw = self._core.step  # (t, q, v) -> status code; outputs in the views
+        # one call at a time: the core's buffers (and simulate, which releases the GIL)
+        self._lock = threading.Lock()
+
+    # ------------------------------------------------------------------ one call at a time
+    def _busy(self) -> Busy:
+        return Busy(
+            f"NativeController at 0x{id(self):x} is busy: another thread is running it (one "
+            f"call at a time; build one controller or loop per thread)"
+        )
+
+    @contextlib.contextmanager
+    def using(self) -> Iterator[Any]:
+        """Hold this controller for one native call (its compiled core is yielded): raises
+        :class:`~dq_taskspace.errors.Busy` at once when another thread holds it."""
+        if not self._lock.acquire(blocking=False):
+            raise self._busy()
+        try:
+            yield self._core
+        finally:
+            self._lock.release()
 
     # ------------------------------------------------------------------ stepping
+    def step_raw(self, t: float, q: Any, v: Any) -> int:
+        """One native step at time ``t`` [s] for the measurement ``q`` (nq,) [rad], ``v``
+        (nv,) [rad/s]: the status code; the outputs stay in the views (``last_*``). Bad input
+        raises :class:`~dq_taskspace.errors.InvalidInput`, a call while another thread runs
+        this controller :class:`~dq_taskspace.errors.Busy`."""
+        if not self._lock.acquire(blocking=False):
+            raise self._busy()
+        try:
+            return self._core.step(t, q, v)
+        except TypeError:
+            raise InvalidInput(
+                f"step: expected a number t and arrays of numbers q, v, got "
+                f"({type(t).__name__}, {type(q).__name__}, {type(v).__name__})",
+                name="step",
+            ) from None
+        except ValueError as e:
+            raise InvalidInput(f"step: {_one_line(e)}", name="step") from None
+        finally:
+            self._lock.release()
+
     def reset(self) -> None:
         """Forget the sign memory, the law's λ, the governor, the QP's warm start and the
         observer's estimate (the Python observer's too)."""
-        self._core.reset()
-        self.sync_observer()
+        with self.using() as core:
+            core.reset()
+            self._sync_observer(core)
 
     def observer_memory(self) -> ObserverMemory | None:
         """The native observer's memory (None without an observer)."""
+        with self.using() as core:
+            return self._observer_memory(core)
+
+    def _observer_memory(self, core: Any) -> ObserverMemory | None:
         if self.observer is None:
             return None
         from ..control.observer import ObserverMemory
 
-        d = self._core.observer_memory()
+        d = core.observer_memory()
         prev = d["have_prev"]
         return ObserverMemory(
             d["r"], d["estimate"], d["M"] if prev else None, d["h"] if prev else None,
@@ -313,17 +363,29 @@ class NativeController:
     def sync_observer(self) -> None:
         """Write the native observer's memory into the Python observer (its ``stats()``,
         ``estimate`` and the controllers built from it after this one continue from it)."""
-        mem = self.observer_memory()
+        with self.using() as core:
+            self._sync_observer(core)
+
+    def _sync_observer(self, core: Any) -> None:
+        mem = self._observer_memory(core)
         if mem is not None:
             self.observer.restore(mem)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """τ (nv,) [N·m] for the measurement (q, v) at time t (a new array)."""
-        self._core.step(t, q, v)
+        """τ (nv,) [N·m] for the measurement (q, v) at time t (a new array); see
+        :meth:`step_raw` for the errors."""
+        self.step_raw(t, q, v)
         return self._tau.copy()
 
     def __call__(self, t: float, state: State) -> np.ndarray:
-        self._core.step(t, state.q, state.v)
+        """:meth:`step` at the measurement ``state.q``, ``state.v`` of a
+        :class:`~dq_taskspace.robot.model.State` (or any object with them)."""
+        try:
+            q, v = state.q, state.v
+        except AttributeError:
+            raise InvalidInput(f"state: expected a State (with q and v), got {state!r}"[:200],
+                               name="state", value=state) from None  # fmt: skip
+        self.step_raw(t, q, v)
         return self._tau.copy()
 
     def reference(self, t: float) -> Reference:
@@ -332,18 +394,25 @@ class NativeController:
 
     def state_terms(self, q: Any, v: Any) -> tuple[np.ndarray, ...]:
         """The native State ``(x, twist, J, Jdot_qdot, M, h)`` at (q, v) (for tests)."""
-        return self._core.state(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+        with self.using() as core:
+            try:
+                return core.state(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+            except (TypeError, ValueError) as e:
+                raise InvalidInput(f"state_terms: bad (q, v): {_one_line(e)}",
+                                   name="q") from None  # fmt: skip
 
     def record_probe(self, on: bool = True) -> None:
         """Record the per-control-step probe (:meth:`probe`) in the following native
         :func:`simulate` runs; off by default (it keeps 25 bytes a control step)."""
-        self._core.set_record_probe(bool(on))
+        with self.using() as core:
+            core.set_record_probe(bool(on))
 
     def probe(self) -> StepProbeLog:
         """The per-control-step probe of the last native :func:`simulate` run with
         :meth:`record_probe` on (copies); empty otherwise, and after a step called from
         Python."""
-        return StepProbeLog(*self._core.probe())
+        with self.using() as core:
+            return StepProbeLog(*core.probe())
 
     # ------------------------------------------------------------------ diagnostics
     @property
@@ -481,6 +550,11 @@ class _LawView:
         return f"native {self._law!r}"
 
 
+def _one_line(e: BaseException) -> str:
+    """An exception's message on one line (pybind11's type errors list the signatures)."""
+    return " ".join(str(e).split())[:300]
+
+
 def _memory_dict(mem: ObserverMemory) -> dict[str, Any]:
     """An ObserverMemory as core.cpp's set_observer_memory reads it (zeros where None)."""
     n = len(mem.r)
@@ -589,18 +663,18 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
         "noref": np.zeros(rows, dtype=np.uint8),
         "osqp_status": np.zeros(rows, dtype=np.int64),
     }
-    core = ctrl._core
-    core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
     reuse = same_kinematics(ctrl.robot, robot)
     fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
-    core.set_motion_steps(motion.STEP_M, motion.STEP_RAD)
-    try:
-        r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)
-    finally:
-        ctrl.sync_observer()
+    with ctrl.using() as core:  # the GIL is released in the loop: no other call meanwhile
+        core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
+        core.set_motion_steps(motion.STEP_M, motion.STEP_RAD)
+        try:
+            r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)
+        finally:
+            ctrl._sync_observer(core)
+        path_m, keys = core.motion()  # every step's motion (sim/motion.py's rule)
     if r < 0:
         raise SimulationError(f"simulation left the finite numbers at t={(-r) * dt:.6f} s")
-    path_m, keys = core.motion()  # every step's motion (sim/motion.py's rule)
     L = {k: a[:r] for k, a in logs.items()}
     continuous_sign(L["x"])
     continuous_sign(keys)
@@ -664,11 +738,11 @@ def rigid_simulate(
     or an (8,) unit dual quaternion held at rest), so the same run to round-off.
 
     ``x0`` (8,) a unit dual quaternion, ``twist0`` (6,) within ±``MAX_TWIST`` of
-    :mod:`~dq_taskspace.sim.rigid_body`, ``n_steps`` >= 0 steps of ``dt`` > 0 [s]; checked here
-    (:class:`~dq_taskspace.errors.InvalidInput` / ``InvalidPose`` naming the value; the gains'
-    stiffness check is ``simulate``'s). Raises :class:`NativeUnsupported` for another law or
-    reference, :class:`~dq_taskspace.errors.SimulationError` when the state leaves the finite
-    numbers.
+    :mod:`~dq_taskspace.sim.rigid_body`, ``n_steps`` in [0, :data:`RIGID_MAX_STEPS`] steps of
+    ``dt`` > 0 [s]; checked here (:class:`~dq_taskspace.errors.InvalidInput` /
+    ``InvalidPose`` naming the value; the gains' stiffness check is ``simulate``'s). Raises
+    :class:`NativeUnsupported` for another law or reference,
+    :class:`~dq_taskspace.errors.SimulationError` when the state leaves the finite numbers.
     """
     from .._checks import integer
     from ..errors import InvalidPose, SimulationError
@@ -691,6 +765,9 @@ def rigid_simulate(
         raise InvalidInput(f"twist0: expected 6 finite numbers within ±{MAX_TWIST:g}, got "
                            f"{twist0!r}", name="twist0", value=twist0)  # fmt: skip
     n_steps = integer(n_steps, "n_steps", 0)
+    if n_steps > RIGID_MAX_STEPS:  # refused before allocating ~232 bytes a row
+        raise InvalidInput(f"n_steps: at most {RIGID_MAX_STEPS:,} steps, got {n_steps:,}",
+                           name="n_steps", value=n_steps)  # fmt: skip
     if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
         raise InvalidInput(f"dt: must be a positive number, got {dt!r}", name="dt", value=dt)
     if isinstance(reference, np.ndarray):
