@@ -3,7 +3,8 @@
 Every error the package raises on purpose derives from :class:`DQTaskspaceError`. Input errors
 also derive from :class:`ValueError`, so ``except ValueError`` keeps working for callers who do
 not know this package. The command line maps every :class:`DQTaskspaceError` to one line on
-stderr and exit status 2.
+stderr and exit status 2, or the error's ``exit_status`` when it has one
+(:class:`ClusterLost`: 1, the run's own failure, not the input's).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from typing import Any
 
 __all__ = [
     "Busy",
+    "ClusterLost",
     "ConfigError",
     "DQTaskspaceError",
     "InvalidInput",
@@ -86,6 +88,13 @@ class Busy(DQTaskspaceError, RuntimeError):
     """An object that runs one call at a time (a :class:`~dq_taskspace.jobs.loop.Loop`, a
     :class:`~dq_taskspace.native.NativeController`) is already running in another thread;
     the message names it. Build one per thread."""
+
+
+class ClusterLost(DQTaskspaceError, RuntimeError):
+    """The Dask cluster of a study went away mid-study (the scheduler, or every worker); the
+    message says which and how many runs had finished. Exit status 1 on the command line."""
+
+    exit_status = 1
 
 
 class NativeUnsupported(DQTaskspaceError):

@@ -639,15 +639,29 @@ def as_pose_array(poses: Any) -> Array:
     return dq_normalize(a)
 
 
+#: most ScLERP poses :func:`swept_volume` inserts (each a few hundred bytes of temporaries)
+MAX_KEYFRAMES = 2_000_000
+
+
 def _keyframes(x: Array, radius: float, step: float) -> Array:
     """Poses such that between consecutive ones no body point within `radius` of the EE origin
     moves more than `step` along the ScLERP screw: ScLERP poses inserted in long steps, runs
-    of short steps thinned to their ends. x (N, 8) -> (K, 8)."""
+    of short steps thinned to their ends. x (N, 8) -> (K, 8). InvalidInput (before any
+    allocation beyond the input's size) when more than :data:`MAX_KEYFRAMES` would be
+    inserted."""
     if len(x) == 1:
         return x
     xi = dq_log_screw(dq_mul(dq_conj(x[:-1]), x[1:]))  # (N-1, 6) body twist x time
     arc = np.linalg.norm(xi[:, :3], axis=1) * radius + np.linalg.norm(xi[:, 3:], axis=1)
-    n = np.maximum(np.ceil(arc / step - 1e-9).astype(np.int64), 1)
+    n_float = np.maximum(np.ceil(arc / step - 1e-9), 1.0)
+    if float(n_float.sum()) > MAX_KEYFRAMES:
+        raise InvalidInput(
+            f"poses: the path is {float(arc.sum()):.4g} m of body-point motion long, about "
+            f"{float(n_float.sum()):.3g} poses at {step:g} m apart (more than {MAX_KEYFRAMES}); "
+            "use a larger voxel or fewer, closer poses",
+            name="poses",
+        )
+    n = n_float.astype(np.int64)
     if np.any(n > 1):  # insert ScLERP poses: step i becomes n_i sub-steps
         rep = np.repeat(np.arange(len(n)), n)
         s = (np.arange(len(rep)) - np.repeat(np.cumsum(n) - n, n)) / n[rep]
@@ -818,6 +832,18 @@ def swept_volume(
             value=voxel,
         )
     reach = max(p._reach() for p in parts)  # bounds |p| over the solid, EE frame
+    # the grid spans at least the poses' translations: refused here, in floating point,
+    # before the gap rule inserts poses along a path kilometres long (or 1e15 m: the integer
+    # cell count below would overflow)
+    t_poses = dq_to_matrix(x)[:, :3, 3]
+    span = t_poses.max(0) - t_poses.min(0) + 2 * (reach + voxel)
+    if not np.all(np.isfinite(span)) or float(np.prod(span / voxel)) > max_cells:
+        raise InvalidInput(
+            f"poses: they span {np.array2string(span, precision=4)} m with the geometry, at "
+            f"least {float(np.prod(span / voxel)):.3g} cells of {voxel!r} m "
+            f"(max_cells={max_cells}); use a larger voxel or poses closer together",
+            name="poses",
+        )
     keys = _keyframes(x, reach, 0.5 * voxel)
 
     # grid bounds from the kept translations and the samples' reach

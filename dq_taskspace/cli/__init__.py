@@ -89,7 +89,8 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``dq-taskspace`` console script.
 
-    Exit status: 0 done, 1 the run's own checks failed (see each subcommand), 2 bad input or an
+    Exit status: 0 done, 1 the run's own checks failed (see each subcommand) or its cluster
+    went away (:class:`~dq_taskspace.errors.ClusterLost`), 2 bad input or an
     output that cannot be written, 130 Ctrl-C, 128 + N stopped by signal N (SIGTERM 143, SIGHUP
     129). SIGTERM and SIGHUP unwind like Ctrl-C: servers and worker processes are stopped, and
     no partial output is left (:mod:`dq_taskspace._process`)."""
@@ -105,7 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except DQTaskspaceError as exc:
         sys.stderr.write(f"dq-taskspace {args.command}: error: {printable(exc)}\n")
-        return 2
+        return int(getattr(exc, "exit_status", 2))
     except OSError as exc:  # e.g. an output that cannot be written
         where = f" {printable(repr(exc.filename))}" if getattr(exc, "filename", None) else ""
         sys.stderr.write(f"dq-taskspace {args.command}: error: cannot write{where}: "

@@ -20,6 +20,7 @@ from dq_taskspace.cli._common import (
     add_force_flag,
     add_json_flag,
     check_writable,
+    flag_errors,
     integer,
     parse_floats,
     parse_gain,
@@ -127,6 +128,10 @@ def run(args: argparse.Namespace) -> int:
     from dq_taskspace.reference.tasks import SamplingBounds, TrackingDesign
     from dq_taskspace.report.comparison import output_names, summary_table, write_outputs
 
+    if args.scheduler is not None:
+        from dq_taskspace.jobs.cluster import check_address
+
+        check_address(args.scheduler)  # a malformed address: before any work
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")
     cap = candidate_cap(args.tasks)
@@ -146,22 +151,23 @@ def run(args: argparse.Namespace) -> int:
     check_writable(out_dir=args.out, json_path=args.json, names=output_names(),
                    source="compare", patterns=("paths_task*.png",),
                    force=args.force)  # fmt: skip
-    study = run_study(
-        args.robot,
-        args.tasks,
-        seed=args.seed,
-        duration=args.duration,
-        kp=kp,
-        kd=kd,
-        rigid=args.rigid,
-        governor=args.governor,
-        backend=args.backend,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        bounds=bounds,
-        tracking=tracking,
-        progress=not args.no_progress,
-    )
+    with flag_errors():  # the study's "scheduler: ...", "tasks: ..." name the user's flags
+        study = run_study(
+            args.robot,
+            args.tasks,
+            seed=args.seed,
+            duration=args.duration,
+            kp=kp,
+            kd=kd,
+            rigid=args.rigid,
+            governor=args.governor,
+            backend=args.backend,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            bounds=bounds,
+            tracking=tracking,
+            progress=not args.no_progress,
+        )
     table = sys.stderr if args.json == "-" else sys.stdout
     table.write(summary_table(study) + "\n")
     if args.out is not None:

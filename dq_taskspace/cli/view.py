@@ -107,7 +107,32 @@ def _array(data: Any, f: Path, key: str) -> np.ndarray:
         raise InvalidInput(f"--run: {str(f)!r}: array {key!r} must be real numbers, {want}; "
                            f"got dtype {a.dtype}, shape {a.shape}", name="--run",
                            value=str(f))  # fmt: skip
-    return a.astype(float)
+    a = a.astype(float)
+    if not np.all(np.isfinite(a)):
+        raise InvalidInput(f"--run: {str(f)!r}: array {key!r} has NaN or inf", name="--run",
+                           value=str(f))  # fmt: skip
+    return a
+
+
+def _check_run(run: dict[str, Any], f: Path, fps: float) -> None:
+    """The arrays of one run agree: ``t``, ``x``, ``x_ref`` have a row per row of ``q``, and
+    ``t`` plays in at most :data:`~dq_taskspace.viz.meshcat.MAX_FRAMES` frames at ``fps``;
+    InvalidInput naming the file and the key otherwise (checked before anything is
+    allocated for the scene)."""
+    from dq_taskspace.viz.meshcat import frame_count
+
+    n = len(run["q"])
+    for key in ("t", "x", "x_ref"):
+        if key in run and len(run[key]) != n:
+            raise InvalidInput(f"--run: {str(f)!r}: array {key!r} has {len(run[key])} rows, "
+                               f"'q' has {n}", name="--run", value=str(f))  # fmt: skip
+    if "t" in run:
+        try:
+            frame_count(run["t"], fps)
+        except InvalidInput as exc:
+            why = str(exc).removeprefix("t: ")
+            raise InvalidInput(f"--run: {str(f)!r}: array 't': {why}", name="--run",
+                               value=str(f)) from None  # fmt: skip
 
 
 def _label(data: Any, f: Path, key: str) -> str | None:
@@ -134,11 +159,15 @@ class SavedRun(NamedTuple):
     """The path of the robot's TOML the run was made with (``robot_config``), or None."""
     run: dict[str, Any]
     """The run as :func:`dq_taskspace.viz.meshcat.build_scene` takes it."""
+    path: Path | None = None
+    """The .npz file it was read from."""
 
 
-def load_runs(paths: list[str]) -> list[SavedRun]:
-    """Every .npz under ``paths``, checked: a file that is not a readable .npz of real numeric
-    arrays of the right shapes is InvalidInput naming the file and the array."""
+def load_runs(paths: list[str], fps: float = 30.0) -> list[SavedRun]:
+    """Every .npz under ``paths``, checked: a file that is not a readable .npz of finite real
+    numeric arrays of the right shapes and lengths, or whose ``t`` does not play in
+    :data:`~dq_taskspace.viz.meshcat.MAX_FRAMES` frames at ``fps``, is InvalidInput naming
+    the file and the array."""
     out = []
     for path in paths:
         for f in _npz_files(path):
@@ -163,7 +192,9 @@ def load_runs(paths: list[str]) -> list[SavedRun]:
                         _array(data, f, "swept_vertices"),
                         _array(data, f, "swept_faces").astype(np.int64),
                     )
-                saved = SavedRun(_label(data, f, "robot"), _label(data, f, "robot_config"), run)
+                _check_run(run, f, fps)
+                saved = SavedRun(_label(data, f, "robot"), _label(data, f, "robot_config"), run,
+                                 f)  # fmt: skip
             out.append(saved)
     return out
 
@@ -198,16 +229,21 @@ def run(args: argparse.Namespace) -> int:
     if args.port is not None and not (0 < args.port < 65536):
         raise InvalidInput(f"--port: {args.port} is not a TCP port", name="--port")
     check_writable(json_path=args.json, html=args.html)
-    loaded = load_runs(args.run)
+    loaded = load_runs(args.run, fps=args.fps)
     robot = load_robot(_robot_of(loaded, args.robot))
     runs = [r.run for r in loaded]
     if args.swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
         geometry = geometry_from_robot(robot)
-        for r in runs:
+        for saved in loaded:
+            r = saved.run
             if "x" in r and "swept_mesh" not in r:
-                r["swept_mesh"] = swept_volume(geometry, r["x"]).mesh()
+                try:  # refused before allocating when the poses span too much (a corrupt x)
+                    r["swept_mesh"] = swept_volume(geometry, r["x"]).mesh()
+                except InvalidInput as exc:
+                    raise InvalidInput(f"--swept: {str(saved.path)!r}: array 'x': {exc}",
+                                       name="--swept", value=str(saved.path)) from None  # fmt: skip
     report: dict[str, Any] = {"url": None, "host": args.host, "port": None,
                               "runs": [r["name"] for r in runs], "html": None}  # fmt: skip
     if args.html:

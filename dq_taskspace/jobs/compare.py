@@ -53,7 +53,7 @@ import math
 import os
 import sys
 from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, fields
 from functools import cached_property
 from typing import Any, NamedTuple
@@ -71,7 +71,7 @@ from dq_taskspace.analysis.statistics import (
     paired_stat,
     with_holm,
 )
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import ClusterLost, InvalidInput
 from dq_taskspace.geometry.dualquat import quat_conj, quat_mul, rotation_angle
 from dq_taskspace.laws.base import validate_gain
 from dq_taskspace.laws.registry import ARM_LAWS as _ARM_LAWS
@@ -766,13 +766,17 @@ def paired_differences(study: StudyResult, a: str, b: str) -> dict[str, PairedSt
 
 
 def _execute(
-    jobs: list[_Job], pool: Executor | None, bar, n_workers: int
-) -> dict[int, tuple[list, list]]:
+    jobs: list[_Job], pool: Executor | None, bar, n_workers: int,
+    into: dict[int, tuple[list, list]] | None = None, cluster: Any = None,
+) -> dict[int, tuple[list, list]]:  # fmt: skip
     """Run ``jobs`` on ``pool`` (None: in this process), in chunks of consecutive tasks
     (about three chunks per worker; each chunk builds the robot once);
-    results keyed by task index. The chunking only groups work: every task's figures are the
-    same in any chunk."""
-    out: dict[int, tuple[list, list]] = {}
+    results keyed by task index, added to ``into`` (returned) as they arrive. The chunking
+    only groups work: every task's figures are the same in any chunk. With a Dask
+    ``cluster`` (:class:`~dq_taskspace.jobs.cluster.Cluster`) its watchdog runs about once a
+    second while waiting, so a cluster that went away ends the study
+    (:class:`~dq_taskspace.errors.ClusterLost`) instead of waiting forever."""
+    out: dict[int, tuple[list, list]] = {} if into is None else into
     n_chunks = 1 if pool is None else max(1, min(len(jobs), 3 * n_workers))
     size = -(-len(jobs) // n_chunks)
     chunks = [tuple(jobs[k : k + size]) for k in range(0, len(jobs), size)]
@@ -781,12 +785,25 @@ def _execute(
             out[i] = (recs, trs)
             bar.update()
         return out
-    futures = [pool.submit(_run_chunk, c) for c in chunks]
-    for fut in as_completed(futures):
-        res = fut.result()
-        for i, recs, trs in res:
-            out[i] = (recs, trs)
-        bar.update(len(res))
+    pending = {pool.submit(_run_chunk, c) for c in chunks}
+    while pending:
+        done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+        for fut in done:
+            try:
+                res = fut.result()
+            except CancelledError:
+                if cluster is None:
+                    raise
+                raise cluster.lost() from None
+            except Exception:
+                if cluster is None or cluster.client.status == "running":
+                    raise
+                raise cluster.lost() from None  # the scheduler's comm closed under it
+            for i, recs, trs in res:
+                out[i] = (recs, trs)
+            bar.update(len(res))
+        if cluster is not None and pending:
+            cluster.watch()
     return out
 
 
@@ -958,9 +975,12 @@ def run_study(
         return _Job(shipped, task, laws, float(duration), float(dt), kp_t, kd_t,
                     bool(rigid), int(trace_every), bool(governor), backend, tol)  # fmt: skip
 
-    client = None
+    cluster = None
     if scheduler is not None:
-        client, executor, n_workers = _dask_executor(scheduler)
+        from dq_taskspace.jobs.cluster import connect
+
+        cluster = connect(scheduler, flag="scheduler")
+        executor, n_workers = cluster.executor, cluster.threads
         ran_on = f"dask {scheduler}"
     else:
         n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
@@ -979,7 +999,7 @@ def run_study(
         if task_indices is not None:
             batch = [job(i) for i in task_indices]
             jobs.update((j.task.index, j) for j in batch)
-            results.update(_execute(batch, pool, bar, n_workers))
+            _execute(batch, pool, bar, n_workers, results, cluster)
             chosen = list(task_indices)
         else:
             nxt = 0
@@ -1004,15 +1024,18 @@ def run_study(
                     bar.total = nxt
                     bar.refresh()
                 jobs.update((j.task.index, j) for j in batch)
-                results.update(_execute(batch, pool, bar, n_workers))
+                _execute(batch, pool, bar, n_workers, results, cluster)
         finished = True
+    except ClusterLost as exc:
+        done = sum(len(recs) for recs, _ in results.values())
+        raise ClusterLost(f"{exc}: {done} runs ({len(results)} tasks) had finished; no output "
+                          "written") from None  # fmt: skip
     finally:
         bar.close()
         if own:
             shutdown_pool(pool, abort=not finished)
-        if client is not None:
-            pool.shutdown(wait=finished)
-            client.close()
+        if cluster is not None:
+            cluster.close(finished)
     last = max(chosen)
     rejected = tuple(
         jobs[i].task for i in sorted(results)
@@ -1045,30 +1068,3 @@ def run_study(
         backend=backend,
         executor=ran_on,
     )
-
-
-def _dask_executor(address: str) -> tuple[Any, Executor, int]:
-    """(client, its concurrent.futures executor, total worker threads) of the Dask scheduler at
-    ``address``; InvalidInput naming the address when Dask is missing or the scheduler cannot
-    be reached (10 s) or has no workers."""
-    if not isinstance(address, str) or not address:
-        raise InvalidInput(f"scheduler: expected an address such as tcp://127.0.0.1:8786, got "
-                           f"{address!r}", name="scheduler", value=address)  # fmt: skip
-    try:
-        from distributed import Client
-    except ImportError:
-        raise InvalidInput("scheduler: Dask distributed is not installed (pip install "
-                           "'dq-taskspace[cluster]')", name="scheduler") from None  # fmt: skip
-    try:
-        client = Client(address, timeout=10, set_as_default=False)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        raise InvalidInput(f"scheduler: cannot connect to {address!r} ({type(exc).__name__}: "
-                           f"{exc})", name="scheduler", value=address) from None  # fmt: skip
-    try:
-        client.wait_for_workers(1, timeout=10)
-    except (OSError, TimeoutError) as exc:
-        client.close()
-        raise InvalidInput(f"scheduler: {address!r} has no workers ({exc})", name="scheduler",
-                           value=address) from None  # fmt: skip
-    n = sum(client.nthreads().values())
-    return client, client.get_executor(pure=False), max(1, int(n))

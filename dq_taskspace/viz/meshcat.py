@@ -345,11 +345,33 @@ def _line(points: np.ndarray, color: Sequence[float], linewidth: float = 2.0) ->
     )
 
 
+#: most animation frames of one run in a scene (55 min of playback at 30 fps; each frame is a
+#: forward-kinematics pass and a set of transforms in the HTML)
+MAX_FRAMES = 100_000
+
+
+def frame_count(t: np.ndarray, fps: float) -> int:
+    """Frames of a run logged at times ``t`` [s] played at ``fps`` in real time;
+    InvalidInput when ``t`` is not finite and non-decreasing or the count exceeds
+    :data:`MAX_FRAMES` (a corrupt ``t`` spanning 1e12 s asked for 218 TiB)."""
+    from dq_taskspace.errors import InvalidInput
+
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or len(t) == 0 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise InvalidInput("t: the sample times must be finite and non-decreasing", name="t")
+    span = float(t[-1] - t[0])
+    n = span * float(fps)
+    if not n <= MAX_FRAMES:
+        raise InvalidInput(f"t: {span:.4g} s at {fps:g} fps is {n:.3g} frames, more than "
+                           f"{MAX_FRAMES}; lower --fps", name="t", value=span)  # fmt: skip
+    return max(math.floor(n + 1e-9) + 1, 1)
+
+
 def _frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     """Indices of the samples nearest to the frame times 0, 1/fps, ... (playback at real
-    time)."""
-    t0, t1 = float(t[0]), float(t[-1])
-    n = max(math.floor((t1 - t0) * fps + 1e-9) + 1, 1)
+    time; at most :data:`MAX_FRAMES`, :func:`frame_count`)."""
+    t0 = float(t[0])
+    n = frame_count(t, fps)
     ft = t0 + np.arange(n) / fps
     idx = np.searchsorted(t, ft, side="left")
     return np.clip(idx, 0, len(t) - 1)
