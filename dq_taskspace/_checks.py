@@ -16,6 +16,8 @@ from dq_taskspace.errors import InvalidInput
 
 __all__ = [
     "MAX_GAIN",
+    "MIN_DT",
+    "MIN_PERIOD_STEPS",
     "boolean",
     "finite_number",
     "gain",
@@ -34,6 +36,13 @@ __all__ = [
 #: a 1 kHz loop with kp = 1e6 1/s² is already at its stability limit (kp dt² ≈ 1), and the
 #: numbers beyond overflow.
 MAX_GAIN = 1e6
+#: Smallest simulation step / control period accepted by the jobs [s]: 10 µs is 100 times
+#: finer than the default, and below it a run's cost and log grow without bound (``dt =
+#: 1e-7`` reached 1.5 GB in 30 s) and subnormal steps break the QP's rows.
+MIN_DT = 1e-5
+#: A periodic reference (circle, figure-eight) must last at least this many control periods
+#: per period: a 1 MHz circle sampled at 1 kHz is not tracked, it is aliased.
+MIN_PERIOD_STEPS = 20
 
 
 def boolean(value: Any, name: str) -> bool:

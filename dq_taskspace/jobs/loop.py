@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from dq_taskspace._checks import integer, number_in, real_array
+from dq_taskspace._checks import MIN_DT, integer, number_in, real_array
 from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import TaskSpaceController
 from dq_taskspace.control.observer import MomentumObserver
@@ -182,7 +182,7 @@ class LoopSpec:
     """(nq,) initial joint positions [rad]; None = the robot's home posture. The arm starts
     at rest."""
     dt: float = 1e-3
-    """Simulation step [s], > 0."""
+    """Simulation step [s], at least :data:`~dq_taskspace._checks.MIN_DT` (10 µs)."""
     control_period: float | None = None
     """Controller period [s], an integer multiple of ``dt``; None = ``dt``."""
     solver: str = "osqp"
@@ -251,7 +251,7 @@ class LoopSpec:
             )
         if self.q0 is not None:
             _set(self, "q0", _floats(self.q0, "q0"))
-        _set(self, "dt", number_in(self.dt, "dt", 0.0, lo_open=True))
+        _set(self, "dt", number_in(self.dt, "dt", MIN_DT))  # MIN_DT: _checks.py
         if self.control_period is not None:
             _set(self, "control_period",
                  number_in(self.control_period, "control_period", 0.0, lo_open=True))  # fmt: skip

@@ -314,6 +314,13 @@ MAX_PAYLOAD = 100.0
 MAX_RADIUS = 10.0
 #: Most circle / figure-eight periods in one segment.
 MAX_CYCLES = 1000.0
+#: Most segments and obstacles in one scenario (each obstacle adds rows to every control
+#: step's QP; 2,000 obstacles with a 0.05 s hold ran past 120 s).
+MAX_SEGMENTS = 2000
+MAX_OBSTACLES = 50
+#: Most simulation steps of one scenario: the segments and settle over dt (3600 s at the
+#: default 1 ms; the log keeps a row per step).
+MAX_SCENARIO_STEPS = 3_600_000
 
 
 def _vec(path: Path, key: str, v: Any, n: int, bound: float) -> tuple[float, ...]:
@@ -474,7 +481,39 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
     if spec.duration > MAX_TIME:
         raise _err(path, "segment", f"the segments and settle last {spec.duration:g} s, longer "
                    f"than {MAX_TIME:g} s", spec.duration)  # fmt: skip
+    _check_cost(path, spec)
     return spec
+
+
+def _check_cost(path: Path, spec: ScenarioSpec) -> None:
+    """The bounds on a scenario's size and cost, each a ConfigError naming the file and the
+    key: at most :data:`MAX_SEGMENTS` segments and :data:`MAX_OBSTACLES` obstacles, ``dt`` at
+    least :data:`~dq_taskspace._checks.MIN_DT`, at most :data:`MAX_SCENARIO_STEPS` steps, each
+    segment at least one control period long, a circle / figure-eight period at least
+    :data:`~dq_taskspace._checks.MIN_PERIOD_STEPS` control periods."""
+    from dq_taskspace._checks import MIN_DT, MIN_PERIOD_STEPS
+
+    for key, items, most in (("segment", spec.segments, MAX_SEGMENTS),
+                             ("obstacle", spec.obstacles, MAX_OBSTACLES)):  # fmt: skip
+        if len(items) > most:
+            raise _err(path, key, f"{len(items)} [[{key}]] tables, more than {most}", len(items))
+    dt = spec.dt
+    if dt < MIN_DT:
+        raise _err(path, "dt", f"must be in [{MIN_DT:g}, 0.01] s, got {dt!r}", dt)
+    steps = spec.duration / dt
+    if steps > MAX_SCENARIO_STEPS:
+        raise _err(path, "dt", f"{dt:g} s over the {spec.duration:g} s of the segments and settle "
+                   f"is {steps:.3g} simulation steps, more than {MAX_SCENARIO_STEPS:,}; use a "
+                   "larger dt or shorter segments", dt)  # fmt: skip
+    for i, s in enumerate(spec.segments, start=1):
+        if s.duration_s < dt:
+            why = f"{s.duration_s:g} s is shorter than one control period (dt = {dt:g} s)"
+            raise _err(path, f"segment[{i}].duration", why, s.duration_s)
+        if s.kind in ("circle", "figure8") and s.period < MIN_PERIOD_STEPS * dt:
+            raise _err(path, f"segment[{i}].period", f"{s.period:g} s is shorter than "
+                       f"{MIN_PERIOD_STEPS} control periods ({MIN_PERIOD_STEPS} × dt = "
+                       f"{MIN_PERIOD_STEPS * dt:g} s): the reference would be aliased, not "
+                       "tracked", s.period)  # fmt: skip
 
 
 def _robot_path(path: Path, robot: str) -> str:
@@ -542,7 +581,7 @@ def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
         if p.spec.kind == "hold":
             continue
         ts = np.linspace(p.start, p.end, max(2, int((p.end - p.start) / 0.01) + 1))
-        x, _, _ = traj.sample(ts)
+        x, _, _ = p.trajectory.sample(ts - p.start)  # the piece alone: linear in the pieces
         pos = dq.dq_translation(x)
         far = np.linalg.norm(pos - origin, axis=1)
         k = int(np.argmax(far))

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from dq_taskspace._checks import integer, number_in, printable
+from dq_taskspace._checks import MIN_DT, MIN_PERIOD_STEPS, integer, number_in, printable
 from dq_taskspace.analysis.metrics import TrackMetrics, summarize_log
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import dq_from_pose7, dq_translation
@@ -90,7 +90,7 @@ class TrackSpec:
     duration: float = 10.0
     """Simulated time [s]."""
     dt: float = 1e-3
-    """Simulation step and control period [s]."""
+    """Simulation step and control period [s], at least :data:`~dq_taskspace._checks.MIN_DT`."""
     kp: tuple[float, ...] | None = None
     """(6,) proportional gains, paper order [rot, trans]; None = the robot's defaults."""
     kd: tuple[float, ...] | None = None
@@ -140,7 +140,17 @@ class TrackSpec:
         own here, the loop's by building :meth:`loop_spec`."""
         law_class(self.law, choices=ARM_LAWS)
         number_in(self.duration, "duration", 0.0, lo_open=True)
-        number_in(self.dt, "dt", 0.0, lo_open=True)
+        number_in(self.dt, "dt", MIN_DT)
+        periodic = isinstance(self.trajectory, str) and self.trajectory in ("circle", "figure8")
+        if periodic and isinstance(self.period, int | float) and not isinstance(self.period, bool) \
+                and self.period < MIN_PERIOD_STEPS * self.dt:  # fmt: skip
+            raise InvalidInput(
+                f"period: {self.period!r} s is shorter than {MIN_PERIOD_STEPS} control periods "
+                f"({MIN_PERIOD_STEPS} × dt = {MIN_PERIOD_STEPS * self.dt:g} s): the reference "
+                "would be aliased, not tracked",
+                name="period",
+                value=self.period,
+            )
         if self.dt > self.duration:
             raise InvalidInput(
                 f"dt ({self.dt!r} s) is longer than duration ({self.duration!r} s)",

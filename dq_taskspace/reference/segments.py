@@ -266,7 +266,8 @@ class SegmentedTrajectory(Trajectory):
         x, tw, dtw = np.empty((n, 8)), np.zeros((n, 6)), np.zeros((n, 6))
         x[:] = self._x0
         idx = np.array([self.index(t) for t in ts], dtype=int)
-        for i, p in enumerate(self.pieces):
+        for i in np.unique(idx):  # the pieces ts falls in, not every piece
+            p = self.pieces[i]
             sel = (idx == i) & (ts > 0.0)
             if np.any(sel):
                 local = np.minimum(ts[sel] - p.start, p.end - p.start)
