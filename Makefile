@@ -10,7 +10,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 # the native module (setup.py) is compiled by pip install: rebuilt when its sources change
-NATIVE := setup.py $(wildcard dq_taskspace/native/src/*)
+NATIVE := setup.py $(shell find dq_taskspace/native/src -type f)
 
 $(VENV)/.installed: pyproject.toml $(NATIVE) | $(BIN)/python
 	$(BIN)/python -m pip install -q -e .

@@ -5,10 +5,14 @@ Everything comes from the build requirements of pyproject.toml, nothing is downl
 - Pinocchio's headers and ``libpinocchio_default`` from the ``pin`` wheel (its ``cmeel.prefix``),
   Eigen's headers from ``cmeel-eigen``, Boost's from ``cmeel-boost`` (a dependency of ``pin``);
 - OSQP's public C headers from the ``osqp`` wheel (``osqp/codegen/codegen_src/inc/public``);
-  the library itself is the wheel's ``ext_builtin``, loaded at run time (core.cpp);
+  the library itself is the wheel's ``ext_builtin``, loaded at run time (``qp/osqp_api.cpp``);
 - pybind11 for the module.
 
-A second module, ``dq_taskspace.native._sweep`` (``sweep.cpp``: the swept volume's voxel
+The sources of ``_core`` are every ``.cpp`` under ``native/src`` but ``analysis/`` (a tree that
+mirrors the package, DESIGN.md §2; only ``robot/robot.cpp`` includes Pinocchio), compiled side by
+side on two jobs; headers are included from ``native/src`` (``#include "qp/torque_qp.hpp"``).
+
+A second module, ``dq_taskspace.native._sweep`` (``analysis/sweep.cpp``: the swept volume's voxel
 marking), needs neither Pinocchio nor OSQP; it is compiled with ``-ffp-contract=off`` so that its
 floating-point operations are the numpy reference's, one by one (no fused multiply-add), and
 ``-fno-trapping-math``, which changes no result and lets the compiler vectorise its comparisons.
@@ -60,17 +64,23 @@ def _extensions() -> list:
         return []
     from pybind11.setup_helpers import ParallelCompile, Pybind11Extension
 
-    ParallelCompile("NPY_NUM_BUILD_JOBS", default=2).install()  # the two sources side by side
+    ParallelCompile("NPY_NUM_BUILD_JOBS", default=2).install()  # two sources side by side
 
     prefix = _cmeel_prefix()
     osqp_inc = _osqp_include()
     src = Path("dq_taskspace") / "native" / "src"
+    # every source of the tree, robot.cpp (Pinocchio: the longest) first so that it overlaps the rest
+    core = sorted(
+        (p for p in src.rglob("*.cpp") if p.parent.name != "analysis"),
+        key=lambda p: (p.name != "robot.cpp", str(p)),
+    )
     return [
         Pybind11Extension(
             "dq_taskspace.native._core",
-            [str(src / "core.cpp"), str(src / "robot.cpp")],
+            [str(p) for p in core],
             include_dirs=[
-                str(src),  # osqp_configure.h
+                str(src),
+                str(src / "qp"),  # osqp_configure.h, found by osqp.h
                 str(osqp_inc / "public"),
                 str(prefix / "include"),
                 str(prefix / "include" / "eigen3"),
@@ -93,7 +103,7 @@ def _extensions() -> list:
         ),
         Pybind11Extension(
             "dq_taskspace.native._sweep",
-            [str(src / "sweep.cpp")],
+            [str(src / "analysis" / "sweep.cpp")],
             extra_compile_args=["-O3", "-ffp-contract=off", "-fno-trapping-math"],
             cxx_std=17,
         ),

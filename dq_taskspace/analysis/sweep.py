@@ -23,9 +23,9 @@ Method (issue 6):
 3. *Occupancy.* Every sample is transformed by every kept pose (batched); a voxel is occupied
    when a transformed sample lies within ``ρ = voxel / 2`` of its **centre** (so each sample marks
    at most one voxel). The volume is the number of occupied voxels × voxel³. The marking runs
-   in double precision, compiled (``native/src/sweep.cpp``, ``dq_taskspace.native._sweep``)
-   when built, else in numpy (:func:`_mark_python`, the reference): the same IEEE operations
-   in the same order, so the same voxels either way.
+   in double precision, compiled (``native/src/analysis/sweep.cpp``,
+   ``dq_taskspace.native._sweep``) when built, else in numpy (:func:`_mark_python`, the
+   reference): the same IEEE operations in the same order, so the same voxels either way.
 
 Why the erosion: marking "the voxel that contains a sample" dilates the solid by about half a
 voxel per face (+15 % for a 10 cm box at 5 mm voxels). Marking voxel centres within ρ of a
@@ -736,8 +736,8 @@ def _mark_python(
 ) -> int:
     """occ[flat index of the voxel centre nearest u = R_k S_m + t_k] = True where that centre
     is within sqrt(r2_m) (voxel units) of u; batched over poses k and samples m. The reference
-    of the native kernel (``native/src/sweep.cpp``): IEEE double operations in a fixed order,
-    ``u_i = ((R_i0 s_0 + R_i1 s_1) + R_i2 s_2) + t_i``, ``c = rint(u)``, ``f = u − c``,
+    of the native kernel (``native/src/analysis/sweep.cpp``): IEEE double operations in a fixed
+    order, ``u_i = ((R_i0 s_0 + R_i1 s_1) + R_i2 s_2) + t_i``, ``c = rint(u)``, ``f = u − c``,
     ``|f|² = (f_0² + f_1²) + f_2²``, flat index ``(c_0 st_0 + c_1 st_1) + c_2``: both mark the
     same voxels bit for bit. Returns the number of marking (pose, sample) pairs."""
     st = strides.astype(np.float64)
@@ -817,8 +817,9 @@ def swept_volume(
             (T_base_ee). Consecutive poses are joined by ScLERP (module doc: gap rule).
         voxel: voxel edge [m] (default 5 mm).
         max_cells: largest dense grid allowed (InvalidInput beyond).
-        kernel: the voxel marking: ``native`` (compiled, ``native/src/sweep.cpp``), ``python``
-            (numpy, the reference) or None (native when built); the same voxels either way.
+        kernel: the voxel marking: ``native`` (compiled, ``native/src/analysis/sweep.cpp``),
+            ``python`` (numpy, the reference) or None (native when built); the same voxels
+            either way.
     """
     voxel = positive(voxel, "voxel")  # [m]
     x = as_pose_array(poses)

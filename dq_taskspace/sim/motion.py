@@ -13,8 +13,9 @@ keeps
   gap rule (half a 5 mm voxel per body point, :mod:`dq_taskspace.analysis.sweep`), which joins
   the keyframes by ScLERP; their number grows with the motion, not with the run's length.
 
-The native closed loop (:mod:`dq_taskspace.native`, ``core.cpp``) applies the same rule with
-the same constants (passed to it), so both backends give the same figures to round-off.
+The native closed loop (:mod:`dq_taskspace.native`, ``native/src/sim/motion.hpp``) applies the
+same rule with the same constants (passed to it), so both backends give the same figures to
+round-off.
 Poses are unit dual quaternions ``T_base_ee`` (DESIGN.md §3); ``x`` and ``−x`` are the same
 pose (the keyframes' signs are made continuous by the caller).
 """

@@ -601,7 +601,7 @@ def _rigid_references():
 @pytest.mark.parametrize("law", ["dq", "se3", "geodesic", "decoupled"])
 @pytest.mark.parametrize("ref", ["target", "line", "circle"])
 def test_rigid_body_native_matches_python(law: str, ref: str) -> None:
-    """The compiled rigid-body loop (``core.cpp`` ``rigid_simulate``) against
+    """The compiled rigid-body loop (``native/src/sim/rigid_body.cpp`` ``rigid_simulate``) against
     ``sim/rigid_body.simulate``: every recorded sample to ``RIGID_TOL`` and the same λ
     switches, from the paper's Fig. 1 start (a large error: the dq law's λ starts at −1) with
     a spinning initial twist, regulating to a pose or tracking a line or a circle."""

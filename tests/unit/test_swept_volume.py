@@ -272,8 +272,8 @@ native_sweep = pytest.mark.skipif(
 @native_sweep
 @pytest.mark.parametrize("which", ["box", "sphere", "panda"])
 def test_native_marking_is_the_python_reference_voxel_for_voxel(which, panda):
-    """The compiled marking kernel (native/src/sweep.cpp) performs the numpy reference's IEEE
-    operations in the same order: the occupancy grids are identical, voxel for voxel (no
+    """The compiled marking kernel (native/src/analysis/sweep.cpp) performs the numpy reference's
+    IEEE operations in the same order: the occupancy grids are identical, voxel for voxel (no
     tolerance), on a box, an off-centre sphere and the Panda's hand mesh + finger boxes, along
     a tilting circle and a fast turn (the gap rule inserts poses)."""
     from dq_taskspace.analysis.sweep import geometry_from_robot

@@ -1,5 +1,8 @@
-// Pinocchio calls of the compiled step: see robot.hpp.
-#include "robot.hpp"
+// Pinocchio calls of the compiled step: see robot.hpp. The only file of the core that includes
+// Pinocchio (compile time: every other file sees only robot.hpp).
+#include "robot/robot.hpp"
+
+#include "geometry/dualquat.hpp"
 
 #include <stdexcept>
 

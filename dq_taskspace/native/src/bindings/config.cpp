@@ -1,0 +1,150 @@
+// The configuration dicts into the core's structs (config.hpp).
+#include "bindings/config.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <pybind11/stl.h>
+
+namespace dqt {
+
+namespace {
+std::vector<double> cfg_vec(const py::dict& cfg, const char* key, int size) {
+  auto a = py::cast<std::vector<double>>(cfg[key]);
+  if (static_cast<int>(a.size()) != size)
+    throw std::invalid_argument(std::string("config ") + key + ": expected " + std::to_string(size));
+  return a;
+}
+
+void cfg_copy(const py::dict& cfg, const char* key, double* dst, int size) {
+  auto a = cfg_vec(cfg, key, size);
+  std::copy(a.begin(), a.end(), dst);
+}
+
+std::vector<double> vec_of(const py::dict& cfg, const std::string& key) {
+  return py::cast<std::vector<double>>(cfg[key.c_str()]);
+}
+double num(const py::dict& cfg, const char* key) { return py::cast<double>(cfg[key]); }
+long ivalue(const py::dict& cfg, const std::string& key) { return py::cast<long>(cfg[key.c_str()]); }
+
+ProfileConfig read_profile(const py::dict& cfg, const std::string& pre) {
+  ProfileConfig p;
+  p.q0 = vec_of(cfg, pre + "q0");
+  p.dq = vec_of(cfg, pre + "dq");
+  p.q1 = vec_of(cfg, pre + "q1");
+  p.scaling = vec_of(cfg, pre + "scaling");
+  p.still = ivalue(cfg, pre + "still") != 0;
+  return p;
+}
+
+// OSQP's settings by name; an integer field takes a Python int, as TorqueQP gives them
+std::vector<std::pair<std::string, double>> read_osqp_settings(const py::dict& st) {
+  std::vector<std::pair<std::string, double>> out;
+  for (auto item : st) {
+    const std::string key = py::cast<std::string>(item.first);
+    const int kind = osqp_setting_kind(key);
+    if (kind == 0) throw std::invalid_argument("unknown OSQP setting " + key);
+    const double value = kind == 1 ? static_cast<double>(py::cast<long>(item.second)) : py::cast<double>(item.second);
+    out.emplace_back(key, value);
+  }
+  return out;
+}
+
+QPConfig read_qp(const py::dict& cfg) {
+  QPConfig q;
+  q.tau_limit = vec_of(cfg, "tau_limit");
+  q.q_home = vec_of(cfg, "q_home");
+  q.v_limit = vec_of(cfg, "v_limit");
+  q.accel_limit = vec_of(cfg, "accel_limit");
+  q.q_lower = vec_of(cfg, "q_lower");
+  q.q_upper = vec_of(cfg, "q_upper");
+  q.task_weight = vec_of(cfg, "task_weight");
+  q.w_posture = num(cfg, "w_posture");
+  q.w_tau = num(cfg, "w_tau");
+  q.posture_kp = num(cfg, "posture_kp");
+  q.posture_kd = num(cfg, "posture_kd");
+  q.dt = num(cfg, "dt");
+  q.position_margin = num(cfg, "position_margin");
+  q.max_braking = num(cfg, "max_braking");
+  q.fallback_damping = num(cfg, "fallback_damping");
+  q.braking_fraction = num(cfg, "braking_fraction");
+  q.unconstrained_first = ivalue(cfg, "unconstrained_first") != 0;
+  q.osqp_settings = read_osqp_settings(py::cast<py::dict>(cfg["osqp_settings"]));
+  return q;
+}
+}  // namespace
+
+void read_law(const py::dict& cfg, Law& law) {
+  law.kind = static_cast<int>(py::cast<long>(cfg["law_kind"]));
+  cfg_copy(cfg, "kp", law.kp, 6);
+  cfg_copy(cfg, "kd", law.kd, 6);
+  law.delta = py::cast<double>(cfg["delta"]);
+  law.paper_sign = py::cast<long>(cfg["paper_sign"]) != 0;
+  law.iso = py::cast<long>(cfg["iso"]) != 0;
+}
+
+void read_cartesian_trajectory(const py::dict& cfg, Trajectory& tr) {
+  tr.kind = static_cast<int>(py::cast<long>(cfg["traj_kind"]));
+  tr.ramp = py::cast<double>(cfg["ramp"]);
+  if (tr.kind == TRAJ_CONST) {
+    cfg_copy(cfg, "xs", tr.xs, 8);
+  } else if (tr.kind == TRAJ_POSE) {
+    cfg_copy(cfg, "xs", tr.xs, 8);
+    cfg_copy(cfg, "xt", tr.xt, 8);
+    cfg_copy(cfg, "xend", tr.xend, 8);
+    cfg_copy(cfg, "xi", tr.xi, 6);
+  } else if (tr.kind == TRAJ_LINE || tr.kind == TRAJ_CIRCLE || tr.kind == TRAJ_FIGURE8) {
+    cfg_copy(cfg, "q0", tr.q, 4);
+    cfg_copy(cfg, "t0", tr.t0, 3);
+    if (tr.kind == TRAJ_LINE) {
+      cfg_copy(cfg, "u", tr.u, 3);
+      cfg_copy(cfg, "ub", tr.ub, 3);
+    } else {
+      cfg_copy(cfg, "e1", tr.e1, 3);
+      cfg_copy(cfg, "e2", tr.e2, 3);
+      tr.r = py::cast<double>(cfg["radius"]);
+      tr.w0 = py::cast<double>(cfg["w0"]);
+      tr.tilt = py::cast<double>(cfg["tilt"]);
+    }
+  } else {
+    throw std::invalid_argument("config traj_kind: not a Cartesian trajectory");
+  }
+}
+
+ControllerConfig read_controller_config(const py::dict& cfg) {
+  ControllerConfig c;
+  c.qp = read_qp(cfg);
+  read_law(cfg, c.law);
+  const int kind = static_cast<int>(ivalue(cfg, "traj_kind"));
+  if (kind == TRAJ_JOINT) {
+    c.traj.kind = kind;
+    c.traj.ramp = num(cfg, "ramp");
+    c.joint_path = read_profile(cfg, "joint_");
+    c.joint_model = std::string(py::cast<py::bytes>(cfg["joint_model"]));
+    c.joint_frame = static_cast<int>(ivalue(cfg, "joint_frame"));
+    c.traj.n_ref = static_cast<int>(ivalue(cfg, "joint_nref"));
+    c.traj.xref = vec_of(cfg, "joint_xref");
+  } else if (kind == TRAJ_CONST) {
+    c.traj.kind = kind;  // refused by the Controller
+  } else {
+    read_cartesian_trajectory(cfg, c.traj);
+  }
+  c.max_position_error = num(cfg, "max_position_error");  // inf: off
+  c.max_rotation_error = num(cfg, "max_rotation_error");
+  c.governed_posture_scale = num(cfg, "governed_posture_scale");
+  c.governor_time_constant = num(cfg, "governor_time_constant");
+  c.posture = ivalue(cfg, "posture") != 0;
+  if (c.posture) c.posture_path = read_profile(cfg, "posture_");
+  c.observer = ivalue(cfg, "observer") != 0;
+  if (c.observer) {
+    c.observer_alpha = num(cfg, "observer_alpha");
+    c.observer_inv_dt = num(cfg, "observer_inv_dt");
+    c.observer_max_ratio = num(cfg, "observer_max_ratio");
+    c.observer_bound = vec_of(cfg, "observer_bound");
+    c.observer_inv_limit = vec_of(cfg, "observer_inv_limit");
+  }
+  return c;
+}
+
+}  // namespace dqt

@@ -1,0 +1,22 @@
+// The module dq_taskspace.native._core: the compiled control step, its closed loop and the free
+// rigid body (see control/controller.hpp, sim/closed_loop.hpp, sim/rigid_body.hpp). One
+// expose-*.cpp per topic.
+#include <pybind11/pybind11.h>
+
+#include "common.hpp"
+
+namespace py = pybind11;
+
+namespace dqt {
+void expose_rigid_body(py::module_& m);
+void expose_controller(py::module_& m);
+}  // namespace dqt
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "dq-taskspace compiled control step and closed-loop simulation (see native/src)";
+  m.attr("NMAX") = dqt::NMAX;
+  m.attr("BUILD_PIN_VERSION") = DQ_BUILD_PIN_VERSION;
+  m.attr("BUILD_OSQP_VERSION") = DQ_BUILD_OSQP_VERSION;
+  dqt::expose_rigid_body(m);
+  dqt::expose_controller(m);
+}

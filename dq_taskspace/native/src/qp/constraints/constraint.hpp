@@ -1,0 +1,47 @@
+// A constraint of the torque QP (qp/constraints/base.py): rows over the joint accelerations,
+//   l ≤ A q̈ ≤ u   (rows() rows, A: rows() × n),
+// rebuilt every control step from the State. The TorqueQP stacks its constraints in order (the
+// torque limits, then the joint limits, then any added ones) into OSQP's A = [A_1; A_2; ...] and
+// the exact active-set refinement sees every row.
+//
+// A new constraint kind: one file qp/constraints/<name>.{hpp,cpp} with a class derived from
+// Constraint, added to the list in TorqueQP's constructor (qp/torque_qp.cpp), and its scalar slot
+// (common.hpp enum Scalar, S_ACTIVE_*) for the "active" report.
+#pragma once
+
+#include <algorithm>
+
+#include "common.hpp"
+
+namespace dqt {
+
+// what a constraint's rows may read at this step
+struct QPState {
+  const Mat& M;     // mass matrix (n × n) [kg m²]
+  const Vec& h;     // nonlinear effects, less the observer's estimate [N·m]
+  const Mat& J;     // LOCAL frame Jacobian [ω; v] (6 × n)
+  const double* q;  // joint positions [rad] (n)
+  const double* v;  // joint velocities [rad/s] (n)
+};
+
+class Constraint {
+ public:
+  virtual ~Constraint() = default;
+  virtual int rows() const = 0;
+  // the scalar slot (enum Scalar) set when one of these rows is in the refined active set
+  virtual int active_scalar() const = 0;
+  // this step's rows: Aᵀ into At (n × rows(); column r = row r of A), l and u (rows() each);
+  // false when an input is not finite (the QP then falls back)
+  virtual bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) = 0;
+  // whether q̈ = x meets this step's rows (the QP's closed-form shortcut, checked before OSQP);
+  // by default max over rows of max(l − A x, A x − u) ≤ FEAS_TOL
+  virtual bool feasible(const Vec& x, const Eigen::Ref<const Mat>& At, const double* l, const double* u) const {
+    for (Eigen::Index r = 0; r < At.cols(); ++r) {
+      const double ax = At.col(r).dot(x);
+      if (!(std::max(l[r] - ax, ax - u[r]) <= FEAS_TOL)) return false;
+    }
+    return true;
+  }
+};
+
+}  // namespace dqt

@@ -1,0 +1,98 @@
+// The joint limits' rows (joint_limits.hpp).
+#include "qp/constraints/joint_limits.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dqt {
+
+JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_limit, const Vec& accel_limit,
+                         double dt, double margin, double braking_fraction, double max_braking)
+    : n_(static_cast<int>(q_lower.size())) {
+  const int n = n_;
+  const double k = 1.0 / dt;
+  Vec lim2(2 * n);
+  lim2.head(n) = q_upper.array() - margin;
+  lim2.tail(n) = -(q_lower.array() + margin);
+  lim2 = lim2.cwiseMax(-1e6).cwiseMin(1e6);
+  Vec two_ab2(2 * n);
+  two_ab2.head(n) = 2.0 * braking_fraction * accel_limit;
+  two_ab2.tail(n) = 2.0 * braking_fraction * accel_limit;
+  Mat I = Mat::Identity(n, n);
+  Mat SI(2 * n, n);
+  SI << I, -I;
+  S_ = Mat::Zero(6 * n, 2 * n + 1);
+  S_.block(0, 0, 2 * n, n) = -(k * k) * SI;
+  S_.block(0, 2 * n, 2 * n, 1) = (k * k) * lim2;
+  for (int i = 0; i < 2 * n; ++i) {
+    const double cq = two_ab2[i] * (k * k);
+    S_.block(2 * n + i, 0, 1, n) = -cq * SI.row(i);
+    S_.block(2 * n + i, n, 1, n) = -cq * dt * SI.row(i);
+    S_(2 * n + i, 2 * n) = cq * lim2[i];
+  }
+  S_.block(4 * n, n, 2 * n, n) = k * SI;
+  qv1_ = Vec::Zero(2 * n + 1);
+  qv1_[2 * n] = 1.0;
+  work_ = Vec::Zero(6 * n);
+  vlimk2_.resize(2 * n);
+  vlimk2_ << k * v_limit, k * v_limit;
+  amax_ = accel_limit;
+  nbrake2_ = -max_braking * accel_limit;  // first half of the Python (2n) array
+  nlo_ = Vec::Zero(n);
+}
+
+bool JointLimits::update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) {
+  const int n = n_;
+  for (int i = 0; i < n; ++i) {
+    qv1_[i] = s.q[i];
+    qv1_[n + i] = s.v[i];
+  }
+  work_.noalias() = S_ * qv1_;
+  if (!std::isfinite(work_.squaredNorm())) return false;
+  bounds(u);
+  At.setIdentity();
+  for (int i = 0; i < n; ++i) l[i] = -nlo_[i];
+  return true;
+}
+
+void JointLimits::bounds(double* u) {
+  const int n = n_;
+  double* bc = work_.data();  // B' (2n), C' (2n)
+  for (int i = 0; i < 4 * n; ++i) bc[i] = std::max(bc[i], 0.0);
+  double* d = bc + 2 * n;
+  const double* V = work_.data() + 4 * n;
+  for (int i = 0; i < 2 * n; ++i) {
+    double di = std::sqrt(d[i]);
+    di = std::min(di, vlimk2_[i]);
+    di = std::min(di, bc[i]);
+    d[i] = di - V[i];
+  }
+  double mn = INF;
+  for (int i = 0; i < n; ++i) {
+    u[i] = std::min(d[i], amax_[i]);
+    nlo_[i] = std::min(d[n + i], amax_[i]);
+    mn = std::min(mn, u[i] + nlo_[i]);
+  }
+  if (mn < 0.0) {
+    for (int i = 0; i < n; ++i) {
+      if (u[i] + nlo_[i] < 0.0) {
+        const double cap = -nbrake2_[i];
+        const double h_ = std::min(std::max(d[i], -cap), cap);
+        nlo_[i] = std::max(std::min(std::max(d[n + i], -cap), cap), 0.025 * cap - h_);
+        u[i] = h_;
+      }
+    }
+  }
+}
+
+// the box test of TorqueQP._unconstrained: q̈ − q̈_hi ≤ FEAS_TOL and q̈ − q̈_lo ≥ −FEAS_TOL
+bool JointLimits::feasible(const Vec& x, const Eigen::Ref<const Mat>&, const double*, const double* u) const {
+  double hmax = -INF, lmin = INF;
+  for (int i = 0; i < n_; ++i) {
+    hmax = std::max(hmax, x[i] - u[i]);
+    lmin = std::min(lmin, x[i] + nlo_[i]);
+  }
+  return hmax <= FEAS_TOL && lmin >= -FEAS_TOL;
+}
+
+}  // namespace dqt

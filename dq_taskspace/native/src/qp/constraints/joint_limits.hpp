@@ -1,0 +1,36 @@
+// The joint limits (qp/constraints/joint_limits.py, TorqueQP._accel_bounds): box rows on q̈,
+//   q̈_lo ≤ q̈ ≤ q̈_hi,
+// the acceleration that keeps the position inside [q_lower + margin, q_upper − margin] within
+// one step (B'), that can still brake to it at braking_fraction of the acceleration limit (C'),
+// capped by the velocity limit (V) and the acceleration limit; when the two bounds cross, the
+// braking cap max_braking a_max decides (a bound of at least 2.5 % of the cap stays open).
+// With k = 1/dt, per side (upper, then lower mirrored) and s = [q; v; 1]:
+//   B' = k² (lim − q),  C' = 2 b a_max k² (lim − q − dt v),  V = k v,
+//   q̈_hi = min(min(√C', k v_max, B') − V, a_max).
+#pragma once
+
+#include "qp/constraints/constraint.hpp"
+
+namespace dqt {
+
+class JointLimits : public Constraint {
+ public:
+  // q_lower, q_upper [rad], v_limit [rad/s], accel_limit [rad/s²], dt [s], margin [rad]
+  JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_limit, const Vec& accel_limit, double dt,
+              double margin, double braking_fraction, double max_braking);
+  int rows() const override { return n_; }
+  int active_scalar() const override { return S_ACTIVE_JOINT; }
+  bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
+  bool feasible(const Vec& x, const Eigen::Ref<const Mat>& At, const double* l, const double* u) const override;
+
+ private:
+  void bounds(double* u);  // TorqueQP._accel_bounds: q̈_hi into u, −q̈_lo into nlo_
+
+  int n_;
+  Mat S_;         // [B'; C'; V] = S s (6n × (2n + 1))
+  Vec qv1_;       // s = [q; v; 1]
+  Vec work_;      // S s, then the bounds' work
+  Vec vlimk2_, amax_, nbrake2_, nlo_;
+};
+
+}  // namespace dqt

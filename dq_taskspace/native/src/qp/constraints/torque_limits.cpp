@@ -1,0 +1,17 @@
+// The torque limits' rows (torque_limits.hpp).
+#include "qp/constraints/torque_limits.hpp"
+
+namespace dqt {
+
+bool TorqueLimits::update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) {
+  const Eigen::Index n = lim_.size();
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) At(j, i) = s.M(j, i);  // Aᵀ = Mᵀ = M
+  for (Eigen::Index i = 0; i < n; ++i) {
+    l[i] = -lim_[i] - s.h[i];
+    u[i] = lim_[i] - s.h[i];
+  }
+  return true;
+}
+
+}  // namespace dqt

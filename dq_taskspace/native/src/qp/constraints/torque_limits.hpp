@@ -1,0 +1,25 @@
+// The torque limits (qp/constraints/torque.py): |τ| ≤ τ_max with τ = M q̈ + h, as rows over q̈:
+//   −τ_max − h ≤ M q̈ ≤ τ_max − h.
+#pragma once
+
+#include "qp/constraints/constraint.hpp"
+
+namespace dqt {
+
+class TorqueLimits : public Constraint {
+ public:
+  explicit TorqueLimits(const Vec& tau_limit) : lim_(tau_limit) {}
+  int rows() const override { return static_cast<int>(lim_.size()); }
+  int active_scalar() const override { return S_ACTIVE_TORQUE; }
+  bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
+  // the TorqueQP checks |M q̈ + h| ≤ τ_max itself (without tolerance) before it takes the
+  // closed form, so these rows add nothing there
+  bool feasible(const Vec&, const Eigen::Ref<const Mat>&, const double*, const double*) const override {
+    return true;
+  }
+
+ private:
+  Vec lim_;  // τ_max [N·m]
+};
+
+}  // namespace dqt

@@ -1,0 +1,437 @@
+// The torque QP (torque_qp.hpp), qp/torque_qp.py step for step.
+#include "qp/torque_qp.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "qp/constraints/joint_limits.hpp"
+#include "qp/constraints/torque_limits.hpp"
+#include "robot/robot.hpp"
+
+namespace dqt {
+
+namespace {
+Vec vec_of(const std::vector<double>& a) { return Eigen::Map<const Vec>(a.data(), static_cast<Eigen::Index>(a.size())); }
+}  // namespace
+
+TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms& robot, double* out,
+                   const Layout& lay)
+    : osqp_(osqp_path), robot_(robot), out_(out), lay_(lay) {
+  const int n = lay.n;
+  n_ = n;
+  tau_lim_ = vec_of(cfg.tau_limit);
+  q_home_ = vec_of(cfg.q_home);
+  w_posture_ = cfg.w_posture;
+  w_tau_ = cfg.w_tau;
+  posture_kp_ = cfg.posture_kp;
+  posture_kd_ = cfg.posture_kd;
+  damp_ = cfg.fallback_damping;
+  unconstrained_first_ = cfg.unconstrained_first;
+  for (int i = 0; i < 6; ++i) sw_[i] = std::sqrt(cfg.task_weight[i]);
+  unit_w_ = true;
+  for (int i = 0; i < 6; ++i) unit_w_ = unit_w_ && cfg.task_weight[i] == 1.0;
+  swt_ = std::sqrt(w_tau_);
+  // the constraint objects, stacked in this order
+  cons_.push_back(std::make_unique<TorqueLimits>(tau_lim_));
+  cons_.push_back(std::make_unique<JointLimits>(vec_of(cfg.q_lower), vec_of(cfg.q_upper), vec_of(cfg.v_limit),
+                                                vec_of(cfg.accel_limit), cfg.dt, cfg.position_margin,
+                                                cfg.braking_fraction, cfg.max_braking));
+  m_ = 0;
+  for (const auto& c : cons_) {
+    row0_.push_back(m_);
+    m_ += c->rows();
+  }
+  const int m = m_;
+  G_ = Mat::Zero(6 + 2 * n, n);
+  Wv_ = Vec::Zero(6 + 2 * n);
+  S_ = Mat::Zero(n, 2 * n + 1);  // the posture rows of r, over [q; v; 1]
+  wp_ = NaN;
+  qv1_ = Vec::Zero(2 * n + 1);
+  qv1_[2 * n] = 1.0;
+  act_tol_ = -1e-6 * tau_lim_;
+  l_ = Vec::Zero(m);
+  u_ = Vec::Zero(m);
+  P_ = Mat::Zero(n, n);
+  p_ = Vec::Zero(n);
+  At_ = Mat::Zero(n, m);  // Aᵀ: row j = CSC column j of A
+  Ax_.assign(static_cast<size_t>(m) * n, 0.0);
+  Px_.assign(n * (n + 1) / 2, 0.0);
+  zeros_.assign(std::max(n, m), 0.0);
+  last_qdd_ = Vec::Zero(n);
+  x_osqp_ = Vec::Zero(n);
+  y_osqp_ = Vec::Zero(m);
+  xr_ = Vec::Zero(n);
+  tau_ = Vec::Zero(n);
+  qdd_ = Vec::Zero(n);
+  excess_ = Vec::Zero(n);
+  Mv_ = Vec::Zero(n);
+  Axv_ = Vec::Zero(m);
+  side_ = Vec::Zero(m);
+  act_.assign(m, 0);
+  setup_osqp(cfg.osqp_settings);  // TorqueQP._setup_osqp: dense fixed patterns, placeholder data
+}
+
+TorqueQP::~TorqueQP() {
+  if (solver_) osqp_.cleanup(solver_);
+}
+
+void TorqueQP::setup_osqp(const std::vector<std::pair<std::string, double>>& settings) {
+  const int n = n_, m = m_;
+  OSQPSettings s;
+  osqp_.set_default_settings(&s);
+  for (const auto& kv : settings) set_osqp_setting(s, kv.first, kv.second);
+  // P: upper triangle, column j holds rows 0..j; A dense, all m n entries
+  std::vector<OSQPInt> Pp(n + 1), Pi, Ap(n + 1), Ai;
+  std::vector<OSQPFloat> Pxv, Axv;
+  for (int j = 0; j < n; ++j) {
+    Pp[j] = static_cast<OSQPInt>(Pi.size());
+    for (int i = 0; i <= j; ++i) {
+      Pi.push_back(i);
+      Pxv.push_back(1.0);
+    }
+    Ap[j] = static_cast<OSQPInt>(Ai.size());
+    for (int i = 0; i < m; ++i) {
+      Ai.push_back(i);
+      Axv.push_back(1.0);
+    }
+  }
+  Pp[n] = static_cast<OSQPInt>(Pi.size());
+  Ap[n] = static_cast<OSQPInt>(Ai.size());
+  OSQPCscMatrix P{n, n, Pp.data(), Pi.data(), Pxv.data(), Pp[n], -1, 0};
+  OSQPCscMatrix A{m, n, Ap.data(), Ai.data(), Axv.data(), Ap[n], -1, 0};
+  std::vector<double> q0(n, 0.0), l0(m, -1.0), u0(m, 1.0);
+  OSQPInt err = osqp_.setup(&solver_, &P, q0.data(), &A, l0.data(), u0.data(), m, n, &s);
+  if (err) throw std::runtime_error("osqp_setup failed with code " + std::to_string(err));
+}
+
+void TorqueQP::reset() {
+  fallbacks = solves = skipped = inaccurates = 0;
+  have_last_qdd_ = false;
+  osqp_.warm_start(solver_, zeros_.data(), zeros_.data());
+}
+
+void TorqueQP::set_posture(double wp) {
+  const int n = n_;
+  const double swp = std::sqrt(wp);
+  S_.setZero();
+  for (int i = 0; i < n; ++i) {
+    S_(i, i) = swp * posture_kp_;
+    S_(i, n + i) = swp * posture_kd_;
+    S_(i, 2 * n) = -swp * posture_kp_ * q_home_[i];
+  }
+  G_.bottomRows(n).setZero();
+  for (int i = 0; i < n; ++i) G_(6 + n + i, i) = swp;
+  wp_ = wp;
+}
+
+// P, p; false when an input is not finite
+bool TorqueQP::qp_data(const QPInput& in) {
+  const int n = n_;
+  const double wp = w_posture_ * in.posture_scale;
+  if (wp != wp_) set_posture(wp);
+  for (int i = 0; i < n; ++i) {
+    qv1_[i] = in.q[i];
+    qv1_[n + i] = in.v[i];
+  }
+  Wv_.segment(6 + n, n).noalias() = S_ * qv1_;
+  if (in.posture_delta) {  // the posture reference: q̈_post += δ
+    const double swp = std::sqrt(wp);
+    for (int i = 0; i < n; ++i) Wv_[6 + n + i] -= swp * (*in.posture_delta)[i];
+  }
+  for (int i = 0; i < 6; ++i) Wv_[i] = in.jdqd[i] - in.accel[i];
+  Wv_.segment(6, n) = in.h * swt_;
+  G_.block(6, 0, n, n) = in.M * swt_;
+  if (unit_w_) {
+    G_.topRows(6) = in.J;
+  } else {
+    for (int i = 0; i < 6; ++i) {
+      Wv_[i] *= sw_[i];
+      G_.row(i) = in.J.row(i) * sw_[i];
+    }
+  }
+  const double chk = G_.squaredNorm() + Wv_.squaredNorm();
+  P_.noalias() = G_.transpose() * G_;
+  p_.noalias() = G_.transpose() * Wv_;
+  return std::isfinite(chk);
+}
+
+// every constraint's rows of this step into At_, l_, u_; false when one had a non-finite input
+bool TorqueQP::constraint_rows(const QPInput& in) {
+  const QPState s{in.M, in.h, in.J, in.q, in.v};
+  for (size_t c = 0; c < cons_.size(); ++c) {
+    const int r0 = row0_[c], k = cons_[c]->rows();
+    if (!cons_[c]->update(s, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0)) return false;
+  }
+  return true;
+}
+
+void TorqueQP::result(const Vec& tau, const Vec& qdd, int status, int osqp_status, long iters, double dt_s,
+                      bool fallback, const Vec& excess_or_tau, bool excess_mode, bool have_side) {
+  const Layout& L = lay_;
+  double* o = out_;
+  const int n = n_;
+  for (int i = 0; i < n; ++i) {
+    o[L.tau + i] = tau[i];
+    o[L.qdd + i] = qdd[i];
+    if (excess_mode) o[L.active + i] = excess_or_tau[i] >= act_tol_[i] ? 1.0 : 0.0;
+    else o[L.active + i] = std::abs(tau[i]) >= tau_lim_[i] * (1 - 1e-6) ? 1.0 : 0.0;
+  }
+  double* os = o + L.scalars;
+  os[S_STATUS] = status;
+  os[S_OSQP_STATUS] = osqp_status;
+  os[S_ITERATIONS] = static_cast<double>(iters);
+  os[S_SOLVE_TIME] = dt_s;
+  os[S_FALLBACK] = fallback ? 1.0 : 0.0;
+  // QPResult.active_constraints: the constraints with a row in the refined active set
+  for (const auto& c : cons_) os[c->active_scalar()] = 0.0;
+  if (!have_side) return;
+  for (size_t c = 0; c < cons_.size(); ++c) {
+    for (int r = row0_[c]; r < row0_[c] + cons_[c]->rows(); ++r)
+      if (side_[r] != 0.0) os[cons_[c]->active_scalar()] = 1.0;
+  }
+}
+
+// TorqueQP._unconstrained: the closed form if feasible (the torque check, then every constraint)
+bool TorqueQP::unconstrained(long iters, double dt_s) {
+  const int n = n_;
+  if (!dposv(P_, -p_, xr_)) return false;
+  tau_.noalias() = in_->M * xr_;
+  tau_ += in_->h;
+  double emax = -INF;
+  for (int i = 0; i < n; ++i) {
+    excess_[i] = std::abs(tau_[i]) - tau_lim_[i];
+    emax = std::max(emax, excess_[i]);
+  }
+  if (!(emax <= 0.0)) return false;
+  for (size_t c = 0; c < cons_.size(); ++c) {
+    const int r0 = row0_[c], k = cons_[c]->rows();
+    if (!cons_[c]->feasible(xr_, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0)) return false;
+  }
+  result(tau_, xr_, ST_SOLVED, 0, iters, dt_s, false, excess_, true);
+  return true;
+}
+
+// Cholesky solve P x = b (LAPACK dposv): false when P is not positive definite
+template <typename MatT, typename VecT>
+bool TorqueQP::dposv(const MatT& A, const VecT& b, Vec& x) {
+  llt_.compute(A);
+  if (llt_.info() != Eigen::Success) return false;
+  x = llt_.solve(b);
+  return true;
+}
+
+// max over rows of max(l − A x, A x − u)
+double TorqueQP::violation(const Vec& xr) {
+  Axv_.noalias() = At_.transpose() * xr;
+  double w = -INF;
+  for (int i = 0; i < m_; ++i) w = std::max(w, std::max(l_[i] - Axv_[i], Axv_[i] - u_[i]));
+  return w;
+}
+
+// torque_qp._active_guess: OSQP's active set from its multipliers into side_
+void TorqueQP::active_guess(const Vec& y) {
+  const int m2 = m_;
+  double aymax = 0.0;
+  for (int i = 0; i < m2; ++i) aymax = std::max(aymax, std::abs(y[i]));
+  const double thr = 1e-9 * std::max(1.0, aymax);
+  for (int i = 0; i < m2; ++i) {
+    const double s = y[i] > 0.0 ? 1.0 : (y[i] < 0.0 ? -1.0 : (std::isnan(y[i]) ? NaN : 0.0));
+    side_[i] = std::abs(y[i]) <= thr ? 0.0 : s;
+  }
+}
+
+
+// TorqueQP._refine: exact solution on OSQP's active set; true with xr_ when accepted
+bool TorqueQP::refine(const Vec& y) {
+  const int n = n_;
+  const int m2 = m_;
+  if (y.squaredNorm() <= 1e-24) {
+    if (dposv(P_, -p_, xr_) && violation(xr_) <= FEAS_TOL) {
+      side_.setZero();  // no active row
+      return true;
+    }
+  }
+  active_guess(y);
+  for (int it = 0; it < REFINE_ITERS; ++it) {
+    int m = 0;
+    for (int i = 0; i < m2; ++i)
+      if (side_[i] != 0.0) act_[m++] = i;
+    if (m > n) return false;
+    bool have_nu = false;
+    int worst_nu_i = -1;
+    double nu_min = INF, nu_absmax = 0.0;
+    if (m == 0) {
+      if (!dposv(P_, -p_, xr_)) return false;
+    } else {
+      K_.resize(n + m, n + m);
+      K_.topLeftCorner(n, n) = P_;
+      rhs_.resize(n + m);
+      rhs_.head(n) = -p_;
+      for (int c = 0; c < m; ++c) {
+        const int r = act_[c];
+        for (int j = 0; j < n; ++j) {
+          K_(j, n + c) = At_(j, r);
+          K_(n + c, j) = At_(j, r);
+        }
+        rhs_[n + c] = side_[r] > 0 ? u_[r] : l_[r];
+      }
+      K_.bottomRightCorner(m, m).setZero();
+      lu_.compute(K_);
+      // LAPACK dgesv reports an exactly singular U
+      const auto& LU = lu_.matrixLU();
+      for (int i = 0; i < n + m; ++i)
+        if (LU(i, i) == 0.0) return false;
+      sol_ = lu_.solve(rhs_);
+      xr_ = sol_.head(n);
+      have_nu = true;
+      for (int c = 0; c < m; ++c) {
+        const double nu = sol_[n + c] * side_[act_[c]];
+        if (nu < nu_min) {
+          nu_min = nu;
+          worst_nu_i = c;
+        }
+        nu_absmax = std::max(nu_absmax, std::abs(nu));
+      }
+    }
+    Axv_.noalias() = At_.transpose() * xr_;
+    double wmax = -INF;
+    int wi = 0;
+    for (int i = 0; i < m2; ++i) {  // np.argmax: the first largest
+      const double w = std::max(l_[i] - Axv_[i], Axv_[i] - u_[i]);
+      if (i == 0 || w > wmax) {
+        wmax = w;
+        wi = i;
+      }
+    }
+    if (have_nu && nu_min < -1e-9 * (1.0 + nu_absmax)) {
+      side_[act_[worst_nu_i]] = 0.0;
+    } else if (wmax > FEAS_TOL) {
+      const double hi_v = Axv_[wi] - u_[wi], lo_v = l_[wi] - Axv_[wi];
+      side_[wi] = hi_v > lo_v ? 1.0 : -1.0;
+    } else {
+      return true;
+    }
+  }
+  return false;
+}
+
+
+// TorqueQP._finish
+void TorqueQP::finish(const Vec& qdd_in, int status, long iters, double dt_s, int osqp_status, bool have_side) {
+  const int n = n_;
+  qdd_ = qdd_in;
+  tau_.noalias() = in_->M * qdd_;
+  tau_ += in_->h;
+  double worst = -INF, rel = -INF;
+  bool nan = false;
+  for (int i = 0; i < n; ++i) {
+    excess_[i] = std::abs(tau_[i]) - tau_lim_[i];
+    if (std::isnan(excess_[i])) nan = true;
+    worst = std::max(worst, excess_[i]);
+    rel = std::max(rel, excess_[i] / tau_lim_[i]);
+  }
+  if (nan) worst = NaN;
+  if (!(worst <= 0.0)) {
+    if (!std::isfinite(worst) || rel > TAU_VIOLATION_TOL) {
+      fallback(status == ST_SOLVED       ? ST_FB_TORQUE_SOLVED
+               : status == ST_SOLVED_REFINED ? ST_FB_TORQUE_REFINED
+                                         : ST_FB_TORQUE_INACCURATE,
+               osqp_status, iters, dt_s);
+      return;
+    }
+    for (int i = 0; i < n; ++i) tau_[i] = std::min(std::max(tau_[i], -tau_lim_[i]), tau_lim_[i]);
+    dposv(in_->M, tau_ - in_->h, qdd_);
+  }
+  result(tau_, qdd_, status, osqp_status, iters, dt_s, false, excess_, true, have_side);
+}
+
+
+// TorqueQP._fallback: the safe torque clip(h − c M v)
+void TorqueQP::fallback(int status, int osqp_status, long iters, double dt_s) {
+  const int n = n_;
+  ++fallbacks;
+  Eigen::Map<const Vec> vm(in_->v, n);
+  Mv_.noalias() = in_->M * vm;
+  tau_ = in_->h - damp_ * Mv_;
+  if (!tau_.allFinite()) {
+    robot_.gravity(in_->q, tau_);
+  }
+  for (int i = 0; i < n; ++i) tau_[i] = std::min(std::max(tau_[i], -tau_lim_[i]), tau_lim_[i]);
+  if (!tau_.allFinite()) tau_.setZero();
+  lu_n_.compute(in_->M);
+  bool singular = false;
+  for (int i = 0; i < n; ++i)
+    if (lu_n_.matrixLU()(i, i) == 0.0 || !std::isfinite(lu_n_.matrixLU()(i, i))) singular = true;
+  if (singular) qdd_.setConstant(NaN);
+  else qdd_ = lu_n_.solve(tau_ - in_->h);
+  osqp_.warm_start(solver_, zeros_.data(), zeros_.data());
+  result(tau_, qdd_, status, osqp_status, iters, dt_s, true, tau_, false);
+}
+
+// TorqueQP.solve (solver "osqp")
+void TorqueQP::solve(const QPInput& in) {
+  in_ = &in;
+  ++solves;
+  if (!qp_data(in) || !constraint_rows(in)) {
+    fallback(ST_FB_NONFINITE, 0, 0, 0.0);
+    return;
+  }
+  if (unconstrained_first_) {
+    if (unconstrained(0, 0.0)) {
+      ++skipped;
+      last_qdd_ = xr_;
+      have_last_qdd_ = true;
+      return;
+    }
+  }
+  osqp_solve();
+}
+
+// OSQP's update + warm-started solve, then the refinement, the torque check or the fallback
+void TorqueQP::osqp_solve() {
+  const int n = n_, m = m_;
+  int c = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i <= j; ++i) Px_[c++] = P_(i, j);
+  for (int j = 0; j < n; ++j)
+    for (int r = 0; r < m; ++r) Ax_[static_cast<size_t>(j) * m + r] = At_(j, r);
+  const auto t0 = std::chrono::steady_clock::now();
+  if (have_last_qdd_) {
+    osqp_.warm_start(solver_, last_qdd_.data(), zeros_.data());
+    have_last_qdd_ = false;
+  }
+  osqp_.update_data_vec(solver_, p_.data(), l_.data(), u_.data());
+  osqp_.update_data_mat(solver_, Px_.data(), nullptr, static_cast<OSQPInt>(Px_.size()), Ax_.data(), nullptr,
+                        static_cast<OSQPInt>(Ax_.size()));
+  osqp_.solve(solver_);
+  const double dt_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const int sv = static_cast<int>(solver_->info->status_val);
+  const long iters = static_cast<long>(solver_->info->iter);
+  x_osqp_ = Eigen::Map<const Vec>(solver_->solution->x, n);
+  y_osqp_ = Eigen::Map<const Vec>(solver_->solution->y, m);
+  if (sv == OSQP_SOLVED) {
+    if (y_osqp_.squaredNorm() <= 1e-24) {
+      if (unconstrained(iters, dt_s)) return;
+    }
+    if (refine(y_osqp_)) {
+      finish(xr_, ST_SOLVED, iters, dt_s, sv, true);
+    } else {  // OSQP's answer, unverified: status "inaccurate", active set from y
+      active_guess(y_osqp_);
+      const long fb = fallbacks;
+      finish(x_osqp_, ST_INACCURATE, iters, dt_s, sv, true);
+      if (fallbacks == fb) ++inaccurates;
+    }
+    return;
+  }
+  if (sv == OSQP_SOLVED_INACCURATE || sv == OSQP_MAX_ITER_REACHED) {
+    if (refine(y_osqp_)) {
+      finish(xr_, ST_SOLVED_REFINED, iters, dt_s, sv, true);
+      return;
+    }
+  }
+  fallback(ST_FB_OSQP, sv, iters, dt_s);
+}
+
+}  // namespace dqt

@@ -1,0 +1,107 @@
+// The torque QP (qp/torque_qp.py TorqueQP, solver "osqp"), step for step: over the joint
+// accelerations q̈ (n), the stacked least squares
+//   min ½ |G q̈ + r|²,  G = [W½ J; √w_τ M; √w_p I],  r = [W½ (J̇q̇ − a*); √w_τ h; √w_p (posture)],
+// i.e. P = GᵀG, p = Gᵀr, under the rows of its constraint objects (qp/constraints/: the torque
+// limits, the joint limits, ...), with τ = M q̈ + h. The closed form when it is feasible
+// (unconstrained_first), else OSQP's update + warm-started solve, the exact active-set refinement
+// (TorqueQP._refine), the torque check and the safe-torque fallback clip(h − c M v).
+//
+// Writes τ, q̈, the active flags, the status scalars of the output block (common.hpp Layout).
+// No allocation after construction: the KKT systems use fixed-capacity Eigen matrices.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include "common.hpp"
+#include "qp/constraints/constraint.hpp"
+#include "qp/osqp_api.hpp"
+
+namespace dqt {
+
+class RobotTerms;
+
+// TorqueQP.__init__'s constants (sizes checked by the Controller)
+struct QPConfig {
+  std::vector<double> tau_limit, q_home, v_limit, accel_limit, q_lower, q_upper, task_weight;
+  double w_posture = 0, w_tau = 0, posture_kp = 0, posture_kd = 0, dt = 1e-3, position_margin = 0;
+  double max_braking = 4, fallback_damping = 10, braking_fraction = 1;
+  bool unconstrained_first = false;
+  std::vector<std::pair<std::string, double>> osqp_settings;  // name, value (osqp_api.hpp)
+};
+
+// one step's inputs: the State (M, h less the observer's estimate, J, J̇q̇), the law's a* (6),
+// the posture weight's scale, (q, v), the posture reference's offset δ (nullptr: none)
+struct QPInput {
+  const Mat& M;
+  const Vec& h;
+  const Mat& J;
+  const double* jdqd;
+  const double* accel;
+  double posture_scale;
+  const double* q;
+  const double* v;
+  const Vec* posture_delta;
+};
+
+class TorqueQP {
+ public:
+  TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms& robot, double* out, const Layout& lay);
+  ~TorqueQP();
+  TorqueQP(const TorqueQP&) = delete;
+  TorqueQP& operator=(const TorqueQP&) = delete;
+
+  // TorqueQP.solve: τ, q̈ and the diagnostics into the output block
+  void solve(const QPInput& in);
+  // counters to zero, OSQP's warm start to zero
+  void reset();
+
+  long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0;
+
+ private:
+  void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
+  void set_posture(double wp);
+  bool qp_data(const QPInput& in);
+  bool constraint_rows(const QPInput& in);
+  template <typename MatT, typename VecT>
+  bool dposv(const MatT& A, const VecT& b, Vec& x);
+  void result(const Vec& tau, const Vec& qdd, int status, int osqp_status, long iters, double dt_s, bool fallback,
+              const Vec& excess_or_tau, bool excess_mode, bool have_side = false);
+  bool unconstrained(long iters, double dt_s);
+  double violation(const Vec& xr);
+  void active_guess(const Vec& y);
+  bool refine(const Vec& y);
+  void finish(const Vec& qdd_in, int status, long iters, double dt_s, int osqp_status, bool have_side);
+  void fallback(int status, int osqp_status, long iters, double dt_s);
+  void osqp_solve();
+
+  OsqpApi osqp_;
+  OSQPSolver* solver_ = nullptr;
+  RobotTerms& robot_;
+  double* out_;
+  const Layout& lay_;
+  int n_ = 0, m_ = 0;  // variables, stacked rows
+  std::vector<std::unique_ptr<Constraint>> cons_;
+  std::vector<int> row0_;  // first row of each constraint
+  const QPInput* in_ = nullptr;
+  Vec tau_lim_, q_home_, act_tol_;
+  double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, damp_ = 10;
+  double sw_[6] = {}, swt_ = 0, wp_ = NaN;
+  bool unit_w_ = true, unconstrained_first_ = false, have_last_qdd_ = false;
+  Mat G_, S_, P_, At_;
+  Vec Wv_, qv1_, p_, l_, u_, last_qdd_, x_osqp_, y_osqp_, xr_, tau_, qdd_, excess_, Mv_, Axv_, side_;
+  std::vector<int> act_;
+  std::vector<double> Ax_, Px_, zeros_;
+  Eigen::LLT<Mat> llt_;
+  KMat K_;
+  KVec rhs_, sol_;
+  Eigen::PartialPivLU<KMat> lu_;
+  Eigen::PartialPivLU<NMat> lu_n_;
+};
+
+}  // namespace dqt

@@ -1,0 +1,163 @@
+// The Cartesian references (trajectory.hpp), the formulas of reference/trajectory.py.
+#include "reference/trajectory.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "geometry/dualquat.hpp"
+
+namespace dqt {
+
+// _warp: time warp g with speed ramped 0 -> 1 (minimum jerk) over ramp
+void Trajectory::warp(double t, double ramp, double& g, double& gd, double& gdd) {
+  if (ramp == 0.0) {
+    g = t;
+    gd = 1.0;
+    gdd = 0.0;
+    return;
+  }
+  if (t <= 0.0) {
+    g = gd = gdd = 0.0;
+    return;
+  }
+  if (t >= ramp) {
+    g = t - 0.5 * ramp;
+    gd = 1.0;
+    gdd = 0.0;
+    return;
+  }
+  const double u = t / ramp, u2 = u * u;
+  g = ramp * u2 * u2 * (2.5 + u * (-3.0 + u));
+  gd = u2 * u * (10.0 + u * (-15.0 + 6.0 * u));
+  gdd = 30.0 * u2 * (1.0 - u) * (1.0 - u) / ramp;
+}
+
+void Trajectory::eval(double t, double* x8, double* tw, double* dtw) const {
+  if (kind == TRAJ_CONST) {  // rigid_body.constant_reference: the pose xs at rest
+    std::memcpy(x8, xs, 8 * sizeof(double));
+    for (int i = 0; i < 6; ++i) tw[i] = dtw[i] = 0.0;
+    return;
+  }
+  if (kind == TRAJ_JOINT) {  // JointPath.__call__: FK of the path, sign from the table
+    joint_path_eval(path, *fk, xref, n_ref, t, x8, tw, dtw);
+    return;
+  }
+  if (kind == TRAJ_SOURCE) {
+    source->eval(t, x8, tw, dtw);
+    return;
+  }
+  if (kind == TRAJ_POSE) {
+    eval_pose(t, x8, tw, dtw);
+    return;
+  }
+  double g, gd, gdd;
+  warp(t, ramp, g, gd, gdd);
+  if (kind == TRAJ_LINE) {
+    eval_line(g, gd, gdd, x8, tw, dtw);
+    return;
+  }
+  eval_planar(g, gd, gdd, x8, tw, dtw);
+}
+
+// a pose: held (no ramp), or reached from xs along the screw ξ with a minimum-jerk s(t)
+void Trajectory::eval_pose(double t, double* x8, double* tw, double* dtw) const {
+  const double* src = nullptr;
+  if (ramp == 0.0) {
+    src = xt;
+  } else {
+    const double u_ = t / ramp;
+    if (u_ <= 0.0) src = xs;
+    else if (u_ >= 1.0) src = xend;
+    if (!src) {
+      const double u2 = u_ * u_;
+      const double s = u2 * u_ * (10.0 + u_ * (-15.0 + 6.0 * u_));
+      const double ds = 30.0 * u2 * (1.0 - u_) * (1.0 - u_) / ramp;
+      const double dds = 60.0 * u_ * (1.0 + u_ * (-3.0 + 2.0 * u_)) / (ramp * ramp);
+      double sxi[6], e[8];
+      for (int i = 0; i < 6; ++i) sxi[i] = s * xi[i];
+      traj_exp_screw(sxi, e);
+      dq_mul(xs, e, x8);
+      for (int i = 0; i < 6; ++i) {
+        tw[i] = ds * xi[i];
+        dtw[i] = dds * xi[i];
+      }
+      return;
+    }
+  }
+  std::memcpy(x8, src, 8 * sizeof(double));
+  std::fill(tw, tw + 6, 0.0);
+  std::fill(dtw, dtw + 6, 0.0);
+}
+
+void Trajectory::eval_line(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const {
+  const double p[3] = {t0[0] + u[0] * g, t0[1] + u[1] * g, t0[2] + u[2] * g};
+  pose8(q, p, x8);
+  tw[0] = tw[1] = tw[2] = 0.0;
+  dtw[0] = dtw[1] = dtw[2] = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    tw[3 + i] = ub[i] * gd;
+    dtw[3 + i] = ub[i] * gdd;
+  }
+}
+
+// planar: circle or figure eight in the plane (e1, e2) of radius r, the tool tilted by tilt
+void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const {
+  const double th = w0 * g, thd = w0 * gd, thdd = w0 * gdd;
+  double a, b, da, db, dda, ddb;
+  if (kind == TRAJ_CIRCLE) {
+    const double c = std::cos(th), s = std::sin(th);
+    a = c - 1.0;
+    b = s;
+    da = -s;
+    db = c;
+    dda = -c;
+    ddb = -s;
+  } else {
+    const double s = std::sin(th), c = std::cos(th);
+    const double s2 = std::sin(2.0 * th), c2 = std::cos(2.0 * th);
+    a = s;
+    b = 0.5 * s2;
+    da = c;
+    db = c2;
+    dda = -s;
+    ddb = -2.0 * s2;
+  }
+  const double va = da * thd, vb = db * thd;
+  const double aa = dda * thd * thd + da * thdd;
+  const double ab = ddb * thd * thd + db * thdd;
+  double pos[3], vel[3], acc[3];
+  for (int i = 0; i < 3; ++i) {
+    pos[i] = t0[i] + r * (a * e1[i] + b * e2[i]);
+    vel[i] = r * (va * e1[i] + vb * e2[i]);
+    acc[i] = r * (aa * e1[i] + ab * e2[i]);
+  }
+  const double A = tilt;
+  const double sn = std::sin(th), cs = std::cos(th);
+  const double al = A * sn, be = A * (1.0 - cs);
+  const double ald = A * cs * thd;
+  const double bed = A * sn * thd;
+  const double aldd = A * (cs * thdd - sn * thd * thd);
+  const double bedd = A * (sn * thdd + cs * thd * thd);
+  const double ca = std::cos(0.5 * al), sa = std::sin(0.5 * al);
+  const double cb = std::cos(0.5 * be), sb = std::sin(0.5 * be);
+  const double rq[4] = {ca * cb, sa * cb, -sa * sb, ca * sb};
+  double qd[4];
+  qmul(q, rq, qd);
+  const double cB = std::cos(be), sB = std::sin(be);
+  const double om[3] = {ald * cB, -ald * sB, bed};
+  const double dom[3] = {aldd * cB - ald * bed * sB, -aldd * sB - ald * bed * cB, bedd};
+  double v[3], ra[3], wv[3];
+  rot_t(qd, vel, v);
+  rot_t(qd, acc, ra);
+  cross(om, v, wv);
+  pose8(qd, pos, x8);
+  for (int i = 0; i < 3; ++i) {
+    tw[i] = om[i];
+    tw[3 + i] = v[i];
+    dtw[i] = dom[i];
+    dtw[3 + i] = ra[i] - wv[i];
+  }
+}
+
+}  // namespace dqt
