@@ -650,7 +650,7 @@ def _serve(argv: Sequence[str] | None = None) -> None:
         def make_app(self):  # type: ignore[no-untyped-def]
             app = super().make_app()
             listen = app.listen
-            host = self.host
+            host = self.host.strip("[]")  # tornado binds the bare IPv6 address
 
             def bound(port, address=None, **kw):  # type: ignore[no-untyped-def]
                 return listen(port, address=host, **kw)
@@ -658,11 +658,36 @@ def _serve(argv: Sequence[str] | None = None) -> None:
             app.listen = bound
             return app
 
-    bridge = _Bridge(host=a.host, port=a.port)
+    host, port, zmq_url = a.host, a.port, None
+    if ":" in host and not host.startswith("["):  # an IPv6 address (::1): bracketed in URLs,
+        import zmq  # and ZeroMQ sockets refuse IPv6 unless told
+
+        ZMQWebSocketBridge.context.setsockopt(zmq.IPV6, 1)
+        zmq_url = f"tcp://[{host}]:{_free_port(host, 6000)}"
+        port = _free_port(host, 7000) if port is None else port
+        host = f"[{host}]"
+    bridge = _Bridge(zmq_url=zmq_url, host=host, port=port)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
+
+
+def _free_port(host: str, start: int) -> int:
+    """The first port from ``start`` free on the IPv6 ``host`` and on 127.0.0.1 too, so that
+    an IPv6 server never shares its port numbers with an IPv4 one (meshcat scans from 6000
+    and 7000 on its own family only)."""
+    import socket
+
+    for port in range(start, start + 1000):
+        try:
+            with socket.socket(socket.AF_INET6) as s6, socket.socket() as s4:
+                s6.bind((host, port))
+                s4.bind(("127.0.0.1", port))
+            return port
+        except OSError:
+            continue
+    return 0
 
 
 class MeshcatServer:
@@ -724,6 +749,11 @@ class MeshcatServer:
         """A new ``meshcat.Visualizer`` connected to this server."""
         import meshcat
 
+        if "://[" in self.zmq_url:  # an IPv6 server: the client socket must allow IPv6 too
+            import meshcat.visualizer
+            import zmq
+
+            meshcat.visualizer.ViewerWindow.context.setsockopt(zmq.IPV6, 1)
         with contextlib.redirect_stdout(io.StringIO()):
             return meshcat.Visualizer(zmq_url=self.zmq_url)
 
