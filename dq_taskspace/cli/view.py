@@ -2,7 +2,8 @@
 
 Starts a Meshcat server bound to ``--host`` (default 127.0.0.1: only this machine can connect;
 pass ``--host 0.0.0.0`` explicitly to listen on every interface; ``--host ::1`` binds the IPv6
-loopback), loads the scene and prints its URL; ``--open`` opens it in the default browser. It serves until Ctrl-C or ``--duration``.
+loopback), loads the scene and prints its URL; ``--open`` opens it in the default browser. It
+serves until Ctrl-C or ``--duration``.
 ``--html PATH`` writes the same scene as a self-contained HTML file instead of serving it.
 
 Input (``--run``, repeatable): a run directory holding ``run.npz`` (as ``track --out`` writes
