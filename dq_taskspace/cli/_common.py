@@ -124,10 +124,13 @@ def add_force_flag(parser: argparse.ArgumentParser) -> None:
 
 
 @contextlib.contextmanager
-def flag_errors() -> Iterator[None]:
+def flag_errors(known: Iterable[str] | None = None,
+                renames: dict[str, str] | None = None) -> Iterator[None]:  # fmt: skip
     """Re-raise a spec's :class:`~dq_taskspace.errors.InvalidInput` under the command line's
     name for the field: ``torque_scale: ...`` becomes ``--torque-scale: ...`` (the spec
-    validates; the command line only renames)."""
+    validates; the command line only renames). ``renames``: field -> flag where they differ
+    (``periods_s`` -> ``--periods``); ``known``: rename only these fields (the parsed
+    arguments' names, so that an inner field that no flag sets keeps its name)."""
     try:
         yield
     except InvalidInput as exc:
@@ -136,7 +139,12 @@ def flag_errors() -> Iterator[None]:
             raise
         if not (name.isidentifier() and msg.startswith(f"{name}:")):
             raise
-        flag = "--" + name.replace("_", "-")
+        if renames and name in renames:
+            flag = renames[name]
+        elif known is None or name in set(known):
+            flag = "--" + name.replace("_", "-")
+        else:
+            raise
         raise type(exc)(flag + msg[len(name) :], name=flag, value=exc.value) from None
 
 

@@ -106,11 +106,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--scene-task",
-        type=int,
+        type=integer(0),
         default=None,
-        metavar="INDEX",
-        help="task index of the scene and path plot (default: the task whose "
-        "dq-vs-geodesic swept-volume difference is the median one)",
+        metavar="K",
+        help="the study's task of the scene and path plot: 0 its first task, N-1 its last "
+        "(the order of compare.json's task_list; default: the task whose dq-vs-geodesic "
+        "swept-volume difference is the median one)",
     )
     add_force_flag(p)
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
@@ -124,7 +125,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from dq_taskspace.errors import InvalidInput
-    from dq_taskspace.jobs.compare import candidate_cap, run_study
+    from dq_taskspace.jobs.compare import run_study
     from dq_taskspace.reference.tasks import SamplingBounds, TrackingDesign
     from dq_taskspace.report.comparison import output_names, summary_table, write_outputs
 
@@ -134,24 +135,28 @@ def run(args: argparse.Namespace) -> int:
         check_address(args.scheduler)  # a malformed address: before any work
     kp = None if args.kp is None else parse_gain(args.kp, flag="--kp")
     kd = None if args.kd is None else parse_gain(args.kd, flag="--kd")
-    cap = candidate_cap(args.tasks)
-    if args.scene_task is not None and not 0 <= args.scene_task < cap:
-        raise InvalidInput(
-            f"--scene-task: {args.scene_task} can never be a task of a {args.tasks}-task study "
-            f"(task indices are the reachable candidates among 0..{cap - 1})",
-            name="--scene-task",
-            value=args.scene_task,
-        )
     tracking = None
     if args.tracking:
         periods = parse_floats(args.periods, flag="--periods")
-        tracking = TrackingDesign(periods_s=tuple(float(v) for v in periods), starts=args.starts,
-                                  start_spread_rad=args.start_spread or 0.4)  # fmt: skip
+        with flag_errors(vars(args), {"periods_s": "--periods"}):
+            tracking = TrackingDesign(periods_s=tuple(float(v) for v in periods),
+                                      starts=args.starts,
+                                      start_spread_rad=args.start_spread or 0.4)  # fmt: skip
+    n_tasks = (args.tasks if tracking is None
+               else tracking.starts * len(tracking.shapes) * len(tracking.periods_s))  # fmt: skip
+    if args.scene_task is not None and args.scene_task >= n_tasks:
+        raise InvalidInput(
+            f"--scene-task: {args.scene_task} is not a task of this {n_tasks}-task study "
+            f"(0 is its first task, {n_tasks - 1} its last, in the order of compare.json's "
+            "task_list)",
+            name="--scene-task",
+            value=args.scene_task,
+        )
     bounds = SamplingBounds(start_spread_rad=args.start_spread)
     check_writable(out_dir=args.out, json_path=args.json, names=output_names(),
                    source="compare", patterns=("paths_task*.png",),
                    force=args.force)  # fmt: skip
-    with flag_errors():  # the study's "scheduler: ...", "tasks: ..." name the user's flags
+    with flag_errors(vars(args)):  # the study's "scheduler: ...", "tasks: ..." name the flags
         study = run_study(
             args.robot,
             args.tasks,
@@ -176,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
             args.out,
             plots=not args.no_plots,
             scene=not args.no_scene,
-            scene_task=args.scene_task,
+            scene_task=None if args.scene_task is None else study.tasks[args.scene_task].index,
             force=args.force,
         )
         for n in notes:

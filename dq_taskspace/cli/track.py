@@ -266,7 +266,8 @@ def execute(args: argparse.Namespace) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", WorkspaceWarning)
             warnings.simplefilter("always", FallbackWarning)
-            result = run_track(spec, robot=robot, viewer=viewer)
+            with flag_errors(vars(args)):  # "q0: ...", "torque_scale: ..." found at the run
+                result = run_track(spec, robot=robot, viewer=viewer)
         print_warnings(args.command, caught, result.notes)
         out, plots, scene = args.out, not args.no_plots, not args.no_scene
         write = (lambda: write_outputs(result, out, plots=plots, scene=scene, source=args.command,

@@ -303,7 +303,7 @@ def check_holdable(plant: Robot, q0: np.ndarray, spec: TrackSpec) -> None:
         if spec.torque_scale < 1.0 or spec.payload > 0.0:
             name = "torque_scale" if spec.torque_scale < 1.0 else "payload"
             raise InvalidInput(
-                f"{name}: with torque_scale {spec.torque_scale:g} and payload "
+                f"{name}: with the torque limits scaled by {spec.torque_scale:g} and a payload of "
                 f"{spec.payload:g} kg, {need}",
                 name=name,
                 value=getattr(spec, name),

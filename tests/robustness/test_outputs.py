@@ -191,8 +191,8 @@ def test_compare_scene_task_out_of_range_is_refused_before_the_study(tmp_path, c
                 "--out", str(out)])  # fmt: skip
     assert code == 2
     assert err.splitlines() == [
-        "dq-taskspace compare: error: --scene-task: 99 can never be a task of a 4-task study "
-        "(task indices are the reachable candidates among 0..23)"
+        "dq-taskspace compare: error: --scene-task: 99 is not a task of this 4-task study (0 is "
+        "its first task, 3 its last, in the order of compare.json's task_list)"
     ]
     assert stdout == ""
     assert not out.exists() or list(out.iterdir()) == []
