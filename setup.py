@@ -59,6 +59,18 @@ def _osqp_include() -> Path:
     return inc
 
 
+def _mujoco_include() -> Path:
+    """MuJoCo's C headers from the mujoco wheel (the MuJoCo plant's types; its library is loaded
+    at run time from the installed wheel, sim/mujoco_plant.cpp)."""
+    spec = importlib.util.find_spec("mujoco")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("dq-taskspace native build: the mujoco package is not installed")
+    inc = Path(next(iter(spec.submodule_search_locations))) / "include"
+    if not (inc / "mujoco" / "mujoco.h").is_file():
+        raise RuntimeError(f"dq-taskspace native build: no MuJoCo headers in {inc}")
+    return inc
+
+
 def _extensions() -> list:
     if os.environ.get("DQ_TASKSPACE_NO_NATIVE", "") not in ("", "0"):
         return []
@@ -82,6 +94,7 @@ def _extensions() -> list:
                 str(src),
                 str(src / "qp"),  # osqp_configure.h, found by osqp.h
                 str(osqp_inc / "public"),
+                str(_mujoco_include()),
                 str(prefix / "include"),
                 str(prefix / "include" / "eigen3"),
             ],

@@ -27,6 +27,7 @@ from dq_taskspace.cli._common import (
     positive,
     write_json,
 )
+from dq_taskspace.cli._plant import add_plant_flags, plant_spec_from_args
 
 __all__ = [
     "add_parser",
@@ -134,6 +135,7 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
         "of the model error enters the QP's dynamics; gain in the robot TOML's [observer])",
     )
     add_json_flag(p)
+    add_plant_flags(p)
     g = p.add_argument_group("faults (off by default)")
     g.add_argument(
         "--noise-q",
@@ -212,6 +214,7 @@ def spec_from_args(args: argparse.Namespace):
     kd = None if args.kd is None else tuple(parse_gain(args.kd, flag="--kd").tolist())
     velocity = tuple(float(v) for v in parse_floats(args.velocity, flag="--velocity", count=3))
     q0 = None if args.q0 is None else tuple(parse_floats(args.q0, flag="--q0").tolist())
+    plant = plant_spec_from_args(args)
     with flag_errors():
         return TrackSpec(
             robot=args.robot,
@@ -241,6 +244,7 @@ def spec_from_args(args: argparse.Namespace):
             route=args.route,
             log_every=args.log_every,
             backend=args.backend,
+            plant=plant,
         )
 
 

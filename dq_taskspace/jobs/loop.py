@@ -54,6 +54,7 @@ from dq_taskspace.reference.joint_route import ROUTES, RouteChoice, choose_route
 from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
+from dq_taskspace.sim.plant import PlantSpec
 
 __all__ = ["Faults", "Loop", "LoopSpec", "ReferenceSpec", "build_loop", "run_loop"]
 
@@ -215,6 +216,10 @@ class LoopSpec:
     as the comparison study runs), ``joint`` or ``auto`` (``track``, ``soak``: the screw when it
     is clear of the joint limits, else the joint route). Other references: ``screw`` or
     ``auto`` (no route choice)."""
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    """The simulated arm: ``PlantSpec("pinocchio")`` (the controller's own model, the default)
+    or ``PlantSpec("mujoco", ...)`` (MuJoCo with the robot TOML's ``[plant]`` friction,
+    damping and armature, and the obstacles as geoms; :mod:`dq_taskspace.sim.plant`)."""
     observer: bool = False
     """Feed the disturbance observer's estimate into the QP's dynamics
     (:class:`~dq_taskspace.control.observer.MomentumObserver`, the robot TOML's ``[observer]``);
@@ -236,6 +241,11 @@ class LoopSpec:
         if not isinstance(self.observer, bool):
             raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
                                name="observer", value=self.observer)  # fmt: skip
+        if isinstance(self.plant, str):  # a plant by name, the TOML's physics
+            _set(self, "plant", PlantSpec(self.plant))
+        if not isinstance(self.plant, PlantSpec):
+            raise InvalidInput(f"plant: expected a PlantSpec or a plant name, got {self.plant!r}",
+                               name="plant", value=self.plant)  # fmt: skip
         if self.kp is not None:
             _set(self, "kp", validate_gain(self.kp, "kp"))
         if self.kd is not None:
@@ -418,9 +428,15 @@ def _control(
         raise InvalidInput("wrap: a wrapped controller runs on the python backend only "
                            "(the native loop never calls it)", name="wrap")  # fmt: skip
     f = spec.faults
+    dynamics = None
+    if spec.plant.kind == "mujoco":
+        from dq_taskspace.sim.plant import MujocoPlant
+
+        dynamics = MujocoPlant(plant, spec.obstacles, **spec.plant.overrides)
     simulator = Simulator(
         plant,
         controller if wrap is None else wrap(controller),
+        dynamics=dynamics,
         dt=spec.dt,
         control_period=spec.period,
         noise_q=f.noise_q,

@@ -30,6 +30,7 @@ from dq_taskspace.laws import ARM_LAWS, Law, law_class
 from dq_taskspace.reference.trajectory import Trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog
+from dq_taskspace.sim.plant import PlantSpec
 
 __all__ = [
     "FALLBACK_LIMIT",
@@ -134,6 +135,8 @@ class TrackSpec:
     """``native`` (the compiled step and closed loop, :mod:`dq_taskspace.native`; the default,
     None, when built), or ``python`` (the reference implementation); see
     :attr:`~dq_taskspace.jobs.loop.LoopSpec.backend`."""
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    """The simulated arm (:attr:`~dq_taskspace.jobs.loop.LoopSpec.plant`)."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it) before any model is loaded: the run's
@@ -227,6 +230,7 @@ class TrackSpec:
             faults=self.faults,
             log_every=self.log_every,
             backend=self.backend,
+            plant=self.plant,
         )
 
     @property
@@ -445,6 +449,46 @@ def run_notes(loop: Any, spec: Any, log: SimLog) -> tuple[str, ...]:
     return (*first, *figure_notes(spec, log))
 
 
+def plant_physics(plant: PlantSpec, robot: Robot) -> dict[str, list[float]]:
+    """The MuJoCo plant's per-joint damping, friction and armature of a run ([plant] of the
+    robot TOML with the spec's overrides), as (nv,) lists; empty for the Pinocchio plant."""
+    if plant.kind != "mujoco":
+        return {}
+    from dq_taskspace.sim.mujoco_model import plant_joint_values
+
+    cfg = robot.config.plant
+    over = plant.overrides
+    return {
+        key: plant_joint_values(over.get(key, getattr(cfg, key)), robot.nv, key).tolist()
+        for key in ("damping", "frictionloss", "armature")
+    }
+
+
+def plant_json(plant: PlantSpec, robot: Robot) -> dict[str, Any]:
+    """The JSON's ``plant``: the simulator, its joint physics, and what the controller knew
+    of it (the controller's model is always Pinocchio's without friction or armature)."""
+    physics = plant_physics(plant, robot)
+    return {
+        "kind": plant.kind,
+        "damping_nms_rad": physics.get("damping", []),
+        "frictionloss_nm": physics.get("frictionloss", []),
+        "armature_kgm2": physics.get("armature", []),
+        "timestep_s": robot.config.plant.timestep if plant.kind == "mujoco" else None,
+        "controller_knows": [] if plant.kind == "pinocchio" else ["gravity", "inertias"],
+    }
+
+
+def plant_row(plant: PlantSpec, robot: Robot) -> str:
+    """The table's ``plant`` row."""
+    if plant.kind != "mujoco":
+        return "pinocchio (the controller's own model)"
+    p = plant_physics(plant, robot)
+    return (
+        f"mujoco (friction max {max(p['frictionloss']):.3g} N·m, damping max "
+        f"{max(p['damping']):.3g} N·m·s/rad, armature max {max(p['armature']):.3g} kg·m²)"
+    )
+
+
 def backend_row(backend: str, note: str | None) -> tuple[str, str]:
     """The table's ``backend`` row: the backend that ran, with the reason when it is the
     Python one although the default asked for the native one."""
@@ -540,6 +584,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
     return {
         "robot": result.robot.name,
         "backend": result.backend,
+        "plant": plant_json(s.plant, result.robot),
         "law": s.law_name,
         "trajectory": s.trajectory,
         "duration_s": result.simulated_s,
@@ -623,6 +668,7 @@ def summary_rows(result: TrackResult) -> list[tuple[str, str]]:
         ("robot / law / trajectory",
          f"{printable(result.robot.name)} / {s.law_name} / {s.trajectory}"),
         backend_row(result.backend, result.backend_note),
+        ("plant", plant_row(s.plant, result.robot)),
         ("simulated", f"{result.simulated_s:g} s at dt = {s.dt * 1e3:g} ms ({m.steps} steps)"),
         ("position error max / rms / final",
          f"{pe.max * 1e3:.4g} / {pe.rms * 1e3:.4g} / {pe.final * 1e3:.4g} mm"),

@@ -71,6 +71,7 @@ __all__ = [
     "NativeUnsupported",
     "RigidLog",
     "StepProbeLog",
+    "core_module",
     "native_available",
     "native_controller",
     "resolve_backend",
@@ -121,6 +122,16 @@ def _load() -> tuple[Any, str | None]:
         if have != built:
             return None, f"the native module was built against {dist} {built}, {have} is installed"
     return core, None
+
+
+def core_module() -> Any:
+    """The compiled module ``_core`` (for the thin classes over its objects, such as
+    :class:`~dq_taskspace.sim.plant.MujocoPlant`); :class:`NativeUnsupported` naming why when
+    it cannot be used."""
+    core, reason = _load()
+    if core is None:
+        raise NativeUnsupported(f"native backend unavailable: {reason}")
+    return core
 
 
 def native_available() -> bool:
@@ -667,6 +678,8 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
     with ctrl.using() as core:  # the GIL is released in the loop: no other call meanwhile
         core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
+        # the MuJoCo plant moves the arm when the simulator has one (sim/plant.py)
+        core.set_dynamics(None if sim.dynamics is None else sim.dynamics.core)
         core.set_motion_steps(motion.STEP_M, motion.STEP_RAD)
         try:
             r = core.simulate(q, v, n, dt, sim.control_every, every, reuse, logs)

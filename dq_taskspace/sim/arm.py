@@ -156,6 +156,9 @@ class Simulator:
         on_control_step: ``f(t, q)`` called before each control step with its time [s] and
             the measured joint positions [rad] (a live viewer's hook; outside the step's
             timing), or None.
+        dynamics: a :class:`~dq_taskspace.sim.plant.Plant` that moves the arm instead of
+            ``robot``'s ABA (the MuJoCo plant); ``robot`` still gives the poses and torque
+            limits. None: ``robot``'s ABA and semi-implicit Euler.
     """
 
     def __init__(
@@ -172,7 +175,10 @@ class Simulator:
         log_every: int = 1,
         max_steps: int = 10_000_000,
         on_control_step: Callable[[float, np.ndarray], None] | None = None,
+        dynamics: Any = None,
     ) -> None:
+        #: the plant that moves the arm (None: ``robot``'s ABA)
+        self.dynamics = dynamics
         if not isinstance(controller, Controller):
             raise InvalidInput(
                 f"controller must implement the Controller protocol (robot, last_qp, last_ref, "
@@ -272,6 +278,9 @@ class Simulator:
         nqs, nvs = self.noise_q, self.noise_v
         delay = self.delay
         buf: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=delay + 1)
+        dyn = self.dynamics
+        if dyn is not None:
+            dyn.reset(q, v)
         # the controller's State is the plant's pose when it sees the true, current (q, v)
         # through the same kinematics (a variant of the plant: only inertias differ)
         reuse_pose = not (nqs or nvs or delay) and same_kinematics(crobot, robot)
@@ -373,9 +382,13 @@ class Simulator:
                 row += 1
                 if k == n:
                     break
-            a = pin.aba(model, data, q, v, tau)
-            v = v + dt * a
-            q = pin.integrate(model, q, dt * v)
+            if dyn is None:
+                a = pin.aba(model, data, q, v, tau)
+                v = v + dt * a
+                q = pin.integrate(model, q, dt * v)
+            else:  # the plant's own physics over the step (MuJoCo: its own integrator)
+                dyn.apply(tau, dt)
+                q, v = dyn.q, dyn.v
             if not math.isfinite(_sum(v)):  # then q = q + dt v stays finite too
                 raise SimulationError(
                     f"simulation left the finite numbers at t={(k + 1) * dt:.6f} s"

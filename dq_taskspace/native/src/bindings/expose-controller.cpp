@@ -12,6 +12,7 @@
 #include "bindings/config.hpp"
 #include "control/controller.hpp"
 #include "sim/closed_loop.hpp"
+#include "sim/mujoco_plant.hpp"
 
 namespace dqt {
 
@@ -192,6 +193,10 @@ void expose_controller(py::module_& m) {
             nc.loop.set_plant(std::string(model), nc.c.frame_id(), nc.c.nv(), tau_limit);
           },
           py::arg("model"), py::arg("tau_limit"))
+      .def(
+          "set_dynamics",
+          [](NativeController& nc, std::shared_ptr<MujocoPlant> plant) { nc.loop.set_dynamics(std::move(plant)); },
+          py::arg("plant").none(true))
       .def(
           "set_record_probe", [](NativeController& nc, bool on) { nc.loop.record_probe = on; }, py::arg("on"))
       .def(

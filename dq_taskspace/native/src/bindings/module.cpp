@@ -10,6 +10,7 @@ namespace py = pybind11;
 namespace dqt {
 void expose_rigid_body(py::module_& m);
 void expose_controller(py::module_& m);
+void expose_plant(py::module_& m);
 }  // namespace dqt
 
 PYBIND11_MODULE(_core, m) {
@@ -18,5 +19,6 @@ PYBIND11_MODULE(_core, m) {
   m.attr("BUILD_PIN_VERSION") = DQ_BUILD_PIN_VERSION;
   m.attr("BUILD_OSQP_VERSION") = DQ_BUILD_OSQP_VERSION;
   dqt::expose_rigid_body(m);
+  dqt::expose_plant(m);
   dqt::expose_controller(m);
 }

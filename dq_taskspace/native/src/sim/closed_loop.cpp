@@ -33,6 +33,10 @@ long ClosedLoop::run(Controller& c, const double* q0, const double* v0, long n_s
   long row = 0;
   const double* o = c.out();
   double xk[8], tk[3];
+  if (dynamics_) {
+    if (dynamics_->nv() != n || dynamics_->nq() != n) throw std::invalid_argument("the plant's size differs from the controller's");
+    dynamics_->reset(q.data(), v.data());
+  }
   motion.reset();
   probe.reset(record_probe ? n_steps / control_every + 1 : 0);
   for (long k = 0; k <= n_steps; ++k) {
@@ -101,11 +105,17 @@ long ClosedLoop::run(Controller& c, const double* q0, const double* v0, long n_s
       ++row;
       if (k == n_steps) break;
     }
-    plant_->aba(q.data(), v.data(), tau.data(), a.data());
-    v += dt * a;
-    dv = dt * v;
-    plant_->integrate(q.data(), dv.data(), qn.data());
-    q = qn;
+    if (dynamics_) {  // the plant's own physics over the step (MuJoCo: its own integrator)
+      if (!dynamics_->apply(tau.data(), dt)) return -(k + 1);
+      q = Eigen::Map<const Vec>(dynamics_->q(), n);
+      v = Eigen::Map<const Vec>(dynamics_->v(), n);
+    } else {
+      plant_->aba(q.data(), v.data(), tau.data(), a.data());
+      v += dt * a;
+      dv = dt * v;
+      plant_->integrate(q.data(), dv.data(), qn.data());
+      q = qn;
+    }
     if (!std::isfinite(v.sum())) return -(k + 1);  // left the finite numbers at t = (k + 1) dt
   }
   motion.finish();

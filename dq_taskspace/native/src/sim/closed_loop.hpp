@@ -12,6 +12,7 @@
 
 #include "common.hpp"
 #include "sim/motion.hpp"
+#include "sim/plant.hpp"
 #include "sim/probe.hpp"
 
 namespace dqt {
@@ -39,6 +40,11 @@ class ClosedLoop {
   long run(Controller& c, const double* q0, const double* v0, long n_steps, double dt, long control_every,
            long log_every, bool reuse_pose, const SimLogs& logs);
 
+  // the plant that moves the arm instead of the plant model's ABA (the MuJoCo plant), or null;
+  // the plant model still gives the poses and the torque limits
+  void set_dynamics(std::shared_ptr<Plant> dynamics) { dynamics_ = std::move(dynamics); }
+  const std::shared_ptr<Plant>& dynamics() const { return dynamics_; }
+
   // the last run's full-rate motion and its keyframe rule
   MotionTrack motion;
   // the last run's per-control-step probe, recorded only when asked (25 bytes a control step)
@@ -47,6 +53,7 @@ class ClosedLoop {
 
  private:
   std::unique_ptr<RobotTerms> plant_;
+  std::shared_ptr<Plant> dynamics_;
   Vec plim_;
 };
 

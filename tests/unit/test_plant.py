@@ -1,0 +1,83 @@
+"""The MuJoCo plant in the closed loop (sim/plant.py, native/src/sim/mujoco_plant.cpp)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dq_taskspace.errors import InvalidInput
+from dq_taskspace.jobs.loop import LoopSpec, build_loop
+from dq_taskspace.sim.plant import PlantSpec
+
+pytest.importorskip("mujoco")
+native = pytest.importorskip("dq_taskspace.native")
+if not native.native_available():  # pragma: no cover
+    pytest.skip("the MuJoCo plant runs in the compiled core", allow_module_level=True)
+
+
+def _loop(**plant):
+    return build_loop(LoopSpec(robot="panda", observer=True, plant=PlantSpec("mujoco", **plant)))
+
+
+def test_the_compiled_and_the_python_loop_drive_the_same_plant() -> None:
+    """The native closed loop and the Python loop over the native step step the same MuJoCo
+    plant: the same run to 1e-12 (q [rad], τ [N·m])."""
+    loop = _loop()
+    a = loop.run(0.5)
+    b = _loop().simulator.run(loop.q0, loop.v0, 0.5)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-9)
+
+
+def test_without_friction_mujoco_tracks_like_the_own_model() -> None:
+    """With friction, damping and armature off, MuJoCo (its implicit-fast integrator) and the
+    controller's own model (semi-implicit Euler) give the same tracking to 0.05 mm."""
+    mj = _loop(frictionloss=(0.0,), damping=(0.0,), armature=(0.0,)).run(3.0)
+    own = build_loop(LoopSpec(robot="panda", observer=True)).run(3.0)
+    assert abs(mj.pos_err.max() - own.pos_err.max()) < 5e-5
+    assert mj.pos_err.max() < 2e-4
+
+
+def test_friction_is_felt_and_the_observer_takes_it() -> None:
+    """The Panda's identified friction (robots/panda.toml [plant]) costs accuracy without the
+    disturbance observer (> 5 mm) and much less with it (< 2 mm): the plant is not the
+    controller's model."""
+    on = _loop().run(3.0)
+    off = build_loop(LoopSpec(robot="panda", observer=False, plant=PlantSpec("mujoco"))).run(3.0)
+    assert off.pos_err.max() > 5e-3
+    assert on.pos_err.max() < 2e-3
+
+
+def test_plant_spec_refuses_bad_values() -> None:
+    with pytest.raises(InvalidInput, match="plant: expected one of pinocchio, mujoco"):
+        PlantSpec("bullet")
+    with pytest.raises(InvalidInput, match="plant_damping"):
+        PlantSpec("mujoco", damping=(-1.0,))
+    with pytest.raises(InvalidInput, match="need the MuJoCo plant"):
+        PlantSpec("pinocchio", frictionloss=(0.5,))
+    with pytest.raises(InvalidInput, match="plant: expected a PlantSpec"):
+        LoopSpec(plant=3)
+
+
+def test_cli_plant_flags() -> None:
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "dq_taskspace", "track", *args],
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+
+    r = run("--plant-friction", "0.5", "--duration", "0.1")
+    assert r.returncode == 2 and "--plant-friction: needs --plant mujoco" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = run("--plant", "mujoco", "--plant-damping", "1,2", "--duration", "0.1")
+    assert r.returncode == 2 and "plant.damping: expected 1 or 7 numbers" in r.stderr
+    r = run("--plant", "mujoco", "--plant-armature", "0.1", "--duration", "0.2", "--json", "-",
+            "--quiet")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    import json
+
+    d = json.loads(r.stdout)
+    assert d["plant"]["kind"] == "mujoco"
+    assert d["plant"]["armature_kgm2"] == [0.1] * 7
+    assert d["backend"] == "native"
