@@ -54,7 +54,7 @@ from dq_taskspace.reference.joint_route import ROUTES, RouteChoice, choose_route
 from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
-from dq_taskspace.sim.plant import PlantSpec
+from dq_taskspace.sim.plant import ContactReport, PlantSpec
 
 __all__ = ["Faults", "Loop", "LoopSpec", "ReferenceSpec", "build_loop", "run_loop"]
 
@@ -205,6 +205,9 @@ class LoopSpec:
     obstacles: tuple[Obstacle, ...] = ()
     """Obstacles the robot's collision spheres keep their margin from (the QP then has the
     rows of :class:`~dq_taskspace.qp.constraints.ObstacleAvoidance` after the default ones)."""
+    avoidance: bool = True
+    """Keep the obstacles out of reach in the QP (their rows); False leaves them out of the QP
+    (a test of what the plant does without avoidance: the MuJoCo plant still has them)."""
     avoidance_kp: float = 100.0
     """Stiffness of the obstacle inequality [1/s²], > 0."""
     avoidance_kd: float | None = None
@@ -241,6 +244,9 @@ class LoopSpec:
         if not isinstance(self.observer, bool):
             raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
                                name="observer", value=self.observer)  # fmt: skip
+        if not isinstance(self.avoidance, bool):
+            raise InvalidInput(f"avoidance: expected True or False, got {self.avoidance!r}",
+                               name="avoidance", value=self.avoidance)  # fmt: skip
         if isinstance(self.plant, str):  # a plant by name, the TOML's physics
             _set(self, "plant", PlantSpec(self.plant))
         if not isinstance(self.plant, PlantSpec):
@@ -348,6 +354,8 @@ class Loop:
         q0 = self.q0 if q0 is None else q0
         v0 = self.v0 if v0 is None else v0
         sim = self.simulator
+        if sim.dynamics is not None:  # contacts are counted per run
+            sim.dynamics.clear_contacts()
         if self.backend == "native" and not (
             sim.noise_q or sim.noise_v or sim.delay or sim.on_control_step is not None
         ):
@@ -359,6 +367,12 @@ class Loop:
         finally:  # the native step's observer memory back to the Python observer
             if self.backend == "native":
                 self.controller.sync_observer()
+
+    def contacts(self) -> ContactReport | None:
+        """The arm's contacts with obstacles in the last :meth:`run` (the MuJoCo plant), or
+        None when the plant simulates no contact (the Pinocchio plant)."""
+        dyn = self.simulator.dynamics
+        return None if dyn is None else dyn.contacts()
 
     def retarget(self, trajectory: Trajectory, posture: Any = None) -> Loop:
         """The same loop (robots, law, QP, observer, simulator settings) tracking
@@ -515,7 +529,7 @@ def build_loop(
     kd = base.config.kd if spec.kd is None else spec.kd
     law = make_law(spec.law, kp, kd, **spec.law_options)
     constraints = None
-    if spec.obstacles:  # the native step has the default constraints only: Python backend
+    if spec.obstacles and spec.avoidance:
         avoid = ObstacleAvoidance(spec.obstacles, kp=spec.avoidance_kp, kd=spec.avoidance_kd)
         constraints = (*default_constraints(), avoid)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)

@@ -271,6 +271,9 @@ class TrackResult:
     """Why the Python backend ran although the default (native) was asked for (the
     :class:`~dq_taskspace.errors.NativeUnsupported` reason; also first in :attr:`notes`);
     None when the backend asked for ran."""
+    contacts: Any = None
+    """The arm's contacts with obstacles (:class:`~dq_taskspace.sim.plant.ContactReport`, the
+    MuJoCo plant), or None (the Pinocchio plant simulates no contact)."""
 
     @property
     def fallback_share(self) -> float:
@@ -439,7 +442,7 @@ def run_track(
     stats = None if observer is None else observer.stats()
     return TrackResult(spec, plant, traj, log, metrics, sv, tuple(notes), loop.backend, stats,
                        route, route_reason, notes=run_notes(loop, spec, log),
-                       backend_note=loop.backend_note)  # fmt: skip
+                       backend_note=loop.backend_note, contacts=loop.contacts())  # fmt: skip
 
 
 def run_notes(loop: Any, spec: Any, log: SimLog) -> tuple[str, ...]:
@@ -514,12 +517,40 @@ def simulate_and_measure(
     if msg:
         warnings.warn(msg, FallbackWarning, stacklevel=3)
         notes.append(msg)
+    msg = contact_warning(loop.contacts())
+    if msg:
+        warnings.warn(msg, ContactWarning, stacklevel=3)
+        notes.append(msg)
     sv = None
     if swept:
         from dq_taskspace.analysis.sweep import geometry_from_robot, swept_volume
 
         sv = swept_volume(geometry_from_robot(robot), log.x if log.x_sweep is None else log.x_sweep)
     return log, metrics, sv
+
+
+class ContactWarning(UserWarning):
+    """The arm touched an obstacle (the MuJoCo plant simulates contact)."""
+
+
+def contact_warning(contacts: Any) -> str | None:
+    """The warning of a run whose arm touched an obstacle (a
+    :class:`~dq_taskspace.sim.plant.ContactReport` with contact steps), None otherwise."""
+    if contacts is None or contacts.steps == 0:
+        return None
+    return (
+        f"the arm touched an obstacle in {contacts.steps} plant steps (largest contact force "
+        f"{contacts.max_force_n:.3g} N; bodies: {', '.join(contacts.bodies)})"
+    )
+
+
+def contacts_json(contacts: Any) -> dict[str, Any] | None:
+    """The JSON's ``contacts``: ``{steps, max_force_n, bodies}``, None for a plant without
+    contact (the Pinocchio plant)."""
+    if contacts is None:
+        return None
+    return {"steps": contacts.steps, "max_force_n": contacts.max_force_n,
+            "bodies": list(contacts.bodies)}  # fmt: skip
 
 
 def fallback_warning(log: SimLog) -> str | None:
@@ -585,6 +616,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
         "robot": result.robot.name,
         "backend": result.backend,
         "plant": plant_json(s.plant, result.robot),
+        "contacts": contacts_json(result.contacts),
         "law": s.law_name,
         "trajectory": s.trajectory,
         "duration_s": result.simulated_s,

@@ -81,3 +81,41 @@ def test_cli_plant_flags() -> None:
     assert d["plant"]["kind"] == "mujoco"
     assert d["plant"]["armature_kgm2"] == [0.1] * 7
     assert d["backend"] == "native"
+
+
+def test_contact_is_real_and_avoidance_prevents_it() -> None:
+    """A target 22 cm ahead of the hand behind a low wall (a box, the plant's geom): without
+    the obstacle rows in the QP the hand hits the wall (contact steps, a force, the hand's
+    body named); with them, no contact at all (the QP keeps the margin)."""
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.geometry.shapes import Box
+    from dq_taskspace.jobs.loop import ReferenceSpec
+    from dq_taskspace.qp.constraints.obstacles import Obstacle
+    from dq_taskspace.robot.model import load_robot
+
+    robot = load_robot("panda")
+    x0 = robot.state(robot.q_home, np.zeros(7)).x
+    p0 = dq.dq_translation(x0)
+    target = dq.dq_from_pose7(np.r_[p0 + np.array([0.22, 0.0, 0.0]), x0[:4]])
+    wall = Obstacle(
+        Box(p0 + np.array([0.14, 0.0, -0.02]), (0.04, 0.3, 0.1)), margin=0.01, name="wall"
+    )
+    reports = {}
+    for avoid in (False, True):
+        loop = build_loop(
+            LoopSpec(
+                robot="panda",
+                observer=True,
+                plant=PlantSpec("mujoco"),
+                obstacles=(wall,),
+                avoidance=avoid,
+                reference=ReferenceSpec("pose", target=tuple(target), ramp=2.0),
+            )
+        )
+        loop.run(3.0)
+        reports[avoid] = loop.contacts()
+    hit, kept = reports[False], reports[True]
+    assert hit.steps > 10 and hit.max_force_n > 1.0 and "panda_joint7" in hit.bodies
+    assert kept.steps == 0 and kept.max_force_n == 0.0 and kept.bodies == ()
+    with pytest.raises(InvalidInput, match="avoidance: expected True or False"):
+        LoopSpec(avoidance="no")
