@@ -22,6 +22,7 @@ OsqpApi::OsqpApi(const std::string& path) {
   update_data_vec = reinterpret_cast<decltype(update_data_vec)>(get("osqp_update_data_vec"));
   update_data_mat = reinterpret_cast<decltype(update_data_mat)>(get("osqp_update_data_mat"));
   warm_start = reinterpret_cast<decltype(warm_start)>(get("osqp_warm_start"));
+  update_rho = reinterpret_cast<decltype(update_rho)>(get("osqp_update_rho"));
   solve = reinterpret_cast<decltype(solve)>(get("osqp_solve"));
   cleanup = reinterpret_cast<decltype(cleanup)>(get("osqp_cleanup"));
   // the settings struct of the headers compiled against must be the library's: its

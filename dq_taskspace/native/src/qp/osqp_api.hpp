@@ -1,6 +1,6 @@
 // OSQP's C API, resolved from the osqp wheel's own library (ext_builtin), loaded with dlopen from
 // the path Python gives: osqp_setup, osqp_update_data_vec, osqp_update_data_mat, osqp_warm_start,
-// osqp_solve are called through function pointers, the very build the Python path calls, so both
+// osqp_update_rho, osqp_solve are called through function pointers, the very build the Python path calls, so both
 // see the same iterates. The version string and the settings layout are checked before the first
 // use. Only the wheel's public headers are compiled against (osqp_configure.h).
 #pragma once
@@ -21,6 +21,7 @@ struct OsqpApi {
   decltype(&::osqp_update_data_vec) update_data_vec = nullptr;
   decltype(&::osqp_update_data_mat) update_data_mat = nullptr;
   decltype(&::osqp_warm_start) warm_start = nullptr;
+  decltype(&::osqp_update_rho) update_rho = nullptr;
   decltype(&::osqp_solve) solve = nullptr;
   decltype(&::osqp_cleanup) cleanup = nullptr;
 

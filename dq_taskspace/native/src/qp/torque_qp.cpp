@@ -82,9 +82,13 @@ void TorqueQP::setup_osqp(const std::vector<std::pair<std::string, double>>& set
   OSQPSettings s;
   osqp_.set_default_settings(&s);
   for (const auto& kv : settings) set_osqp_setting(s, kv.first, kv.second);
+  rho0_ = s.rho;
   // P: upper triangle, column j holds rows 0..j; A dense, all m n entries
   std::vector<OSQPInt> Pp(n + 1), Pi, Ap(n + 1), Ai;
   std::vector<OSQPFloat> Pxv, Axv;
+  ones_.assign(std::max(Px_.size(), Ax_.size()), 1.0);
+  lo0_.assign(m, -1.0);
+  hi0_.assign(m, 1.0);
   for (int j = 0; j < n; ++j) {
     Pp[j] = static_cast<OSQPInt>(Pi.size());
     for (int i = 0; i <= j; ++i) {
@@ -101,14 +105,20 @@ void TorqueQP::setup_osqp(const std::vector<std::pair<std::string, double>>& set
   Ap[n] = static_cast<OSQPInt>(Ai.size());
   OSQPCscMatrix P{n, n, Pp.data(), Pi.data(), Pxv.data(), Pp[n], -1, 0};
   OSQPCscMatrix A{m, n, Ap.data(), Ai.data(), Axv.data(), Ap[n], -1, 0};
-  std::vector<double> q0(n, 0.0), l0(m, -1.0), u0(m, 1.0);
-  OSQPInt err = osqp_.setup(&solver_, &P, q0.data(), &A, l0.data(), u0.data(), m, n, &s);
+  OSQPInt err = osqp_.setup(&solver_, &P, zeros_.data(), &A, lo0_.data(), hi0_.data(), m, n, &s);
   if (err) throw std::runtime_error("osqp_setup failed with code " + std::to_string(err));
 }
 
 void TorqueQP::reset() {
   fallbacks = solves = skipped = inaccurates = 0;
   have_last_qdd_ = false;
+  // OSQP as set up: its scaling is computed from the data of osqp_update_data_mat (the next step's
+  // update unscales with it, so it must be the set-up's), ρ (adapted along the history) back to
+  // the settings' with the factorisation made with it, x = y = z = 0
+  osqp_.update_data_vec(solver_, zeros_.data(), lo0_.data(), hi0_.data());
+  osqp_.update_data_mat(solver_, ones_.data(), nullptr, static_cast<OSQPInt>(Px_.size()), ones_.data(), nullptr,
+                        static_cast<OSQPInt>(Ax_.size()));
+  osqp_.update_rho(solver_, rho0_);
   osqp_.warm_start(solver_, zeros_.data(), zeros_.data());
 }
 

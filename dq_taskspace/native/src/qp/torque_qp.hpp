@@ -58,7 +58,9 @@ class TorqueQP {
 
   // TorqueQP.solve: τ, q̈ and the diagnostics into the output block
   void solve(const QPInput& in);
-  // counters to zero, OSQP's warm start to zero
+  // everything carried between steps to its state after construction: the counters, the warm
+  // start, and OSQP's internals (the set-up's placeholder data and so its scaling, ρ as set up
+  // with its factorisation, zero iterates)
   void reset();
 
   long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0;
@@ -97,6 +99,8 @@ class TorqueQP {
   Vec Wv_, qv1_, p_, l_, u_, last_qdd_, x_osqp_, y_osqp_, xr_, tau_, qdd_, excess_, Mv_, Axv_, side_;
   std::vector<int> act_;
   std::vector<double> Ax_, Px_, zeros_;
+  std::vector<double> ones_, lo0_, hi0_;  // OSQP's placeholder data: P, A entries 1, l = −1, u = 1
+  double rho0_ = 0.1;                     // ρ of the settings
   Eigen::LLT<Mat> llt_;
   KMat K_;
   KVec rhs_, sol_;
