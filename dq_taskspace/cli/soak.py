@@ -22,6 +22,7 @@ from dq_taskspace.cli._common import (
     positive,
     write_json,
 )
+from dq_taskspace.cli._plant import add_plant_flags, plant_spec_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -54,6 +55,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-observer", action="store_true",
                    help="no disturbance observer (default on; gain in the robot TOML)")  # fmt: skip
     add_backend_flag(p)
+    add_plant_flags(p)
     p.add_argument("--verbose", action="store_true", help="one line per target")
     p.add_argument("--quiet", action="store_true", help="no summary")
     add_json_flag(p)
@@ -118,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
         observer=not args.no_observer,
         route=args.route,
         backend=args.backend,
+        plant=plant_spec_from_args(args),
     )
     check_writable(json_path=args.json)
     text_out = sys.stderr if args.json == "-" else sys.stdout

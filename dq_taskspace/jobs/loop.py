@@ -385,6 +385,7 @@ class Loop:
         controller, simulator, backend, note = _control(
             self.spec, self.plant, self.robot, self.law, trajectory, self.qp,
             self.simulator.on_control_step, self.wrap, self.observer, posture,
+            self.simulator.dynamics,
         )  # fmt: skip
         return replace(self, trajectory=trajectory, controller=controller, simulator=simulator,
                        backend=backend, posture=posture, route=None,
@@ -432,6 +433,7 @@ def _control(
     wrap: Callable[[TaskSpaceController], Controller] | None = None,
     observer: MomentumObserver | None = None,
     posture: Any = None,
+    dynamics: Any = None,
 ) -> tuple[Any, Simulator, str, str | None]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
     controller, backend, note = _backend(
@@ -442,11 +444,6 @@ def _control(
         raise InvalidInput("wrap: a wrapped controller runs on the python backend only "
                            "(the native loop never calls it)", name="wrap")  # fmt: skip
     f = spec.faults
-    dynamics = None
-    if spec.plant.kind == "mujoco":
-        from dq_taskspace.sim.plant import MujocoPlant
-
-        dynamics = MujocoPlant(plant, spec.obstacles, **spec.plant.overrides)
     simulator = Simulator(
         plant,
         controller if wrap is None else wrap(controller),
@@ -534,9 +531,14 @@ def build_loop(
         constraints = (*default_constraints(), avoid)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)
     observer = MomentumObserver(ctrl_robot, dt=spec.period) if spec.observer else None
+    dynamics = None  # the MuJoCo plant, one per loop (its retargeted loops drive it too)
+    if spec.plant.kind == "mujoco":
+        from dq_taskspace.sim.plant import MujocoPlant
+
+        dynamics = MujocoPlant(plant, spec.obstacles, **spec.plant.overrides)
     controller, simulator, backend, note = _control(spec, plant, ctrl_robot, law, trajectory, qp,
                                                     on_control_step, wrap, observer,
-                                                    posture)  # fmt: skip
+                                                    posture, dynamics)  # fmt: skip
     q0.setflags(write=False)
     v0.setflags(write=False)
     return Loop(spec, plant, ctrl_robot, law, trajectory, qp, controller, simulator, q0, v0,

@@ -42,7 +42,7 @@ import math
 import resource
 import warnings
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -51,6 +51,7 @@ import numpy as np
 from dq_taskspace._checks import integer, number_in
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.laws import ARM_LAWS, Law, law_class
+from dq_taskspace.sim.plant import PlantSpec
 
 __all__ = [
     "SoakResult",
@@ -123,6 +124,8 @@ class SoakSpec:
     backend: str | None = None
     """``native``, ``python`` or None (native when built), as
     :attr:`~dq_taskspace.jobs.loop.LoopSpec.backend`."""
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    """The simulated arm (:attr:`~dq_taskspace.jobs.loop.LoopSpec.plant`)."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it)."""
@@ -299,7 +302,8 @@ def run_soak(
 
     robot = load_robot(spec.robot)
     loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
-                         observer=spec.observer, backend=spec.backend)  # fmt: skip
+                         observer=spec.observer, backend=spec.backend,
+                         plant=spec.plant)  # fmt: skip
     loop: Loop | None = None  # built on the first target, then retargeted (same law, QP and
     # observer: its estimate carries over from target to target, like the arm's state)
     rng = np.random.default_rng(spec.seed)
@@ -443,6 +447,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "hold_s": s.hold,
         "observer": s.observer,
         "backend": result.backend,
+        "plant": s.plant.kind,
         "route": s.route,
         "routes": result.routes,
         "reached_at_rest": sum(r.reached and r.final_speed <= 0.05 for r in result.records),

@@ -119,3 +119,14 @@ def test_contact_is_real_and_avoidance_prevents_it() -> None:
     assert kept.steps == 0 and kept.max_force_n == 0.0 and kept.bodies == ()
     with pytest.raises(InvalidInput, match="avoidance: expected True or False"):
         LoopSpec(avoidance="no")
+
+
+def test_a_soak_on_mujoco_reaches_its_targets() -> None:
+    """soak --plant mujoco: the retargeted loops drive one MuJoCo plant (its state carries
+    over from target to target); every target reached, no violation."""
+    from dq_taskspace.jobs.soak import SoakSpec, run_soak
+
+    result = run_soak(SoakSpec(minutes=0.1, hold=3.0, seed=5, plant=PlantSpec("mujoco")))
+    assert result.passed, result
+    assert len(result.records) == 2
+    assert all(not r.failures for r in result.records)
