@@ -27,8 +27,17 @@ sees the states it sees in use:
 * ``step_unconstrained_first_us``: the whole step with ``TorqueQP(unconstrained_first=True)``
   (OSQP skipped when the closed form is feasible) of the backend, with its ratio to the floor
   and the share of steps it skipped OSQP on;
-* ``pinocchio_floor_us``: ``computeAllTerms`` + ``updateFramePlacements`` + frame Jacobian +
-  frame acceleration alone (what Pinocchio itself costs);
+* ``pinocchio_floor_us``: what Pinocchio itself costs in the step. On the native backend it is
+  measured inside the compiled module (``NativeController.bench_step``, issue 22): the very
+  Pinocchio calls the step makes (``forwardKinematics(q, v, 0)`` + ``crba`` + ``nonLinearEffects``
+  + frame placement, Jacobian, velocity, acceleration: the minimal calls that give M, h, J and
+  J̇q̇), on the step's own Pinocchio data and interleaved with the step (same model, same cache),
+  timed in C++ like ``native_step_in_module_us`` (the step as the jobs run it, timed in C++ in
+  the same calls), which ``ratio_step_over_floor`` divides by it;
+  ``pinocchio_floor_compute_all_terms_us`` is ``computeAllTerms`` + the same frame calls (what
+  :meth:`Robot.state` calls) measured the same way, beside it. On the Python backend, and as
+  ``pinocchio_floor_python_us`` always: ``computeAllTerms`` + ``updateFramePlacements`` + frame
+  Jacobian + frame acceleration called from Python (binding overhead included);
 * ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz
   (``run_track`` of the backend: with ``native`` the whole closed loop is compiled), the median
   of :data:`SIM_REPEATS` runs (a native run takes about 0.1 s, short enough for a scheduler
@@ -65,7 +74,7 @@ SIM_REPEATS = 5
 TARGETS = {
     "step_us.median": ("<=", 100.0),
     "ratio_naive_over_step": (">=", 20.0),
-    "ratio_step_over_floor": ("<=", 3.0),
+    "ratio_step_over_floor": ("<=", 1.3),  # issue 22: against the in-module floor
     "sim_realtime_factor": (">=", 100.0),
     "swept_volume_s": ("<=", 1.0),
 }
@@ -138,7 +147,8 @@ def run_bench(
     for law in laws.values():
         law.reset()
     dq_law = laws["dq"]
-    nat = nat_first = None
+    nat = nat_first = nat_bench = None
+    n_in = np.zeros((total, 3), dtype=np.int64)  # in-module: floor, step, computeAllTerms
     n_native = np.zeros(total, dtype=np.int64)
     n_native_first = np.zeros(total, dtype=np.int64)
     n_native_osqp = np.zeros(total)
@@ -151,6 +161,7 @@ def run_bench(
             return native_controller(py_loop.controller, unconstrained_first=first)
 
         nat, nat_first = twin(False), twin(True)
+        nat_bench = twin(True)  # the step timed in C++ between the floor's calls
         nat_step, nat_first_step = nat.step_raw, nat_first.step_raw
     for i in range(total):
         q, v, t = qs[i], vs[i], float(ts[i])
@@ -198,6 +209,7 @@ def run_bench(
             a = perf()
             nat_first_step(t, q, v)
             n_native_first[i] = perf() - a
+            n_in[i] = nat_bench.bench_step(t, q, v)
             n_native_osqp[i], native_iters[i] = nat.osqp_solve_time_s, nat.iterations
             fallbacks += int(i >= warmup and nat.last_fallback)
 
@@ -262,7 +274,9 @@ def run_bench(
     first = n_first[sl] if nat is None else n_native_first[sl]
     first_qp = qp_first if nat_first is None else nat_first
     first_skipped = first_qp.skipped_count / max(1, first_qp.solve_count)
-    floor = _stats(n_floor[sl])
+    py_floor = _stats(n_floor[sl])
+    floor = py_floor if nat is None else _stats(n_in[sl, 0])
+    step_in = step if nat is None else _stats(n_in[sl, 1])
     naive_s = _stats(naive)
     qp_s = _stats(n_qp[sl])
     out: dict[str, Any] = {
@@ -296,8 +310,12 @@ def run_bench(
         "ratio_step_unconstrained_first_over_floor": float(np.median(first) / 1e3)
         / floor["median"],
         "pinocchio_floor_us": floor,
+        "pinocchio_floor_in_module": nat is not None,
+        "pinocchio_floor_compute_all_terms_us": None if nat is None else _stats(n_in[sl, 2]),
+        "pinocchio_floor_python_us": py_floor,
+        "native_step_in_module_us": None if nat is None else step_in,
         "ratio_naive_over_step": naive_s["median"] / step["median"],
-        "ratio_step_over_floor": step["median"] / floor["median"],
+        "ratio_step_over_floor": step_in["median"] / floor["median"],
         "sim_realtime_factor": rtf,
         "sim_realtime_factor_cpu": rtf_cpu,
         "sim_realtime_factor_runs": rtf_runs,
@@ -347,7 +365,13 @@ def bench_table(out: dict[str, Any]) -> str:
           if out["native_step_us"] is not None else []),
         (f"whole control step ({out['backend']})", ms(out["step_us"])),
         ("qpsolvers.solve_qp osqp/call", ms(out["naive_qpsolvers_osqp_us"])),
-        ("Pinocchio floor", ms(out["pinocchio_floor_us"])),
+        ("Pinocchio floor" + (" (in the module)" if out["pinocchio_floor_in_module"] else ""),
+         ms(out["pinocchio_floor_us"])),
+        *([("  computeAllTerms instead", ms(out["pinocchio_floor_compute_all_terms_us"])),
+           ("whole control step, native, timed in the module",
+            ms(out["native_step_in_module_us"]))]
+          if out["pinocchio_floor_in_module"] else []),
+        ("Pinocchio floor, called from Python", ms(out["pinocchio_floor_python_us"])),
         ("naive / step", f"{out['ratio_naive_over_step']:.1f}x"),
         ("naive / native QP", f"{out['speedup_native_qp_vs_qpsolvers']:.1f}x"),
         ("step / floor", f"{out['ratio_step_over_floor']:.2f}x"),

@@ -326,6 +326,17 @@ class NativeController:
             self._lock.release()
 
     # ------------------------------------------------------------------ stepping
+    def bench_step(self, t: float, q: Any, v: Any) -> tuple[int, int, int]:
+        """One step at time ``t`` [s] from ``q``, ``v`` (as :meth:`step_raw`, the outputs in the
+        views), timed inside the compiled module between the Pinocchio calls alone, all three on
+        the step's own Pinocchio data (same model, same cache), for ``dq-taskspace bench``:
+        ``(floor, step, compute_all_terms)`` [ns], ``floor`` the Pinocchio calls the step makes
+        (forwardKinematics(q, v, 0) + crba + nonLinearEffects + the frame placement, Jacobian,
+        velocity and acceleration), ``compute_all_terms`` computeAllTerms + the same frame calls
+        (what :meth:`Robot.state` calls)."""
+        with self.using() as core:
+            return core.bench_step(float(t), q, v)
+
     def step_raw(self, t: float, q: Any, v: Any) -> int:
         """One native step at time ``t`` [s] for the measurement ``q`` (nq,) [rad], ``v``
         (nv,) [rad/s]: the status code; the outputs stay in the views (``last_*``). Bad input

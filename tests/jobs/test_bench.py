@@ -53,9 +53,14 @@ def test_bench_json_has_every_field():
 
     assert data["backend"] == ("native" if native_available() else "python")
     if data["backend"] == "native":
-        for key in ("native_step_us", "native_step_osqp_every_step_us"):
+        for key in ("native_step_us", "native_step_osqp_every_step_us", "native_step_in_module_us",
+                    "pinocchio_floor_compute_all_terms_us"):  # fmt: skip
             assert data[key]["median"] > 0
         assert data["speedup_native_over_python"] > 0
+        # the floor is the in-module one and the ratio divides the in-module step by it
+        assert data["pinocchio_floor_in_module"] is True
+        ratio = data["native_step_in_module_us"]["median"] / data["pinocchio_floor_us"]["median"]
+        assert data["ratio_step_over_floor"] == ratio
     assert "whole control step" in proc.stderr  # the table goes to stderr when JSON is stdout
 
 

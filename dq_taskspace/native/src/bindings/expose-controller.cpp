@@ -183,6 +183,16 @@ void expose_controller(py::module_& m) {
             return nc.c.step(t, q.data(), v.data());
           },
           py::arg("t"), py::arg("q"), py::arg("v"))
+      .def(
+          "bench_step",
+          [](NativeController& nc, double t, const Arr& q, const Arr& v) {
+            nc.check_qv(q, v);
+            nc.loop.probe.reset(0);
+            long ns[3];
+            nc.c.bench_step(t, q.data(), v.data(), ns);
+            return py::make_tuple(ns[0], ns[1], ns[2]);
+          },
+          py::arg("t"), py::arg("q"), py::arg("v"))
       .def("reset", [](NativeController& nc) { nc.c.reset(); })
       .def("observer_memory", &observer_memory)
       .def("set_observer_memory", &set_observer_memory, py::arg("memory"))

@@ -1,6 +1,7 @@
 // The compiled control step (controller.hpp).
 #include "control/controller.hpp"
 
+#include <chrono>
 #include <cstring>
 #include <stdexcept>
 
@@ -182,6 +183,22 @@ int Controller::step(double t, const double* q, const double* v) {
   os[S_SWITCHES] = static_cast<double>(law_.switches);
   write_counters();
   return static_cast<int>(os[S_STATUS]);
+}
+
+void Controller::bench_step(double t, const double* q, const double* v, long* ns) {
+  using clock = std::chrono::steady_clock;
+  auto since = [](clock::time_point a) {
+    return static_cast<long>(std::chrono::duration_cast<std::chrono::nanoseconds>(clock::now() - a).count());
+  };
+  auto a = clock::now();
+  robot_->pinocchio_calls(q, v, RobotTerms::STATE_CALLS);
+  ns[0] = since(a);
+  a = clock::now();
+  step(t, q, v);
+  ns[1] = since(a);
+  a = clock::now();
+  robot_->pinocchio_calls(q, v, RobotTerms::COMPUTE_ALL_TERMS);
+  ns[2] = since(a);
 }
 
 void Controller::write_counters() {

@@ -71,6 +71,10 @@ class Controller {
   // One control step at time t [s] from (q, v): the torque in out()[tau] and the diagnostics;
   // returns the status code (enum Status).
   int step(double t, const double* q, const double* v);
+  // bench (issue 22 item 2): at (t, q, v), interleaved on the step's own Pinocchio data, the
+  // wall time [ns] of the Pinocchio calls the step makes alone (ns[0]), of the step (ns[1]) and
+  // of computeAllTerms + frame calls, Robot.state's (ns[2]); the step's outputs as step()'s
+  void bench_step(double t, const double* q, const double* v, long* ns);
   // the reference at t (the trajectory's eval)
   void reference(double t, double* x8, double* tw, double* dtw) const { traj_.eval(t, x8, tw, dtw); }
 

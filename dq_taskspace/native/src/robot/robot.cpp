@@ -10,6 +10,7 @@
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
@@ -24,6 +25,15 @@ struct RobotTerms::Impl {
   pinocchio::Data data, gdata, kdata;  // the State and ABA; gravity and pose; motion
   pinocchio::FrameIndex fid = 0;
   Eigen::Matrix<double, 6, Eigen::Dynamic> Jp;
+  Eigen::VectorXd zero;  // q̈ = 0
+  double sink = 0.0;     // pinocchio_calls' results, so that they are computed
+
+  // the kinematics and dynamics of state(): M (upper triangle), nle, oMi, v, a (of q̈ = 0), J
+  void terms(const Eigen::Map<const Vec>& q, const Eigen::Map<const Vec>& v) {
+    pinocchio::forwardKinematics(model, data, q, v, zero);
+    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+    pinocchio::nonLinearEffects(model, data, q, v);
+  }
 };
 
 namespace {
@@ -59,6 +69,7 @@ RobotTerms::RobotTerms(const std::string& model_text, int frame_id) : impl_(new 
   impl_->gdata = pinocchio::Data(impl_->model);
   impl_->kdata = pinocchio::Data(impl_->model);
   impl_->Jp = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, impl_->model.nv);
+  impl_->zero = Eigen::VectorXd::Zero(impl_->model.nv);
 }
 
 RobotTerms::~RobotTerms() = default;
@@ -72,7 +83,7 @@ void RobotTerms::state(const double* q, const double* v, double* x, double* twis
   auto& d = impl_->data;
   const auto fid = impl_->fid;
   Eigen::Map<const Vec> qm(q, m.nq), vm(v, m.nv);
-  pinocchio::computeAllTerms(m, d, qm, vm);
+  impl_->terms(qm, vm);
   dq_of(pinocchio::updateFramePlacement(m, d, fid), x);
   auto& Jp = impl_->Jp;
   pinocchio::getFrameJacobian(m, d, fid, pinocchio::LOCAL, Jp);
@@ -82,6 +93,20 @@ void RobotTerms::state(const double* q, const double* v, double* x, double* twis
   M = d.M;  // Pinocchio fills the upper triangle
   M.triangularView<Eigen::StrictlyLower>() = d.M.transpose();
   h = d.nle;
+}
+
+void RobotTerms::pinocchio_calls(const double* q, const double* v, int which) {
+  auto& m = impl_->model;
+  auto& d = impl_->data;
+  const auto fid = impl_->fid;
+  Eigen::Map<const Vec> qm(q, m.nq), vm(v, m.nv);
+  if (which == COMPUTE_ALL_TERMS) pinocchio::computeAllTerms(m, d, qm, vm);
+  else impl_->terms(qm, vm);
+  pinocchio::updateFramePlacement(m, d, fid);
+  pinocchio::getFrameJacobian(m, d, fid, pinocchio::LOCAL, impl_->Jp);
+  const pinocchio::Motion vel = pinocchio::getFrameVelocity(m, d, fid, pinocchio::LOCAL);
+  const pinocchio::Motion acc = pinocchio::getFrameAcceleration(m, d, fid, pinocchio::LOCAL);
+  impl_->sink += vel.linear()[0] + acc.linear()[0] + impl_->Jp(0, 0);  // the results are used
 }
 
 void RobotTerms::gravity(const double* q, Eigen::VectorXd& g) {
