@@ -38,6 +38,16 @@ sees the states it sees in use:
   :meth:`Robot.state` calls) measured the same way, beside it. On the Python backend, and as
   ``pinocchio_floor_python_us`` always: ``computeAllTerms`` + ``updateFramePlacements`` + frame
   Jacobian + frame acceleration called from Python (binding overhead included);
+* ``step_latency_histogram`` (native backend, issue 22 item 5): per-step wall-time histograms
+  of the native step as the jobs run it, on the closed loop's states (``closed_loop``) and on
+  the same states perturbed (``perturbed``: q + N(0, PERTURB_Q²) [rad], v + N(0, PERTURB_V²)
+  [rad/s], fixed seed, on their own controller), counts over :data:`HIST_EDGES_US`;
+  ``perturbed_step_us {median, p99}`` with ``perturbed_p99_over_median`` and
+  ``perturbed_step_cpu_us`` (the thread's CPU time of the same steps: a wall-time tail absent
+  from it is preemption by other processes, not the step), the share of
+  perturbed steps on which OSQP ran and, to attribute the tail, the median OSQP iterations
+  and the OSQP share of the slowest 1 % of perturbed steps against the rest
+  (``perturbed_tail``);
 * ``sim_realtime_factor``: simulated seconds per wall second of a 10 s run at 1 kHz
   (``run_track`` of the backend: with ``native`` the whole closed loop is compiled), the median
   of :data:`SIM_REPEATS` runs (a native run takes about 0.1 s, short enough for a scheduler
@@ -65,10 +75,15 @@ import numpy as np
 
 from dq_taskspace._checks import integer, number_in
 
-__all__ = ["SIM_REPEATS", "TARGETS", "run_bench"]
+__all__ = ["HIST_EDGES_US", "PERTURB_Q", "PERTURB_V", "SIM_REPEATS", "TARGETS", "run_bench"]
 
 #: Runs of the closed-loop simulation behind ``sim_realtime_factor`` (the median is reported).
 SIM_REPEATS = 5
+
+#: Bin edges [µs] of the per-step latency histograms (5 a decade from 1 µs to 10 ms).
+HIST_EDGES_US = [round(10 ** (k / 5), 3) for k in range(21)]
+#: The perturbation of the closed loop's states for the latency tail [rad, rad/s].
+PERTURB_Q, PERTURB_V = 0.01, 0.1
 
 #: Targets on the 2-core development machine (issue 7).
 TARGETS = {
@@ -213,6 +228,8 @@ def run_bench(
             n_native_osqp[i], native_iters[i] = nat.osqp_solve_time_s, nat.iterations
             fallbacks += int(i >= warmup and nat.last_fallback)
 
+    latency = None if nat is None else _latency(twin(True), ts, qs, vs, n_native_first, warmup)
+
     # the same QP through qpsolvers, per call
     import qpsolvers
 
@@ -314,6 +331,7 @@ def run_bench(
         "pinocchio_floor_compute_all_terms_us": None if nat is None else _stats(n_in[sl, 2]),
         "pinocchio_floor_python_us": py_floor,
         "native_step_in_module_us": None if nat is None else step_in,
+        **(latency or {"step_latency_histogram": None, "perturbed_step_us": None}),
         "ratio_naive_over_step": naive_s["median"] / step["median"],
         "ratio_step_over_floor": step_in["median"] / floor["median"],
         "sim_realtime_factor": rtf,
@@ -332,6 +350,56 @@ def run_bench(
         for key, (op, val) in TARGETS.items()
     }
     return out
+
+
+def _hist(ns: np.ndarray) -> list[int]:
+    """Counts of the timings ``ns`` [ns] in the bins of :data:`HIST_EDGES_US` (the last bin
+    open above, the first below)."""
+    edges = np.array(HIST_EDGES_US[1:-1]) * 1e3
+    return np.bincount(np.searchsorted(edges, ns, side="right"), minlength=len(edges) + 1).tolist()
+
+
+def _latency(nat: Any, ts: np.ndarray, qs: np.ndarray, vs: np.ndarray, closed: np.ndarray,
+             warmup: int) -> dict[str, Any]:  # fmt: skip
+    """The per-step latency figures (see the module doc): the native step ``nat`` (its own
+    controller) on the perturbed states, and the histogram of the closed loop's ``closed``."""
+    rng = np.random.default_rng(0)
+    pq = qs + rng.normal(scale=PERTURB_Q, size=qs.shape)
+    pv = vs + rng.normal(scale=PERTURB_V, size=vs.shape)
+    perf, cpu = time.perf_counter_ns, time.thread_time_ns
+    total = len(ts)
+    n = np.empty(total, dtype=np.int64)
+    c = np.empty(total, dtype=np.int64)
+    iters = np.empty(total, dtype=np.int64)
+    for i in range(total):
+        c0 = cpu()
+        a = perf()
+        nat.step_raw(float(ts[i]), pq[i], pv[i])
+        n[i] = perf() - a
+        c[i] = cpu() - c0
+        iters[i] = nat.iterations
+    n, c, iters = n[warmup:], c[warmup:], iters[warmup:]
+    st = _stats(n)
+    slow = n >= np.percentile(n, 99)
+    return {
+        "step_latency_histogram": {
+            "edges_us": HIST_EDGES_US,
+            "closed_loop": _hist(closed[warmup:]),
+            "perturbed": _hist(n),
+        },
+        "perturbed_step_us": st,
+        "perturbed_p99_over_median": st["p99"] / st["median"],
+        # the thread's CPU time of the same steps: a wall-time tail that is not here is the
+        # scheduler's (other processes on the cores), not the step's
+        "perturbed_step_cpu_us": _stats(c),
+        "perturbed_osqp_share": float(np.mean(iters > 0)),
+        "perturbed_tail": {
+            "osqp_iterations_median_slowest_1pct": float(np.median(iters[slow])),
+            "osqp_iterations_median_rest": float(np.median(iters[~slow])),
+            "osqp_share_slowest_1pct": float(np.mean(iters[slow] > 0)),
+            "osqp_share_rest": float(np.mean(iters[~slow] > 0)),
+        },
+    }
 
 
 def _met(out: dict[str, Any], key: str, op: str, val: float) -> bool:
@@ -375,6 +443,10 @@ def bench_table(out: dict[str, Any]) -> str:
         ("naive / step", f"{out['ratio_naive_over_step']:.1f}x"),
         ("naive / native QP", f"{out['speedup_native_qp_vs_qpsolvers']:.1f}x"),
         ("step / floor", f"{out['ratio_step_over_floor']:.2f}x"),
+        *([("native step, perturbed states", ms(out["perturbed_step_us"])
+            + f"  (p99 {out['perturbed_p99_over_median']:.1f}x median, OSQP on "
+              f"{100 * out['perturbed_osqp_share']:.0f} %)")]
+          if out["perturbed_step_us"] is not None else []),
         ("step, unconstrained_first QP", ms(out["step_unconstrained_first_us"])
          + f"  ({out['ratio_step_unconstrained_first_over_floor']:.2f}x floor, OSQP skipped "
            f"on {100 * out['unconstrained_first_skipped']:.0f} % of steps)"),

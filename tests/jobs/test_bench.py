@@ -61,6 +61,11 @@ def test_bench_json_has_every_field():
         assert data["pinocchio_floor_in_module"] is True
         ratio = data["native_step_in_module_us"]["median"] / data["pinocchio_floor_us"]["median"]
         assert data["ratio_step_over_floor"] == ratio
+        # the per-step latency histograms count every timed step, in len(edges) - 1 bins
+        hist = data["step_latency_histogram"]
+        for key in ("closed_loop", "perturbed"):
+            assert len(hist[key]) == len(hist["edges_us"]) - 1 and sum(hist[key]) == 60
+        assert data["perturbed_step_us"]["median"] > 0 and 0 <= data["perturbed_osqp_share"] <= 1
     assert "whole control step" in proc.stderr  # the table goes to stderr when JSON is stdout
 
 
