@@ -159,7 +159,7 @@ def test_control_step_timing_covers_every_step() -> None:
 
 
 def test_a_coarse_dt_reports_the_simulated_duration(cli) -> None:
-    code, data, err = _json(cli, ["track", "--dt", "0.6", "--duration", "1"])
+    code, data, err = _json(cli, ["track", "--dt", "0.6", "--period", "12", "--duration", "1"])
     assert code == 0, err
     assert data["duration_s"] == pytest.approx(1.2)
     assert data["duration_requested_s"] == 1.0 and data["steps"] == 2
