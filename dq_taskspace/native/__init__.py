@@ -245,7 +245,11 @@ class NativeController:
     """
 
     def __init__(
-        self, ctrl: TaskSpaceController, *, unconstrained_first: bool | None = None
+        self,
+        ctrl: TaskSpaceController,
+        *,
+        unconstrained_first: bool | None = None,
+        active_set: bool = False,
     ) -> None:
         core, reason = _load()
         if core is None:
@@ -258,6 +262,8 @@ class NativeController:
         if unconstrained_first is not None:
             qp_cfg["unconstrained_first"] = int(bool(unconstrained_first))
         self.unconstrained_first = bool(qp_cfg["unconstrained_first"])
+        # the dense active-set solve before OSQP (issue 22 item 1), off by default
+        qp_cfg["active_set"] = int(bool(active_set))
         cfg: dict[str, Any] = {
             **qp_cfg,
             **_config_of(ctrl.law, "law"),
@@ -623,7 +629,10 @@ def status_string(code: int, osqp_status: int) -> str:
 
 
 def native_controller(
-    ctrl: TaskSpaceController, *, unconstrained_first: bool | None = None
+    ctrl: TaskSpaceController,
+    *,
+    unconstrained_first: bool | None = None,
+    active_set: bool = False,
 ) -> NativeController:
     """The native twin of ``ctrl`` (same robot, law, trajectory, QP settings, governor,
     disturbance observer and posture reference: a JointPath's ``posture``).
@@ -632,7 +641,10 @@ def native_controller(
     OSQP on the steps whose closed-form optimum ``−P⁻¹p`` meets every constraint (it is then
     the exact solution of the strictly convex QP, the one OSQP + refinement returns, to
     round-off) and runs OSQP, warm-started from the last solution, on the others; the jobs'
-    native backend uses it (DESIGN.md §5). Raises :class:`NativeUnsupported` naming what it
+    native backend uses it (DESIGN.md §5). ``active_set`` (off by default) solves the steps
+    the closed form does not meet by a dense primal active-set iteration warm-started from the
+    last step's active set (at most 3 nv KKT solves), OSQP + refinement when it does not
+    converge (issue 22 item 1). Raises :class:`NativeUnsupported` naming what it
     does not implement (or why the module is unavailable)."""
     from ..control.controller import TaskSpaceController
 
@@ -640,7 +652,7 @@ def native_controller(
         return ctrl
     if not isinstance(ctrl, TaskSpaceController):
         raise NativeUnsupported(f"the native step replaces a TaskSpaceController, not {ctrl!r}")
-    return NativeController(ctrl, unconstrained_first=unconstrained_first)
+    return NativeController(ctrl, unconstrained_first=unconstrained_first, active_set=active_set)
 
 
 def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration: float) -> SimLog:

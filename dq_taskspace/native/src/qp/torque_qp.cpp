@@ -29,6 +29,7 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   posture_kd_ = cfg.posture_kd;
   damp_ = cfg.fallback_damping;
   unconstrained_first_ = cfg.unconstrained_first;
+  active_set_ = cfg.active_set;
   for (int i = 0; i < 6; ++i) sw_[i] = std::sqrt(cfg.task_weight[i]);
   unit_w_ = true;
   for (int i = 0; i < 6; ++i) unit_w_ = unit_w_ && cfg.task_weight[i] == 1.0;
@@ -69,6 +70,7 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   Mv_ = Vec::Zero(n);
   Axv_ = Vec::Zero(m);
   side_ = Vec::Zero(m);
+  last_side_ = Vec::Zero(m);
   act_.assign(m, 0);
   setup_osqp(cfg.osqp_settings);  // TorqueQP._setup_osqp: dense fixed patterns, placeholder data
 }
@@ -110,8 +112,9 @@ void TorqueQP::setup_osqp(const std::vector<std::pair<std::string, double>>& set
 }
 
 void TorqueQP::reset() {
-  fallbacks = solves = skipped = inaccurates = 0;
+  fallbacks = solves = skipped = inaccurates = active_set_solves = 0;
   have_last_qdd_ = false;
+  last_side_.setZero();
   // OSQP as set up: its scaling is computed from the data of osqp_update_data_mat (the next step's
   // update unscales with it, so it must be the set-up's), ρ (adapted along the history) back to
   // the settings' with the factorisation made with it, x = y = z = 0
@@ -255,8 +258,6 @@ void TorqueQP::active_guess(const Vec& y) {
 
 // TorqueQP._refine: exact solution on OSQP's active set; true with xr_ when accepted
 bool TorqueQP::refine(const Vec& y) {
-  const int n = n_;
-  const int m2 = m_;
   if (y.squaredNorm() <= 1e-24) {
     if (dposv(P_, -p_, xr_) && violation(xr_) <= FEAS_TOL) {
       side_.setZero();  // no active row
@@ -264,7 +265,16 @@ bool TorqueQP::refine(const Vec& y) {
     }
   }
   active_guess(y);
-  for (int it = 0; it < REFINE_ITERS; ++it) {
+  return refine_loop(REFINE_ITERS);
+}
+
+// the primal active-set iteration from side_: the KKT point of the active rows, then drop the
+// row of the most negative multiplier or add the most violated row; true with xr_ at a KKT point
+// (every multiplier >= 0, every row met to FEAS_TOL: the optimum of the strictly convex QP)
+bool TorqueQP::refine_loop(int iters) {
+  const int n = n_;
+  const int m2 = m_;
+  for (int it = 0; it < iters; ++it) {
     int m = 0;
     for (int i = 0; i < m2; ++i)
       if (side_[i] != 0.0) act_[m++] = i;
@@ -396,7 +406,23 @@ void TorqueQP::solve(const QPInput& in) {
       return;
     }
   }
+  if (active_set_ && active_set_solve()) return;
   osqp_solve();
+}
+
+// issue 22 item 1: the active-set iteration warm-started from the last step's active set, in
+// at most 3 n iterations; OSQP runs when it does not converge
+bool TorqueQP::active_set_solve() {
+  const auto t0 = std::chrono::steady_clock::now();
+  side_ = last_side_;
+  if (!refine_loop(3 * n_)) return false;
+  const double dt_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ++active_set_solves;
+  last_side_ = side_;
+  have_last_qdd_ = true;
+  last_qdd_ = xr_;
+  finish(xr_, ST_SOLVED, 0, dt_s, 0, true);
+  return true;
 }
 
 // OSQP's update + warm-started solve, then the refinement, the torque check or the fallback
@@ -426,6 +452,7 @@ void TorqueQP::osqp_solve() {
       if (unconstrained(iters, dt_s)) return;
     }
     if (refine(y_osqp_)) {
+      last_side_ = side_;
       finish(xr_, ST_SOLVED, iters, dt_s, sv, true);
     } else {  // OSQP's answer, unverified: status "inaccurate", active set from y
       active_guess(y_osqp_);
@@ -437,6 +464,7 @@ void TorqueQP::osqp_solve() {
   }
   if (sv == OSQP_SOLVED_INACCURATE || sv == OSQP_MAX_ITER_REACHED) {
     if (refine(y_osqp_)) {
+      last_side_ = side_;
       finish(xr_, ST_SOLVED_REFINED, iters, dt_s, sv, true);
       return;
     }

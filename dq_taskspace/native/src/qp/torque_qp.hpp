@@ -32,6 +32,9 @@ struct QPConfig {
   double w_posture = 0, w_tau = 0, posture_kp = 0, posture_kd = 0, dt = 1e-3, position_margin = 0;
   double max_braking = 4, fallback_damping = 10, braking_fraction = 1;
   bool unconstrained_first = false;
+  // a dense primal active-set solve before OSQP (issue 22 item 1), warm-started from the last
+  // step's active set; OSQP stays the fallback when it does not converge
+  bool active_set = false;
   std::vector<std::pair<std::string, double>> osqp_settings;  // name, value (osqp_api.hpp)
 };
 
@@ -63,7 +66,7 @@ class TorqueQP {
   // with its factorisation, zero iterates)
   void reset();
 
-  long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0;
+  long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0, active_set_solves = 0;
 
  private:
   void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
@@ -78,6 +81,8 @@ class TorqueQP {
   double violation(const Vec& xr);
   void active_guess(const Vec& y);
   bool refine(const Vec& y);
+  bool refine_loop(int iters);
+  bool active_set_solve();
   void finish(const Vec& qdd_in, int status, long iters, double dt_s, int osqp_status, bool have_side);
   void fallback(int status, int osqp_status, long iters, double dt_s);
   void osqp_solve();
@@ -94,7 +99,8 @@ class TorqueQP {
   Vec tau_lim_, q_home_, act_tol_;
   double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, damp_ = 10;
   double sw_[6] = {}, swt_ = 0, wp_ = NaN;
-  bool unit_w_ = true, unconstrained_first_ = false, have_last_qdd_ = false;
+  bool unit_w_ = true, unconstrained_first_ = false, have_last_qdd_ = false, active_set_ = false;
+  Vec last_side_;  // the last solved step's active set (the active-set solve's warm start)
   Mat G_, S_, P_, At_;
   Vec Wv_, qv1_, p_, l_, u_, last_qdd_, x_osqp_, y_osqp_, xr_, tau_, qdd_, excess_, Mv_, Axv_, side_;
   std::vector<int> act_;
