@@ -1,8 +1,10 @@
-"""Plain-float single-pose kernels (the hot path), one copy for the whole package.
+"""Plain-float single-pose kernels of the trajectories' per-step reference (the Python path's
+hot path: the batched :mod:`dq_taskspace.geometry.dualquat` form of a circle's reference takes
+about 40 times as long for one time, measured in issue 19's rebuild).
 
 A numpy call on a 3- to 8-vector costs about a microsecond, more than the arithmetic it does;
-these functions take and return tuples of Python floats (unpack a numpy input once with
-:func:`as_floats`). Each is checked against the batched :mod:`dq_taskspace.geometry.dualquat`
+these functions take and return tuples of Python floats. Each is checked against the batched
+:mod:`dq_taskspace.geometry.dualquat`
 in the tests. Conventions: DESIGN.md §3 (quaternions ``[w, x, y, z]``, dual part
 ``q° = ½ q ∘ p`` with p in the body frame, dual vectors ``[angular, linear]``).
 """
@@ -10,29 +12,15 @@ in the tests. Conventions: DESIGN.md §3 (quaternions ``[w, x, y, z]``, dual par
 from __future__ import annotations
 
 import math
-from typing import Any
-
-import numpy as np
 
 __all__ = [
-    "as_floats",
     "cross",
-    "dq_from_xyzquat_list",
     "dq_mul",
     "exp_screw",
     "pose8",
     "qmul",
     "rot_t",
-    "rotation_log",
 ]
-
-
-def as_floats(a: Any) -> list[float]:
-    """A numpy array (or any sequence of numbers) as a list of Python floats."""
-    try:
-        return a.tolist()
-    except AttributeError:
-        return [float(v) for v in a]
 
 
 def qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
@@ -109,37 +97,3 @@ def dq_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
     d1 = qmul(ra, db)
     d2 = qmul(da, rb)
     return (*r, d1[0] + d2[0], d1[1] + d2[1], d1[2] + d2[2], d1[3] + d2[3])
-
-
-def rotation_log(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """``φ n`` = 2 log q with φ = 2 atan2(|q_v|, q_w) ∈ [0, 2π) (no sign flip: the caller
-    chooses the sheet by the sign it gives q).  Finite for ``q_w > −1``."""
-    s = math.sqrt(qx * qx + qy * qy + qz * qz)
-    if s < 1e-9:
-        # atan2(s, w)/s -> 1/w for s -> 0 (w ≈ ±1 there)
-        f = 2.0 / qw if qw > 0.0 else 0.0  # log(−O) = 0 (paper §2.4)
-    else:
-        f = 2.0 * math.atan2(s, qw) / s
-    return f * qx, f * qy, f * qz
-
-
-def dq_from_xyzquat_list(xq: list[float]) -> np.ndarray:
-    """(8,) unit dual quaternion from Pinocchio's ``[tx, ty, tz, qx, qy, qz, qw]`` (a list of
-    floats, base-frame translation), with ``q_w >= 0``: ``q° = ½ t ∘ q`` (plain-float, hot
-    path)."""
-    tx, ty, tz, qx, qy, qz, qw = xq
-    if qw < 0.0:
-        qx, qy, qz, qw = -qx, -qy, -qz, -qw
-    # t ∘ q with t = (0, t):  [−t·v, w t + t × v]
-    return np.array(
-        [
-            qw,
-            qx,
-            qy,
-            qz,
-            -0.5 * (tx * qx + ty * qy + tz * qz),
-            0.5 * (qw * tx + ty * qz - tz * qy),
-            0.5 * (qw * ty + tz * qx - tx * qz),
-            0.5 * (qw * tz + tx * qy - ty * qx),
-        ]
-    )

@@ -37,6 +37,7 @@ from dq_taskspace.errors import InvalidInput, InvalidPose
 
 __all__ = [
     "DualQuaternion",
+    "cross",
     "derivative_from_twist",
     "dq_ad",
     "dq_conj",
@@ -47,6 +48,7 @@ __all__ = [
     "dq_from_rt",
     "dq_from_se3",
     "dq_from_xyzquat",
+    "dq_from_xyzquat_list",
     "dq_inverse",
     "dq_log",
     "dq_log_screw",
@@ -136,6 +138,12 @@ def _cross(a: Array, b: Array) -> Array:
     on small arrays."""
     m = (a @ _CT).reshape(*a.shape[:-1], 3, 3)
     return (m @ b[..., None])[..., 0]
+
+
+def cross(a: ArrayLike, b: ArrayLike) -> Array:
+    """``a × b`` of 3-vectors, shape (..., 3), broadcast (np.cross is ~10× slower on small
+    arrays)."""
+    return _cross(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
 
 def quat_mul(a: ArrayLike, b: ArrayLike) -> Array:
@@ -556,6 +564,28 @@ def dq_from_xyzquat(v: ArrayLike) -> Array:
     """From Pinocchio's XYZQUAT ``[x, y, z, qx, qy, qz, qw]`` (quaternion scalar LAST)."""
     v = np.asarray(v, dtype=float)
     return dq_from_rt(v[..., [6, 3, 4, 5]], v[..., :3])
+
+
+def dq_from_xyzquat_list(xq: list[float]) -> np.ndarray:
+    """(8,) unit dual quaternion from Pinocchio's ``[tx, ty, tz, qx, qy, qz, qw]`` (a list of
+    floats, base-frame translation), with ``q_w >= 0``: ``q° = ½ t ∘ q`` (plain-float, hot
+    path)."""
+    tx, ty, tz, qx, qy, qz, qw = xq
+    if qw < 0.0:
+        qx, qy, qz, qw = -qx, -qy, -qz, -qw
+    # t ∘ q with t = (0, t):  [−t·v, w t + t × v]
+    return np.array(
+        [
+            qw,
+            qx,
+            qy,
+            qz,
+            -0.5 * (tx * qx + ty * qy + tz * qz),
+            0.5 * (qw * tx + ty * qz - tz * qy),
+            0.5 * (qw * ty + tz * qx - tx * qz),
+            0.5 * (qw * tz + tx * qy - ty * qx),
+        ]
+    )
 
 
 def dq_to_xyzquat(x: ArrayLike) -> Array:

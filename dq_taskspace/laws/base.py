@@ -34,8 +34,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dq_taskspace._checks import gain
+from dq_taskspace.geometry import dualquat as dq
 
-__all__ = ["Law", "LawOutput", "Reference", "validate_gain"]
+__all__ = ["Law", "LawOutput", "Reference", "TrackingError", "tracking_error", "validate_gain"]
 
 Array = NDArray[np.float64]
 
@@ -64,6 +65,50 @@ class LawOutput(NamedTuple):
     """Angle of ``q_d* ∘ q`` in [0, π] (rad), double-cover aware."""
 
 
+class TrackingError(NamedTuple):
+    """The error kinematics of the tracking problem at one pose (paper eq. 36–39), EE frame."""
+
+    e: Array
+    """(8,) ``ê = x_d* ∘ x`` (eq. 36): the pose seen from the reference."""
+    twist_d: Array
+    """(6,) ``W = Ad_{ê*} ω̂_d``: the reference twist seen in the EE frame."""
+    twist_e: Array
+    """(6,) ``ω̂_e = ω̂ − W`` (eq. 38)."""
+    u: Array
+    """(6,) ``U_tr = Ad_{ê*} Ω̂_d + W × ω̂_e`` (eq. 39, ``×`` the dual cross product)."""
+    p_e: Array
+    """(3,) body-frame translation of ê, ``p_e = Rᵀ(t − t_d)`` [m]."""
+
+    def output(self, accel: Array) -> LawOutput:
+        """The :class:`LawOutput` of every law: ``accel`` with the error report
+        ``|p_e| = |t − t_d|`` [m] and the angle of ``q_e`` [rad]."""
+        return LawOutput(
+            accel, float(np.linalg.norm(self.p_e)), float(dq.rotation_angle(self.e[:4]))
+        )
+
+
+def tracking_error(x: Array, twist: Array, ref: Reference) -> TrackingError:
+    """:class:`TrackingError` for the pose ``x`` (8,), body twist ``twist`` (6,) and ``ref``
+    (with :mod:`dq_taskspace.geometry.dualquat`'s algebra)."""
+    e = dq.dq_error(ref.x_d, x)
+    p_e = dq.dq_translation_body(e)
+    # Ad_{ê*} [l, m] = [R_eᵀ l, R_eᵀ m + (R_eᵀ l) × p_e] for ω̂_d and Ω̂_d at once
+    r = dq.quat_rotate(dq.quat_conj(e[:4]), np.reshape((*ref.twist_d, *ref.dtwist_d), (4, 3)))
+    ang = r[0::2]
+    lin = r[1::2] + dq.cross(ang, p_e)
+    w = np.concatenate((ang[0], lin[0]))  # Ad_{ê*} ω̂_d
+    we = twist - w
+    u = np.concatenate((ang[1], lin[1])) + dq.dual_cross(w, we)  # Ad_{ê*} Ω̂_d + W × ω̂_e
+    return TrackingError(e, w, we, u, p_e)
+
+
+def short_rotation_log(e: Array) -> Array:
+    """θ = log3 of the rotation of the unit (dual) quaternion ``e`` (its first four numbers):
+    the rotation vector with angle in [0, π] (``e`` and ``−e`` give the same θ) [rad]."""
+    q = e[:4] if e[0] >= 0.0 else -e[:4]
+    return 2.0 * dq.quat_log(q)
+
+
 def validate_gain(value: ArrayLike, name: str) -> tuple[float, ...]:
     """A gain as six floats in the paper's order: a scalar means six equal values.
 
@@ -78,7 +123,7 @@ def validate_gain(value: ArrayLike, name: str) -> tuple[float, ...]:
 class Law(ABC):
     """A task-space law ``(x, ω̂, reference) -> ω̂̇*`` with PD gains ``K_p``, ``K_d``.
 
-    Subclasses implement :meth:`compute` (the hot path: no validation, plain-float math) and
+    Subclasses implement :meth:`compute` (the hot path: no validation) and
     may keep state between calls (the λ switch of the dq law); :meth:`reset` forgets it.
     """
 

@@ -36,10 +36,18 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import numpy as np
+
 from dq_taskspace.errors import require_own_maths
-from dq_taskspace.geometry._fast import rotation_log
-from dq_taskspace.laws._kernel import error_terms, law_output
-from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
+from dq_taskspace.geometry import dualquat as dq
+from dq_taskspace.laws.base import (
+    Array,
+    Law,
+    LawOutput,
+    Reference,
+    short_rotation_log,
+    tracking_error,
+)
 
 __all__ = ["DecoupledLaw"]
 
@@ -58,30 +66,10 @@ class DecoupledLaw(Law):
 
     def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
         """Desired body-twist derivative (EE frame, [rad/s², m/s²])."""
-        (qw, qx, qy, qz, p0, p1, p2, e0, e1, e2, f0, f1, f2,
-         u0, u1, u2, u3, u4, u5, *_) = error_terms(
-            x, twist, ref.x_d, ref.twist_d, ref.dtwist_d)  # fmt: skip
-        if qw < 0.0:
-            th0, th1, th2 = rotation_log(-qw, -qx, -qy, -qz)
-        else:
-            th0, th1, th2 = rotation_log(qw, qx, qy, qz)
-        # ṗ_e = v_e − ω_e × p_e
-        s0 = f0 - (e1 * p2 - e2 * p1)
-        s1 = f1 - (e2 * p0 - e0 * p2)
-        s2 = f2 - (e0 * p1 - e1 * p0)
-        k0, k1, k2, k3, k4, k5 = self._kp
-        d0, d1, d2, d3, d4, d5 = self._kd
-        a0 = -k0 * th0 - d0 * e0
-        a1 = -k1 * th1 - d1 * e1
-        a2 = -k2 * th2 - d2 * e2
-        return law_output(
-            (
-                u0 + a0,
-                u1 + a1,
-                u2 + a2,
-                u3 - k3 * p0 - d3 * s0 + (a1 * p2 - a2 * p1) + (e1 * s2 - e2 * s1),
-                u4 - k4 * p1 - d4 * s1 + (a2 * p0 - a0 * p2) + (e2 * s0 - e0 * s2),
-                u5 - k5 * p2 - d5 * s2 + (a0 * p1 - a1 * p0) + (e0 * s1 - e1 * s0),
-            ),
-            p0, p1, p2, qw, qx, qy, qz,
-        )  # fmt: skip
+        err = tracking_error(x, twist, ref)
+        kp, kd = np.asarray(self._kp), np.asarray(self._kd)
+        we, ve, p = err.twist_e[:3], err.twist_e[3:], err.p_e
+        s = ve - dq.cross(we, p)  # ṗ_e = v_e − ω_e × p_e
+        a = -kp[:3] * short_rotation_log(err.e) - kd[:3] * we  # ω̇_e*
+        lin = -kp[3:] * p - kd[3:] * s + dq.cross(a, p) + dq.cross(we, s)
+        return err.output(err.u + np.concatenate((a, lin)))

@@ -39,12 +39,12 @@ from __future__ import annotations
 import math
 from typing import Any, ClassVar, Literal
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from dq_taskspace.errors import InvalidInput, require_own_maths
-from dq_taskspace.geometry._fast import rotation_log
-from dq_taskspace.laws._kernel import error_terms, law_output
-from dq_taskspace.laws.base import Array, Law, LawOutput, Reference
+from dq_taskspace.geometry import dualquat as dq
+from dq_taskspace.laws.base import Array, Law, LawOutput, Reference, tracking_error
 
 __all__ = ["DEFAULT_DELTA", "DQLaw"]
 
@@ -121,9 +121,8 @@ class DQLaw(Law):
 
     def compute(self, x: Array, twist: Array, ref: Reference) -> LawOutput:
         """``ω̂̇* = U_tr − 2K_p∘log(λê) − K_d∘ω̂_e`` (EE frame, [rad/s², m/s²])."""
-        (qw, qx, qy, qz, p0, p1, p2, e0, e1, e2, f0, f1, f2,
-         u0, u1, u2, u3, u4, u5, *_) = error_terms(
-            x, twist, ref.x_d, ref.twist_d, ref.dtwist_d)  # fmt: skip
+        err = tracking_error(x, twist, ref)
+        qw = float(err.e[0])
         lam = self._lam
         if lam == 0:
             lam = 1 if qw >= 0.0 else -1
@@ -132,22 +131,10 @@ class DQLaw(Law):
             lam = -lam
             self._lam = lam
             self._switches += 1
-        if lam > 0:
-            r0, r1, r2 = rotation_log(qw, qx, qy, qz)
-        else:
-            r0, r1, r2 = rotation_log(-qw, -qx, -qy, -qz)
-        k0, k1, k2, k3, k4, k5 = self._kp
+        kp = np.asarray(self._kp)
         if self._paper_sign and lam < 0:
-            k0, k1, k2, k3, k4, k5 = -k0, -k1, -k2, -k3, -k4, -k5
-        d0, d1, d2, d3, d4, d5 = self._kd
-        return law_output(
-            (
-                u0 - k0 * r0 - d0 * e0,
-                u1 - k1 * r1 - d1 * e1,
-                u2 - k2 * r2 - d2 * e2,
-                u3 - k3 * p0 - d3 * f0,
-                u4 - k4 * p1 - d4 * f1,
-                u5 - k5 * p2 - d5 * f2,
-            ),
-            p0, p1, p2, qw, qx, qy, qz,
-        )  # fmt: skip
+            kp = -kp
+        # 2 log(λê) = [φ n, p_e] (eq. 14)
+        return err.output(
+            err.u - 2.0 * kp * dq.dq_log(lam * err.e) - np.asarray(self._kd) * err.twist_e
+        )

@@ -45,7 +45,7 @@ import pinocchio as pin
 
 from dq_taskspace._checks import MAX_GAIN, instance, number_in, real_array
 from dq_taskspace.errors import ConfigError, InvalidInput
-from dq_taskspace.geometry._fast import dq_from_xyzquat_list
+from dq_taskspace.geometry.dualquat import dq_from_xyzquat_list
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -53,7 +53,7 @@ import pinocchio as pin
 from dq_taskspace._checks import integer, nonnegative, positive
 from dq_taskspace.control.base import Controller
 from dq_taskspace.errors import InvalidInput, SimulationError
-from dq_taskspace.geometry._fast import dq_from_xyzquat_list
+from dq_taskspace.geometry.dualquat import dq_from_xyzquat_list
 from dq_taskspace.qp.torque_qp import INACCURATE
 from dq_taskspace.robot.model import Robot
 from dq_taskspace.sim.motion import MotionTrack
