@@ -36,7 +36,8 @@ off, and records the comparison study's per-control-step probe when asked
 :func:`resolve_backend` picks the backend of a job: ``"native"`` by default when the module is
 built, else the Python path with a :class:`NativeUnavailableWarning`.
 
-The Pinocchio model crosses the boundary as ``Model.saveToString()`` text (Pinocchio's own
+The Pinocchio model crosses the boundary as sealed ``Model.saveToString()`` text
+(:func:`seal_model`: length and CRC-32 ahead of it; Pinocchio's own
 serialisation): the Python bindings' objects are not handed to C++.
 """
 
@@ -49,6 +50,7 @@ import importlib.metadata
 import math
 import threading
 import warnings
+import zlib
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -76,6 +78,7 @@ __all__ = [
     "native_controller",
     "resolve_backend",
     "rigid_simulate",
+    "seal_model",
     "simulate",
     "unavailable_reason",
 ]
@@ -164,6 +167,15 @@ def resolve_backend(backend: str | None) -> str:
         )
         return "python"
     return backend
+
+
+def seal_model(model: Any) -> bytes:
+    """A Pinocchio model as the compiled core reads it: ``Model.saveToString()`` text behind a
+    header with its length and CRC-32 (``b"dqts-model <crc32 hex> <length>\\n" + text``), so
+    that the core refuses a corrupted text before Pinocchio's reader (which crashes on some)
+    sees it."""
+    text = model.saveToString().encode()
+    return b"dqts-model %08x %d\n" % (zlib.crc32(text), len(text)) + text
 
 
 def _floats(a: Any) -> list[float]:
@@ -286,7 +298,7 @@ class NativeController:
         self.governor_time_constant = ctrl.governor_time_constant
         robot = ctrl.robot
         self._core = core.Controller(
-            robot.model.saveToString().encode(), int(robot.frame_id), _osqp_library(), cfg
+            seal_model(robot.model), int(robot.frame_id), _osqp_library(), cfg
         )
         #: the Python observer whose memory the native step continues (None: no observer)
         self.observer = ctrl.observer
@@ -700,7 +712,7 @@ def simulate(sim: Simulator, ctrl: NativeController, q0: Any, v0: Any, duration:
     reuse = same_kinematics(ctrl.robot, robot)
     fb0, cs0, ia0 = ctrl.fallback_count, ctrl.steps, ctrl.inaccurate_count
     with ctrl.using() as core:  # the GIL is released in the loop: no other call meanwhile
-        core.set_plant(robot.model.saveToString().encode(), _floats(robot.tau_limit))
+        core.set_plant(seal_model(robot.model), _floats(robot.tau_limit))
         # the MuJoCo plant moves the arm when the simulator has one (sim/plant.py)
         core.set_dynamics(None if sim.dynamics is None else sim.dynamics.core)
         core.set_motion_steps(motion.STEP_M, motion.STEP_RAD)

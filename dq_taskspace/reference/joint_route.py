@@ -366,13 +366,15 @@ class JointPath(Trajectory):
         :mod:`dq_taskspace.laws.base`): the time scaling and end points (``joint_`` keys of
         :meth:`native_profile`), the model as Pinocchio's text, the frame and the 257 sign
         references of the pose along the path."""
+        from dq_taskspace.native import seal_model
+
         self._native_own_maths(JointPath)
         require_own_maths(self, JointPath, "posture")
         return {
             "traj_kind": 4,
             "ramp": 0.0,
             **self.native_profile("joint_"),
-            "joint_model": self._model.saveToString().encode(),
+            "joint_model": seal_model(self._model),
             "joint_frame": int(self._fid),
             "joint_nref": int(self._n_ref),
             "joint_xref": self._xref.astype(float).reshape(-1).tolist(),

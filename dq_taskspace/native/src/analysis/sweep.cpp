@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace py = pybind11;
 
@@ -84,7 +85,7 @@ __attribute__((target_clones("avx2", "default"))) double mark_block(const Pose& 
     const bool inside = (flat >= 0.0) & (flat < ncell) & (std::abs(u0) < kFar) &
                         (std::abs(u1) < kFar) & (std::abs(u2) < kFar);
     const double h = hit ? 1.0 : 0.0, in = inside ? 1.0 : 0.0;
-    cell[m] = flat * in;
+    cell[m] = inside ? flat : 0.0;  // not flat·in: NaN·0 is NaN, an index out of the grid
     flag[m] = h * in;
     hits += h;
     out += h - h * in;
@@ -110,6 +111,12 @@ std::int64_t mark(U8 occ, F64 R, F64 t, F64 S, F64 r2, I64 strides) {
   if (occ.shape(0) > std::numeric_limits<std::int32_t>::max())
     throw std::invalid_argument("mark: the grid has more cells than int32 indices");
   const double ncell = static_cast<double>(occ.shape(0));
+  for (const auto& [a, name] : {std::pair{&R, "R"}, std::pair{&t, "t"}, std::pair{&S, "S"},
+                                std::pair{&r2, "r2"}}) {
+    const double* p = a->data();
+    for (py::ssize_t i = 0; i < a->size(); ++i)
+      if (!std::isfinite(p[i])) throw std::invalid_argument(std::string("mark: ") + name + " has NaN or inf");
+  }
   const double* pR = R.data();
   const double* pt = t.data();
   const double* pS = S.data();
@@ -147,10 +154,25 @@ std::int64_t mark(U8 occ, F64 R, F64 t, F64 S, F64 r2, I64 strides) {
   return hits;
 }
 
+
+// std::invalid_argument (a refused input) raises the package's InvalidInput (a ValueError)
+void translate_invalid_argument() {
+  static py::handle invalid =
+      py::object(py::module_::import("dq_taskspace.errors").attr("InvalidInput")).release();
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const std::invalid_argument& e) {
+      PyErr_SetString(invalid.ptr(), e.what());
+    }
+  });
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_sweep, m) {
   m.doc() = "dq-taskspace swept-volume voxel marking (see sweep.cpp, analysis/sweep.py)";
+  translate_invalid_argument();
   m.def("mark", &mark, py::arg("occ"), py::arg("R"), py::arg("t"), py::arg("S"), py::arg("r2"),
         py::arg("strides"),
         "Mark occ[flat index of the voxel centre nearest R_k S_m + t_k] where that centre lies "

@@ -124,7 +124,10 @@ ControllerConfig read_controller_config(const py::dict& cfg) {
     c.joint_path = read_profile(cfg, "joint_");
     c.joint_model = std::string(py::cast<py::bytes>(cfg["joint_model"]));
     c.joint_frame = static_cast<int>(ivalue(cfg, "joint_frame"));
-    c.traj.n_ref = static_cast<int>(ivalue(cfg, "joint_nref"));
+    const long n_ref = ivalue(cfg, "joint_nref");  // 4 (n_ref + 1) sign references: no int overflow
+    if (n_ref < 0 || n_ref > (1L << 20))
+      throw std::invalid_argument("config joint_nref: must be in [0, 2^20], got " + std::to_string(n_ref));
+    c.traj.n_ref = static_cast<int>(n_ref);
     c.traj.xref = vec_of(cfg, "joint_xref");
   } else if (kind == TRAJ_CONST) {
     c.traj.kind = kind;  // refused by the Controller

@@ -88,7 +88,7 @@ void Controller::set_reference(const ControllerConfig& cfg) {
     route_ = std::make_unique<RobotTerms>(cfg.joint_model, cfg.joint_frame);
     if (route_->nq() != n || route_->nv() != n) throw std::invalid_argument("joint route model size");
     traj_.fk = route_.get();
-    if (traj_.n_ref < 0) throw std::invalid_argument("joint_nref must be >= 0");
+    if (traj_.n_ref < 0 || traj_.n_ref > (1 << 20)) throw std::invalid_argument("joint_nref must be in [0, 2^20]");
     need(traj_.xref, "joint_xref", 4 * (traj_.n_ref + 1));
   }
 }

@@ -4,7 +4,10 @@
 
 #include "geometry/dualquat.hpp"
 
+#include <cstdint>
+#include <cstdio>
 #include <stdexcept>
+#include <string>
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
@@ -46,6 +49,78 @@ void dq_of(const pinocchio::SE3& T, double* x) {
   pose8(q, t, x);
 }
 
+// The model text arrives sealed (native/__init__.py seal_model): "dqts-model <crc32 hex>
+// <length>\n" + Model::saveToString(). Pinocchio's own text reader crashes on some corrupted
+// texts (a token dropped), so a text whose CRC-32 (zlib's) or length differs is refused before
+// Pinocchio reads it. Returns the body.
+std::uint32_t crc32(const char* p, std::size_t n) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) {
+    c ^= static_cast<unsigned char>(p[i]);
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xFFFFFFFFu;
+}
+
+std::string unseal(const std::string& sealed) {
+  static const std::string tag = "dqts-model ";
+  const auto nl = sealed.find('\n');
+  if (sealed.compare(0, tag.size(), tag) != 0 || nl == std::string::npos || nl > 64)
+    throw std::invalid_argument("model: not a sealed model text (dq_taskspace.native.seal_model)");
+  unsigned long crc = 0;
+  unsigned long long len = 0;
+  const std::string head = sealed.substr(tag.size(), nl - tag.size());
+  if (std::sscanf(head.c_str(), "%8lx %llu", &crc, &len) != 2)
+    throw std::invalid_argument("model: not a sealed model text (dq_taskspace.native.seal_model)");
+  const std::size_t n = sealed.size() - nl - 1;
+  if (n != len || crc32(sealed.data() + nl + 1, n) != static_cast<std::uint32_t>(crc))
+    throw std::invalid_argument("model: the model text is corrupted (its length or CRC-32 differs)");
+  return sealed.substr(nl + 1);
+}
+
+// A model read from text is checked before any Data is made of it (pinocchio::Data's
+// constructor trusts the model's tables: a corrupted text crashed there): the tables agree in
+// length, every joint's parent comes before it and its q/v slices lie inside nq/nv, every
+// frame's parents exist, the limit vectors have nq/nv entries. Throws std::invalid_argument.
+void check_model(const pinocchio::Model& m) {
+  auto bad = [](const std::string& what) { throw std::invalid_argument("model: " + what); };
+  const int nj = m.njoints;
+  if (nj < 1 || nj > 4096 || m.nq < 0 || m.nv < 0 || m.nq > 4 * 4096 || m.nv > 4 * 4096)
+    bad("implausible sizes (njoints " + std::to_string(nj) + ", nq " + std::to_string(m.nq) +
+        ", nv " + std::to_string(m.nv) + ")");
+  const auto n = static_cast<std::size_t>(nj);
+  if (m.joints.size() != n || m.parents.size() != n || m.inertias.size() != n ||
+      m.jointPlacements.size() != n || m.names.size() != n || m.idx_qs.size() != n ||
+      m.nqs.size() != n || m.idx_vs.size() != n || m.nvs.size() != n ||
+      m.children.size() != n || m.subtrees.size() != n || m.supports.size() != n)
+    bad("its joint tables differ in length");
+  if (m.nbodies != nj) bad("nbodies differs from njoints");
+  for (int i = 1; i < nj; ++i) {
+    const auto& j = m.joints[static_cast<std::size_t>(i)];
+    const int iq = j.idx_q(), iv = j.idx_v(), jq = j.nq(), jv = j.nv();
+    if (static_cast<int>(m.parents[i]) >= i) bad("joint " + std::to_string(i) + " comes before its parent");
+    if (iq < 0 || jq < 0 || iq + jq > m.nq || iv < 0 || jv < 0 || iv + jv > m.nv ||
+        m.idx_qs[i] != iq || m.nqs[i] != jq || m.idx_vs[i] != iv || m.nvs[i] != jv ||
+        static_cast<int>(j.id()) != i)
+      bad("joint " + std::to_string(i) + "'s configuration slices are inconsistent");
+    for (const auto c : m.children[i])
+      if (c >= n) bad("joint " + std::to_string(i) + " has a child out of range");
+    for (const auto s : m.supports[i])
+      if (s >= n) bad("joint " + std::to_string(i) + " has a support out of range");
+    for (const auto s : m.subtrees[i])
+      if (s >= n) bad("joint " + std::to_string(i) + " has a subtree entry out of range");
+  }
+  if (m.nframes < 0 || m.frames.size() != static_cast<std::size_t>(m.nframes)) bad("nframes differs from its frames");
+  for (const auto& f : m.frames)
+    if (f.parentJoint >= n || f.parentFrame >= m.frames.size()) bad("frame " + f.name + " has a parent out of range");
+  const auto nq = static_cast<Eigen::Index>(m.nq), nv = static_cast<Eigen::Index>(m.nv);
+  if (m.lowerPositionLimit.size() != nq || m.upperPositionLimit.size() != nq ||
+      m.velocityLimit.size() != nv || m.effortLimit.size() != nv || m.armature.size() != nv ||
+      m.rotorInertia.size() != nv || m.rotorGearRatio.size() != nv || m.friction.size() != nv ||
+      m.damping.size() != nv)
+    bad("its limit vectors do not have nq/nv entries");
+}
+
 // the LOCAL frame velocity [ω; v] and spatial acceleration [ω̇; a] of the last kinematics pass
 void frame_motion(const pinocchio::Model& m, const pinocchio::Data& d, pinocchio::FrameIndex fid, double* twist,
                   double* dtwist) {
@@ -61,7 +136,14 @@ void frame_motion(const pinocchio::Model& m, const pinocchio::Data& d, pinocchio
 }  // namespace
 
 RobotTerms::RobotTerms(const std::string& model_text, int frame_id) : impl_(new Impl) {
-  impl_->model.loadFromString(model_text);
+  try {
+    impl_->model.loadFromString(unseal(model_text));
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(std::string("model: not a Pinocchio model text (") + e.what() + ")");
+  }
+  check_model(impl_->model);
   if (frame_id < 0 || frame_id >= static_cast<int>(impl_->model.nframes))
     throw std::invalid_argument("frame id " + std::to_string(frame_id) + " out of range");
   impl_->fid = static_cast<pinocchio::FrameIndex>(frame_id);
