@@ -9,7 +9,7 @@ Everything comes from the build requirements of pyproject.toml, nothing is downl
 - pybind11 for the module.
 
 The sources of ``_core`` are every ``.cpp`` under ``native/src`` but ``analysis/`` (a tree that
-mirrors the package, DESIGN.md §2; only ``robot/robot.cpp`` includes Pinocchio), compiled side by
+mirrors the package, DESIGN.md §2; only ``robot/`` includes Pinocchio), compiled side by
 side on two jobs; headers are included from ``native/src`` (``#include "qp/torque_qp.hpp"``).
 
 A second module, ``dq_taskspace.native._sweep`` (``analysis/sweep.cpp``: the swept volume's voxel

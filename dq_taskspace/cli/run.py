@@ -14,7 +14,7 @@ import argparse
 import warnings
 from typing import Any
 
-from dq_taskspace.cli._common import add_force_flag, add_json_flag, check_writable
+from dq_taskspace.cli._common import add_backend_flag, add_force_flag, add_json_flag, check_writable
 from dq_taskspace.cli.track import add_view_flags
 
 __all__ = ["add_parser", "run"]
@@ -36,6 +36,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--quiet", action="store_true", help="no summary table")
     add_view_flags(p)
+    add_backend_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ScenarioWarning)
             warnings.simplefilter("always", FallbackWarning)
-            result = run_scenario(spec, robot=robot, viewer=viewer)
+            result = run_scenario(spec, robot=robot, viewer=viewer, backend=args.backend)
         print_warnings("run", caught, result.track.notes)
         report(
             args,

@@ -608,11 +608,13 @@ def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
 
 
 def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
-                 viewer: Any = None) -> ScenarioResult:  # fmt: skip
+                 viewer: Any = None, backend: str | None = None) -> ScenarioResult:  # fmt: skip
     """Run ``spec`` in closed loop (the same loop as ``track``: law, torque QP with the
     obstacle rows when there are obstacles, disturbance observer unless ``observer = false``,
     controller with its reference governor, simulator; the model errors ``mass_error`` and
-    ``payload`` as ``track``'s) and compute its figures."""
+    ``payload`` as ``track``'s) and compute its figures. ``backend``: ``native`` (the
+    compiled step and loop, with the segmented reference and the obstacle rows in the core),
+    ``python`` (the reference implementation) or None (native when built)."""
     from dq_taskspace.jobs.loop import LoopSpec, build_loop, check_q0
     from dq_taskspace.jobs.track import check_holdable
     from dq_taskspace.robot.model import load_robot
@@ -632,7 +634,8 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
         LoopSpec(robot=spec.robot, law=spec.law, kp=spec.kp, kd=spec.kd, reference=traj,
                  q0=None if spec.q0 is None else spec.q0, dt=spec.dt,
                  obstacles=tuple(obstacles), avoidance_kp=spec.avoidance_kp,
-                 avoidance_kd=spec.avoidance_kd, observer=spec.observer, faults=faults),
+                 avoidance_kd=spec.avoidance_kd, observer=spec.observer, faults=faults,
+                 backend=backend),
         robot=base,
         on_control_step=None if viewer is None else viewer.callback,
     )  # fmt: skip

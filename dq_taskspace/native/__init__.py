@@ -93,12 +93,12 @@ BACKENDS: tuple[str, ...] = ("native", "python")
 _TRAJ_KINDS = {"pose": 0, "line": 1, "circle": 2, "figure8": 3, "joint": 4, "constant": 5}
 # status codes of core.cpp (enum Status) -> QPResult.status
 (_SOLVED, _REFINED, _FB_NONFINITE, _FB_TORQUE_SOLVED, _FB_TORQUE_REFINED, _FB_OSQP, _INACCURATE,
- _FB_TORQUE_INACCURATE) = range(8)  # fmt: skip
+ _FB_TORQUE_INACCURATE, _FB_BAD_ROWS) = range(9)  # fmt: skip
 # scalar block indices (core.cpp enum Scalar)
 (_S_STATUS, _S_OSQP_STATUS, _S_ITERATIONS, _S_SOLVE_TIME, _S_FALLBACK, _S_POS_ERR, _S_ROT_ERR,
  _S_GOVERNED, _S_LAMBDA, _S_SWITCHES, _S_STEPS, _S_FALLBACKS, _S_SOLVES, _S_SKIPPED,
- _S_GOVERNED_STEPS, _S_GOV_FILTER, _S_ACTIVE_TORQUE, _S_ACTIVE_JOINT, _S_INACCURATES
- ) = range(19)  # fmt: skip
+ _S_GOVERNED_STEPS, _S_GOV_FILTER, _S_ACTIVE_TORQUE, _S_ACTIVE_JOINT, _S_INACCURATES,
+ _S_ACTIVE_OBSTACLES) = range(20)  # fmt: skip
 
 
 class NativeUnavailableWarning(UserWarning):
@@ -319,7 +319,7 @@ class NativeController:
         self._dtwd = out[lay["dtwist_d"] : lay["dtwist_d"] + 6]
         self._xg = out[lay["x_gov"] : lay["x_gov"] + 8]
         self._active = out[lay["active"] : lay["active"] + n]
-        self._sc = out[lay["scalars"] : lay["scalars"] + 19]
+        self._sc = out[lay["scalars"] : lay["scalars"] + 20]
         # QPResult.active_constraints names, in the QP's order (torque rows, then joint rows)
         self._names = tuple(c.name for c in ctrl.qp.constraints)
         # one call at a time: the core's buffers (and simulate, which releases the GIL)
@@ -530,7 +530,11 @@ class NativeController:
             tuple(
                 name
                 for name, flag in zip(
-                    self._names, (sc[_S_ACTIVE_TORQUE], sc[_S_ACTIVE_JOINT]), strict=True
+                    self._names,
+                    (sc[_S_ACTIVE_TORQUE], sc[_S_ACTIVE_JOINT], sc[_S_ACTIVE_OBSTACLES])[
+                        : len(self._names)
+                    ],
+                    strict=True,
                 )
                 if flag
             ),
@@ -633,6 +637,8 @@ def status_string(code: int, osqp_status: int) -> str:
         return INACCURATE
     if code == _FB_TORQUE_INACCURATE:
         return "fallback:torque_violation:inaccurate"
+    if code == _FB_BAD_ROWS:
+        return "fallback:bad_constraint_rows"
     if code == _FB_OSQP:
         from ..qp.torque_qp import osqp_status_name
 

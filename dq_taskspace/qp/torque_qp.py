@@ -134,6 +134,9 @@ OSQP_SETTINGS: dict[str, Any] = {
 #: The constraint blocks the compiled core implements, in its row order, each named by the
 #: first key its constraint's ``native_config`` hands over (TorqueLimits, JointLimits).
 NATIVE_ROWS: tuple[str, ...] = ("tau_limit", "position_margin")
+#: The optional blocks the core stacks after :data:`NATIVE_ROWS`, named the same way
+#: (ObstacleAvoidance, :mod:`dq_taskspace.qp.constraints.obstacles`).
+NATIVE_EXTRA_ROWS: tuple[str, ...] = ("obstacle_model",)
 
 # further OSQP settings accepted in osqp_settings (OSQP 1.x names)
 _OTHER_OSQP_SETTINGS = frozenset(
@@ -934,7 +937,8 @@ class TorqueQP:
         setting of its solver, merged with each constraint's own ``native_config``.
 
         The core has the torque rows then the joint-limit rows (:data:`NATIVE_ROWS`, each block
-        named by the first key its constraint hands over);
+        named by the first key its constraint hands over), then optionally the obstacle rows
+        (:data:`NATIVE_EXTRA_ROWS`; ``obstacles`` 1 says they are there);
         :class:`~dq_taskspace.errors.NativeUnsupported` names what else is asked for (another
         solver, a constraint without ``native_config``, another set or order of constraints,
         a subclass overriding the QP's maths)."""
@@ -950,16 +954,17 @@ class TorqueQP:
                     f"constraint"
                 )
             blocks.append(cfg())
-        if tuple(next(iter(b), None) for b in blocks) != NATIVE_ROWS:
+        keys = tuple(next(iter(b), None) for b in blocks)
+        if keys not in (NATIVE_ROWS, NATIVE_ROWS + NATIVE_EXTRA_ROWS):
             names = ", ".join(type(c).__name__ for c in self.constraints) or "none"
             raise NativeUnsupported(
                 f"the native step implements the default constraints (TorqueLimits, "
-                f"JointLimits), not {names}"
+                f"JointLimits) and then ObstacleAvoidance, not {names}"
             )
         ext = self._ext if self._ext is not None else getattr(self._prob, "_solver", None)
         if ext is None:  # pragma: no cover - osqp 1.x always has it
             raise NativeUnsupported("cannot read the OSQP settings of the Python TorqueQP")
-        out: dict[str, Any] = {}
+        out: dict[str, Any] = {"obstacles": int(len(keys) > len(NATIVE_ROWS))}
         for b in blocks:
             out.update(b)
         return {

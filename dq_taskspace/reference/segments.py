@@ -29,13 +29,13 @@ import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from dq_taskspace._checks import positive
-from dq_taskspace.errors import InvalidInput
+from dq_taskspace.errors import InvalidInput, NativeUnsupported
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.laws.base import Reference
 from dq_taskspace.reference.trajectory import (
@@ -101,6 +101,20 @@ class StraightLine(Trajectory):
     @property
     def x0(self) -> Array:
         return self._xs
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's keys of this piece (``native/src/reference/segments.hpp``
+        StraightLine): duration ``T`` [s], start rotation ``q0``, body rotation vector ``phi``
+        [rad], start ``t0`` and displacement ``delta`` [m] (base frame)."""
+        self._native_own_maths(StraightLine)
+        return {
+            "straight": 1,
+            "T": self._T,
+            "q0": [float(c) for c in self._q0],
+            "phi": [float(c) for c in self._phi],
+            "t0": [float(c) for c in self._t0],
+            "delta": [float(c) for c in self._delta],
+        }
 
     def _at(self, t: float) -> Reference:
         x, tw, dtw = self._sample(np.array([t]))
@@ -222,6 +236,24 @@ def _piece_trajectory(spec: SegmentSpec, x: np.ndarray) -> Trajectory:
     )
 
 
+#: The compiled core's trajectory code of a segmented reference.
+SEGMENTS_KIND = 6
+
+
+def _piece_config(p: Piece) -> dict[str, Any]:
+    """One piece's keys for the compiled core: start, end and its trajectory's own keys."""
+    traj = p.trajectory
+    own = getattr(traj, "native_config", None)
+    if own is None:
+        raise NativeUnsupported(f"segment {p.spec.name!r}: the trajectory {type(traj).__name__} "
+                                "has no native_config (a Python trajectory)")  # fmt: skip
+    cfg = dict(own())
+    if cfg.get("traj_kind") not in (0, 2, 3) and "straight" not in cfg:
+        raise NativeUnsupported(f"segment {p.spec.name!r}: the native segmented reference has "
+                                f"no piece {type(traj).__name__}")  # fmt: skip
+    return {**cfg, "start": float(p.start), "end": float(p.end)}
+
+
 class SegmentedTrajectory(Trajectory):
     """Pieces joined end to end (module docstring); ``pieces[i]`` covers
     ``[pieces[i].start, pieces[i].end]``."""
@@ -248,6 +280,21 @@ class SegmentedTrajectory(Trajectory):
     def duration(self) -> float:
         """End of the last segment [s]."""
         return self._last.end
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's reference keys (kind 6, ``native/src/reference/segments.hpp``):
+        the start pose ``seg_x0``, the last end pose ``seg_xend`` and ``seg_pieces``, one dict
+        per piece: its ``start`` and ``end`` [s] and its own trajectory's keys (a curve's
+        ``stop`` [s] too: it ramps out and stops). Raises
+        :class:`~dq_taskspace.errors.NativeUnsupported` when a piece cannot run natively."""
+        self._native_own_maths(SegmentedTrajectory)
+        return {
+            "traj_kind": SEGMENTS_KIND,
+            "ramp": 0.0,
+            "seg_x0": [float(c) for c in self._x0],
+            "seg_xend": [float(c) for c in self._last.x_end],
+            "seg_pieces": [_piece_config(p) for p in self.pieces],
+        }
 
     def index(self, t: float) -> int:
         """The segment active at ``t`` (the first at ``t <= 0``, the last after the end)."""

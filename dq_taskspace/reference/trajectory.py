@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dq_taskspace._checks import finite_number, nonnegative, positive, real_array, vector3
-from dq_taskspace.errors import InvalidInput, InvalidPose, NativeUnsupported, require_own_maths
+from dq_taskspace.errors import InvalidInput, InvalidPose, require_own_maths
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry._fast import cross, dq_mul, exp_screw, pose8, qmul, rot_t
 from dq_taskspace.laws.base import Reference
@@ -465,13 +465,14 @@ class _Planar(Trajectory):
     def native_config(self) -> dict[str, Any]:
         """The compiled core's reference keys (circle 2, figure8 3): rotation, start, plane,
         radius [m], ω₀ = 2π/period [rad/s], tilt [rad], ramp [s] (the protocol of
-        :mod:`dq_taskspace.laws.base`). A curve with ``cycles`` (it stops) is not in the core."""
+        :mod:`dq_taskspace.laws.base`); with ``cycles``, ``stop`` [s] too (:attr:`duration`:
+        the core ramps it out over the last ``ramp`` and holds it at rest after)."""
         base = Circle if isinstance(self, Circle) else Figure8
         self._native_own_maths(base)
         require_own_maths(self, base, "_time", "_shape")
-        if self._cycles is not None:
-            raise NativeUnsupported(f"the native step has no {self.kind} that stops after cycles")
+        stop = {} if self._cycles is None else {"stop": self._stop}
         return {
+            **stop,
             "traj_kind": 2 if base is Circle else 3,
             "ramp": self._ramp,
             "q0": list(self._q),

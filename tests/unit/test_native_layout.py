@@ -79,6 +79,9 @@ def test_the_tree_mirrors_the_package() -> None:
         "robot/robot.cpp",
         "reference/trajectory.cpp",
         "reference/joint_route.cpp",
+        "reference/segments.cpp",
+        "robot/collision.cpp",
+        "qp/constraints/obstacles.cpp",
         "laws/law.cpp",
         "laws/dq.cpp",
         "laws/se3.cpp",
@@ -99,11 +102,11 @@ def test_the_tree_mirrors_the_package() -> None:
         "analysis/sweep.cpp",
     ):
         assert piece in names, piece
-    # only robot.cpp includes Pinocchio; pybind11 only in bindings/ (and the _sweep module)
+    # only robot/ includes Pinocchio; pybind11 only in bindings/ (and the _sweep module)
     for p in _sources():
         rel = str(p.relative_to(SRC))
         text = p.read_text()
-        if rel != "robot/robot.cpp":
+        if rel not in ("robot/robot.cpp", "robot/collision.cpp"):
             assert "<pinocchio/" not in text, rel
         if not rel.startswith(("bindings/", "analysis/")):
             assert "pybind11" not in _blank(text), rel

@@ -3,12 +3,15 @@
 //
 // Layout of native/src (one file per piece of the Python package):
 //   geometry/dualquat.hpp      plain-double quaternion / dual-quaternion algebra (inline)
-//   robot/robot.{hpp,cpp}      every Pinocchio call (the only file that includes Pinocchio)
-//   reference/                 trajectory kinds (trajectory.*), the joint route (joint_route.*)
+//   robot/                     every Pinocchio call (the only folder that includes Pinocchio):
+//                              the arm (robot.*), its collision spheres (collision.*)
+//   reference/                 trajectory kinds (trajectory.*), the joint route (joint_route.*),
+//                              a scenario's segmented reference (segments.*)
 //   laws/                      error terms and the law dispatch (law.*), one file per law
 //   control/                   observer, governor, the controller (one control step)
 //   qp/                        the OSQP C API (osqp_api.*), the torque QP (torque_qp.*) and its
-//                              constraint objects (qp/constraints/: rows over q̈)
+//                              constraint objects (qp/constraints/: rows over q̈; torque and
+//                              joint limits, obstacles)
 //   sim/                       the closed loop (closed_loop.*), the rigid body (rigid_body.*),
 //                              the full-rate motion (motion.hpp), the step probe (probe.hpp)
 //   bindings/                  pybind11 only: module.cpp and one expose-*.cpp per topic
@@ -64,13 +67,15 @@ enum Scalar {
   S_STATUS = 0, S_OSQP_STATUS, S_ITERATIONS, S_SOLVE_TIME, S_FALLBACK, S_POS_ERR, S_ROT_ERR, S_GOVERNED,
   S_LAMBDA, S_SWITCHES, S_STEPS, S_FALLBACKS, S_SOLVES, S_SKIPPED, S_GOVERNED_STEPS, S_GOV_FILTER,
   S_ACTIVE_TORQUE, S_ACTIVE_JOINT,  // the refined active set has torque / joint-limit rows
-  S_INACCURATES                     // steps returned with status "inaccurate"
+  S_INACCURATES,                    // steps returned with status "inaccurate"
+  S_ACTIVE_OBSTACLES                // ... has obstacle rows (qp/constraints/obstacles.hpp)
 };
 // status codes (Python maps them to QPResult.status strings)
 enum Status {
   ST_SOLVED = 0, ST_SOLVED_REFINED = 1, ST_FB_NONFINITE = 2, ST_FB_TORQUE_SOLVED = 3,
   ST_FB_TORQUE_REFINED = 4, ST_FB_OSQP = 5,  // + OSQP status value in S_OSQP_STATUS
-  ST_INACCURATE = 6, ST_FB_TORQUE_INACCURATE = 7
+  ST_INACCURATE = 6, ST_FB_TORQUE_INACCURATE = 7,
+  ST_FB_BAD_ROWS = 8  // a constraint's rows not usable with finite data (torque_qp.py _rows_ok)
 };
 
 }  // namespace dqt

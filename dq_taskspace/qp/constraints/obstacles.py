@@ -31,13 +31,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from dq_taskspace._checks import nonnegative, positive
-from dq_taskspace.errors import InvalidInput
-from dq_taskspace.geometry.shapes import Shape
+from dq_taskspace.errors import InvalidInput, NativeUnsupported, require_own_maths
+from dq_taskspace.geometry.shapes import Ball, Box, Plane, Shape
 from dq_taskspace.qp.constraints.base import Constraint, ConstraintRows
 from dq_taskspace.robot.collision import SphereSet
 
@@ -56,6 +56,24 @@ class Obstacle(NamedTuple):
     shape: Shape
     margin: float = DEFAULT_MARGIN
     name: str = ""
+
+
+def _shape_config(ob: Obstacle) -> dict[str, Any]:
+    """An obstacle as the compiled core's Shape: plane (point ``a``, unit normal ``b``), sphere
+    (centre ``a``, ``radius``), box (centre ``a``, full size ``b``); [m]."""
+    s = ob.shape
+    z = [0.0, 0.0, 0.0]
+    if isinstance(s, Plane) and type(s).distance is Plane.distance:
+        cfg = {"kind": 0, "a": list(map(float, s.point)), "b": list(map(float, s.normal)),
+               "radius": 0.0}  # fmt: skip
+    elif isinstance(s, Ball) and type(s).distance is Ball.distance:
+        cfg = {"kind": 1, "a": list(map(float, s.center)), "b": z, "radius": float(s.radius)}
+    elif isinstance(s, Box) and type(s).distance is Box.distance:
+        cfg = {"kind": 2, "a": list(map(float, s.center)), "b": list(map(float, s.size)),
+               "radius": 0.0}  # fmt: skip
+    else:
+        raise NativeUnsupported(f"the native step has no obstacle shape {type(s).__name__}")
+    return {**cfg, "margin": float(ob.margin)}
 
 
 class ObstacleAvoidance(Constraint):
@@ -127,6 +145,25 @@ class ObstacleAvoidance(Constraint):
                 ddot = float(n @ pd)
                 lower[r] = -float(n @ kin.b[i]) - float(pd @ dist.H @ pd) - kd * ddot - kp * gap
         return out
+
+    def native_config(self) -> dict[str, Any]:
+        """The compiled core's keys of these rows (``native/src/qp/constraints/obstacles.hpp``,
+        after :meth:`bind`): the sphere model copy (``model.saveToString()``), its sphere
+        frame ids and radii [m], one dict per obstacle (``kind`` 0 plane, 1 sphere, 2 box;
+        ``a``, ``b``, ``radius``, ``margin`` as the core's Shape) and ``kp`` [1/s²], ``kd``
+        [1/s], ``activation`` [m]."""
+        require_own_maths(self, ObstacleAvoidance, "setup", "compute")
+        if self.robot is None:
+            raise NativeUnsupported(f"constraint {self.name!r} is not bound to a robot")
+        return {
+            "obstacle_model": self.spheres.model.saveToString().encode(),
+            "obstacle_frames": [int(f) for f in self.spheres.frame_ids],
+            "obstacle_radius": [float(r) for r in self.spheres.radius],
+            "obstacle_shapes": [_shape_config(ob) for ob in self.obstacles],
+            "obstacle_kp": float(self.kp),
+            "obstacle_kd": float(self.kd),
+            "obstacle_activation": float(self.activation),
+        }
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """(len(obstacles), k) signed sphere–obstacle distances [m] at ``q`` (kinematics only)."""

@@ -7,6 +7,8 @@
 
 #include <pybind11/stl.h>
 
+#include "reference/segments.hpp"
+
 namespace dqt {
 
 namespace {
@@ -51,6 +53,60 @@ std::vector<std::pair<std::string, double>> read_osqp_settings(const py::dict& s
   return out;
 }
 
+// the obstacle rows (qp/constraints/obstacles.py ObstacleAvoidance.native_config)
+std::shared_ptr<ObstacleConfig> read_obstacles(const py::dict& cfg) {
+  auto ob = std::make_shared<ObstacleConfig>();
+  for (auto item : py::cast<py::list>(cfg["obstacle_shapes"])) {
+    const py::dict d = py::cast<py::dict>(item);
+    Shape sh;
+    sh.kind = static_cast<int>(ivalue(d, "kind"));
+    if (sh.kind < SHAPE_PLANE || sh.kind > SHAPE_BOX) throw std::invalid_argument("config obstacle kind");
+    cfg_copy(d, "a", sh.a, 3);
+    cfg_copy(d, "b", sh.b, 3);
+    sh.radius = num(d, "radius");
+    sh.margin = num(d, "margin");
+    ob->shapes.push_back(sh);
+  }
+  ob->model = std::string(py::cast<py::bytes>(cfg["obstacle_model"]));
+  ob->frames = py::cast<std::vector<int>>(cfg["obstacle_frames"]);
+  ob->radius = vec_of(cfg, "obstacle_radius");
+  ob->kp = num(cfg, "obstacle_kp");
+  ob->kd = num(cfg, "obstacle_kd");
+  ob->activation = num(cfg, "obstacle_activation");
+  return ob;
+}
+
+// the segmented reference (reference/segments.py SegmentedTrajectory.native_config)
+std::shared_ptr<Segments> read_segments(const py::dict& cfg) {
+  auto sg = std::make_shared<Segments>();
+  cfg_copy(cfg, "seg_x0", sg->x0, 8);
+  cfg_copy(cfg, "seg_xend", sg->xend, 8);
+  double prev = -INF;
+  for (auto item : py::cast<py::list>(cfg["seg_pieces"])) {
+    const py::dict d = py::cast<py::dict>(item);
+    SegmentPiece p;
+    p.start = num(d, "start");
+    p.end = num(d, "end");
+    if (!(p.start >= prev) || !(p.end >= p.start)) throw std::invalid_argument("config seg_pieces: not in order");
+    prev = p.start;
+    p.straight = d.contains("straight");
+    if (p.straight) {
+      StraightLine& L = p.line;
+      L.T = num(d, "T");
+      cfg_copy(d, "q0", L.q0, 4);
+      cfg_copy(d, "phi", L.phi, 3);
+      cfg_copy(d, "t0", L.t0, 3);
+      cfg_copy(d, "delta", L.delta, 3);
+    } else {
+      read_cartesian_trajectory(d, p.traj);
+    }
+    sg->pieces.push_back(p);
+    sg->starts.push_back(p.start);
+  }
+  if (sg->pieces.empty()) throw std::invalid_argument("config seg_pieces: no piece");
+  return sg;
+}
+
 QPConfig read_qp(const py::dict& cfg) {
   QPConfig q;
   q.tau_limit = vec_of(cfg, "tau_limit");
@@ -72,6 +128,7 @@ QPConfig read_qp(const py::dict& cfg) {
   q.unconstrained_first = ivalue(cfg, "unconstrained_first") != 0;
   q.active_set = cfg.contains("active_set") && ivalue(cfg, "active_set") != 0;
   q.osqp_settings = read_osqp_settings(py::cast<py::dict>(cfg["osqp_settings"]));
+  if (cfg.contains("obstacles") && ivalue(cfg, "obstacles") != 0) q.obstacles = read_obstacles(cfg);
   return q;
 }
 }  // namespace
@@ -111,6 +168,7 @@ void read_cartesian_trajectory(const py::dict& cfg, Trajectory& tr) {
   } else {
     throw std::invalid_argument("config traj_kind: not a Cartesian trajectory");
   }
+  if (cfg.contains("stop")) tr.stop = py::cast<double>(cfg["stop"]);
 }
 
 ControllerConfig read_controller_config(const py::dict& cfg) {
@@ -131,6 +189,9 @@ ControllerConfig read_controller_config(const py::dict& cfg) {
     c.traj.xref = vec_of(cfg, "joint_xref");
   } else if (kind == TRAJ_CONST) {
     c.traj.kind = kind;  // refused by the Controller
+  } else if (kind == TRAJ_SOURCE) {  // the only source: a scenario's segmented reference
+    c.traj.kind = kind;
+    c.traj.source = read_segments(cfg);
   } else {
     read_cartesian_trajectory(cfg, c.traj);
   }

@@ -39,6 +39,11 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   cons_.push_back(std::make_unique<JointLimits>(vec_of(cfg.q_lower), vec_of(cfg.q_upper), vec_of(cfg.v_limit),
                                                 vec_of(cfg.accel_limit), cfg.dt, cfg.position_margin,
                                                 cfg.braking_fraction, cfg.max_braking));
+  if (cfg.obstacles) {
+    auto ob = std::make_unique<ObstacleAvoidance>(*cfg.obstacles);
+    if (ob->nv() != n) throw std::invalid_argument("obstacle sphere model: nv differs from the controller's");
+    cons_.push_back(std::move(ob));
+  }
   m_ = 0;
   for (const auto& c : cons_) {
     row0_.push_back(m_);
@@ -394,8 +399,12 @@ void TorqueQP::fallback(int status, int osqp_status, long iters, double dt_s) {
 void TorqueQP::solve(const QPInput& in) {
   in_ = &in;
   ++solves;
-  if (!qp_data(in) || !constraint_rows(in)) {
+  if (!qp_data(in)) {
     fallback(ST_FB_NONFINITE, 0, 0, 0.0);
+    return;
+  }
+  if (!constraint_rows(in)) {  // finite data, rows not usable (torque_qp.py _rows_ok)
+    fallback(ST_FB_BAD_ROWS, 0, 0, 0.0);
     return;
   }
   if (unconstrained_first_) {

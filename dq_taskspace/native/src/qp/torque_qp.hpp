@@ -20,6 +20,7 @@
 
 #include "common.hpp"
 #include "qp/constraints/constraint.hpp"
+#include "qp/constraints/obstacles.hpp"
 #include "qp/osqp_api.hpp"
 
 namespace dqt {
@@ -36,6 +37,7 @@ struct QPConfig {
   // step's active set; OSQP stays the fallback when it does not converge
   bool active_set = false;
   std::vector<std::pair<std::string, double>> osqp_settings;  // name, value (osqp_api.hpp)
+  std::shared_ptr<ObstacleConfig> obstacles;  // the obstacle rows after the joint rows, or none
 };
 
 // one step's inputs: the State (M, h less the observer's estimate, J, J̇q̇), the law's a* (6),

@@ -33,6 +33,21 @@ void Trajectory::warp(double t, double ramp, double& g, double& gd, double& gdd)
   gdd = 30.0 * u2 * (1.0 - u) * (1.0 - u) / ramp;
 }
 
+void Trajectory::time(double t, double& g, double& gd, double& gdd) const {
+  if (t <= stop - ramp) {
+    warp(t, ramp, g, gd, gdd);
+    return;
+  }
+  if (t >= stop) {
+    g = stop - ramp;
+    gd = gdd = 0.0;
+    return;
+  }
+  warp(stop - t, ramp, g, gd, gdd);
+  g = stop - ramp - g;
+  gdd = -gdd;
+}
+
 void Trajectory::eval(double t, double* x8, double* tw, double* dtw) const {
   if (kind == TRAJ_CONST) {  // rigid_body.constant_reference: the pose xs at rest
     std::memcpy(x8, xs, 8 * sizeof(double));
@@ -52,7 +67,8 @@ void Trajectory::eval(double t, double* x8, double* tw, double* dtw) const {
     return;
   }
   double g, gd, gdd;
-  warp(t, ramp, g, gd, gdd);
+  if (kind == TRAJ_LINE) warp(t, ramp, g, gd, gdd);
+  else time(t, g, gd, gdd);
   if (kind == TRAJ_LINE) {
     eval_line(g, gd, gdd, x8, tw, dtw);
     return;

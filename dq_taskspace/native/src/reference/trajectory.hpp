@@ -38,6 +38,7 @@ struct Trajectory {
   double xs[8] = {}, xt[8] = {}, xend[8] = {}, xi[6] = {};           // pose
   double q[4] = {}, t0[3] = {}, u[3] = {}, ub[3] = {};               // line (q, t0 also planar)
   double e1[3] = {}, e2[3] = {}, r = 0.0, w0 = 0.0, tilt = 0.0;      // planar
+  double stop = INF;  // planar with cycles: ramped out over the last `ramp`, at rest after stop
   JointProfile path;                                                 // joint: the path,
   RobotTerms* fk = nullptr;                                          // its arm's kinematics,
   std::vector<double> xref;                                          // sign references (4 each)
@@ -47,6 +48,8 @@ struct Trajectory {
 
   // _warp: time warp g with speed ramped 0 -> 1 (minimum jerk) over ramp
   static void warp(double t, double ramp, double& g, double& gd, double& gdd);
+  // _Planar._time: warp ramped in; with a stop, ramped out (mirror image) and constant after it
+  void time(double t, double& g, double& gd, double& gdd) const;
 
   void eval(double t, double* x8, double* tw, double* dtw) const;
 

@@ -1,5 +1,5 @@
-// Pinocchio calls of the compiled step: see robot.hpp. The only file of the core that includes
-// Pinocchio (compile time: every other file sees only robot.hpp).
+// Pinocchio calls of the compiled step: see robot.hpp. With collision.cpp the only files of the
+// core that include Pinocchio (compile time: every other file sees only their headers).
 #include "robot/robot.hpp"
 
 #include "geometry/dualquat.hpp"
