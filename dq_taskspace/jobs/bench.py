@@ -57,6 +57,11 @@ sees the states it sees in use:
   ``sim_realtime_factor_cpu`` is the median per second of process CPU time (what the run costs
   when other processes share the cores; ``load_average_1min`` says how loaded the machine was);
 * ``swept_volume_s``: the swept volume of the end effector along that run (5 mm voxels).
+* ``scenario_step_us``: the control step of ``examples/scenarios/pick_and_place.toml`` run by
+  ``run_scenario`` on the backend (its segmented reference, its table's obstacle rows on), as
+  the closed loop times it (``SimLog.control_us``), and ``ratio_scenario_over_track`` its
+  median over that of the last ``sim_realtime_factor`` run's control steps (the same timer, in
+  the same process, right before it); None with ``sim_duration = 0``.
 
 Timings are wall-clock ``time.perf_counter_ns`` medians and 99th percentiles after a warm-up.
 BLAS and OpenMP must be single-threaded before numpy is imported: ``dq-taskspace bench``
@@ -90,6 +95,7 @@ TARGETS = {
     "step_us.median": ("<=", 100.0),
     "ratio_naive_over_step": (">=", 20.0),
     "ratio_step_over_floor": ("<=", 1.3),  # issue 22: against the in-module floor
+    "ratio_scenario_over_track": ("<=", 3.0),
     "sim_realtime_factor": (">=", 100.0),
     "swept_volume_s": ("<=", 1.0),
 }
@@ -98,6 +104,32 @@ TARGETS = {
 def _stats(ns: np.ndarray) -> dict[str, float]:
     us = np.asarray(ns, dtype=float) / 1e3
     return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
+
+
+def _us_stats(us: np.ndarray) -> dict[str, float]:
+    """Median and 99th percentile of timings already in µs (NaN rows dropped)."""
+    us = us[np.isfinite(us)]
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
+
+
+def _scenario_step(robot: Any, backend: str) -> dict[str, float] | None:
+    """The control step of the pick-and-place example scenario on ``backend`` [µs] (None when
+    the source tree's ``examples/`` is not there, e.g. an installed wheel, or ``robot`` is not
+    the scenario's Panda)."""
+    from pathlib import Path
+
+    from dq_taskspace.jobs.run import load_scenario, run_scenario
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "pick_and_place.toml"
+    if not path.is_file():
+        return None
+    spec = load_scenario(path)
+    if robot.name != spec.robot:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_scenario(spec, robot=robot, swept=False, backend=backend)
+    return _us_stats(res.track.log.control_us)
 
 
 def run_bench(
@@ -253,7 +285,7 @@ def run_bench(
             agree_task = max(agree_task, float(np.abs(ja - jb).max() / (1 + np.abs(jb).max())))
 
     # real-time factor and swept volume of a full run (sim_duration 0: skipped, None)
-    rtf = rtf_cpu = py_rtf = sv_s = sv_m3 = None
+    rtf = rtf_cpu = py_rtf = sv_s = sv_m3 = scen = track_us = None
     rtf_runs: list[float] | None = None
     if sim_duration > 0:
         rtf_runs, cpu_runs = [], []
@@ -267,6 +299,8 @@ def run_bench(
             rtf_runs.append(sim_duration / (time.perf_counter() - t0))
             cpu_runs.append(sim_duration / max(time.process_time() - c0, 1e-9))
         rtf, rtf_cpu = float(np.median(rtf_runs)), float(np.median(cpu_runs))
+        track_us = _us_stats(res.log.control_us)
+        scen = _scenario_step(robot, backend)
         if backend == "native":
             t0 = time.perf_counter()
             run_track(
@@ -341,6 +375,10 @@ def run_bench(
         "sim_duration_s": sim_duration,
         "swept_volume_s": sv_s,
         "swept_volume_m3": sv_m3,
+        "track_step_us": track_us,
+        "scenario_step_us": scen,
+        "ratio_scenario_over_track": None if scen is None or track_us is None
+        else scen["median"] / track_us["median"],
         "load_average_1min": os.getloadavg()[0],
         "blas_threads": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS",
                                                           "OMP_NUM_THREADS")},
@@ -459,7 +497,11 @@ def bench_table(out: dict[str, Any]) -> str:
                                             f"{out['python_sim_realtime_factor']:.1f}x; per CPU "
                                             f"second {out['sim_realtime_factor_cpu']:.1f}x)"),
             ("swept volume of that run", f"{out['swept_volume_s']:.3f} s"),
+            ("control step in that run", ms(out["track_step_us"])),
         ]  # fmt: skip
+        if out["scenario_step_us"] is not None:
+            rows.append(("control step, pick_and_place scenario", ms(out["scenario_step_us"])
+                         + f"  ({out['ratio_scenario_over_track']:.2f}x the run's)"))  # fmt: skip
     w = max(len(k) for k, _ in rows)
     lines = [f"{k:<{w}}  {v}" for k, v in rows]
     lines.append("targets: " + ", ".join(

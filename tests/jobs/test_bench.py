@@ -22,6 +22,8 @@ FIELDS = (
     "ratio_step_over_floor",
     "sim_realtime_factor",
     "swept_volume_s",
+    "scenario_step_us",
+    "ratio_scenario_over_track",
 )
 
 
@@ -41,6 +43,10 @@ def test_bench_json_has_every_field():
         assert set(data[key]) >= {"median", "p99"}
         assert data[key]["median"] > 0 and math.isfinite(data[key]["p99"])
     assert data["sim_realtime_factor"] > 0 and data["swept_volume_s"] > 0
+    for key in ("track_step_us", "scenario_step_us"):  # pick_and_place, in the same run
+        assert data[key]["median"] > 0 and math.isfinite(data[key]["p99"])
+    ratio = data["scenario_step_us"]["median"] / data["track_step_us"]["median"]
+    assert data["ratio_scenario_over_track"] == ratio
     runs = data["sim_realtime_factor_runs"]
     from dq_taskspace.jobs.bench import SIM_REPEATS
 
