@@ -526,7 +526,7 @@ def build_loop(
     kd = base.config.kd if spec.kd is None else spec.kd
     law = make_law(spec.law, kp, kd, **spec.law_options)
     constraints = None
-    if spec.obstacles and spec.avoidance:
+    if spec.obstacles and spec.avoidance:  # the default constraints, then the obstacle rows
         avoid = ObstacleAvoidance(spec.obstacles, kp=spec.avoidance_kp, kd=spec.avoidance_kd)
         constraints = (*default_constraints(), avoid)
     qp = TorqueQP(ctrl_robot, dt=spec.period, solver=spec.solver, constraints=constraints)

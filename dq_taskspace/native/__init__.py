@@ -4,11 +4,13 @@
 :meth:`Robot.state <dq_taskspace.robot.model.Robot.state>` (Pinocchio's C++ API),
 the sign continuity and reference governor of
 :class:`~dq_taskspace.control.controller.TaskSpaceController`, the four trajectory kinds of
-:mod:`dq_taskspace.reference.trajectory` and the joint route's
-:class:`~dq_taskspace.reference.joint_route.JointPath` (its time scaling and its forward
-kinematics, also the QP's posture reference), the disturbance observer of
+:mod:`dq_taskspace.reference.trajectory`, a scenario's
+:class:`~dq_taskspace.reference.segments.SegmentedTrajectory` (its pieces, the straight line)
+and the joint route's :class:`~dq_taskspace.reference.joint_route.JointPath` (its time scaling
+and its forward kinematics, also the QP's posture reference), the disturbance observer of
 :mod:`dq_taskspace.control.observer`, the four laws of :mod:`dq_taskspace.laws` and the
-torque QP of :mod:`dq_taskspace.qp.torque_qp` (the same data, bounds, OSQP settings, exact
+torque QP of :mod:`dq_taskspace.qp.torque_qp` with the obstacle rows of
+:mod:`dq_taskspace.qp.constraints.obstacles` (the same data, bounds, OSQP settings, exact
 refinement, torque check and safe-torque fallback; OSQP is the osqp wheel's own C library,
 set up once and updated per step). The Python modules stay the readable reference and the
 fallback; ``tests/unit/test_native.py`` runs both on the same states.

@@ -260,8 +260,8 @@ def test_observer_with_an_unknown_payload_tracks_at_least_as_well_as_without(tmp
     error the PD cannot remove (tens of mm, no segment reached); with it the error stays about
     1 mm and every segment is reached. Tolerance: the observer's maximum position error is at
     most the plain model's (no margin needed: measured 1.3 mm against 50.7 mm). The segmented
-    reference runs on the Python backend (the native step has no SegmentedTrajectory), the
-    same observer as the native one (tests/unit/test_observer.py)."""
+    run is native (the segmented reference in the core; tests/unit/test_native_scenario.py
+    compares it with the Python path)."""
     runs = {}
     for observer in ("true", "false"):
         path = tmp_path / f"observer_{observer}.toml"
