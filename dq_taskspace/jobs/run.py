@@ -25,8 +25,8 @@ The file format (segments numbered from 1 in messages and in the JSON)::
     kind = "move"          #        | hold (duration) | circle | figure8 (radius, period,
     target = [0.45, -0.15, 0.25, 0.0, 1.0, 0.0, 0.0]   # cycles, plane, tilt, ramp)
     duration = 2.5
-    route = "screw"        # auto | screw (both the screw); joint is refused (why:
-                           # reference.segments.JOINT_ROUTE_UNSUPPORTED)
+    route = "screw"        # auto | screw (both the screw) | joint (planned when the move
+                           # starts, from the arm's joint positions then; see run_scenario)
 
 Frames: targets are ``[x, y, z, qw, qx, qy, qz]`` in the base frame, offsets base-frame
 translations [m]; obstacles are fixed in the base frame.
@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 import sys
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -63,12 +63,13 @@ from dq_taskspace.jobs.track import (
 from dq_taskspace.laws import ARM_LAWS
 from dq_taskspace.qp.constraints.obstacles import DEFAULT_MARGIN, Obstacle, ObstacleAvoidance
 from dq_taskspace.reference.segments import (
-    JOINT_ROUTE_UNSUPPORTED,
     ROUTES,
     SEGMENT_KINDS,
+    Piece,
     SegmentedTrajectory,
     SegmentSpec,
     build_segments,
+    segment_goal,
 )
 from dq_taskspace.reference.trajectory import PLANES
 from dq_taskspace.robot.model import check_keys as _check_keys
@@ -208,6 +209,8 @@ class SegmentResult(NamedTuple):
     orientation_error_max_rad: float
     orientation_error_final_rad: float
     reached: bool
+    route: str | None = None
+    """move: the route taken, ``"screw"`` or ``"joint"``; None for the other kinds."""
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -220,6 +223,7 @@ class SegmentResult(NamedTuple):
             "orientation_error_rad": {"max": self.orientation_error_max_rad,
                                       "final": self.orientation_error_final_rad},
             "reached": self.reached,
+            "route": self.route,
         }  # fmt: skip
 
 
@@ -392,8 +396,6 @@ def _parse_segment(path: Path, i: int, raw: Any) -> SegmentSpec:
         if not isinstance(r, str) or r not in ROUTES:
             raise _err(path, pre + "route", f"unknown route {r!r}; expected one of "
                        f"{', '.join(ROUTES)}", r)  # fmt: skip
-        if r == "joint":
-            raise _err(path, pre + "route", JOINT_ROUTE_UNSUPPORTED, r)
         kw["route"] = r
     for k, hi in (("radius", MAX_RADIUS), ("period", MAX_TIME), ("cycles", MAX_CYCLES)):
         if k in raw:
@@ -566,7 +568,8 @@ def _hand_spheres(robot: Any, spheres: Any) -> tuple[np.ndarray, np.ndarray]:
 def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
                   obstacles: list[Obstacle]) -> list[str]:  # fmt: skip
     """Warnings for segments whose reference puts a hand sphere inside an obstacle's margin or
-    goes beyond the arm's reach (sampled every 10 ms)."""
+    goes beyond the arm's reach (sampled every 10 ms; not a joint move, planned when it
+    starts, whose targets the route's inverse kinematics checks)."""
     from dq_taskspace.jobs.track import reach_radius
 
     notes = []
@@ -578,7 +581,7 @@ def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
 
         hand_c, hand_r = _hand_spheres(robot, SphereSet(robot))
     for i, p in enumerate(traj.pieces):
-        if p.spec.kind == "hold":
+        if p.spec.kind == "hold" or spec.segments[i].route == "joint":  # joint: planned later
             continue
         ts = np.linspace(p.start, p.end, max(2, int((p.end - p.start) / 0.01) + 1))
         x, _, _ = p.trajectory.sample(ts - p.start)  # the piece alone: linear in the pieces
@@ -625,7 +628,10 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     except InvalidInput as e:  # the file and key, not the Python argument
         raise _err(spec.path or Path("<scenario>"), "q0", str(e).removeprefix("q0: "),
                    spec.q0) from None  # fmt: skip
-    traj = build_segments(base.ee_pose(q0), spec.segments)
+    routed = any(s.kind == "move" and s.route == "joint" for s in spec.segments)
+    # with joint moves: the screw in their place, for the loop's set-up and the safety notes
+    traj = build_segments(base.ee_pose(q0), [replace(s, route="screw") if s.kind == "move"
+                                             else s for s in spec.segments])  # fmt: skip
     obstacles = [o.obstacle() for o in spec.obstacles]
     faults = Faults(mass_error=spec.mass_error, payload=spec.payload)
     tspec = RunSpec(robot=spec.robot, law=spec.law, duration=spec.duration, dt=spec.dt,
@@ -649,7 +655,12 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     notes = _safety_notes(base, spec, traj, obstacles)
     for msg in notes:
         warnings.warn(msg, ScenarioWarning, stacklevel=2)
-    log, metrics, sv = simulate_and_measure(loop, base, spec.duration, notes, swept=swept)
+    log = None
+    if routed:
+        log, traj, loop = _run_routed(loop, spec)
+        tspec = replace(tspec, duration=traj.duration + spec.settle)
+    log, metrics, sv = simulate_and_measure(loop, base, tspec.duration, notes, swept=swept,
+                                            log=log)  # fmt: skip
     stats = None if loop.observer is None else loop.observer.stats()
     track = TrackResult(tspec, loop.plant, traj, log, metrics, sv, tuple(notes), loop.backend,
                         stats, notes=run_notes(loop, tspec, log),
@@ -664,6 +675,105 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     return ScenarioResult(spec, track, segs, dmin, dists)
 
 
+def _groups(specs: tuple[SegmentSpec, ...]) -> list[list[int]]:
+    """Segment indices in run order: each joint move alone, the runs of other segments
+    between them together."""
+    out: list[list[int]] = []
+    after_joint = True
+    for i, s in enumerate(specs):
+        joint = s.kind == "move" and s.route == "joint"
+        if joint or after_joint:
+            out.append([i])
+        else:
+            out[-1].append(i)
+        after_joint = joint
+    return out
+
+
+def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory, Any]:
+    """The run of a scenario with joint moves, group by group (:func:`_groups`): up to a joint
+    move the segments before it run as one segmented reference; at its start the joint route
+    is planned from the arm's joint positions then (:meth:`Loop.route_to
+    <dq_taskspace.jobs.loop.Loop.route_to>`, route ``joint``, at least the segment's
+    ``duration``), and the segment lasts the route's duration (rounded up to the control
+    period) when that is longer; the next group starts where and when it ends. Every group
+    continues from the last state (q, v) and the observer's estimate (the loop's observer is
+    shared by its retargeted loops); the logs are joined into one (:func:`_join_logs`).
+    Returns (the log, the placed segments with their real start and end times, the last
+    loop)."""
+    from dq_taskspace.reference.joint_route import JointPath
+
+    path = spec.path or Path("<scenario>")
+    dt = loop.simulator.dt * loop.simulator.control_every
+    x0 = np.array(loop.trajectory.x0)
+    x, q, v, t0 = x0, loop.q0, loop.v0, 0.0
+    pieces: list[Piece] = []
+    parts: list[tuple[float, Any]] = []
+    groups = _groups(spec.segments)
+    for gi, idx in enumerate(groups):
+        first = spec.segments[idx[0]]
+        if first.kind == "move" and first.route == "joint":
+            try:
+                lp = loop.route_to(q, segment_goal(first, x), ramp=first.duration_s,
+                                   route="joint")  # fmt: skip
+            except InvalidInput as e:
+                raise _err(path, f"segment[{idx[0] + 1}].route", str(e).removeprefix("route: "),
+                           "joint") from None  # fmt: skip
+            route: JointPath = lp.trajectory
+            T = math.ceil(max(first.duration_s, route.duration) / dt - 1e-9) * dt
+            new = [Piece(replace(first, duration=T), t0, route)]
+        else:
+            seg = build_segments(x, [spec.segments[i] for i in idx])
+            lp = loop.retarget(seg)
+            new = [Piece(p.spec, t0 + p.start, p.trajectory) for p in seg.pieces]
+        end = new[-1].end
+        log = lp.run(end - t0 + (spec.settle if gi == len(groups) - 1 else 0.0), q, v)
+        parts.append((t0, log))
+        pieces += new
+        q, v, x, t0 = log.q[-1], log.v[-1], new[-1].x_end, end
+    return _join_logs(parts), SegmentedTrajectory(x0, pieces), lp
+
+
+def _join_logs(parts: list[tuple[float, Any]]) -> Any:
+    """One SimLog of consecutive runs ``(start time [s], log)``: each run's final row (its end
+    state, the next run's first row) dropped but the last's, times shifted by the start, the
+    λ-switch counts accumulated, the counters, path lengths and sweep keyframes summed up."""
+    from dq_taskspace.sim.arm import SimLog
+
+    cols = ("t", "q", "v", "tau", "x", "x_ref", "pos_err", "rot_err", "qp_fallback",
+            "qp_status", "qp_iterations", "control_step", "control_us", "qp_solve_us",
+            "lambda_switches", "saturated")  # fmt: skip
+    chunks: dict[str, list[np.ndarray]] = {c: [] for c in cols}
+    switches = 0
+    for k, (t0, log) in enumerate(parts):
+        keep = slice(None) if k == len(parts) - 1 else slice(0, -1)
+        for c in cols:
+            a = getattr(log, c)[keep]
+            if c == "t":
+                a = a + t0
+            elif c == "lambda_switches":
+                a = a + switches
+            chunks[c].append(a)
+        switches += int(log.lambda_switches[-1])
+    logs = [lg for _, lg in parts]
+
+    def total(name: str) -> Any:
+        vals = [getattr(lg, name) for lg in logs]
+        return None if any(v is None for v in vals) else sum(vals)
+
+    def joined(name: str) -> Any:
+        vals = [getattr(lg, name) for lg in logs]
+        return None if any(v is None for v in vals) else np.concatenate(vals)
+
+    return SimLog(
+        *(np.concatenate(chunks[c]) for c in cols),
+        sum(lg.fallback_count for lg in logs), sum(lg.control_steps for lg in logs),
+        qp_inaccurate_count=sum(lg.qp_inaccurate_count for lg in logs),
+        control_us_all=joined("control_us_all"), sim_steps=total("sim_steps"),
+        path_length_m=total("path_length_m"), x_sweep=joined("x_sweep"),
+    )  # fmt: skip
+
+
 def _segment_results(spec: ScenarioSpec, traj: SegmentedTrajectory, log: Any
                      ) -> tuple[SegmentResult, ...]:  # fmt: skip
     out = []
@@ -674,8 +784,9 @@ def _segment_results(spec: ScenarioSpec, traj: SegmentedTrajectory, log: Any
         pe, re = log.pos_err[sel], log.rot_err[sel]
         pf, rf = float(log.pos_err[k]), float(log.rot_err[k])
         reached = pf <= spec.position_tolerance and rf <= spec.orientation_tolerance
+        route = None if p.spec.kind != "move" else "joint" if p.spec.route == "joint" else "screw"
         out.append(SegmentResult(i + 1, p.spec.kind, p.start, p.end, float(pe.max()), pf,
-                                 float(re.max()), rf, bool(reached)))  # fmt: skip
+                                 float(re.max()), rf, bool(reached), route))  # fmt: skip
     return tuple(out)
 
 

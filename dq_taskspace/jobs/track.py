@@ -502,16 +502,18 @@ def backend_row(backend: str, note: str | None) -> tuple[str, str]:
 
 
 def simulate_and_measure(
-    loop: Any, robot: Robot, duration: float, notes: list[str], *, swept: bool = True
-) -> tuple[SimLog, TrackMetrics, Any]:
+    loop: Any, robot: Robot, duration: float, notes: list[str], *, swept: bool = True,
+    log: SimLog | None = None,
+) -> tuple[SimLog, TrackMetrics, Any]:  # fmt: skip
     """Run ``loop`` (a :class:`~dq_taskspace.jobs.loop.Loop`) for ``duration`` s and measure
     it: (log, metrics, swept volume of ``robot``'s end-effector geometry at 5 mm voxels, None
     unless ``swept``). The swept volume follows the keyframes taken at every simulation step
     (:attr:`SimLog.x_sweep <dq_taskspace.sim.arm.SimLog.x_sweep>`), so it does not depend on
     ``log_every``; the path length likewise (:func:`summarize_log`). A run that mostly fell
     back (:func:`fallback_warning`) warns a :class:`FallbackWarning` and appends the message to
-    ``notes``. Shared by ``track`` and the scenario runner."""
-    log = loop.run(duration)
+    ``notes``. Shared by ``track`` and the scenario runner (``log``: a run already made, to
+    measure instead of running ``loop``)."""
+    log = loop.run(duration) if log is None else log
     metrics = summarize_log(log, loop.plant.tau_limit)
     msg = fallback_warning(log)
     if msg:

@@ -48,7 +48,6 @@ from dq_taskspace.reference.trajectory import (
 )
 
 __all__ = [
-    "JOINT_ROUTE_UNSUPPORTED",
     "ROUTES",
     "SEGMENT_KINDS",
     "Piece",
@@ -56,25 +55,17 @@ __all__ = [
     "SegmentedTrajectory",
     "StraightLine",
     "build_segments",
+    "segment_goal",
 ]
 
 #: Segment kinds of a scenario.
 SEGMENT_KINDS: tuple[str, ...] = ("move", "hold", "line", "circle", "figure8")
-#: Routes of a ``move``: ``auto`` and ``screw`` are the screw; ``joint`` is refused
-#: (:data:`JOINT_ROUTE_UNSUPPORTED` says why).
+#: Routes of a ``move``: ``auto`` and ``screw`` are the screw; ``joint`` is the joint route
+#: (:mod:`dq_taskspace.reference.joint_route`), planned when the move starts from the joint
+#: positions the arm has then, so it is not placed here: the scenario runner
+#: (:func:`dq_taskspace.jobs.run.run_scenario`) plans it during the run and places the
+#: segments after it when it ends.
 ROUTES: tuple[str, ...] = ("auto", "screw", "joint")
-#: Why a scenario's ``move`` has no joint route, and what works instead. The joint route
-#: (:mod:`dq_taskspace.reference.joint_route`) is planned by inverse kinematics from the joint
-#: positions the arm has when the move starts and lasts as long as the joint speed and
-#: acceleration limits require; a segmented reference is built from poses before the run, with
-#: the durations of the file, so neither the start posture nor the timing is known then.
-JOINT_ROUTE_UNSUPPORTED = (
-    "'joint' is not available in a scenario: the joint route is planned from the arm's joint "
-    "positions when the move starts and takes as long as the joint limits require, but a "
-    "scenario's reference is built from poses before the run, with the file's durations; use "
-    "route = 'screw' (or 'auto', the screw here), or `dq-taskspace track --trajectory pose "
-    "--route joint` for a joint-space move to one target"
-)
 
 
 class StraightLine(Trajectory):
@@ -151,8 +142,8 @@ class SegmentSpec:
     target: tuple[float, ...] | None = None
     offset: tuple[float, float, float] | None = None
     route: str = "auto"
-    """move: ``auto`` | ``screw`` (both the screw); ``joint`` is refused
-    (:data:`JOINT_ROUTE_UNSUPPORTED`)."""
+    """move: ``auto`` | ``screw`` (both the screw) | ``joint`` (the joint route, planned by the
+    scenario runner when the move starts; :data:`ROUTES`)."""
     radius: float = 0.05
     """circle / figure8 [m]."""
     period: float = 4.0
@@ -198,24 +189,35 @@ class Piece:
         return self.x_end
 
 
+def segment_goal(spec: SegmentSpec, x: ArrayLike) -> np.ndarray:
+    """(8,) the pose a ``move`` or ``line`` from the pose ``x`` (8,) goes to: its ``target``
+    (quaternion normalised) or ``x`` translated by its ``offset`` (base frame, orientation
+    kept), on the start's hemisphere (``goal[:4] · x[:4] >= 0``)."""
+    x = np.asarray(x, dtype=float)
+    if spec.target is not None:
+        t7 = np.asarray(spec.target, dtype=float).copy()
+        t7[3:] /= np.linalg.norm(t7[3:])
+        goal = dq.dq_from_pose7(t7)
+    else:
+        assert spec.offset is not None
+        goal = dq.dq_from_rt(x[:4], dq.dq_translation(x) + np.asarray(spec.offset))
+    if float(goal[:4] @ x[:4]) < 0.0:  # the representative on the start's hemisphere
+        goal = -goal
+    return goal
+
+
 def _piece_trajectory(spec: SegmentSpec, x: np.ndarray) -> Trajectory:
     kind = spec.kind
     if kind == "hold":
         return PoseTarget(x, x, 0.0)
     if kind in ("move", "line"):
-        if spec.target is not None:
-            t7 = np.asarray(spec.target, dtype=float).copy()
-            t7[3:] /= np.linalg.norm(t7[3:])
-            goal = dq.dq_from_pose7(t7)
-        else:
-            assert spec.offset is not None
-            goal = dq.dq_from_rt(x[:4], dq.dq_translation(x) + np.asarray(spec.offset))
-        if float(goal[:4] @ x[:4]) < 0.0:  # the representative on the start's hemisphere
-            goal = -goal
+        goal = segment_goal(spec, x)
         if kind == "line":
             return StraightLine(x, goal, spec.duration_s)
         if spec.route == "joint":
-            raise InvalidInput(f"route: {JOINT_ROUTE_UNSUPPORTED}", name="route",
+            raise InvalidInput("route: a 'joint' move is planned when it starts, from the "
+                               "arm's joint positions then (run_scenario does); "
+                               "build_segments places screw moves only", name="route",
                                value=spec.route)  # fmt: skip
         return PoseTarget(x, goal, spec.duration_s)
     if kind in ("circle", "figure8"):

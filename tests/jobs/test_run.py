@@ -5,6 +5,7 @@ a ball), checked from the joint log with an independent forward kinematics."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 import warnings
@@ -218,7 +219,7 @@ def test_json_has_every_track_field_and_the_segments(through_table, tmp_path):
     assert [s["index"] for s in js["segments"]] == [1, 2, 3]
     s = js["segments"][1]
     assert set(s) == {"index", "kind", "start_s", "end_s", "position_error_m",
-                      "orientation_error_rad", "reached"}  # fmt: skip
+                      "orientation_error_rad", "reached", "route"}  # fmt: skip
     assert set(s["position_error_m"]) == {"max", "final"}
     assert s["reached"] is False
     paths = write_outputs(result, tmp_path, plots=True, scene=True)
@@ -290,24 +291,57 @@ def test_observer_defaults_to_on_as_in_track():
     assert parse_scenario("observer = false\n" + GOOD).observer is False
 
 
-def test_joint_route_is_refused_naming_the_segment_and_what_works(tmp_path, capsys):
-    """``route = "joint"`` on a move: exit 2 before the run, one line naming the file and
-    ``segment[1].route``, why (the joint route is planned from the joint positions at the
-    move's start, unknown when the scenario's reference is built) and what works instead."""
+#: a start posture and a goal whose straight screw drives joint 7 into its limit (found with
+#: reference.joint_route.screw_is_clear, the ``auto`` route's check, over random pairs)
+JOINT_Q0 = [0.986, 1.0, -0.385, -0.898, 2.042, 0.527, 1.887]
+JOINT_QGOAL = [-0.572, -0.063, -1.908, -1.054, -1.122, 3.118, -1.212]
+
+
+def test_joint_route_is_planned_when_the_move_starts(tmp_path, capsys):
+    """``route = "joint"`` on a move whose straight screw leaves the joint limits: the route is
+    planned from the arm's joint positions when the move starts, it lasts as long as the
+    limits need (more than the file's 1 s), the later segments start when it ends, every
+    segment is reached and the segment's JSON says ``route``; native and Python the same run
+    (q to 1e-9 rad)."""
+    from dq_taskspace.geometry.dualquat import dq_to_xyzquat
+    from dq_taskspace.reference.joint_route import screw_is_clear
+    from dq_taskspace.reference.trajectory import PoseTarget
+    from dq_taskspace.robot.model import load_robot
+
+    panda = load_robot("panda")
+    qa, qb = np.array(JOINT_Q0), np.array(JOINT_QGOAL)
+    xa, xb = panda.ee_pose(qa), panda.ee_pose(qb)
+    chk = screw_is_clear(panda, qa, PoseTarget(xa, xb, 3.0))
+    assert not chk.clear and "limit" in chk.reason, chk.reason
+    xq = dq_to_xyzquat(xb)
+    target = [float(v) for v in (*xq[:3], xq[6], *xq[3:6])]
     path = tmp_path / "joint.toml"
-    path.write_text(GOOD.replace("duration = 2.5", 'duration = 2.5\nroute = "joint"'))
-    rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"])
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    (line,) = err.strip().splitlines()
-    assert line.startswith(f"dq-taskspace run: error: {path}: key 'segment[1].route': "
-                           "'joint' is not available in a scenario: "), line  # fmt: skip
-    assert "joint positions when the move starts" in line
-    assert "route = 'screw'" in line and "track --trajectory pose --route joint" in line
-    assert not (tmp_path / "out").exists()
-    for route in ("screw", "auto"):  # what works instead
-        spec = parse_scenario(GOOD.replace("duration = 2.5", f'duration = 2.5\nroute = "{route}"'))
-        assert spec.segments[0].route == route
+    path.write_text(f'robot = "panda"\nq0 = {JOINT_Q0}\nsettle = 0.5\n'
+                    f'[[segment]]\nkind = "move"\ntarget = {target}\nduration = 1.0\n'
+                    'route = "joint"\n[[segment]]\nkind = "line"\noffset = [0.0, 0.0, 0.05]\n'
+                    'duration = 1.0\n[[segment]]\nkind = "hold"\nduration = 0.5\n')  # fmt: skip
+    rc = main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet", "--no-plots",
+               "--no-scene", "--json", "-"])  # fmt: skip
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    js = json.loads(out.out)
+    assert js["backend"] == "native"
+    segs = js["segments"]
+    assert [s["route"] for s in segs] == ["joint", None, None]
+    assert all(s["reached"] for s in segs)
+    assert segs[0]["start_s"] == 0.0 and segs[0]["end_s"] > 1.5  # the limits need ~2.3 s
+    for a, b in itertools.pairwise(segs):
+        assert b["start_s"] == a["end_s"]
+    assert segs[1]["end_s"] == pytest.approx(segs[1]["start_s"] + 1.0)
+    assert js["duration_s"] == pytest.approx(segs[-1]["end_s"] + 0.5)
+    assert js["qp_failures"] == 0 and js["torque_limit_violations"] == 0
+    spec = load_scenario(path)
+    nat, py = (run_scenario(spec, swept=False, backend=b) for b in ("native", "python"))
+    np.testing.assert_allclose(nat.track.log.q, py.track.log.q, rtol=0, atol=1e-9)
+    assert [s.end_s for s in nat.segments] == [s.end_s for s in py.segments]
+    log = nat.track.log
+    assert np.all(np.diff(log.t) > 0) and log.t[-1] == pytest.approx(js["duration_s"])
+    assert np.all(log.q >= panda.q_lower - 1e-6) and np.all(log.q <= panda.q_upper + 1e-6)
 
 
 def test_a_relative_robot_path_is_relative_to_the_scenario_file(tmp_path, monkeypatch, capsys):

@@ -100,10 +100,9 @@ def test_circle_with_cycles_stops_at_rest():
         Circle(X0, 0.05, 1.0, 0.0, ramp=2.0, cycles=1)
 
 
-def test_joint_route_is_refused_saying_why_and_what_works():
-    """A scenario's reference is built from poses before the run: the joint route, planned
-    from the joint positions at the move's start, cannot be (JOINT_ROUTE_UNSUPPORTED)."""
+def test_a_joint_move_is_not_placed_here_the_runner_plans_it():
+    """A joint move is planned when it starts, from the arm's joint positions then
+    (jobs.run.run_scenario): build_segments, which places segments from poses, says so."""
     spec = SegmentSpec("move", 1.0, target=(0.4, 0.0, 0.4, 0.0, 1.0, 0.0, 0.0), route="joint")
-    with pytest.raises(InvalidInput, match=r"segment 1.*'joint' is not available.*"
-                       r"joint positions.*route = 'screw'.*--route joint"):  # fmt: skip
+    with pytest.raises(InvalidInput, match=r"segment 1.*'joint' move is planned when it starts"):
         build_segments(X0, [spec])
