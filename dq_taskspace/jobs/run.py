@@ -79,6 +79,7 @@ from dq_taskspace.robot.model import number_value as _num
 from dq_taskspace.robot.model import numbers_value as _nums
 from dq_taskspace.robot.model import read_config_text
 from dq_taskspace.robot.model import string_value as _str
+from dq_taskspace.sim.plant import PlantSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -183,6 +184,8 @@ class RunSpec:
     """The model errors (the shared record of :mod:`dq_taskspace.jobs.loop`)."""
     governor: bool = True
     log_every: int = 1
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    """The simulated arm (a scenario runs on the Pinocchio plant; ``track``'s JSON reads it)."""
 
     @property
     def law_name(self) -> str:
