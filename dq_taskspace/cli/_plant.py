@@ -27,6 +27,12 @@ def add_plant_flags(parser: argparse.ArgumentParser) -> None:
         help="simulator the controller drives: its own Pinocchio model (default) or MuJoCo "
         "with the robot TOML's [plant] friction, damping and armature, obstacles as geoms",
     )
+    g.add_argument(
+        "--friction-compensation",
+        action="store_true",
+        help="the controller compensates the joint friction it knows (the robot TOML's "
+        "[friction]: Coulomb and viscous terms added to its model)",
+    )
     for flag, key, unit in _OVERRIDES:
         g.add_argument(
             flag,

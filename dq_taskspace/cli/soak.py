@@ -121,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
         route=args.route,
         backend=args.backend,
         plant=plant_spec_from_args(args),
+        friction_compensation=args.friction_compensation,
     )
     check_writable(json_path=args.json)
     text_out = sys.stderr if args.json == "-" else sys.stdout

@@ -245,6 +245,7 @@ def spec_from_args(args: argparse.Namespace):
             log_every=args.log_every,
             backend=args.backend,
             plant=plant,
+            friction_compensation=args.friction_compensation,
         )
 
 

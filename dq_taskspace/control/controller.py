@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from dq_taskspace._checks import number_in
+from dq_taskspace.control.friction import FrictionCompensation
 from dq_taskspace.control.observer import MomentumObserver
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws.base import Law
@@ -49,6 +50,8 @@ class TaskSpaceController:
         qp: the :class:`TorqueQP`.
         observer: the :class:`~dq_taskspace.control.observer.MomentumObserver` whose
             estimate enters the QP's dynamics, or None (default: no observer).
+        friction: the :class:`~dq_taskspace.control.friction.FrictionCompensation` (the
+            known joint friction added to the model's h before the observer), or None.
         posture: ``posture(t) -> (q_r, v_r, a_r)`` [rad, rad/s, rad/s²], the QP's posture
             reference at each step (a joint plan whose forward kinematics is the trajectory:
             the null space follows the plan), or None (the posture task pulls toward home).
@@ -71,6 +74,7 @@ class TaskSpaceController:
         governor_time_constant: float = 0.1,
         observer: MomentumObserver | None = None,
         posture=None,
+        friction: FrictionCompensation | None = None,
     ) -> None:
         if not isinstance(law, Law):
             raise InvalidInput(f"law must be a Law, got {law!r}", name="law")
@@ -114,8 +118,13 @@ class TaskSpaceController:
         if posture is not None and not callable(posture):
             raise InvalidInput(f"posture must be callable t -> (q, v, a), got {posture!r}",
                                name="posture")  # fmt: skip
+        if friction is not None and not isinstance(friction, FrictionCompensation):
+            raise InvalidInput(f"friction must be a FrictionCompensation or None, got {friction!r}",
+                               name="friction")  # fmt: skip
         self.observer = observer
         self.posture = posture
+        #: the known joint friction added to the model's h (None: the controller knows none)
+        self.friction = friction
         self._reset_own()  # a given observer keeps its estimate (a loop retargeted to a new
         # reference: the arm and its load are the same); reset() forgets it too
 
@@ -158,6 +167,8 @@ class TaskSpaceController:
             g += (flag - g) * (1.0 if tc == 0.0 else min(1.0, self.qp.dt / tc))
             self._g = g = 0.0 if g < 1e-6 else g
         out = self.law.compute(x, state.twist, used)
+        if self.friction is not None:
+            state = self.friction.compensate(state)
         obs = self.observer
         if obs is not None:
             state = obs.compensate(state)

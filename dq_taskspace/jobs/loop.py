@@ -44,6 +44,7 @@ import numpy as np
 from dq_taskspace._checks import MIN_DT, integer, number_in, real_array
 from dq_taskspace.control.base import Controller
 from dq_taskspace.control.controller import TaskSpaceController
+from dq_taskspace.control.friction import FrictionCompensation
 from dq_taskspace.control.observer import MomentumObserver
 from dq_taskspace.errors import Busy, InvalidInput
 from dq_taskspace.laws import Law, make_law, validate_gain
@@ -219,6 +220,10 @@ class LoopSpec:
     as the comparison study runs), ``joint`` or ``auto`` (``track``, ``soak``: the screw when it
     is clear of the joint limits, else the joint route). Other references: ``screw`` or
     ``auto`` (no route choice)."""
+    friction_compensation: bool = False
+    """Compensate the joint friction the controller knows (the robot TOML's ``[friction]``,
+    :class:`~dq_taskspace.control.friction.FrictionCompensation`): off by default, the
+    controller's model has no friction."""
     plant: PlantSpec = field(default_factory=PlantSpec)
     """The simulated arm: ``PlantSpec("pinocchio")`` (the controller's own model, the default)
     or ``PlantSpec("mujoco", ...)`` (MuJoCo with the robot TOML's ``[plant]`` friction,
@@ -244,6 +249,10 @@ class LoopSpec:
         if not isinstance(self.observer, bool):
             raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
                                name="observer", value=self.observer)  # fmt: skip
+        if not isinstance(self.friction_compensation, bool):
+            raise InvalidInput(f"friction_compensation: expected True or False, got "
+                               f"{self.friction_compensation!r}", name="friction_compensation",
+                               value=self.friction_compensation)  # fmt: skip
         if not isinstance(self.avoidance, bool):
             raise InvalidInput(f"avoidance: expected True or False, got {self.avoidance!r}",
                                name="avoidance", value=self.avoidance)  # fmt: skip
@@ -436,8 +445,11 @@ def _control(
     dynamics: Any = None,
 ) -> tuple[Any, Simulator, str, str | None]:
     off = {} if spec.governor else {"max_position_error": None, "max_rotation_error": None}
+    friction = FrictionCompensation(robot) if spec.friction_compensation else None
     controller, backend, note = _backend(
-        TaskSpaceController(robot, law, trajectory, qp, observer=observer, posture=posture, **off),
+        TaskSpaceController(
+            robot, law, trajectory, qp, observer=observer, posture=posture, friction=friction, **off
+        ),
         spec.backend,
     )
     if wrap is not None and backend != "python":

@@ -126,6 +126,8 @@ class SoakSpec:
     :attr:`~dq_taskspace.jobs.loop.LoopSpec.backend`."""
     plant: PlantSpec = field(default_factory=PlantSpec)
     """The simulated arm (:attr:`~dq_taskspace.jobs.loop.LoopSpec.plant`)."""
+    friction_compensation: bool = False
+    """Compensate the robot TOML's ``[friction]`` model (as ``track``)."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it)."""
@@ -303,7 +305,8 @@ def run_soak(
     robot = load_robot(spec.robot)
     loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
                          observer=spec.observer, backend=spec.backend,
-                         plant=spec.plant)  # fmt: skip
+                         plant=spec.plant,
+                         friction_compensation=spec.friction_compensation)  # fmt: skip
     loop: Loop | None = None  # built on the first target, then retargeted (same law, QP and
     # observer: its estimate carries over from target to target, like the arm's state)
     rng = np.random.default_rng(spec.seed)

@@ -137,6 +137,9 @@ class TrackSpec:
     :attr:`~dq_taskspace.jobs.loop.LoopSpec.backend`."""
     plant: PlantSpec = field(default_factory=PlantSpec)
     """The simulated arm (:attr:`~dq_taskspace.jobs.loop.LoopSpec.plant`)."""
+    friction_compensation: bool = False
+    """Compensate the robot TOML's ``[friction]`` model
+    (:attr:`~dq_taskspace.jobs.loop.LoopSpec.friction_compensation`)."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it) before any model is loaded: the run's
@@ -231,6 +234,7 @@ class TrackSpec:
             log_every=self.log_every,
             backend=self.backend,
             plant=self.plant,
+            friction_compensation=self.friction_compensation,
         )
 
     @property
@@ -467,7 +471,7 @@ def plant_physics(plant: PlantSpec, robot: Robot) -> dict[str, list[float]]:
     }
 
 
-def plant_json(plant: PlantSpec, robot: Robot) -> dict[str, Any]:
+def plant_json(plant: PlantSpec, robot: Robot, friction: bool = False) -> dict[str, Any]:
     """The JSON's ``plant``: the simulator, its joint physics, and what the controller knew
     of it (the controller's model is always Pinocchio's without friction or armature)."""
     physics = plant_physics(plant, robot)
@@ -477,7 +481,7 @@ def plant_json(plant: PlantSpec, robot: Robot) -> dict[str, Any]:
         "frictionloss_nm": physics.get("frictionloss", []),
         "armature_kgm2": physics.get("armature", []),
         "timestep_s": robot.config.plant.timestep if plant.kind == "mujoco" else None,
-        "controller_knows": [] if plant.kind == "pinocchio" else ["gravity", "inertias"],
+        "controller_knows": ["gravity", "inertias"] + (["friction"] if friction else []),
     }
 
 
@@ -617,7 +621,7 @@ def track_json(result: TrackResult) -> dict[str, Any]:
     return {
         "robot": result.robot.name,
         "backend": result.backend,
-        "plant": plant_json(s.plant, result.robot),
+        "plant": plant_json(s.plant, result.robot, s.friction_compensation),
         "contacts": contacts_json(result.contacts),
         "law": s.law_name,
         "trajectory": s.trajectory,

@@ -284,6 +284,7 @@ class NativeController:
             **_config_of(ctrl.trajectory, "trajectory"),
             **_posture_config(ctrl.posture),
             **_observer_config(ctrl.observer),
+            **({} if ctrl.friction is None else _config_of(ctrl.friction, "friction model")),
             "max_position_error": math.inf
             if ctrl.max_position_error is None
             else float(ctrl.max_position_error),

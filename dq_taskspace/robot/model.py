@@ -59,6 +59,7 @@ __all__ = [
     "ROBOTS_DIR",
     "CollisionSphere",
     "EEGeometry",
+    "FrictionConfig",
     "ObserverConfig",
     "PlantConfig",
     "QPConfig",
@@ -169,6 +170,23 @@ class ObserverConfig:
 
 
 @dataclass(frozen=True)
+class FrictionConfig:
+    """The joint friction the controller believes the arm has (``[friction]`` of a robot
+    TOML; :class:`~dq_taskspace.control.friction.FrictionCompensation` adds it to the model's
+    ``h``). Per-joint tuples (a TOML scalar means all joints; empty: no such term).
+
+    Attributes:
+        coulomb: (nv,) Coulomb level [N·m]: ``τ_f = c ∘ tanh(q̇ / v_s) + d ∘ q̇``.
+        viscous: (nv,) viscous coefficient ``d`` [N·m·s/rad].
+        smoothing: ``v_s`` [rad/s], the speed over which the Coulomb term turns (> 0).
+    """
+
+    coulomb: tuple[float, ...] = ()
+    viscous: tuple[float, ...] = ()
+    smoothing: float = 0.05
+
+
+@dataclass(frozen=True)
 class PlantConfig:
     """The simulated arm's own physics for a plant that is not the controller's model
     (``[plant]`` of a robot TOML; used by the MuJoCo plant, :mod:`dq_taskspace.sim.mujoco_model`).
@@ -223,6 +241,8 @@ class RobotConfig:
         observer: default disturbance-observer settings.
         plant: the simulated arm's own physics (friction, armature, noise) for the MuJoCo
             plant.
+        friction: the friction model the controller may compensate (``[friction]``), or
+            None when the TOML has none.
         description: free text.
         collision_spheres: spheres attached to links, for the obstacle constraints.
         path: the TOML file.
@@ -245,6 +265,7 @@ class RobotConfig:
     qp: QPConfig = field(default_factory=QPConfig)
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
+    friction: FrictionConfig | None = None
     description: str = ""
     collision_spheres: tuple[CollisionSphere, ...] = ()
     path: Path | None = None
@@ -269,6 +290,7 @@ _TOP_KEYS = {
     "qp",
     "observer",
     "plant",
+    "friction",
 }
 _REQUIRED_TOP = ("name", "ee_frame", "home", "gains")
 _GEOM_KEYS = {"collision", "box", "box_offset"}
@@ -525,6 +547,23 @@ def load_config(path: str | Path) -> RobotConfig:
         ),
     )
     plant = _plant_config(path, _table(path, raw, "plant", _PLANT_KEYS))
+    friction = None
+    if "friction" in raw:
+        t = _table(path, raw, "friction", {"coulomb", "viscous", "smoothing"})
+
+        def terms(key: str) -> tuple[float, ...]:
+            v = t.get(key, [])
+            v = [v] if isinstance(v, int | float) and not isinstance(v, bool) else v
+            vals = _nums(path, f"friction.{key}", v, hi=1e4) if v else ()
+            if any(x < 0 for x in vals):
+                raise _err(path, f"friction.{key}", f"must be >= 0, got {list(vals)!r}", v)
+            return vals
+
+        friction = FrictionConfig(
+            coulomb=terms("coulomb"),
+            viscous=terms("viscous"),
+            smoothing=_num(path, "friction.smoothing", t.get("smoothing", 0.05), lo=0.0, hi=10.0),
+        )
 
     lock = _strs(path, "lock_joints", raw.get("lock_joints", []))
     lock_pos = _nums(path, "lock_positions", raw.get("lock_positions", [0.0] * len(lock)))
@@ -572,6 +611,7 @@ def load_config(path: str | Path) -> RobotConfig:
         qp=qp,
         observer=observer,
         plant=plant,
+        friction=friction,
         description=desc,
         collision_spheres=tuple(spheres),
         path=path,

@@ -130,3 +130,42 @@ def test_a_soak_on_mujoco_reaches_its_targets() -> None:
     assert result.passed, result
     assert len(result.records) == 2
     assert all(not r.failures for r in result.records)
+
+
+def test_friction_compensation_is_the_same_on_both_backends() -> None:
+    """The known friction model (robots/panda.toml [friction]) added to h: the compiled step
+    and the Python controller give the same run (q to 1e-9 rad) on the Pinocchio plant, where
+    compensating a friction the plant does not have is a disturbance the observer takes."""
+    runs = [
+        build_loop(
+            LoopSpec(robot="panda", observer=True, friction_compensation=True, backend=b)
+        ).run(0.5)
+        for b in ("native", "python")
+    ]
+    np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(runs[0].tau, runs[1].tau, rtol=0, atol=1e-6)
+
+
+def test_friction_compensation_formula() -> None:
+    from dq_taskspace.control.friction import FrictionCompensation
+    from dq_taskspace.errors import ConfigError
+    from dq_taskspace.robot.model import load_robot
+
+    robot = load_robot("panda")
+    fc = FrictionCompensation(robot)
+    v = np.linspace(-0.3, 0.3, 7)
+    c = np.array([0.273075, 0.43612, 0.32034, 0.6397, 0.41952, 0.151505, 0.282445])
+    np.testing.assert_allclose(fc.torque(v), c * np.tanh(v / 0.05), rtol=1e-15, atol=0)
+    with pytest.raises(ConfigError, match=r"no \[friction\] table"):
+        FrictionCompensation(load_robot("ur5"))
+
+
+def test_friction_compensation_brings_mujoco_accuracy_down() -> None:
+    """On MuJoCo with the Panda's identified friction, the circle's last half: the observer
+    alone leaves 0.75 mm / 14 mrad; with the known Coulomb level compensated, under 0.3 mm and
+    3 mrad (measured 0.23 mm / 2.0 mrad)."""
+    log = build_loop(LoopSpec(robot="panda", observer=True, friction_compensation=True,
+                              plant=PlantSpec("mujoco"))).run(10.0)  # fmt: skip
+    half = len(log.t) // 2
+    assert log.pos_err[half:].max() < 3e-4
+    assert log.rot_err[half:].max() < 3e-3

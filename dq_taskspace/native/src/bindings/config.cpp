@@ -209,6 +209,12 @@ ControllerConfig read_controller_config(const py::dict& cfg) {
     c.observer_bound = vec_of(cfg, "observer_bound");
     c.observer_inv_limit = vec_of(cfg, "observer_inv_limit");
   }
+  c.friction = cfg.contains("friction") && ivalue(cfg, "friction") != 0;
+  if (c.friction) {
+    c.friction_coulomb = vec_of(cfg, "friction_coulomb");
+    c.friction_viscous = vec_of(cfg, "friction_viscous");
+    c.friction_inv_smoothing = num(cfg, "friction_inv_smoothing");
+  }
   return c;
 }
 

@@ -2,6 +2,7 @@
 #include "control/controller.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -93,9 +94,17 @@ void Controller::set_reference(const ControllerConfig& cfg) {
   }
 }
 
-// the disturbance observer (MomentumObserver)
+// the disturbance observer (MomentumObserver) and the known friction (FrictionCompensation)
 void Controller::set_observer(const ControllerConfig& cfg) {
   const int n = n_;
+  fric_on_ = cfg.friction;
+  if (fric_on_) {
+    need(cfg.friction_coulomb, "friction_coulomb", n);
+    need(cfg.friction_viscous, "friction_viscous", n);
+    fric_c_ = Eigen::Map<const Vec>(cfg.friction_coulomb.data(), n);
+    fric_v_ = Eigen::Map<const Vec>(cfg.friction_viscous.data(), n);
+    fric_inv_s_ = cfg.friction_inv_smoothing;
+  }
   obs_.init(n);
   obs_.on = cfg.observer;
   if (obs_.on) {
@@ -127,6 +136,9 @@ void Controller::compute_state(const double* q, const double* v) {
 
 int Controller::step(double t, const double* q, const double* v) {
   compute_state(q, v);
+  if (fric_on_) {  // FrictionCompensation.torque: h ← h + c ∘ tanh(v / v_s) + d ∘ v
+    for (int i = 0; i < n_; ++i) h_[i] += fric_c_[i] * std::tanh(v[i] * fric_inv_s_) + fric_v_[i] * v[i];
+  }
   if (obs_.on) obs_.compensate(M_, h_, v);  // the QP sees h − τ̂_ext
   const Layout& L = *lay_;
   double* o = out_.data();

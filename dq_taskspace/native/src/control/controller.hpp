@@ -51,6 +51,9 @@ struct ControllerConfig {
   bool observer = false;
   double observer_alpha = 0.0, observer_inv_dt = 0.0, observer_max_ratio = 1.0;
   std::vector<double> observer_bound, observer_inv_limit;
+  bool friction = false;      // the known joint friction (control/friction.py), added to h
+  std::vector<double> friction_coulomb, friction_viscous;
+  double friction_inv_smoothing = 0.0;
 };
 
 class Controller {
@@ -121,6 +124,9 @@ class Controller {
   bool post_on_ = false;
   Vec post_q_, post_v_, post_a_, post_delta_;
   Observer obs_;
+  bool fric_on_ = false;
+  Vec fric_c_, fric_v_;  // Coulomb level [N·m], viscous coefficient [N·m·s/rad]
+  double fric_inv_s_ = 0.0;  // 1 / smoothing speed [s/rad]
 };
 
 }  // namespace dqt
