@@ -186,6 +186,8 @@ class RunSpec:
     log_every: int = 1
     plant: PlantSpec = field(default_factory=PlantSpec)
     """The simulated arm (a scenario runs on the Pinocchio plant; ``track``'s JSON reads it)."""
+    friction_compensation: bool = False
+    """A scenario's controller compensates no friction (``track``'s JSON reads it)."""
 
     @property
     def law_name(self) -> str:
