@@ -26,6 +26,7 @@ __all__ = [
     "is_complex",
     "nonnegative",
     "number_in",
+    "per_joint",
     "positive",
     "printable",
     "real_array",
@@ -140,6 +141,23 @@ def finite_number(value: Any, name: str) -> float:
         ) from None
     if not math.isfinite(v):
         raise InvalidInput(f"{name}: must be finite, got {value!r}", name=name, value=value)
+    return v
+
+
+def per_joint(values: Any, nv: int, name: str) -> np.ndarray:
+    """A per-joint entry of a robot TOML as (nv,): empty is zeros, one number is every joint,
+    else exactly nv numbers (InvalidInput naming ``name`` otherwise)."""
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.size == 0:
+        return np.zeros(nv)
+    if v.size == 1:
+        return np.full(nv, v[0])
+    if v.size != nv:
+        raise InvalidInput(
+            f"{name}: expected 1 or {nv} numbers (one per joint), got {v.size}",
+            name=name,
+            value=tuple(v),
+        )
     return v
 
 

@@ -18,24 +18,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dq_taskspace._checks import per_joint
 from dq_taskspace.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
     from dq_taskspace.robot.model import Robot, State
 
 __all__ = ["FrictionCompensation"]
-
-
-def _per_joint(values: tuple[float, ...], n: int, key: str, robot: Robot) -> np.ndarray:
-    a = np.asarray(values, dtype=float).reshape(-1)
-    if a.size == 0:
-        return np.zeros(n)
-    if a.size == 1:
-        return np.full(n, a[0])
-    if a.size != n:
-        raise ConfigError(f"{robot.config.path}: key 'friction.{key}': expected 1 or {n} numbers",
-                          path=robot.config.path, key=f"friction.{key}", value=values)  # fmt: skip
-    return a
 
 
 class FrictionCompensation:
@@ -56,8 +45,8 @@ class FrictionCompensation:
                 key="friction",
             )
         n = robot.nv
-        self.coulomb = _per_joint(cfg.coulomb, n, "coulomb", robot)
-        self.viscous = _per_joint(cfg.viscous, n, "viscous", robot)
+        self.coulomb = per_joint(cfg.coulomb, n, "friction.coulomb")
+        self.viscous = per_joint(cfg.viscous, n, "friction.viscous")
         self.smoothing = float(cfg.smoothing)
         self._inv_s = 1.0 / self.smoothing
 

@@ -436,7 +436,7 @@ def read_config_text(path: Path, what: str) -> str:
 
 def _plant_config(path: Path, t: dict) -> PlantConfig:
     """The ``[plant]`` table: per-joint lists (or one number for every joint, kept as a
-    1-tuple; :meth:`Robot.plant_joint_values` expands it), non-negative."""
+    1-tuple; :func:`~dq_taskspace._checks.per_joint` expands it), non-negative."""
 
     def per_joint(key: str) -> tuple[float, ...]:
         v = t.get(key, [])

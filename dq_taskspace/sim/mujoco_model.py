@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dq_taskspace._checks import per_joint
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.shapes import Ball, Box, Plane
 
@@ -71,19 +72,8 @@ def _quat_wxyz(R: np.ndarray) -> np.ndarray:
 
 
 def plant_joint_values(values: Sequence[float], nv: int, key: str) -> np.ndarray:
-    """A ``[plant]`` per-joint entry as (nv,): empty is zeros, one number is every joint."""
-    v = np.asarray(values, dtype=float).reshape(-1)
-    if v.size == 0:
-        return np.zeros(nv)
-    if v.size == 1:
-        return np.full(nv, v[0])
-    if v.size != nv:
-        raise InvalidInput(
-            f"plant.{key}: expected 1 or {nv} numbers (one per joint), got {v.size}",
-            name=f"plant.{key}",
-            value=tuple(v),
-        )
-    return v
+    """A ``[plant]`` per-joint entry as (nv,) (:func:`~dq_taskspace._checks.per_joint`)."""
+    return per_joint(values, nv, f"plant.{key}")
 
 
 def _joint(body: ET.Element, model: Any, i: int, plant: dict[str, np.ndarray]) -> None:
