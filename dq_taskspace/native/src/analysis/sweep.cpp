@@ -26,6 +26,8 @@
 #include <string>
 #include <utility>
 
+#include "../bindings/errors.hpp"
+
 namespace py = pybind11;
 
 namespace {
@@ -154,25 +156,11 @@ std::int64_t mark(U8 occ, F64 R, F64 t, F64 S, F64 r2, I64 strides) {
   return hits;
 }
 
-
-// std::invalid_argument (a refused input) raises the package's InvalidInput (a ValueError)
-void translate_invalid_argument() {
-  static py::handle invalid =
-      py::object(py::module_::import("dq_taskspace.errors").attr("InvalidInput")).release();
-  py::register_exception_translator([](std::exception_ptr p) {
-    try {
-      if (p) std::rethrow_exception(p);
-    } catch (const std::invalid_argument& e) {
-      PyErr_SetString(invalid.ptr(), e.what());
-    }
-  });
-}
-
 }  // namespace
 
 PYBIND11_MODULE(_sweep, m) {
   m.doc() = "dq-taskspace swept-volume voxel marking (see sweep.cpp, analysis/sweep.py)";
-  translate_invalid_argument();
+  dqt::translate_invalid_argument();
   m.def("mark", &mark, py::arg("occ"), py::arg("R"), py::arg("t"), py::arg("S"), py::arg("r2"),
         py::arg("strides"),
         "Mark occ[flat index of the voxel centre nearest R_k S_m + t_k] where that centre lies "

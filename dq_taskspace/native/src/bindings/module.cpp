@@ -3,11 +3,10 @@
 // expose-*.cpp per topic.
 #include <pybind11/pybind11.h>
 
+#include "bindings/errors.hpp"
 #include "common.hpp"
 
 namespace py = pybind11;
-
-#include <stdexcept>
 
 namespace dqt {
 void expose_rigid_body(py::module_& m);
@@ -15,24 +14,9 @@ void expose_controller(py::module_& m);
 void expose_plant(py::module_& m);
 }  // namespace dqt
 
-namespace {
-// std::invalid_argument (a refused input) raises the package's InvalidInput (a ValueError)
-void translate_invalid_argument() {
-  static py::handle invalid =
-      py::object(py::module_::import("dq_taskspace.errors").attr("InvalidInput")).release();
-  py::register_exception_translator([](std::exception_ptr p) {
-    try {
-      if (p) std::rethrow_exception(p);
-    } catch (const std::invalid_argument& e) {
-      PyErr_SetString(invalid.ptr(), e.what());
-    }
-  });
-}
-}  // namespace
-
 PYBIND11_MODULE(_core, m) {
   m.doc() = "dq-taskspace compiled control step and closed-loop simulation (see native/src)";
-  translate_invalid_argument();
+  dqt::translate_invalid_argument();
   m.attr("NMAX") = dqt::NMAX;
   m.attr("BUILD_PIN_VERSION") = DQ_BUILD_PIN_VERSION;
   m.attr("BUILD_OSQP_VERSION") = DQ_BUILD_OSQP_VERSION;
