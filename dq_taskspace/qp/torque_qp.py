@@ -1,63 +1,18 @@
 """The torque QP: desired body-twist derivative -> joint torques under a list of constraints.
 
-Variables: the joint accelerations ``q̈`` (nv) alone. The dynamics ``τ = M q̈ + h`` are
-substituted, so the problem has nv variables (and, with the default constraints, 2·nv rows)
-instead of 2·nv variables and an nv-row equality block: a smaller KKT system for OSQP each
-step, and τ is recovered exactly from q̈ (no equality residual between τ and M q̈ + h).
+Variables: the joint accelerations ``q̈`` (nv) alone; ``τ = M q̈ + h`` is substituted. The
+pieces, each a module of this package (the compiled core mirrors them in ``native/src/qp/``):
 
-Cost (all terms in the EE frame / joint space, paper order ``[rot, trans]``)::
-
-    ½ (J q̈ + J̇q̇ − a*)ᵀ W (J q̈ + J̇q̇ − a*) + ½ w_post ‖q̈ − q̈_post‖² + ½ w_τ ‖M q̈ + h‖²
-
-    ⇒  P = Jᵀ W J + w_post I + w_τ M²,   p = Jᵀ W (J̇q̇ − a*) − w_post q̈_post + w_τ M h
-
-with ``W = diag(task_weight)``, ``a*`` the law's desired body-twist derivative and
-``q̈_post = k_p,post (q_home − q) − k_d,post v`` a joint PD toward the home posture, or, after
-:meth:`TorqueQP.set_posture_reference` ``(q_r, v_r, a_r)`` (a planned joint path),
-``q̈_post = a_r + k_p,post (q_r − q) + k_d,post (v_r − v)``: the home PD plus the constant
-offset ``δ = a_r + k_p,post (q_r − q_home) + k_d,post v_r`` (one subtraction in the hot path).
-
-In the loop the cost is formed as one stacked least-squares problem ``½‖G q̈ + r‖²`` with
-``G = [√W J; √w_τ M; √w_post I]`` and ``r = [√W (J̇q̇ − a*); √w_τ h; −√w_post q̈_post]``:
-``P = GᵀG`` and ``p = Gᵀr`` are two matrix products, and one more product of a constant
-matrix with ``[q; v; 1]`` gives the posture residual (the hot path is ~30 small numpy calls;
-weights, gains and limits are fixed at construction).
-
-Constraints: whatever list of :class:`~dq_taskspace.qp.constraints.Constraint` objects the QP
-is given (default :func:`~dq_taskspace.qp.constraints.default_constraints`: the hard torque
-limits ``−τ_max − h ≤ M q̈ ≤ τ_max − h`` and the limit-keeping joint bounds
-``q̈_lo(q, v) ≤ q̈ ≤ q̈_hi(q, v)``, see :mod:`dq_taskspace.qp.constraints`). Each constraint is
-bound to the robot and ``dt`` at construction and declares its row count there; the QP stacks
-their rows in order, ``lower ≤ A q̈ ≤ upper`` with ``A`` of ``m = Σ m_i`` rows, and nothing in
-it knows which constraints exist. When OSQP stops at ``max_iter`` or "solved inaccurate" (it
-does on degenerate steps, which DAQP solves), the active-set refinement is tried from its
-iterate and accepted only if the KKT conditions verify (status ``"solved_refined"``). When
-OSQP reports solved but the refinement does not verify (degenerate active sets, e.g. more
-active rows than variables or parallel rows), the step uses OSQP's answer (within its 1e-4
-tolerances, its torques still checked and clipped below) with the distinct status
-``"inaccurate"`` (:data:`INACCURATE`), counted in :attr:`TorqueQP.inaccurate_count`: never
-reported as solved.
-
-OSQP is used through its own API, set up once with a dense, fixed sparsity pattern (explicit
-zeros kept: the n(n+1)/2 upper-triangle entries of P and all m·n entries of A), then each step
-``update(Px, Ax, q, l, u)`` and a warm-started ``solve`` (the extension object's
-``update_data_vec`` / ``update_data_mat`` / ``solve``, which is what ``OSQP.update`` and
-``OSQP.solve`` call, without the wrapper's per-call bookkeeping). Settings, chosen on purpose
-(``OSQP_SETTINGS``):
-
-- ``eps_abs = eps_rel = 1e-4``: OSQP only has to find the active set; the answer itself comes
-  from the exact refinement below. Tighter tolerances cost iterations (15 instead of 5 per
-  warm-started step on the Panda) without changing the refined result.
-- ``polishing = False``: OSQP 1.x prints "Polishing not needed" on stdout whenever no
-  constraint is active, which is most steps. :meth:`TorqueQP._refine` does what polishing
-  does (solve the KKT system of the detected active set; y_i is exactly 0 up to round-off on
-  inactive rows after ADMM's projection), plus one-row-at-a-time active-set corrections, and
-  accepts the result only if it is primal feasible (1e-8) with correctly signed multipliers.
-  Without active constraints this is the closed-form solution ``−P⁻¹p`` to round-off.
-- ``scaling = 5`` (Ruiz iterations, redone at each matrix update; 10 costs ~4 µs more per
-  step here without fewer iterations), fixed ``adaptive_rho_interval = 25`` (reproducible
-  iteration counts; the automatic interval depends on measured set-up time), ``max_iter =
-  400``, ``check_termination = 5``, warm start on.
+- :mod:`~dq_taskspace.qp.problem`: the cost ``½‖J q̈ + J̇q̇ − a*‖²_W + ½ w_post ‖q̈ − q̈_post‖²
+  + ½ w_τ ‖M q̈ + h‖²``, the stacked constraint rows ``lower ≤ A q̈ ≤ upper``, :class:`QPResult`,
+  :class:`QPProblem`;
+- :mod:`~dq_taskspace.qp.osqp_api`: OSQP set up once with a fixed sparsity, updated and
+  warm-started each step (:data:`OSQP_SETTINGS` and their reasons);
+- :mod:`~dq_taskspace.qp.active_set`: the exact refinement on OSQP's active set (status
+  ``"solved_refined"``, or ``"inaccurate"``: :data:`INACCURATE`) and the closed form;
+- :mod:`~dq_taskspace.qp.cross_check`: the ``qpsolvers`` solvers (:data:`SOLVERS`), for
+  cross-checks;
+- this module: :class:`TorqueQP` (their settings, the torque check and the safe fallback).
 
 After the solve, τ is clipped to the limits (removing the solver's residual violation, below
 1e-3·τ_max when accepted) and, if clipping changed it, q̈ is recomputed from ``M q̈ = τ − h``
@@ -73,27 +28,30 @@ carrying that safe step instead of returned). No non-finite
 torque is ever returned (if h or M is not finite: gravity compensation alone, last resort:
 zeros). After a fallback the warm start is
 reset to zero.
-
-Other solvers (``daqp``, ``quadprog``, ``proxqp``, and ``osqp`` per call) are reached through
-``qpsolvers.solve_qp`` on the same problem, for cross-checks; they rebuild the problem each
-call and are not meant for the loop.
 """
 
 from __future__ import annotations
 
 import math
-import time
-import warnings
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from dq_taskspace._checks import boolean, instance, is_complex, nonnegative, positive
+from dq_taskspace._checks import boolean, instance, nonnegative, positive
 from dq_taskspace.errors import InvalidInput, NativeUnsupported, QPFailure, require_own_maths
-from dq_taskspace.qp.constraints import Constraint, ConstraintRows, TorqueRate, default_constraints
+from dq_taskspace.qp.active_set import ActiveSetRefinement
+from dq_taskspace.qp.constraints import Constraint, ConstraintRows, TorqueRate
+from dq_taskspace.qp.cross_check import QpsolversCrossCheck
+from dq_taskspace.qp.osqp_api import OSQP_SETTINGS, OsqpSolve, osqp_status_name, settings_dict
+from dq_taskspace.qp.problem import (
+    INACCURATE,
+    QPAssembly,
+    QPProblem,
+    QPResult,
+    as_weights,
+    check_solve_args,
+)
 from dq_taskspace.robot.model import Robot, State
 
 __all__ = [
@@ -107,29 +65,10 @@ __all__ = [
     "osqp_status_name",
 ]
 
-#: Status of a step whose refinement did not verify: OSQP's own answer (its 1e-4 tolerances),
-#: used as it is but never reported as solved; counted in :attr:`TorqueQP.inaccurate_count`.
-INACCURATE = "inaccurate"
 
 #: Solvers selectable by name: ``"osqp"`` is the native, set-up-once path; the others (and
 #: ``"qpsolvers-osqp"``) go through ``qpsolvers.solve_qp`` per call.
 SOLVERS = ("osqp", "daqp", "quadprog", "proxqp", "qpsolvers-osqp")
-
-#: OSQP settings of the native path (see the module docstring for the reasons).
-OSQP_SETTINGS: dict[str, Any] = {
-    "verbose": False,
-    "eps_abs": 1e-4,
-    "eps_rel": 1e-4,
-    "eps_prim_inf": 1e-6,
-    "eps_dual_inf": 1e-6,
-    "max_iter": 400,
-    "check_termination": 5,
-    "polishing": False,
-    "warm_starting": True,
-    "adaptive_rho": True,
-    "adaptive_rho_interval": 25,
-    "scaling": 5,
-}
 
 #: The constraint blocks the compiled core implements, in its row order, each named by the
 #: first key its constraint's ``native_config`` hands over (TorqueLimits, JointLimits).
@@ -143,152 +82,14 @@ NATIVE_RATE_ROWS: tuple[str, ...] = ("torque_rate_max",)
 #: ... or, instead, the whole-arm rows (WholeArmAvoidance, :mod:`.constraints.whole_arm`).
 NATIVE_WHOLE_ARM_ROWS: tuple[str, ...] = ("whole_arm_model",)
 
-# further OSQP settings accepted in osqp_settings (OSQP 1.x names)
-_OTHER_OSQP_SETTINGS = frozenset(
-    {
-        "rho",
-        "sigma",
-        "alpha",
-        "delta",
-        "time_limit",
-        "linsys_solver",
-        "polish_refine_iter",
-        "scaled_termination",
-        "adaptive_rho_tolerance",
-        "adaptive_rho_fraction",
-        "rho_is_vec",
-    }
-)
-
 # accepted residual torque-limit violation before clipping, relative to the limit
 _TAU_VIOLATION_TOL = 1e-3
 # ndarray.max() goes through a Python wrapper; the ufunc reduction is ~1 µs cheaper per call
 _max = np.maximum.reduce
 _min = np.minimum.reduce
-_sum = np.add.reduce
-# OSQP_INFTY: bounds beyond it are no bound for OSQP
-_OSQP_INF = 1e30
-
-# active-set corrections after OSQP (see TorqueQP._refine)
-_REFINE_ITERS = 8
-# primal feasibility tolerance of the refined solution [in each row's unit: N·m on torque rows,
-# rad/s² on joint rows]; the KKT solution is exact to round-off (~1e-12) on its active set
-_FEAS_TOL = 1e-8
 
 
-class QPResult(NamedTuple):
-    """Diagnostics of one torque-QP solve (arrays owned by the result)."""
-
-    tau: np.ndarray
-    """(nv,) joint torques to apply [N·m], always finite and within ±tau_limit."""
-    qdd: np.ndarray
-    """(nv,) joint accelerations [rad/s²] with ``tau = M qdd + h`` (model prediction)."""
-    status: str
-    """``"solved"`` (the closed form, or OSQP's active set refined and KKT-verified; for the
-    qpsolvers backends, the backend's own answer), ``"solved_refined"`` (OSQP stopped at
-    max_iter or "solved inaccurate" and the refinement verified), ``"inaccurate"``
-    (:data:`INACCURATE`: OSQP reported solved but the refinement did not verify, so the step
-    uses OSQP's answer within its 1e-4 tolerances), or ``"fallback:<reason>"`` when the safe
-    torque is used."""
-    iterations: int
-    """Solver iterations (0 when the solver did not run)."""
-    solve_time_s: float
-    """Wall time of OSQP's update + solve [s], without building the data and without the
-    refinement (for qpsolvers backends: the whole solve_qp call)."""
-    fallback: bool
-    """True when the safe torque (gravity compensation + damping) was returned."""
-    active_torque_limits: np.ndarray
-    """(nv,) bool, joints whose torque is at its limit (within 1e-6 relative)."""
-    active_constraints: tuple[str, ...] = ()
-    """Names of the constraints with a row in the solution's active set (the refinement's
-    active set on the native path; rows within 1e-6 relative of a bound for the qpsolvers
-    backends); empty after a fallback."""
-
-
-class QPProblem(NamedTuple):
-    """The dense QP of one step: min ½ q̈ᵀPq̈ + pᵀq̈ s.t. lower ≤ A q̈ ≤ upper."""
-
-    P: np.ndarray
-    """(nv, nv) symmetric Hessian."""
-    p: np.ndarray
-    """(nv,) linear term."""
-    A: np.ndarray
-    """(m, nv) the constraints' rows, stacked in the QP's order."""
-    lower: np.ndarray
-    """(m,) lower bounds of ``A q̈`` (each row in its constraint's unit)."""
-    upper: np.ndarray
-    """(m,) upper bounds of ``A q̈``."""
-    rows: dict[str, ConstraintRows]
-    """Each constraint's rows by name (views of ``A``, ``lower``, ``upper``)."""
-
-    def qpsolvers_form(
-        self,
-    ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-        """``(G, h, lb, ub)`` for ``qpsolvers.solve_qp``: ``G q̈ ≤ h``, ``lb ≤ q̈ ≤ ub``.
-
-        Rows that are a unit vector ``e_j`` go into the box (intersected per joint), the
-        others into ``G`` as ``A`` (finite upper bounds) and ``−A`` (finite lower bounds): an
-        exact rewriting. With the default constraints ``G = [M; −M]`` and the joint bounds
-        are the box. Parts without rows are None."""
-        A, lo, hi = self.A, self.lower, self.upper
-        n = self.P.shape[0]
-        nz = A != 0.0
-        unit = (nz.sum(axis=1) == 1) & (A.sum(axis=1) == 1.0)
-        lb = ub = None
-        if unit.any():
-            j = np.argmax(nz[unit], axis=1)
-            lb, ub = np.full(n, -np.inf), np.full(n, np.inf)
-            np.maximum.at(lb, j, lo[unit])
-            np.minimum.at(ub, j, hi[unit])
-        gu, gl = ~unit & np.isfinite(hi), ~unit & np.isfinite(lo)
-        G = h = None
-        if gu.any() or gl.any():
-            G = np.vstack((A[gu], -A[gl]))
-            h = np.concatenate((hi[gu], -lo[gl]))
-        return G, h, lb, ub
-
-
-def _as_weights(value: Any, n: int, name: str, *, allow_zero: bool) -> np.ndarray:
-    try:
-        w = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(
-            f"{name} must be a finite scalar or {n} numbers, got {value!r}", name=name, value=value
-        ) from None
-    if w.ndim == 0:
-        w = np.full(n, float(w))
-    if w.shape != (n,) or not np.all(np.isfinite(w)):
-        raise InvalidInput(
-            f"{name} must be a finite scalar or {n} numbers, got {value!r}", name=name, value=value
-        )
-    if np.any(w < 0) or (not allow_zero and np.any(w == 0)) or not np.any(w > 0):
-        raise InvalidInput(
-            f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}",
-            name=name,
-            value=value,
-        )
-    return w
-
-
-def _check_solve_args(state: Any, accel_des: Any) -> np.ndarray:
-    """``accel_des`` as a (6,) float array, or InvalidInput naming the bad argument."""
-    if not isinstance(state, State):
-        raise InvalidInput(f"state: expected a State (Robot.state(q, v)), got "
-                           f"{type(state).__name__}", name="state")  # fmt: skip
-    if is_complex(accel_des):
-        raise InvalidInput(f"accel_des: expected 6 real numbers, got {accel_des!r}",
-                           name="accel_des", value=accel_des)  # fmt: skip
-    try:
-        a = np.asarray(accel_des, dtype=float)
-    except (TypeError, ValueError):
-        a = np.empty(0)
-    if a.shape != (6,):
-        raise InvalidInput(f"accel_des: expected 6 numbers [rot, trans], got {accel_des!r}",
-                           name="accel_des", value=accel_des)  # fmt: skip
-    return a
-
-
-class TorqueQP:
+class TorqueQP(QPAssembly, OsqpSolve, ActiveSetRefinement, QpsolversCrossCheck):
     """Task-space torque QP of one robot (see the module docstring for the math).
 
     Args:
@@ -358,7 +159,7 @@ class TorqueQP:
         self.robot = robot
         self.solver = solver
         self.n = n
-        self.task_weight = _as_weights(
+        self.task_weight = as_weights(
             cfg.task_weight if task_weight is None else task_weight,
             6,
             "task_weight",
@@ -457,227 +258,6 @@ class TorqueQP:
                 value=osqp_settings,
             )
 
-    # ---------------------------------------------------------------- constraints
-    def _bind_constraints(
-        self, constraints: Any, position_margin: float | None, max_braking: float | None
-    ) -> None:
-        if constraints is None:
-            constraints = default_constraints(
-                position_margin=0.01 if position_margin is None else position_margin,
-                max_braking=4.0 if max_braking is None else max_braking,
-            )
-        elif position_margin is not None or max_braking is not None:
-            raise InvalidInput(
-                "position_margin and max_braking configure the default JointLimits; with "
-                "constraints given, set them on its JointLimits",
-                name="constraints",
-                value=constraints,
-            )
-        try:
-            given = tuple(constraints)
-        except TypeError:
-            raise InvalidInput(
-                f"constraints must be a sequence of Constraint objects, got {constraints!r}",
-                name="constraints",
-                value=constraints,
-            ) from None
-        bad = [c for c in given if not isinstance(c, Constraint)]
-        if bad:
-            raise InvalidInput(
-                f"constraints must be Constraint objects, got {bad[0]!r}",
-                name="constraints",
-                value=bad[0],
-            )
-        names = [c.name for c in given]
-        dup = sorted({x for x in names if names.count(x) > 1})
-        if dup:
-            raise InvalidInput(
-                f"constraint names must be unique, {dup} appear more than once",
-                name="constraints",
-                value=dup,
-            )
-        self.constraints: tuple[Constraint, ...] = tuple(c.bind(self.robot, self.dt) for c in given)
-        self.n_rows = sum(c.n_rows for c in self.constraints)
-
-    def constraint(self, name: str) -> Constraint:
-        """The bound constraint called ``name``."""
-        for c in self.constraints:
-            if c.name == name:
-                return c
-        known = ", ".join(c.name for c in self.constraints) or "none"
-        raise InvalidInput(f"no constraint {name!r} (known: {known})", name="name", value=name)
-
-    def _fill(self, state: State) -> None:
-        """Every constraint's rows at ``state`` into ``Aᵀ``, ``l``, ``u`` (hot path)."""
-        for c, out in self._outs:
-            r = c.compute(state, out)
-            if r is not out:
-                self._copy_rows(c, r, out)
-
-    @staticmethod
-    def _copy_rows(c: Constraint, r: Any, out: ConstraintRows) -> None:
-        """Copy a constraint's own arrays into its views of the stacked problem."""
-        try:
-            A, lo, hi = (np.asarray(a, dtype=float) for a in r)
-        except (TypeError, ValueError):
-            raise InvalidInput(
-                f"constraint {c.name!r}: compute() must return ConstraintRows(A, lower, upper), "
-                f"got {r!r}",
-                name="constraints",
-                value=r,
-            ) from None
-        for got, want, what in zip((A, lo, hi), out, ConstraintRows._fields, strict=True):
-            if got.shape != want.shape:
-                raise InvalidInput(
-                    f"constraint {c.name!r}: {what} has shape {got.shape}, expected {want.shape}",
-                    name="constraints",
-                    value=got.shape,
-                )
-            want[...] = got
-
-    def _check_constraints(self, state: State) -> None:
-        """Rows at ``state`` (the home posture at rest, at set-up): A finite, lower ≤ upper."""
-        self._fill(state)
-        for c in self.constraints:
-            sl = dict(self._slices)[c.name]
-            A, lo, hi = self._At[:, sl].T, self._l[sl], self._u[sl]
-            if not np.all(np.isfinite(A)) or not np.all(lo <= hi):
-                raise InvalidInput(
-                    f"constraint {c.name!r}: rows at the home posture are not finite or have "
-                    f"lower > upper (lower={lo!r}, upper={hi!r})",
-                    name="constraints",
-                    value=c.name,
-                )
-
-    # ---------------------------------------------------------------- OSQP native set-up
-    def _setup_osqp(self, overrides: dict[str, Any]) -> None:
-        import osqp
-
-        n, m = self.n, self.n_rows
-        if not isinstance(overrides, dict):
-            raise InvalidInput(
-                f"osqp_settings must be a dict, got {overrides!r}",
-                name="osqp_settings",
-                value=overrides,
-            )
-        unknown = sorted(set(overrides) - set(OSQP_SETTINGS) - _OTHER_OSQP_SETTINGS)
-        if unknown:
-            raise InvalidInput(
-                f"osqp_settings: unknown setting(s) {unknown}",
-                name="osqp_settings",
-                value=overrides,
-            )
-        settings = {**OSQP_SETTINGS, **overrides}
-        ones_triu = np.triu(np.ones((n, n)))
-        P = sp.csc_matrix(ones_triu)  # all n(n+1)/2 entries structurally present
-        # A (m, n) with a full pattern: zeros (the identity blocks' off-diagonal) stay explicit
-        A = sp.csc_matrix(
-            (np.ones(m * n), np.tile(np.arange(m), n), np.arange(n + 1) * m),
-            shape=(m, n),
-        )
-        assert P.nnz == n * (n + 1) // 2 and A.nnz == m * n
-        # a well-posed placeholder problem; real data come with the first update
-        self._prob = osqp.OSQP()
-        try:
-            self._prob.setup(P, np.zeros(n), A, -np.ones(m), np.ones(m), **settings)
-        except (TypeError, ValueError) as e:  # OSQP rejects a setting's type or value
-            raise InvalidInput(
-                f"osqp_settings: OSQP rejects {overrides!r}: {e}",
-                name="osqp_settings",
-                value=overrides,
-            ) from None
-        self.settings = settings
-        # the extension object skips the Python wrapper's per-call copies and bookkeeping;
-        # its update_data_vec/update_data_mat/solve are what OSQP.update/solve call
-        ext = getattr(self._prob, "_solver", None)
-        if ext is not None and all(
-            hasattr(ext, a) for a in ("update_data_vec", "update_data_mat", "solve", "info")
-        ):
-            self._ext = ext
-
-    # ---------------------------------------------------------------- problem data
-    def _set_posture(self, wp: float) -> None:
-        """Posture rows of S and G for the weight ``wp`` = w_post · posture_scale."""
-        n = self.n
-        swp = math.sqrt(wp)
-        S = self._S
-        S[:, :n] = swp * self.posture_kp * np.eye(n)
-        S[:, n : 2 * n] = swp * self.posture_kd * np.eye(n)
-        S[:, -1] = -swp * self.posture_kp * self._q_home
-        self._G[6 + n :] = swp * np.eye(n)
-        self._wp = wp
-
-    def set_posture_reference(
-        self, q_ref: np.ndarray | None, v_ref: np.ndarray | None = None,
-        a_ref: np.ndarray | None = None,
-    ) -> None:  # fmt: skip
-        """The posture task's reference for the next solves: ``q̈_post = a_ref + k_p (q_ref − q)
-        + k_d (v_ref − v)`` [rad, rad/s, rad/s²] (v_ref, a_ref default 0); ``q_ref=None``: back
-        to home at rest. Hot path (called each control step by a controller following a joint
-        plan): no validation beyond the shape."""
-        if q_ref is None:
-            self._post_delta = None
-            return
-        d = self.posture_kp * (np.asarray(q_ref, dtype=float) - self._q_home)
-        if v_ref is not None:
-            d += self.posture_kd * np.asarray(v_ref, dtype=float)
-        if a_ref is not None:
-            d += np.asarray(a_ref, dtype=float)
-        if d.shape != (self.n,):
-            raise InvalidInput(f"posture reference: expected {self.n} numbers, got {d.shape}",
-                               name="q_ref", value=q_ref)  # fmt: skip
-        self._post_delta = d
-
-    def _data(
-        self, state: State, accel_des: np.ndarray, posture_scale: float
-    ) -> tuple[np.ndarray, np.ndarray, bool]:
-        """P (full, symmetric), p, and whether every input was finite. Hot path: 1-D
-        contiguous numpy calls."""
-        G, r = self._G, self._r
-        wp = self.w_posture * posture_scale
-        if wp != self._wp:
-            self._set_posture(wp)
-        self._qv_q[...] = state.q
-        self._qv_v[...] = state.v
-        np.matmul(self._S, self._qv1, out=self._r_post)
-        if self._post_delta is not None:  # posture reference: q̈_post += δ
-            self._r_post -= math.sqrt(wp) * self._post_delta
-        np.subtract(state.Jdot_qdot, accel_des, out=self._r_task)
-        np.multiply(state.h, self._swt, out=self._r_tau)
-        np.multiply(state.M, self._swt, out=self._G_tau)
-        if self._unit_w:
-            self._G_task[...] = state.J
-        else:
-            self._r_task *= self._sw
-            np.multiply(state.J, self._sw_col, out=self._G_task)
-        # squares, not sums: ±inf entries must not produce inf − inf warnings; √0 · ±inf and
-        # NaN stay NaN, so every input (J, M, h, J̇q̇, a*, q, v) is covered, and a finite
-        # ‖G‖² + ‖r‖² bounds every entry of P and p
-        ok = math.isfinite(self._Gf @ self._Gf + r @ r)
-        return G.T @ G, G.T @ r, ok
-
-    def _rows_ok(self) -> bool:
-        """The rows of every constraint not marked ``trusted_rows`` are usable: A finite,
-        lower ≤ upper and no NaN bound; infinite bounds (a row without that side) become
-        ±``_OSQP_INF`` (OSQP's own infinity: its update path passes ±inf through, and ADMM
-        then stalls at max_iter)."""
-        for A, lo, hi, d in self._checked:
-            np.subtract(hi, lo, out=d)
-            if not (_min(d) >= 0.0 and math.isfinite(_sum(A * A, axis=None))):
-                return False
-            if not math.isfinite(_sum(d)):
-                np.maximum(lo, -_OSQP_INF, out=lo)
-                np.minimum(hi, _OSQP_INF, out=hi)
-        return True
-
-    def problem(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPProblem:
-        """The dense problem of this step (for cross-checks and tests; not the hot path)."""
-        P, p, _ = self._data(state, np.asarray(accel_des, dtype=float), posture_scale)
-        self._fill(state)
-        A, lo, hi = self._At.T.copy(), self._l.copy(), self._u.copy()
-        rows = {name: ConstraintRows(A[sl], lo[sl], hi[sl]) for name, sl in self._slices}
-        return QPProblem(0.5 * (P + P.T), p, A, lo, hi, rows)
-
     # ---------------------------------------------------------------- solve
     def solve(self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0) -> QPResult:
         """Joint torques for the desired body-twist derivative ``accel_des`` (6,) [rad/s²,
@@ -689,7 +269,7 @@ class TorqueQP:
         an ``accel_des`` that is not 6 real numbers raises
         :class:`~dq_taskspace.errors.InvalidInput`."""
         if not isinstance(state, State) or getattr(accel_des, "shape", None) != (6,):
-            accel_des = _check_solve_args(state, accel_des)
+            accel_des = check_solve_args(state, accel_des)
         rate = self._rate
         if rate is None:
             return self._solve(state, accel_des, posture_scale)
@@ -700,166 +280,6 @@ class TorqueQP:
             raise
         rate.commanded(res.tau)
         return res
-
-    def _solve(self, state: State, accel_des: np.ndarray, posture_scale: float) -> QPResult:
-        self.solve_count += 1
-        if self.solver != "osqp":
-            return self._solve_qpsolvers(state, accel_des, posture_scale)
-        # --- data: P (full, symmetric), p; the constraints' A, l, u
-        P, p, ok = self._data(state, accel_des, posture_scale)
-        if not ok:
-            return self._fallback(state, "nonfinite_input", 0, 0.0)
-        self._fill(state)
-        if not self._rows_ok():
-            return self._fallback(state, "bad_constraint_rows", 0, 0.0)
-        l_, u_ = self._l, self._u
-        if self.unconstrained_first:
-            res = self._unconstrained(state, P, p, 0, 0.0)
-            if res is not None:
-                self.skipped_count += 1
-                self._last_qdd = res.qdd
-                return res
-        Px = P.take(self._triu_flat)
-        # --- update + solve
-        t0 = time.perf_counter()
-        ext = self._ext
-        if self._last_qdd is not None:  # OSQP was skipped: start from that solution
-            if ext is not None:
-                ext.warm_start(self._last_qdd, np.zeros(self.n_rows))
-            else:
-                self._prob.warm_start(x=self._last_qdd, y=np.zeros(self.n_rows))
-            self._last_qdd = None
-        if ext is not None:
-            ext.update_data_vec(q=p, l=l_, u=u_)
-            ext.update_data_mat(P_x=Px, P_i=None, A_x=self._Ax, A_i=None)
-            ext.solve()
-            info = ext.info
-            status_val, iters = info.status_val, info.iter
-            sol = ext.solution
-            x, y = sol.x, sol.y
-        else:  # public API (same calls, plus the wrapper's bookkeeping)
-            self._prob.update(Px=Px, q=p, l=l_, u=u_, Ax=self._Ax)
-            res = self._prob.solve(raise_error=False)
-            status_val, iters, x, y = res.info.status_val, res.info.iter, res.x, res.y
-        dt_s = time.perf_counter() - t0  # OSQP update + solve (refinement not included)
-        if status_val == 1:  # OSQP_SOLVED
-            if y @ y <= 1e-24:  # no active constraint: x = −P⁻¹ p if feasible (_refine's
-                # fast path, with _finish's torque check fused; else the general path)
-                res = self._unconstrained(state, P, p, iters, dt_s)
-                if res is not None:
-                    return res
-            x, side = self._refine(P, p, l_, u_, np.array(x), y)
-            if side is not None:
-                return self._finish(state, x, "solved", iters, dt_s, side)
-            res = self._finish(state, x, INACCURATE, iters, dt_s, _active_guess(y))
-            self.inaccurate_count += not res.fallback
-            return res
-        if status_val in (2, 7):  # solved_inaccurate / max_iter_reached: KKT-verify instead
-            xr, side = self._refine(P, p, l_, u_, np.array(x), y)
-            if side is not None:  # the KKT conditions hold
-                return self._finish(state, xr, "solved_refined", iters, dt_s, side)
-        return self._fallback(state, _OSQP_STATUS.get(status_val, str(status_val)), iters, dt_s)
-
-    def _unconstrained(
-        self, state: State, P: np.ndarray, p: np.ndarray, iters: int, dt_s: float
-    ) -> QPResult | None:
-        """The result at ``q̈ = −P⁻¹p`` if it satisfies every constraint row (``l``, ``u``
-        within ``_FEAS_TOL``) with the torques within their limits, else None."""
-        _, xr, info = _dposv(P, -p)
-        if info:
-            return None
-        if self.n_rows:
-            Ax = self._A @ xr
-            if _max(Ax - self._u) > _FEAS_TOL or _min(Ax - self._l) < -_FEAS_TOL:
-                return None
-        tau = state.M @ xr
-        tau += state.h
-        excess = np.abs(tau)
-        excess -= self._tau_lim
-        if _max(excess) <= 0.0:
-            return QPResult(tau, xr, "solved", int(iters), dt_s, False, excess >= self._act_tol)
-        return None
-
-    def _refine(
-        self,
-        P: np.ndarray,
-        p: np.ndarray,
-        l_: np.ndarray,
-        u_: np.ndarray,
-        x: np.ndarray,
-        y: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Exact solution on OSQP's active set (what OSQP's polishing does, without its
-        console message, plus a few active-set corrections): ``(q̈, side)`` with ``side`` (m,)
-        the active set (+1 upper, −1 lower, 0 inactive) when the KKT conditions verify, else
-        ``(x, None)`` (OSQP's iterate).
-
-        OSQP's ADMM leaves y_i at round-off level on constraints whose projection is inactive,
-        so ``|y_i| > 1e-9 max(1, ‖y‖∞)`` is the active-set guess (y > 0: upper bound, y < 0:
-        lower). Solve the equality-constrained KKT system on it; then, one row at a time, drop
-        the row with the most wrongly signed multiplier or else add the most violated row, at
-        most ``_REFINE_ITERS`` solves.
-        Accept only a solution that is primal feasible (``_FEAS_TOL``) with correctly signed
-        multipliers."""
-        n = self.n
-        At = self._At
-        tol = _FEAS_TOL
-        if y @ y <= 1e-24:  # fast path: no active constraint, x = −P⁻¹ p
-            _, xr, info = _dposv(P, -p)
-            if info == 0:
-                Ax = At.T @ xr
-                if _max(np.maximum(l_ - Ax, Ax - u_), initial=-np.inf) <= tol:
-                    return xr, np.zeros(self.n_rows)
-        side = _active_guess(y)
-        for _ in range(_REFINE_ITERS):
-            act = np.flatnonzero(side)
-            m = act.size
-            if m > n:
-                return x, None
-            try:
-                if m == 0:
-                    _, xr, info = _dposv(P, -p)
-                    if info:
-                        return x, None
-                    nu = None
-                else:
-                    sa = side[act]
-                    Aa = At.T[act]
-                    K = self._K[: n + m, : n + m]
-                    K[:n, :n] = P
-                    K[:n, n:] = Aa.T
-                    K[n:, :n] = Aa
-                    K[n:, n:] = 0.0
-                    rhs = np.concatenate((-p, np.where(sa > 0, u_[act], l_[act])))
-                    _, _, sol, info = _dgesv(K, rhs)
-                    if info:
-                        return x, None
-                    xr = sol[:n]
-                    nu = sol[n:] * sa  # >= 0 when correctly signed
-            except np.linalg.LinAlgError:
-                return x, None
-            Ax = At.T @ xr
-            lo_v = l_ - Ax
-            hi_v = Ax - u_
-            worst = np.maximum(lo_v, hi_v)
-            if nu is not None and nu.min() < -1e-9 * (1.0 + np.abs(nu).max()):
-                side[act[np.argmin(nu)]] = 0.0  # drop the most wrongly signed row
-            elif _max(worst, initial=-np.inf) > tol:
-                i = int(np.argmax(worst))  # add the most violated row
-                side[i] = 1.0 if hi_v[i] > lo_v[i] else -1.0
-            else:
-                return xr, side
-        return x, None
-
-    def _active(self, side: np.ndarray | None) -> tuple[str, ...]:
-        """Names of the constraints with a nonzero entry of ``side`` (m,), counted in
-        :attr:`active_counts`."""
-        if side is None or not side.any():
-            return ()
-        names = tuple(name for name, sl in self._slices if side[sl].any())
-        for name in names:
-            self.active_counts[name] += 1
-        return names
 
     def _finish(
         self,
@@ -925,44 +345,6 @@ class TorqueQP:
             )
         return res
 
-    def _solve_qpsolvers(
-        self, state: State, accel_des: np.ndarray, posture_scale: float = 1.0
-    ) -> QPResult:
-        import qpsolvers
-
-        accel_des = np.asarray(accel_des, dtype=float)
-        if not (
-            np.all(np.isfinite(accel_des))
-            and np.all(np.isfinite(state.M))
-            and np.all(np.isfinite(state.h))
-        ):
-            return self._fallback(state, "nonfinite_input", 0, 0.0)
-        pr = self.problem(state, accel_des, posture_scale)
-        if not self._rows_ok():
-            return self._fallback(state, "bad_constraint_rows", 0, 0.0)
-        name = "osqp" if self.solver == "qpsolvers-osqp" else self.solver
-        opts: dict[str, Any] = {}
-        if name == "osqp":
-            opts = {k: OSQP_SETTINGS[k] for k in ("eps_abs", "eps_rel", "max_iter", "polishing")}
-        G, hv, lb, ub = pr.qpsolvers_form()
-        t0 = time.perf_counter()
-        try:
-            with warnings.catch_warnings():  # per-call conversions/status chatter
-                warnings.simplefilter("ignore")
-                x = qpsolvers.solve_qp(pr.P, pr.p, G, hv, lb=lb, ub=ub, solver=name, **opts)
-        except Exception as e:  # solver-specific errors (e.g. quadprog's ValueError)
-            return self._fallback(state, f"{name}:{type(e).__name__}", 0, time.perf_counter() - t0)
-        dt_s = time.perf_counter() - t0
-        if x is None or not np.all(np.isfinite(x)):
-            return self._fallback(state, f"{name}:failed", 0, dt_s)
-        x = np.asarray(x, dtype=float)
-        # active rows: within 1e-6 relative of a bound (the solvers' own tolerances)
-        Ax = pr.A @ x
-        tol = 1e-6 * (1.0 + np.abs(Ax))
-        side = np.where(pr.upper - Ax <= tol, 1.0, 0.0) - np.where(Ax - pr.lower <= tol, 1.0, 0.0)
-        side[(pr.upper - Ax <= tol) & (Ax - pr.lower <= tol)] = 1.0  # an equality row
-        return self._finish(state, x, "solved", 0, dt_s, side)
-
     def native_config(self) -> dict[str, Any]:
         """The compiled core's QP keys (the protocol of :mod:`dq_taskspace.laws.base`): this
         QP's weights, gains, period, fallback damping, ``unconstrained_first`` and every OSQP
@@ -1015,7 +397,7 @@ class TorqueQP:
             "dt": self.dt,
             "fallback_damping": self._damp,
             "unconstrained_first": int(self.unconstrained_first),
-            "osqp_settings": _settings_dict(ext.get_settings()),
+            "osqp_settings": settings_dict(ext.get_settings()),
         }
 
     def reset(self) -> None:
@@ -1031,49 +413,3 @@ class TorqueQP:
             self._rate.reset()
         if self._ext is not None:
             self._ext.warm_start(np.zeros(self.n), np.zeros(self.n_rows))
-
-
-def _settings_dict(s: Any) -> dict[str, Any]:
-    """Every public OSQP setting of an extension's settings object, as plain numbers (the
-    C library's fields; enums as their integer values)."""
-    out: dict[str, Any] = {}
-    for name in dir(s):
-        if name.startswith("_"):
-            continue
-        val = getattr(s, name)
-        if isinstance(val, bool | int | float):
-            out[name] = val
-        elif hasattr(val, "value"):  # pybind11 enums
-            out[name] = int(val.value)
-        else:
-            out[name] = int(val)
-    return out
-
-
-def _active_guess(y: np.ndarray) -> np.ndarray:
-    """OSQP's active set from its multipliers y (m,): +1 upper, −1 lower, 0 inactive, where
-    ``|y_i| > 1e-9 max(1, ‖y‖∞)`` (ADMM leaves y_i at round-off on inactive rows)."""
-    ay = np.abs(y)
-    side = np.sign(y)
-    side[ay <= 1e-9 * max(1.0, _max(ay, initial=0.0))] = 0.0
-    return side
-
-
-_OSQP_STATUS = {
-    2: "solved_inaccurate",
-    3: "primal_infeasible",
-    4: "primal_infeasible_inaccurate",
-    5: "dual_infeasible",
-    6: "dual_infeasible_inaccurate",
-    7: "max_iter_reached",
-    8: "time_limit_reached",
-    9: "non_convex",
-    10: "interrupted",
-    11: "unsolved",
-}
-
-
-def osqp_status_name(code: int) -> str:
-    """OSQP's name of a non-solved status code (its ``OSQP_*`` enum; the code itself as text
-    when unknown), as a fallback status reads it: ``"fallback:" + name``."""
-    return _OSQP_STATUS.get(code, str(code))

@@ -29,7 +29,6 @@ ALLOWED: dict[str, str] = {
     "robot/model.py": "TOML schema and the model; to split into robot/config.py + model.py",
     # mine, not split yet
     "geometry/dualquat.py": "the public algebra (functions and DualQuaternion), one module",
-    "qp/torque_qp.py": "the Python QP: problem, OSQP, active set, fallback; to split",
     "cli/track.py": "track's flags and the shared view/report helpers of run and demo",
 }
 
