@@ -26,7 +26,6 @@ ALLOWED: dict[str, str] = {
     "jobs/track.py": "track job and its outputs; split after the MuJoCo plant work",
     "sim/arm.py::Simulator.run": "the Python closed loop; split after the MuJoCo plant work",
     "native/__init__.py": "the bridge to the core (configs, simulate, rigid); other work edits it",
-    "robot/model.py": "TOML schema and the model; to split into robot/config.py + model.py",
     # mine, not split yet
     "geometry/dualquat.py": "the public algebra (functions and DualQuaternion), one module",
     "cli/track.py": "track's flags and the shared view/report helpers of run and demo",
