@@ -11,8 +11,12 @@ namespace dqt {
 
 // the Cholesky factor of the n × n symmetric A (column-major, leading dimension lda; its lower
 // triangle is read) into the row-major L (row stride NMAX; the diagonal holds 1 / L_jj): false
-// when a pivot is not > tol × A_jj (tol = 0: LAPACK dpotrf's rule, A not positive definite)
-inline bool chol(const double* A, int lda, int n, double* L, double tol = 0.0) {
+// when a pivot is not > tol × A_jj (tol = 0: LAPACK dpotrf's rule, A not positive definite).
+// N > 0: n = N at compile time (the loops' trip counts fixed, unrolled by the compiler);
+// N = 0: the run-time n.
+template <int N = 0>
+inline bool chol(const double* A, int lda, int n_rt, double* L, double tol = 0.0) {
+  const int n = N > 0 ? N : n_rt;
   for (int j = 0; j < n; ++j) {
     double* Lj = L + j * NMAX;
     const double ajj = A[j + j * lda];
@@ -31,7 +35,9 @@ inline bool chol(const double* A, int lda, int n, double* L, double tol = 0.0) {
   return true;
 }
 
-inline void chol_forward(const double* L, int n, double* y) {  // L y ← y
+template <int N = 0>
+inline void chol_forward(const double* L, int n_rt, double* y) {  // L y ← y
+  const int n = N > 0 ? N : n_rt;
   for (int i = 0; i < n; ++i) {
     const double* Li = L + i * NMAX;
     double s = y[i];
@@ -40,7 +46,9 @@ inline void chol_forward(const double* L, int n, double* y) {  // L y ← y
   }
 }
 
-inline void chol_backward(const double* L, int n, double* x) {  // Lᵀ x ← x
+template <int N = 0>
+inline void chol_backward(const double* L, int n_rt, double* x) {  // Lᵀ x ← x
+  const int n = N > 0 ? N : n_rt;
   for (int i = n - 1; i >= 0; --i) {
     double s = x[i];
     for (int k = i + 1; k < n; ++k) s -= L[k * NMAX + i] * x[k];

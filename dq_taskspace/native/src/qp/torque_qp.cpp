@@ -84,9 +84,12 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   excess_ = Vec::Zero(n);
   Mv_ = Vec::Zero(n);
   Axv_ = Vec::Zero(m);
+  Mx_ = Vec::Zero(n);
   side_ = Vec::Zero(m);
   last_side_ = Vec::Zero(m);
   act_.assign(m, 0);
+  for (size_t c = 0; c < cons_.size(); ++c)  // the ROWS_IDENTITY rows' Aᵀ = I, constant
+    if (cons_[c]->rows_kind() == ROWS_IDENTITY) At_.middleCols(row0_[c], cons_[c]->rows()).setIdentity();
   setup_osqp(cfg.osqp_settings);  // TorqueQP._setup_osqp: dense fixed patterns, placeholder data
 }
 
@@ -148,8 +151,15 @@ void TorqueQP::reset() {
 // Eigen's product took 0.5 µs here, a quarter of the step outside Pinocchio); false when an
 // input is not finite (a NaN or ∞ in J, M, h, q, v, J̇q̇ or a* reaches a diagonal of P or p)
 bool TorqueQP::qp_data(const QPInput& in) {
-  const int n = n_;
-  const double wp = w_posture_ * in.posture_scale;
+  return n_ == 7 ? qp_data_n<7>(in) : n_ == 6 ? qp_data_n<6>(in) : qp_data_n<0>(in);
+}
+
+// qp_data for n = N (N > 0: the loops' trip counts fixed, unrolled by the compiler) or the
+// run-time n (N = 0); the same sums in the same order either way
+template <int N>
+bool TorqueQP::qp_data_n(const QPInput& in) {
+  const int n = N > 0 ? N : n_;
+  const double wp = w_posture_ * in.posture_scale, wt = w_tau_;
   double r6[6];
   for (int i = 0; i < 6; ++i) r6[i] = in.jdqd[i] - in.accel[i];
   const double* J = in.J.data();  // 6 × n, column-major
@@ -161,6 +171,8 @@ bool TorqueQP::qp_data(const QPInput& in) {
   }
   const double* M = in.M.data();
   const double* h = in.h.data();
+  double* P = P_.data();
+  double* p = p_.data();
   double chk = 0.0;
   for (int j = 0; j < n; ++j) {
     const double* Jj = J + 6 * j;
@@ -171,18 +183,18 @@ bool TorqueQP::qp_data(const QPInput& in) {
       double a = 0.0, b = 0.0;
       for (int k = 0; k < 6; ++k) a += Ji[k] * Jj[k];
       for (int k = 0; k < n; ++k) b += Mi[k] * Mj[k];
-      const double pij = a + w_tau_ * b;
-      P_(i, j) = pij;
-      P_(j, i) = pij;
+      const double pij = a + wt * b;
+      P[i + n * j] = pij;
+      P[j + n * i] = pij;
     }
-    P_(j, j) += wp;
+    P[j + n * j] += wp;
     double a = 0.0, b = 0.0;
     for (int k = 0; k < 6; ++k) a += Jj[k] * r6[k];
     for (int k = 0; k < n; ++k) b += Mj[k] * h[k];
     double post = posture_kp_ * (in.q[j] - q_home_[j]) + posture_kd_ * in.v[j];
     if (in.posture_delta) post -= (*in.posture_delta)[j];  // the posture reference: q̈_post += δ
-    p_[j] = a + w_tau_ * b + wp * post;
-    chk += P_(j, j) + p_[j];
+    p[j] = a + wt * b + wp * post;
+    chk += P[j + n * j] + p[j];
   }
   return std::isfinite(chk);
 }
@@ -190,11 +202,20 @@ bool TorqueQP::qp_data(const QPInput& in) {
 // every constraint's rows of this step into At_, l_, u_; false when one had a non-finite input
 bool TorqueQP::constraint_rows(const QPInput& in) {
   const QPState s{in.M, in.h, in.J, in.q, in.v, tau_prev_.data()};
+  mass_rows_ = false;
   for (size_t c = 0; c < cons_.size(); ++c) {
     const int r0 = row0_[c], k = cons_[c]->rows();
     if (!cons_[c]->update(s, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0)) return false;
   }
   return true;
+}
+
+// the ROWS_MASS rows' Aᵀ = M of this step into At_ (once a step, before a solve reads At_)
+void TorqueQP::mass_rows() {
+  if (mass_rows_) return;
+  for (size_t c = 0; c < cons_.size(); ++c)
+    if (cons_[c]->rows_kind() == ROWS_MASS) At_.middleCols(row0_[c], cons_[c]->rows()) = in_->M;
+  mass_rows_ = true;
 }
 
 void TorqueQP::result(const Vec& tau, const Vec& qdd, int status, int osqp_status, long iters, double dt_s,
@@ -225,28 +246,59 @@ void TorqueQP::result(const Vec& tau, const Vec& qdd, int status, int osqp_statu
   }
 }
 
+namespace {
+// max over k rows of max(l − y, y − u) ≤ FEAS_TOL, y = A q̈ (Constraint::feasible's test)
+bool rows_met(const double* y, const double* l, const double* u, int k) {
+  for (int r = 0; r < k; ++r)
+    if (!(std::max(l[r] - y[r], y[r] - u[r]) <= FEAS_TOL)) return false;
+  return true;
+}
+}  // namespace
+
 // TorqueQP._unconstrained: the closed form if feasible (the torque check, then every constraint)
 bool TorqueQP::unconstrained(long iters, double dt_s) {
-  const int n = n_;
-  if (!dposv(P_, -p_, xr_, cholP_)) return false;
-  x0_ = xr_;  // the unconstrained optimum and P's factor: the active-set solve starts there
+  return n_ == 7 ? unconstrained_n<7>(iters, dt_s) : n_ == 6 ? unconstrained_n<6>(iters, dt_s)
+                                                             : unconstrained_n<0>(iters, dt_s);
+}
+
+// unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = −P⁻¹p by
+// P's Cholesky factor (kept in cholP_ with q̈ in x0_: the active-set solve starts there), τ =
+// M q̈ + h with M q̈ kept, the torque check without tolerance, then every constraint's rows: the
+// ROWS_MASS rows on M q̈, the ROWS_IDENTITY rows on q̈, the others by their feasible()
+template <int N>
+bool TorqueQP::unconstrained_n(long iters, double dt_s) {
+  const int n = N > 0 ? N : n_;
+  if (!chol<N>(P_.data(), n, n, cholP_)) return false;
+  double* x = xr_.data();
+  for (int i = 0; i < n; ++i) x[i] = -p_[i];
+  chol_forward<N>(cholP_, n, x);
+  chol_backward<N>(cholP_, n, x);
+  x0_ = xr_;
   have_x0_ = true;
-  tau_.noalias() = in_->M * xr_;
-  tau_ += in_->h;
+  const double* M = in_->M.data();
+  const double* h = in_->h.data();
+  double* Mx = Mx_.data();
+  for (int i = 0; i < n; ++i) Mx[i] = M[i] * x[0];
+  for (int j = 1; j < n; ++j)
+    for (int i = 0; i < n; ++i) Mx[i] += M[i + n * j] * x[j];
   double emax = -INF;
   for (int i = 0; i < n; ++i) {
+    tau_[i] = Mx[i] + h[i];
     excess_[i] = std::abs(tau_[i]) - tau_lim_[i];
     emax = std::max(emax, excess_[i]);
   }
   if (!(emax <= 0.0)) return false;
   for (size_t c = 0; c < cons_.size(); ++c) {
-    const int r0 = row0_[c], k = cons_[c]->rows();
-    if (!cons_[c]->feasible(xr_, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0)) return false;
+    const int r0 = row0_[c], k = cons_[c]->rows(), kind = cons_[c]->rows_kind();
+    const bool ok = kind == ROWS_MASS ? rows_met(Mx, l_.data() + r0, u_.data() + r0, k)
+                    : kind == ROWS_IDENTITY
+                        ? rows_met(x, l_.data() + r0, u_.data() + r0, k)
+                        : cons_[c]->feasible(xr_, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0);
+    if (!ok) return false;
   }
   result(tau_, xr_, ST_SOLVED, 0, iters, dt_s, false, excess_, true);
   return true;
 }
-
 
 // Cholesky solve A x = b (LAPACK dposv's rule: false when A is not positive definite), in plain
 // loops over a factor of fixed capacity L (Eigen's LLT of a dynamic 7 × 7 cost 0.2 µs here in
@@ -477,6 +529,7 @@ void TorqueQP::solve(const QPInput& in) {
       return;
     }
   }
+  mass_rows();  // the solves below read At_
   if (active_set_ && active_set_solve()) return;
   osqp_solve();
 }

@@ -76,12 +76,17 @@ class TorqueQP {
  private:
   void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
   bool qp_data(const QPInput& in);
+  template <int N>
+  bool qp_data_n(const QPInput& in);
   bool constraint_rows(const QPInput& in);
+  void mass_rows();
   template <typename VecT>
   bool dposv(const Mat& A, const VecT& b, Vec& x, double* L);
   void result(const Vec& tau, const Vec& qdd, int status, int osqp_status, long iters, double dt_s, bool fallback,
               const Vec& excess_or_tau, bool excess_mode, bool have_side = false);
   bool unconstrained(long iters, double dt_s);
+  template <int N>
+  bool unconstrained_n(long iters, double dt_s);
   double violation(const Vec& xr);
   void active_guess(const Vec& y);
   bool refine(const Vec& y);
@@ -117,6 +122,8 @@ class TorqueQP {
   bool have_tau_prev_ = false;
   Mat Jw_, P_, At_;  // W½ J (non-unit task weights), P, Aᵀ
   Vec p_, l_, u_, last_qdd_, x_osqp_, y_osqp_, xr_, tau_, qdd_, excess_, Mv_, Axv_, side_;
+  Vec Mx_;                   // M q̈ of the closed form (the ROWS_MASS rows' A q̈)
+  bool mass_rows_ = false;   // this step's M written into At_ for the ROWS_MASS rows
   std::vector<int> act_;
   std::vector<double> Ax_, Px_, zeros_;
   std::vector<double> ones_, lo0_, hi0_;  // OSQP's placeholder data: P, A entries 1, l = −1, u = 1

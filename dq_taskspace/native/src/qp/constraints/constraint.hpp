@@ -26,17 +26,26 @@ struct QPState {
   const double* tau_prev = nullptr;
 };
 
+// what A of a constraint's rows is: its own (update() writes Aᵀ), the step's mass matrix M
+// (torque-type rows, τ = M q̈ + h) or the identity (box rows on q̈). For the last two, update()
+// writes l and u alone and the TorqueQP writes Aᵀ (M, or I once at construction) only when a
+// solve needs it; the closed form's check then tests l ≤ M q̈ or q̈ ≤ u itself (to FEAS_TOL),
+// with the M q̈ of its torque
+enum RowsKind { ROWS_OWN = 0, ROWS_MASS = 1, ROWS_IDENTITY = 2 };
+
 class Constraint {
  public:
   virtual ~Constraint() = default;
   virtual int rows() const = 0;
+  virtual int rows_kind() const { return ROWS_OWN; }
   // the scalar slot (enum Scalar) set when one of these rows is in the refined active set
   virtual int active_scalar() const = 0;
-  // this step's rows: Aᵀ into At (n × rows(); column r = row r of A), l and u (rows() each);
-  // false when an input is not finite (the QP then falls back)
+  // this step's rows: Aᵀ into At (n × rows(); column r = row r of A; not for ROWS_MASS and
+  // ROWS_IDENTITY), l and u (rows() each); false when an input is not finite (the QP then falls
+  // back)
   virtual bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) = 0;
-  // whether q̈ = x meets this step's rows (the QP's closed-form shortcut, checked before OSQP);
-  // by default max over rows of max(l − A x, A x − u) ≤ FEAS_TOL
+  // whether q̈ = x meets this step's rows (the QP's closed-form shortcut, checked before OSQP;
+  // called for ROWS_OWN only); by default max over rows of max(l − A x, A x − u) ≤ FEAS_TOL
   virtual bool feasible(const Vec& x, const Eigen::Ref<const Mat>& At, const double* l, const double* u) const {
     for (Eigen::Index r = 0; r < At.cols(); ++r) {
       const double ax = At.col(r).dot(x);

@@ -41,21 +41,20 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
   nlo_ = Vec::Zero(n);
 }
 
-bool JointLimits::update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) {
+bool JointLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u) {
   const int n = n_;
   // work_ = S_ [q; v; 1] over S_'s nonzeros (row i of each block reads q_j, v_j, j = i mod n, and
   // the constant column: the same sums as the dense product, at a fifth of its cost)
   double* w = work_.data();
   for (int i = 0; i < 2 * n; ++i) {
-    const int j = i % n;
+    const int j = i < n ? i : i - n;
     const double qj = s.q[j], vj = s.v[j];
     w[i] = S_(i, j) * qj + S_(i, 2 * n);
     w[2 * n + i] = S_(2 * n + i, j) * qj + S_(2 * n + i, n + j) * vj + S_(2 * n + i, 2 * n);
     w[4 * n + i] = S_(4 * n + i, n + j) * vj;
   }
   if (!std::isfinite(work_.squaredNorm())) return false;
-  bounds(u);
-  At.setIdentity();
+  bounds(u);  // Aᵀ = I: the TorqueQP's (ROWS_IDENTITY)
   for (int i = 0; i < n; ++i) l[i] = -nlo_[i];
   return true;
 }
@@ -88,16 +87,6 @@ void JointLimits::bounds(double* u) {
       }
     }
   }
-}
-
-// the box test of TorqueQP._unconstrained: q̈ − q̈_hi ≤ FEAS_TOL and q̈ − q̈_lo ≥ −FEAS_TOL
-bool JointLimits::feasible(const Vec& x, const Eigen::Ref<const Mat>&, const double*, const double* u) const {
-  double hmax = -INF, lmin = INF;
-  for (int i = 0; i < n_; ++i) {
-    hmax = std::max(hmax, x[i] - u[i]);
-    lmin = std::min(lmin, x[i] + nlo_[i]);
-  }
-  return hmax <= FEAS_TOL && lmin >= -FEAS_TOL;
 }
 
 }  // namespace dqt

@@ -19,9 +19,9 @@ class JointLimits : public Constraint {
   JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_limit, const Vec& accel_limit, double dt,
               double margin, double braking_fraction, double max_braking);
   int rows() const override { return n_; }
+  int rows_kind() const override { return ROWS_IDENTITY; }  // A = I
   int active_scalar() const override { return S_ACTIVE_JOINT; }
   bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
-  bool feasible(const Vec& x, const Eigen::Ref<const Mat>& At, const double* l, const double* u) const override;
 
  private:
   void bounds(double* u);  // TorqueQP._accel_bounds: q̈_hi into u, −q̈_lo into nlo_

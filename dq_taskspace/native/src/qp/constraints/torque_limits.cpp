@@ -3,10 +3,8 @@
 
 namespace dqt {
 
-bool TorqueLimits::update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) {
-  const Eigen::Index n = lim_.size();
-  for (Eigen::Index j = 0; j < n; ++j)
-    for (Eigen::Index i = 0; i < n; ++i) At(j, i) = s.M(j, i);  // Aᵀ = Mᵀ = M
+bool TorqueLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u) {
+  const Eigen::Index n = lim_.size();  // Aᵀ = Mᵀ = M: the TorqueQP's (ROWS_MASS)
   for (Eigen::Index i = 0; i < n; ++i) {
     l[i] = -lim_[i] - s.h[i];
     u[i] = lim_[i] - s.h[i];

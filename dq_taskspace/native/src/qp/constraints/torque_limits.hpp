@@ -10,13 +10,9 @@ class TorqueLimits : public Constraint {
  public:
   explicit TorqueLimits(const Vec& tau_limit) : lim_(tau_limit) {}
   int rows() const override { return static_cast<int>(lim_.size()); }
+  int rows_kind() const override { return ROWS_MASS; }  // A = M
   int active_scalar() const override { return S_ACTIVE_TORQUE; }
   bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
-  // the TorqueQP checks |M q̈ + h| ≤ τ_max itself (without tolerance) before it takes the
-  // closed form, so these rows add nothing there
-  bool feasible(const Vec&, const Eigen::Ref<const Mat>&, const double*, const double*) const override {
-    return true;
-  }
 
  private:
   Vec lim_;  // τ_max [N·m]

@@ -3,11 +3,9 @@
 
 namespace dqt {
 
-bool TorqueRate::update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) {
+bool TorqueRate::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u) {
   if (!s.tau_prev) return false;
-  const Eigen::Index n = step_.size();
-  for (Eigen::Index j = 0; j < n; ++j)
-    for (Eigen::Index i = 0; i < n; ++i) At(j, i) = s.M(j, i);  // Aᵀ = Mᵀ = M
+  const Eigen::Index n = step_.size();  // Aᵀ = Mᵀ = M: the TorqueQP's (ROWS_MASS)
   for (Eigen::Index i = 0; i < n; ++i) {
     const double tp = s.tau_prev[i];
     if (!std::isfinite(tp)) return false;

@@ -16,6 +16,7 @@ class TorqueRate : public Constraint {
   // rate [N·m/s] (n), dt the control period [s]
   TorqueRate(const Vec& rate, double dt) : step_(rate * dt) {}
   int rows() const override { return static_cast<int>(step_.size()); }
+  int rows_kind() const override { return ROWS_MASS; }  // A = M
   int active_scalar() const override { return S_ACTIVE_TORQUE_RATE; }
   bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
   // the largest torque change of one control period, τ̇_max Δt [N·m] (n)
