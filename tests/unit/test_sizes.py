@@ -22,7 +22,6 @@ FUNCTION_LINES = 150
 ALLOWED: dict[str, str] = {
     # being edited by the other work of this round (obstacles, MuJoCo plant, bench): split
     # once that work has landed
-    "jobs/track.py": "track job and its outputs; split after the MuJoCo plant work",
     "sim/arm.py::Simulator.run": "the Python closed loop; split after the MuJoCo plant work",
     "native/__init__.py": "the bridge to the core (configs, simulate, rigid); other work edits it",
     # mine, not split yet
