@@ -30,7 +30,8 @@ SETUP = textwrap.dedent(
     import math
     import numpy as np
     import osqp.ext_builtin
-    from dq_taskspace.native import _load, seal_model
+    from dq_taskspace.native.loader import load_core as _load
+    from dq_taskspace.native.loader import seal_model
     from dq_taskspace.laws import make_law
     from dq_taskspace.qp.torque_qp import TorqueQP
     from dq_taskspace.reference.joint_route import JointPath

@@ -550,7 +550,9 @@ def test_missing_module_warns_and_uses_python(monkeypatch) -> None:
     import dq_taskspace.native as native
     from dq_taskspace.jobs.track import TrackSpec, run_track
 
-    monkeypatch.setattr(native, "_load", lambda: (None, "the native module is not built (test)"))
+    monkeypatch.setattr(
+        native.loader, "load_core", lambda: (None, "the native module is not built (test)")
+    )
     with pytest.warns(native.NativeUnavailableWarning, match="not built"):
         assert native.resolve_backend(None) == "python"
     with pytest.warns(native.NativeUnavailableWarning, match="not built"):

@@ -23,7 +23,6 @@ ALLOWED: dict[str, str] = {
     # being edited by the other work of this round (obstacles, MuJoCo plant, bench): split
     # once that work has landed
     "sim/arm.py::Simulator.run": "the Python closed loop; split after the MuJoCo plant work",
-    "native/__init__.py": "the bridge to the core (configs, simulate, rigid); other work edits it",
     # mine, not split yet
     "geometry/dualquat.py": "the public algebra (functions and DualQuaternion), one module",
     "cli/track.py": "track's flags and the shared view/report helpers of run and demo",
