@@ -24,7 +24,7 @@ from dq_taskspace.cli._common import (
     check_writable,
 )
 from dq_taskspace.cli._plant import add_plant_flags, plant_spec_from_args
-from dq_taskspace.cli.track import add_view_flags
+from dq_taskspace.cli._outputs import add_view_flags
 from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "run"]
@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if args.file is None:
         raise InvalidInput("FILE: a scenario file or name is needed (dq-taskspace run --list)",
                            name="FILE")  # fmt: skip
-    from dq_taskspace.cli.track import live_view, print_warnings, report
+    from dq_taskspace.cli._outputs import live_view, print_warnings, report
     from dq_taskspace.jobs.run import (
         ScenarioWarning,
         load_scenario,

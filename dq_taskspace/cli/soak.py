@@ -112,7 +112,7 @@ def _verdict(res: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     import warnings
 
-    from dq_taskspace.cli.track import print_warnings
+    from dq_taskspace.cli._outputs import print_warnings
     from dq_taskspace.jobs.soak import SoakSpec, run_soak, soak_json
     from dq_taskspace.jobs.track import FallbackWarning
 

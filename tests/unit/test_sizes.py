@@ -24,7 +24,6 @@ ALLOWED: dict[str, str] = {
     # once that work has landed
     "sim/arm.py::Simulator.run": "the Python closed loop; split after the MuJoCo plant work",
     # mine, not split yet
-    "cli/track.py": "track's flags and the shared view/report helpers of run and demo",
 }
 
 
