@@ -23,8 +23,8 @@ from dq_taskspace.cli._common import (
     add_self_collision_flag,
     check_writable,
 )
-from dq_taskspace.cli._plant import add_plant_flags, plant_spec_from_args
 from dq_taskspace.cli._outputs import add_view_flags
+from dq_taskspace.cli._plant import add_plant_flags, plant_spec_from_args
 from dq_taskspace.errors import InvalidInput
 
 __all__ = ["add_parser", "run"]
