@@ -17,6 +17,7 @@ namespace dqt {
 template <int N = 0>
 inline bool chol(const double* A, int lda, int n_rt, double* L, double tol = 0.0) {
   const int n = N > 0 ? N : n_rt;
+#pragma GCC unroll 12
   for (int j = 0; j < n; ++j) {
     double* Lj = L + j * NMAX;
     const double ajj = A[j + j * lda];
@@ -25,6 +26,7 @@ inline bool chol(const double* A, int lda, int n_rt, double* L, double tol = 0.0
     if (!(d > tol * ajj)) return false;
     const double inv = 1.0 / std::sqrt(d);
     Lj[j] = inv;
+#pragma GCC unroll 12
     for (int i = j + 1; i < n; ++i) {
       const double* Li = L + i * NMAX;
       double s = A[i + j * lda];
@@ -38,6 +40,7 @@ inline bool chol(const double* A, int lda, int n_rt, double* L, double tol = 0.0
 template <int N = 0>
 inline void chol_forward(const double* L, int n_rt, double* y) {  // L y ← y
   const int n = N > 0 ? N : n_rt;
+#pragma GCC unroll 12
   for (int i = 0; i < n; ++i) {
     const double* Li = L + i * NMAX;
     double s = y[i];
@@ -49,6 +52,7 @@ inline void chol_forward(const double* L, int n_rt, double* y) {  // L y ← y
 template <int N = 0>
 inline void chol_backward(const double* L, int n_rt, double* x) {  // Lᵀ x ← x
   const int n = N > 0 ? N : n_rt;
+#pragma GCC unroll 12
   for (int i = n - 1; i >= 0; --i) {
     double s = x[i];
     for (int k = i + 1; k < n; ++k) s -= L[k * NMAX + i] * x[k];

@@ -120,9 +120,10 @@ void Trajectory::eval_line(double g, double gd, double gdd, double* x8, double* 
 // planar: circle or figure eight in the plane (e1, e2) of radius r, the tool tilted by tilt
 void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const {
   const double th = w0 * g, thd = w0 * gd, thdd = w0 * gdd;
+  const double sn = std::sin(th), cs = std::cos(th);  // both shapes' and the tilt's
   double a, b, da, db, dda, ddb;
   if (kind == TRAJ_CIRCLE) {
-    const double c = std::cos(th), s = std::sin(th);
+    const double c = cs, s = sn;
     a = c - 1.0;
     b = s;
     da = -s;
@@ -130,7 +131,7 @@ void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double
     dda = -c;
     ddb = -s;
   } else {
-    const double s = std::sin(th), c = std::cos(th);
+    const double s = sn, c = cs;
     const double s2 = std::sin(2.0 * th), c2 = std::cos(2.0 * th);
     a = s;
     b = 0.5 * s2;
@@ -149,7 +150,6 @@ void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double
     acc[i] = r * (aa * e1[i] + ab * e2[i]);
   }
   const double A = tilt;
-  const double sn = std::sin(th), cs = std::cos(th);
   const double al = A * sn, be = A * (1.0 - cs);
   const double ald = A * cs * thd;
   const double bed = A * sn * thd;

@@ -4,6 +4,7 @@
 
 #include "geometry/dualquat.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <stdexcept>
@@ -182,12 +183,23 @@ void RobotTerms::state(const double* q, const double* v, double* x, double* twis
   dq_of(pinocchio::updateFramePlacement(m, d, fid), x);
   auto& Jp = impl_->Jp;
   pinocchio::getFrameJacobian(m, d, fid, pinocchio::LOCAL, Jp);
-  J.topRows(3) = Jp.bottomRows(3);
-  J.bottomRows(3) = Jp.topRows(3);
+  const int n = m.nv;
+  if (J.rows() != 6 || J.cols() != n) J.resize(6, n);
+  if (M.rows() != n || M.cols() != n) M.resize(n, n);
+  if (h.size() != n) h.resize(n);
+  const double* jp = Jp.data();  // [linear; angular] → [angular; linear], column by column
+  double* jo = J.data();
+  for (int j = 0; j < 6 * n; j += 6)
+    for (int i = 0; i < 3; ++i) {
+      jo[j + i] = jp[j + 3 + i];
+      jo[j + 3 + i] = jp[j + i];
+    }
   frame_motion(m, d, fid, twist, jdqd);
-  M = d.M;  // Pinocchio fills the upper triangle
-  M.triangularView<Eigen::StrictlyLower>() = d.M.transpose();
-  h = d.nle;
+  const double* dm = d.M.data();  // Pinocchio fills the upper triangle: mirrored
+  double* mo = M.data();
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i <= j; ++i) mo[i + n * j] = mo[j + n * i] = dm[i + n * j];
+  std::copy(d.nle.data(), d.nle.data() + n, h.data());
 }
 
 void RobotTerms::pinocchio_calls(const double* q, const double* v, int which) {

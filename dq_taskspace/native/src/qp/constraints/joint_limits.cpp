@@ -21,16 +21,29 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
   Mat I = Mat::Identity(n, n);
   Mat SI(2 * n, n);
   SI << I, -I;
-  S_ = Mat::Zero(6 * n, 2 * n + 1);
-  S_.block(0, 0, 2 * n, n) = -(k * k) * SI;
-  S_.block(0, 2 * n, 2 * n, 1) = (k * k) * lim2;
+  Mat S = Mat::Zero(6 * n, 2 * n + 1);
+  S.block(0, 0, 2 * n, n) = -(k * k) * SI;
+  S.block(0, 2 * n, 2 * n, 1) = (k * k) * lim2;
   for (int i = 0; i < 2 * n; ++i) {
     const double cq = two_ab2[i] * (k * k);
-    S_.block(2 * n + i, 0, 1, n) = -cq * SI.row(i);
-    S_.block(2 * n + i, n, 1, n) = -cq * dt * SI.row(i);
-    S_(2 * n + i, 2 * n) = cq * lim2[i];
+    S.block(2 * n + i, 0, 1, n) = -cq * SI.row(i);
+    S.block(2 * n + i, n, 1, n) = -cq * dt * SI.row(i);
+    S(2 * n + i, 2 * n) = cq * lim2[i];
   }
-  S_.block(4 * n, n, 2 * n, n) = k * SI;
+  S.block(4 * n, n, 2 * n, n) = k * SI;
+  // S's nonzeros by row i of the three blocks (row i reads q_j, v_j, j = i mod n, and the
+  // constant column)
+  coef_ = Vec::Zero(12 * n);
+  for (int i = 0; i < 2 * n; ++i) {
+    const int j = i % n;
+    double* c = coef_.data() + 6 * i;
+    c[0] = S(i, j);
+    c[1] = S(i, 2 * n);
+    c[2] = S(2 * n + i, j);
+    c[3] = S(2 * n + i, n + j);
+    c[4] = S(2 * n + i, 2 * n);
+    c[5] = S(4 * n + i, n + j);
+  }
   qv1_ = Vec::Zero(2 * n + 1);
   qv1_[2 * n] = 1.0;
   work_ = Vec::Zero(6 * n);
@@ -43,15 +56,16 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
 
 bool JointLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u) {
   const int n = n_;
-  // work_ = S_ [q; v; 1] over S_'s nonzeros (row i of each block reads q_j, v_j, j = i mod n, and
-  // the constant column: the same sums as the dense product, at a fifth of its cost)
+  // work_ = S [q; v; 1] over S's nonzeros (coef_: the same sums as the dense product, at a
+  // fraction of its cost)
   double* w = work_.data();
   for (int i = 0; i < 2 * n; ++i) {
     const int j = i < n ? i : i - n;
     const double qj = s.q[j], vj = s.v[j];
-    w[i] = S_(i, j) * qj + S_(i, 2 * n);
-    w[2 * n + i] = S_(2 * n + i, j) * qj + S_(2 * n + i, n + j) * vj + S_(2 * n + i, 2 * n);
-    w[4 * n + i] = S_(4 * n + i, n + j) * vj;
+    const double* c = coef_.data() + 6 * i;
+    w[i] = c[0] * qj + c[1];
+    w[2 * n + i] = c[2] * qj + c[3] * vj + c[4];
+    w[4 * n + i] = c[5] * vj;
   }
   if (!std::isfinite(work_.squaredNorm())) return false;
   bounds(u);  // Aᵀ = I: the TorqueQP's (ROWS_IDENTITY)
@@ -66,9 +80,10 @@ void JointLimits::bounds(double* u) {
   double* d = bc + 2 * n;
   const double* V = work_.data() + 4 * n;
   for (int i = 0; i < 2 * n; ++i) {
-    double di = std::sqrt(d[i]);
-    di = std::min(di, vlimk2_[i]);
-    di = std::min(di, bc[i]);
+    // min(√C', k v_max, B'), the square root only where it can be the least: C' > m² (1 + 1e-12)
+    // gives √C' > m (the same value without it; the states away from a limit skip all 2n roots)
+    const double m = std::min(vlimk2_[i], bc[i]);
+    const double di = d[i] > m * m * (1.0 + 1e-12) ? m : std::min(std::sqrt(d[i]), m);
     d[i] = di - V[i];
   }
   double mn = INF;

@@ -27,7 +27,7 @@ class JointLimits : public Constraint {
   void bounds(double* u);  // TorqueQP._accel_bounds: q̈_hi into u, −q̈_lo into nlo_
 
   int n_;
-  Mat S_;         // [B'; C'; V] = S s (6n × (2n + 1))
+  Vec coef_;      // [B'; C'; V] = S s (S: 6n × (2n + 1)) by its nonzeros, 6 per row i < 2n
   Vec qv1_;       // s = [q; v; 1]
   Vec work_;      // S s, then the bounds' work
   Vec vlimk2_, amax_, nbrake2_, nlo_;
