@@ -249,22 +249,9 @@ class Simulator:
         dt = self.dt
         every = self.log_every
         nq, nv = robot.nq, robot.nv
-        L_t = np.zeros(rows)
-        L_q = np.zeros((rows, nq))
-        L_v = np.zeros((rows, nv))
-        L_tau = np.zeros((rows, nv))
-        L_x = np.zeros((rows, 8))
-        L_xr = np.zeros((rows, 8))
-        L_fb = np.zeros(rows, dtype=bool)
-        L_st = np.full(rows, "", dtype="<U40")
-        L_it = np.zeros(rows, dtype=np.int64)
-        L_cs = np.zeros(rows, dtype=bool)
-        L_us = np.full(rows, np.nan)
-        L_qpus = np.full(rows, np.nan)
-        L_ls = np.zeros(rows, dtype=np.int64)
-        L_sat = np.zeros(rows, dtype=bool)
-        L_noref = np.zeros(rows, dtype=bool)
-        A_us = np.empty(n // self.control_every + 1, dtype=np.float32)  # every control step
+        logs = _LogArrays(rows, nq, nv, n // self.control_every + 1)
+        (L_t, L_q, L_v, L_tau, L_x, L_xr, L_fb, L_st, L_it, L_cs, L_us, L_qpus, L_ls, L_sat,
+         L_noref, A_us) = logs.arrays  # fmt: skip
 
         model = robot.model
         data = model.createData()
@@ -394,6 +381,38 @@ class Simulator:
                     f"simulation left the finite numbers at t={(k + 1) * dt:.6f} s"
                 )
 
+        return logs.finish(row, n, motion, fallback_count, control_steps, inaccurate_count)
+
+
+class _LogArrays:
+    """The log rows of one :meth:`Simulator.run` (``rows`` logged rows, ``control_rows`` control
+    steps), filled in place by its loop, and the :class:`SimLog` they make."""
+
+    def __init__(self, rows: int, nq: int, nv: int, control_rows: int) -> None:
+        L_t = np.zeros(rows)
+        L_q = np.zeros((rows, nq))
+        L_v = np.zeros((rows, nv))
+        L_tau = np.zeros((rows, nv))
+        L_x = np.zeros((rows, 8))
+        L_xr = np.zeros((rows, 8))
+        L_fb = np.zeros(rows, dtype=bool)
+        L_st = np.full(rows, "", dtype="<U40")
+        L_it = np.zeros(rows, dtype=np.int64)
+        L_cs = np.zeros(rows, dtype=bool)
+        L_us = np.full(rows, np.nan)
+        L_qpus = np.full(rows, np.nan)
+        L_ls = np.zeros(rows, dtype=np.int64)
+        L_sat = np.zeros(rows, dtype=bool)
+        L_noref = np.zeros(rows, dtype=bool)
+        A_us = np.empty(control_rows, dtype=np.float32)  # every control step
+        self.arrays = (L_t, L_q, L_v, L_tau, L_x, L_xr, L_fb, L_st, L_it, L_cs, L_us, L_qpus,
+                       L_ls, L_sat, L_noref, A_us)  # fmt: skip
+
+    def finish(self, row: int, n: int, motion: MotionTrack, fallback_count: int,
+               control_steps: int, inaccurate_count: int) -> SimLog:  # fmt: skip
+        """The :class:`SimLog` of the first ``row`` rows of a run of ``n`` steps."""
+        (L_t, L_q, L_v, L_tau, L_x, L_xr, L_fb, L_st, L_it, L_cs, L_us, L_qpus, L_ls, L_sat,
+         L_noref, A_us) = self.arrays  # fmt: skip
         L_x = L_x[:row]
         continuous_sign(L_x)
         keys = motion.keyframes()

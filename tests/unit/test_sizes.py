@@ -19,12 +19,8 @@ CLI_LINES = 300
 FUNCTION_LINES = 150
 
 #: Over a limit for now, with the reason (``file`` or ``file::function``, package-relative).
-ALLOWED: dict[str, str] = {
-    # being edited by the other work of this round (obstacles, MuJoCo plant, bench): split
-    # once that work has landed
-    "sim/arm.py::Simulator.run": "the Python closed loop; split after the MuJoCo plant work",
-    # mine, not split yet
-}
+#: Empty: every file and function fits; a new entry needs a reason and a plan to split it.
+ALLOWED: dict[str, str] = {}
 
 
 def oversize(source: str, rel: str) -> list[str]:
