@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from dq_taskspace.jobs import run as scenario
-from dq_taskspace.reference.segments import build_segments
 from dq_taskspace.robot.model import load_robot
+from dq_taskspace.trajectories.segments import build_segments
 
 SPHERE = '[[obstacle]]\nkind = "sphere"\ncenter = [0.9, 0.0, 0.9]\nradius = 0.05\n'
 

@@ -40,7 +40,7 @@ def add_track_flags(p: argparse.ArgumentParser, *, trajectory: str = "circle",
                     out: str | None = None) -> None:  # fmt: skip
     """The flags shared by ``track`` and ``demo``."""
     from dq_taskspace.laws import ARM_LAWS
-    from dq_taskspace.reference.trajectory import KINDS
+    from dq_taskspace.trajectories.trajectory import KINDS
 
     p.add_argument("--robot", default="panda", help="robot name in robots/ or a TOML path")
     p.add_argument("--law", default="dq", choices=ARM_LAWS, help="task-space law (default dq)")

@@ -31,8 +31,8 @@ from dq_taskspace.control.observer import MomentumObserver
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.laws.base import Law
 from dq_taskspace.qp.torque_qp import QPResult, TorqueQP
-from dq_taskspace.reference.trajectory import Trajectory
 from dq_taskspace.robot.model import Robot, State
+from dq_taskspace.trajectories.trajectory import Trajectory
 
 __all__ = ["GravityCompensation", "TaskSpaceController"]
 
@@ -45,8 +45,8 @@ class TaskSpaceController:
     Attributes:
         robot: the controller's model (the QP's robot).
         law: a :class:`~dq_taskspace.laws.base.Law`.
-        trajectory: a :class:`~dq_taskspace.reference.trajectory.Trajectory` (``trajectory(t)`` ->
-            Reference).
+        trajectory: a :class:`~dq_taskspace.trajectories.trajectory.Trajectory`
+            (``trajectory(t)`` -> Reference).
         qp: the :class:`TorqueQP`.
         observer: the :class:`~dq_taskspace.control.observer.MomentumObserver` whose
             estimate enters the QP's dynamics, or None (default: no observer).

@@ -59,11 +59,11 @@ from dq_taskspace.qp.constraints import (
     default_constraints,
 )
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.joint_route import ROUTES, RouteChoice, choose_route
-from dq_taskspace.reference.trajectory import KINDS, Trajectory, make_trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
 from dq_taskspace.sim.plant import ContactReport, PlantSpec
+from dq_taskspace.trajectories.joint_route import ROUTES, RouteChoice, choose_route
+from dq_taskspace.trajectories.trajectory import KINDS, Trajectory, make_trajectory
 
 __all__ = ["Faults", "Loop", "LoopSpec", "ReferenceSpec", "build_loop", "run_loop"]
 
@@ -121,10 +121,10 @@ class Faults:
 @dataclass(frozen=True)
 class ReferenceSpec:
     """A reference by kind and parameters, built from the arm's initial pose ``x0`` by
-    :func:`~dq_taskspace.reference.trajectory.make_trajectory` (defaults: a 0.1 m circle)."""
+    :func:`~dq_taskspace.trajectories.trajectory.make_trajectory` (defaults: a 0.1 m circle)."""
 
     kind: str = "circle"
-    """One of :data:`~dq_taskspace.reference.trajectory.KINDS`."""
+    """One of :data:`~dq_taskspace.trajectories.trajectory.KINDS`."""
     target: tuple[float, ...] | None = None
     """``pose``'s target: (8,) unit dual quaternion or (7,) ``[x, y, z, qw, qx, qy, qz]``,
     base frame [m, -]."""
@@ -187,7 +187,7 @@ class LoopSpec:
     """Keyword arguments of the law's constructor (e.g. ``delta`` of the dq law)."""
     reference: ReferenceSpec | Trajectory = field(default_factory=ReferenceSpec)
     """The reference: a :class:`ReferenceSpec` (built from the initial pose) or a ready
-    :class:`~dq_taskspace.reference.trajectory.Trajectory`."""
+    :class:`~dq_taskspace.trajectories.trajectory.Trajectory`."""
     q0: tuple[float, ...] | None = None
     """(nq,) initial joint positions [rad]; None = the robot's home posture. The arm starts
     at rest."""
@@ -238,7 +238,7 @@ class LoopSpec:
 
     route: str = "screw"
     """Route to a ``pose`` :class:`ReferenceSpec` target
-    (:func:`~dq_taskspace.reference.joint_route.choose_route`): ``screw`` (the straight screw,
+    (:func:`~dq_taskspace.trajectories.joint_route.choose_route`): ``screw`` (the straight screw,
     as the comparison study runs), ``joint`` or ``auto`` (``track``, ``soak``: the screw when it
     is clear of the joint limits, else the joint route). Other references: ``screw`` or
     ``auto`` (no route choice)."""
@@ -436,7 +436,7 @@ class Loop:
     def route_to(self, q: Any, target: Any, *, ramp: float, route: str | None = None) -> Loop:
         """:meth:`retarget` to the pose ``target`` (8, or 7 ``[x, y, z, qw, qx, qy, qz]``) from
         the posture ``q`` along ``route`` (default: the spec's; see
-        :func:`~dq_taskspace.reference.joint_route.choose_route`, ``ramp`` [s])."""
+        :func:`~dq_taskspace.trajectories.joint_route.choose_route`, ``ramp`` [s])."""
         q = np.asarray(q, dtype=float)
         choice = choose_route(self.robot, q, self.robot.ee_pose(q), target,
                               route=self.spec.route if route is None else route,

@@ -54,15 +54,15 @@ from dq_taskspace.jobs.track import (
     simulate_and_measure,
 )
 from dq_taskspace.qp.constraints.obstacles import Obstacle, ObstacleAvoidance
-from dq_taskspace.reference.segments import (
+from dq_taskspace.robot.model import config_error as _err
+from dq_taskspace.sim.plant import PlantSpec
+from dq_taskspace.trajectories.segments import (
     Piece,
     SegmentedTrajectory,
     SegmentSpec,
     build_segments,
     segment_goal,
 )
-from dq_taskspace.robot.model import config_error as _err
-from dq_taskspace.sim.plant import PlantSpec
 
 __all__ = [
     "ObstacleSpec",
@@ -375,7 +375,7 @@ def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory
     shared by its retargeted loops); the logs are joined into one (:func:`_join_logs`).
     Returns (the log, the placed segments with their real start and end times, the last
     loop)."""
-    from dq_taskspace.reference.joint_route import JointPath
+    from dq_taskspace.trajectories.joint_route import JointPath
 
     path = spec.path or Path("<scenario>")
     dt = loop.simulator.dt * loop.simulator.control_every

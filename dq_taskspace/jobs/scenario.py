@@ -43,12 +43,6 @@ from dq_taskspace.geometry.shapes import SHAPES, make_shape
 from dq_taskspace.laws import ARM_LAWS
 from dq_taskspace.qp.constraints.obstacles import DEFAULT_MARGIN, Obstacle
 from dq_taskspace.qp.constraints.whole_arm import DEFAULT_SELF_MARGIN
-from dq_taskspace.reference.segments import (
-    ROUTES,
-    SEGMENT_KINDS,
-    SegmentSpec,
-)
-from dq_taskspace.reference.trajectory import PLANES
 from dq_taskspace.robot.model import check_keys as _check_keys
 from dq_taskspace.robot.model import config_error as _err
 from dq_taskspace.robot.model import label_value as _label
@@ -56,6 +50,12 @@ from dq_taskspace.robot.model import number_value as _num
 from dq_taskspace.robot.model import numbers_value as _nums
 from dq_taskspace.robot.model import read_config_text
 from dq_taskspace.robot.model import string_value as _str
+from dq_taskspace.trajectories.segments import (
+    ROUTES,
+    SEGMENT_KINDS,
+    SegmentSpec,
+)
+from dq_taskspace.trajectories.trajectory import PLANES
 
 if sys.version_info >= (3, 11):
     import tomllib

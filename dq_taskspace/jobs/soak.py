@@ -116,7 +116,7 @@ class SoakSpec:
     route: str = "auto"
     """Route to each target: ``auto`` (the straight screw when it is clear of the joint limits,
     else the joint route), ``screw`` or ``joint``
-    (:func:`~dq_taskspace.reference.joint_route.choose_route`; the joint route takes at least
+    (:func:`~dq_taskspace.trajectories.joint_route.choose_route`; the joint route takes at least
     ``ramp``)."""
     observer: bool = True
     """Feed the disturbance observer's estimate into the QP's dynamics (one observer for the
@@ -156,7 +156,7 @@ class SoakSpec:
         law_class(self.law, choices=ARM_LAWS)
         for name in ("seed", "warmup_targets"):
             integer(getattr(self, name), name, 0)
-        from dq_taskspace.reference.joint_route import ROUTES
+        from dq_taskspace.trajectories.joint_route import ROUTES
 
         if not isinstance(self.route, str) or self.route not in ROUTES:
             raise InvalidInput(f"route: expected one of {', '.join(ROUTES)}, got {self.route!r}",
@@ -349,8 +349,8 @@ def run_soak(
         raise InvalidInput(f"spec: expected a SoakSpec, got {spec!r}", name="spec", value=spec)
     from dq_taskspace.geometry.dualquat import dq_to_xyzquat
     from dq_taskspace.jobs.loop import Loop, LoopSpec, build_loop
-    from dq_taskspace.reference.trajectory import PoseTarget
     from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.trajectories.trajectory import PoseTarget
 
     robot = load_robot(spec.robot)
     loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,

@@ -2,7 +2,7 @@
 
 ``run_track(TrackSpec(...))`` assembles the closed loop with
 :func:`~dq_taskspace.jobs.loop.build_loop` (robot ``robots/<name>.toml``, the reference of
-:mod:`dq_taskspace.reference.trajectory` starting at the arm's initial end-effector pose, the
+:mod:`dq_taskspace.trajectories.trajectory` starting at the arm's initial end-effector pose, the
 law, the torque QP, the controller and the simulator with the faults), warns about references
 beyond the arm's reach, runs the loop and returns the logs and the figures. ``write_outputs``
 writes ``metrics.json``, the PNG plots, ``run.npz`` and the Meshcat ``scene.html`` into a
@@ -48,9 +48,9 @@ from dq_taskspace.jobs.track_outputs import (  # noqa: F401 (kept importable fro
 )
 from dq_taskspace.jobs.track_spec import FALLBACK_LIMIT, TrackResult, TrackSpec
 from dq_taskspace.laws import ARM_LAWS  # noqa: F401 (kept importable from here)
-from dq_taskspace.reference.trajectory import Trajectory
 from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog
+from dq_taskspace.trajectories.trajectory import Trajectory
 
 __all__ = [
     "FALLBACK_LIMIT",

@@ -24,10 +24,10 @@ from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.dualquat import dq_from_pose7
 from dq_taskspace.jobs.loop import Faults, LoopSpec, ReferenceSpec
 from dq_taskspace.laws import ARM_LAWS, Law, law_class
-from dq_taskspace.reference.trajectory import Trajectory
 from dq_taskspace.robot.model import Robot
 from dq_taskspace.sim.arm import SimLog
 from dq_taskspace.sim.plant import PlantSpec
+from dq_taskspace.trajectories.trajectory import Trajectory
 
 __all__ = ["FALLBACK_LIMIT", "TrackResult", "TrackSpec"]
 
@@ -95,7 +95,7 @@ class TrackSpec:
     route: str = "auto"
     """Route to a pose target: ``auto`` (the straight screw when it is clear of the joint
     limits, else a joint-space route), ``screw`` or ``joint``
-    (:mod:`dq_taskspace.reference.joint_route`); only ``auto`` and ``screw`` for the other
+    (:mod:`dq_taskspace.trajectories.joint_route`); only ``auto`` and ``screw`` for the other
     trajectory kinds, which have no route choice."""
     observer: bool = True
     """Feed the generalized-momentum disturbance observer's estimate into the QP's dynamics
@@ -246,7 +246,7 @@ class TrackResult:
     route: str | None = None
     """The route to a pose target, ``"screw"`` or ``"joint"`` (None for the other kinds)."""
     route_reason: str | None = None
-    """Why that route (:func:`~dq_taskspace.reference.joint_route.choose_route`)."""
+    """Why that route (:func:`~dq_taskspace.trajectories.joint_route.choose_route`)."""
 
     notes: tuple[str, ...] = ()
     """How to read the figures (e.g. path length from a decimated log), and why the run took

@@ -11,8 +11,8 @@ Gains ``K_p``, ``K_d`` are 6-vectors in the paper's order ``(k1, k2, k3 | k4, k5
 6-vector of the error, whose half-sums are the paper's special dot product (eq. 6).
 
 **The native protocol.** A built-in piece (the four laws here, the trajectories of
-:mod:`dq_taskspace.reference.trajectory`, the joint route's
-:class:`~dq_taskspace.reference.joint_route.JointPath`, the
+:mod:`dq_taskspace.trajectories.trajectory`, the joint route's
+:class:`~dq_taskspace.trajectories.joint_route.JointPath`, the
 :class:`~dq_taskspace.control.observer.MomentumObserver`, the
 :class:`~dq_taskspace.qp.torque_qp.TorqueQP` and its default constraints) defines one public
 method, ``native_config(self) -> dict[str, Any]``: the flat keys it contributes to the compiled

@@ -4,9 +4,9 @@
 :meth:`Robot.state <dq_taskspace.robot.model.Robot.state>` (Pinocchio's C++ API),
 the sign continuity and reference governor of
 :class:`~dq_taskspace.control.controller.TaskSpaceController`, the four trajectory kinds of
-:mod:`dq_taskspace.reference.trajectory`, a scenario's
-:class:`~dq_taskspace.reference.segments.SegmentedTrajectory` (its pieces, the straight line)
-and the joint route's :class:`~dq_taskspace.reference.joint_route.JointPath` (its time scaling
+:mod:`dq_taskspace.trajectories.trajectory`, a scenario's
+:class:`~dq_taskspace.trajectories.segments.SegmentedTrajectory` (its pieces, the straight line)
+and the joint route's :class:`~dq_taskspace.trajectories.joint_route.JointPath` (its time scaling
 and its forward kinematics, also the QP's posture reference), the disturbance observer of
 :mod:`dq_taskspace.control.observer`, the four laws of :mod:`dq_taskspace.laws` and the
 torque QP of :mod:`dq_taskspace.qp.torque_qp` with the obstacle rows of

@@ -47,7 +47,7 @@ def rigid_simulate(
     """:func:`dq_taskspace.sim.rigid_body.simulate`'s loop compiled (scheme ``cg2``, no planar
     mask, every step recorded): the same Crouch–Grossman step, the same law (``core.cpp``
     ``Law``, one of the four of :mod:`dq_taskspace.laws`) and reference (a
-    :class:`~dq_taskspace.reference.trajectory.PoseTarget`, ``Line``, ``Circle`` or ``Figure8``,
+    :class:`~dq_taskspace.trajectories.trajectory.PoseTarget`, ``Line``, ``Circle`` or ``Figure8``,
     or an (8,) unit dual quaternion held at rest), so the same run to round-off.
 
     ``x0`` (8,) a unit dual quaternion, ``twist0`` (6,) within ±``MAX_TWIST`` of

@@ -191,7 +191,7 @@ def paper_line_reference(speed: float = 0.2):
     ω̂_d = 0 + ε(speed, speed, speed), Ω̂_d = 0. With speed = 0.2 the coefficients are the
     printed (0.7775, 0.3631, 0.3631, 0.3631) + ε(−0.1089, 0.0777, 0.0777, 0.0777) t to 4 digits.
     """
-    from dq_taskspace.reference.trajectory import Line
+    from dq_taskspace.trajectories.trajectory import Line
 
     q = np.asarray(dq.quat_exp(np.full(3, math.pi / 8.0)), dtype=float)  # log q = (π/8)(1,1,1)
     x0 = np.asarray(dq.dq_from_rt(q, np.zeros(3)), dtype=float)

@@ -21,7 +21,7 @@ from dq_taskspace.laws import Setpoint as Reference
 from dq_taskspace.native import native_available, native_controller
 from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import make_trajectory
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="the native module is not built")
 

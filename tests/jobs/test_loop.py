@@ -11,8 +11,8 @@ from dq_taskspace.errors import InvalidInput
 from dq_taskspace.jobs.loop import Faults, LoopSpec, ReferenceSpec, build_loop, run_loop
 from dq_taskspace.laws import SE3Law, make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import PoseTarget, make_trajectory
 from dq_taskspace.sim.arm import Simulator
+from dq_taskspace.trajectories.trajectory import PoseTarget, make_trajectory
 
 
 @pytest.fixture(scope="module")

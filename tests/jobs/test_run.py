@@ -306,9 +306,9 @@ def test_joint_route_is_planned_when_the_move_starts(tmp_path, capsys):
     segment is reached and the segment's JSON says ``route``; native and Python the same run
     (q to 1e-9 rad)."""
     from dq_taskspace.geometry.dualquat import dq_to_xyzquat
-    from dq_taskspace.reference.joint_route import screw_is_clear
-    from dq_taskspace.reference.trajectory import PoseTarget
     from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.trajectories.joint_route import screw_is_clear
+    from dq_taskspace.trajectories.trajectory import PoseTarget
 
     panda = load_robot("panda")
     qa, qb = np.array(JOINT_Q0), np.array(JOINT_QGOAL)

@@ -19,7 +19,7 @@ from law_oracles import ORACLES
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.laws import make_law
 from dq_taskspace.native import native_available, rigid_simulate
-from dq_taskspace.reference.trajectory import make_trajectory
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 LAWS = tuple(ORACLES)
 TOL = 1e-9  # relative to the largest term of the output

@@ -22,8 +22,8 @@ from dq_taskspace.control.controller import TaskSpaceController
 from dq_taskspace.jobs.track import TrackSpec, WorkspaceWarning, run_track, track_json
 from dq_taskspace.laws import make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import make_trajectory
 from dq_taskspace.sim.arm import Simulator, fault_models
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 # the PD alone (no disturbance observer): the faults' own degradation; the observer's effect
 # on the model-error faults is tested below (OBSERVER_BOUNDS)

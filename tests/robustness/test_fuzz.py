@@ -34,8 +34,8 @@ from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry.dualquat import DualQuaternion
 from dq_taskspace.laws import LAWS, make_law
 from dq_taskspace.laws import Setpoint as Reference
-from dq_taskspace.reference.trajectory import KINDS, make_trajectory
 from dq_taskspace.robot.model import ROBOTS_DIR, load_config, load_robot
+from dq_taskspace.trajectories.trajectory import KINDS, make_trajectory
 
 _HC = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
 FAST = settings(max_examples=60, deadline=None, suppress_health_check=_HC)

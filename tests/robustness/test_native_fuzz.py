@@ -34,7 +34,7 @@ SETUP = textwrap.dedent(
     from dq_taskspace.native.loader import seal_model
     from dq_taskspace.laws import make_law
     from dq_taskspace.qp.torque_qp import TorqueQP
-    from dq_taskspace.reference.joint_route import JointPath
+    from dq_taskspace.trajectories.joint_route import JointPath
     from dq_taskspace.robot.model import load_robot
     from dq_taskspace.native import _sweep
 

@@ -153,8 +153,8 @@ def test_the_figures_are_those_of_the_simulation(tmp_path, cli) -> None:
     simulated 1.5 s, with the requested time and a note; ``backend`` is the loop's."""
     from dq_taskspace.jobs.loop import LoopSpec, build_loop
     from dq_taskspace.jobs.run import load_scenario
-    from dq_taskspace.reference.segments import build_segments
     from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.trajectories.segments import build_segments
 
     path = tmp_path / "s.toml"
     path.write_text(LINE.replace("duration = 1.0", "duration = 1.0004"))

@@ -37,6 +37,15 @@ MOVED = {
         "dq_taskspace.studies.compare.statistics",
         ["PairedStat", "holm", "paired_stat"],
     ),
+    "dq_taskspace.reference.trajectory": (
+        "dq_taskspace.trajectories.trajectory",
+        ["Trajectory", "make_trajectory"],
+    ),
+    "dq_taskspace.reference.segments": (
+        "dq_taskspace.trajectories.segments",
+        ["SegmentedTrajectory", "SegmentSpec", "build_segments"],
+    ),
+    "dq_taskspace.reference.joint_route": ("dq_taskspace.trajectories.joint_route", ["JointPath"]),
     "dq_taskspace.analysis.sweep": (
         "dq_taskspace.analysis.swept_volume",
         ["swept_volume", "SweptVolume", "as_pose_array", "benchmark"],

@@ -1,4 +1,4 @@
-"""The joint route to a pose target (reference/joint_route.py, issue 12 items 1 and 2)."""
+"""The joint route to a pose target (trajectories/joint_route.py, issue 12 items 1 and 2)."""
 
 from __future__ import annotations
 
@@ -16,15 +16,15 @@ from dq_taskspace.geometry.dualquat import (
 from dq_taskspace.jobs.soak import reachable_configuration
 from dq_taskspace.jobs.track import TrackSpec, run_track, track_json
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.joint_route import (
+from dq_taskspace.robot.model import load_robot
+from dq_taskspace.trajectories.joint_route import (
     IK_TOL,
     JointPath,
     choose_route,
     screw_is_clear,
     solve_ik,
 )
-from dq_taskspace.reference.trajectory import PoseTarget
-from dq_taskspace.robot.model import load_robot
+from dq_taskspace.trajectories.trajectory import PoseTarget
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from dq_taskspace import InvalidInput, laws
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.laws import LAWS, DQLaw, make_law
 from dq_taskspace.laws import Setpoint as Reference
-from dq_taskspace.reference.trajectory import Circle, Line
+from dq_taskspace.trajectories.trajectory import Circle, Line
 
 KP6 = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
 KD6 = np.array([0.5, 0.6, 0.7, 0.8, 0.9, 1.1])

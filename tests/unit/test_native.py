@@ -31,9 +31,9 @@ from dq_taskspace.native import (
     unavailable_reason,
 )
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import make_trajectory
 from dq_taskspace.robot.model import Robot, available_robots, load_robot
 from dq_taskspace.sim.arm import Simulator
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 TAU_TOL = 1e-9  # N·m
 OSQP_TOL = 1e-3  # × τ_max: OSQP's own iterate (eps 1e-4), where a refinement was rejected
@@ -346,7 +346,7 @@ def test_observer_on_hard_random_states_matches_python() -> None:
 def paths():
     """Joint paths of the Panda: a long one (cruise phase), a short one slowed to a minimum
     duration (no cruise), and one that does not move (away from home)."""
-    from dq_taskspace.reference.joint_route import JointPath
+    from dq_taskspace.trajectories.joint_route import JointPath
 
     r = robot()
     q1 = r.q_home + np.array([1.2, 0.3, -0.5, 0.4, 0.8, -0.3, 1.0])

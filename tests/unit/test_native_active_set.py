@@ -21,8 +21,8 @@ from dq_taskspace.jobs.bench import state_sets
 from dq_taskspace.laws import make_law
 from dq_taskspace.native import native_available, native_controller, unavailable_reason
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import make_trajectory
 from dq_taskspace.robot.model import load_robot
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 if not native_available():
     if os.environ.get("DQ_REQUIRE_NATIVE") == "1":

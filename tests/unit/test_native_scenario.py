@@ -98,8 +98,8 @@ def test_segmented_reference_matches_python(path: Path) -> None:
     from dq_taskspace.jobs.run import load_scenario
     from dq_taskspace.laws import make_law
     from dq_taskspace.qp.torque_qp import TorqueQP
-    from dq_taskspace.reference.segments import build_segments
     from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.trajectories.segments import build_segments
 
     spec = load_scenario(path)
     r = load_robot(spec.robot)

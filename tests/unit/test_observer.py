@@ -10,9 +10,9 @@ from dq_taskspace.control.observer import MomentumObserver, ObserverMemory
 from dq_taskspace.errors import ConfigError, InvalidInput
 from dq_taskspace.laws import make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import make_trajectory
 from dq_taskspace.robot.model import ROBOTS_DIR, load_config, load_robot
 from dq_taskspace.sim.arm import Simulator, fault_models
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 
 @pytest.fixture(scope="module")

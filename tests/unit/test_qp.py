@@ -334,8 +334,8 @@ def test_unconstrained_first_gives_the_same_torques(angle: float) -> None:
     from dq_taskspace.control.controller import TaskSpaceController
     from dq_taskspace.geometry.dualquat import dq_from_rt, dq_mul
     from dq_taskspace.laws import make_law
-    from dq_taskspace.reference.trajectory import make_trajectory
     from dq_taskspace.sim.arm import Simulator
+    from dq_taskspace.trajectories.trajectory import make_trajectory
 
     r = robot("panda")
     x0 = r.ee_pose(r.q_home)

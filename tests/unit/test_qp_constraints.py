@@ -314,8 +314,8 @@ def test_inaccurate_steps_are_counted_in_the_log_and_the_metrics() -> None:
     from dq_taskspace.analysis.metrics import summarize_log
     from dq_taskspace.control.controller import TaskSpaceController
     from dq_taskspace.laws import make_law
-    from dq_taskspace.reference.trajectory import make_trajectory
     from dq_taskspace.sim.arm import Simulator
+    from dq_taskspace.trajectories.trajectory import make_trajectory
 
     r = robot("panda")
     traj = make_trajectory("circle", r.ee_pose(r.q_home), radius=0.05, period=1.0)

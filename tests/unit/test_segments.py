@@ -8,8 +8,8 @@ import pytest
 
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry import dualquat as dq
-from dq_taskspace.reference.segments import SegmentSpec, StraightLine, build_segments
-from dq_taskspace.reference.trajectory import Circle
+from dq_taskspace.trajectories.segments import SegmentSpec, StraightLine, build_segments
+from dq_taskspace.trajectories.trajectory import Circle
 
 X0 = dq.dq_from_pose7(np.array([0.307, 0.0, 0.487, 0.0, 1.0, 0.0, 0.0]))
 

@@ -15,9 +15,9 @@ from dq_taskspace.control.controller import GravityCompensation, TaskSpaceContro
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.laws import make_law
 from dq_taskspace.qp.torque_qp import TorqueQP
-from dq_taskspace.reference.trajectory import make_trajectory
 from dq_taskspace.robot.model import Robot, available_robots, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
+from dq_taskspace.trajectories.trajectory import make_trajectory
 
 ROBOTS = available_robots()
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from dq_taskspace import InvalidInput, InvalidPose
 from dq_taskspace.geometry import dualquat as dq
 from dq_taskspace.geometry._fast import exp_screw as _exp_screw
-from dq_taskspace.reference.trajectory import (
+from dq_taskspace.trajectories.trajectory import (
     KINDS,
     Circle,
     Figure8,

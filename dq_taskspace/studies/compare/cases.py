@@ -25,7 +25,7 @@ the order of completion).
 
 Tracking (:class:`TrackingDesign`): for each of ``starts`` start postures (start ``s`` drawn
 as above from the generator of index ``s``; start 0 is the home posture), each shape
-(``circle``, ``figure8``: :mod:`dq_taskspace.reference.trajectory`, in the base-frame xy
+(``circle``, ``figure8``: :mod:`dq_taskspace.trajectories.trajectory`, in the base-frame xy
 plane through the start, with the orientation oscillating by ``tilt``) and each period, one
 task that follows the curve once after a min-jerk ramp-in from rest (run for ``ramp +
 period``). These exercise the laws' feed-forward terms (ω̂_d, Ω̂_d ≠ 0), which regulation
@@ -177,9 +177,9 @@ class Task(NamedTuple):
         return self.ramp_s + self.period_s
 
     def trajectory(self):
-        """The reference of the task (:mod:`dq_taskspace.reference.trajectory`): a step
+        """The reference of the task (:mod:`dq_taskspace.trajectories.trajectory`): a step
         (``PoseTarget`` with ramp 0) or the ramped curve."""
-        from dq_taskspace.reference.trajectory import make_trajectory
+        from dq_taskspace.trajectories.trajectory import make_trajectory
 
         if not self.tracking:
             return make_trajectory("pose", self.x_start, target=self.x_target, ramp=0.0)

@@ -337,7 +337,7 @@ def _prepare_backend(backend: str | None) -> str:
         "sim.rigid_body",
         "sim.arm",
         "analysis.swept_volume",
-        "reference.trajectory",
+        "trajectories.trajectory",
     ):
         importlib.import_module(f"dq_taskspace.{mod}")
     from dq_taskspace.native import resolve_backend
