@@ -25,7 +25,8 @@ FLAGS = [
 
 
 def screenshot(html: Path, png: Path) -> None:
-    """``png`` of ``html`` in headless Chromium (two tries: it now and then stalls)."""
+    """``png`` of ``html`` in headless Chromium (two tries: it now and then stalls), without
+    Meshcat's control panel (the page's ``#screenshot``)."""
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     if exe is None:
         sys.exit("screenshots: Debian's chromium is not installed (apt-get install chromium)")
@@ -33,7 +34,8 @@ def screenshot(html: Path, png: Path) -> None:
         with tempfile.TemporaryDirectory() as profile:
             try:
                 subprocess.run([exe, *FLAGS, f"--user-data-dir={profile}",
-                                f"--screenshot={png.resolve()}", html.resolve().as_uri()],
+                                f"--screenshot={png.resolve()}",
+                                html.resolve().as_uri() + "#screenshot"],
                                capture_output=True, timeout=180, check=False)  # fmt: skip
                 return
             except subprocess.TimeoutExpired:

@@ -14,6 +14,7 @@ import io
 import itertools
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,6 +92,8 @@ class RecordingWindow:
 
         data = command.lower()
         kind = data["type"]
+        if kind == "set_object":
+            _compact_meshes(data)
         path = [p for p in data["path"].split("/") if p]
         blob = umsgpack.packb(data)
         if kind == "delete":
@@ -141,6 +144,34 @@ class RecordingWindow:
         return self.static_html()
 
 
+_FLOAT_ARRAY = re.compile(r"(<float_array[^>]*>)([^<]*)(</float_array>)")
+
+
+def _short(number: str) -> str:
+    """A Collada coordinate to 0.1 mm (normals to 1e-4): ``0.004431009`` -> ``0.0044``."""
+    text = f"{float(number):.4f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
+def _compact_meshes(data: dict[str, Any]) -> None:
+    """Collada mesh text of a ``set_object`` command with its numbers to 4 decimals (0.1 mm
+    and 1e-4 on the normals: nothing a viewer sees), which is most of a static scene's size
+    (the Panda's visual meshes: 16 -> 11 MB for a 5 s run's page). In place."""
+    obj = data.get("object")
+    if not isinstance(obj, dict):
+        return
+    parts = [obj.get("object"), *obj.get("geometries", ())]  # a _meshfile_object, geometries
+    for part in parts:
+        if (
+            isinstance(part, dict)
+            and part.get("format") == "dae"
+            and isinstance(part.get("data"), str)
+        ):
+            part["data"] = _FLOAT_ARRAY.sub(
+                lambda m: m[1] + " ".join(_short(x) for x in m[2].split()) + m[3], part["data"]
+            )
+
+
 def recording_visualizer() -> Any:
     """A ``meshcat.Visualizer`` that records into a :class:`RecordingWindow` (no server)."""
     import meshcat
@@ -157,7 +188,8 @@ def _viewer_js() -> str:
 
 def scene_html(commands: Sequence[bytes], *, title: str = "dq-taskspace") -> str:
     """A standalone HTML page: Meshcat's viewer script inlined, then the scene commands
-    (msgpack, base64) applied synchronously in order. Opens from disk, no network."""
+    (msgpack, base64) applied synchronously in order. Opens from disk, no network; with
+    ``#screenshot`` at the end of its URL, without Meshcat's control panel."""
     blobs = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in commands)
     js = _viewer_js().replace("</script", "<\\/script")
     safe_title = "".join(ch for ch in title if ch.isalnum() or ch in " -_.,:()") or "scene"
@@ -170,6 +202,11 @@ def scene_html(commands: Sequence[bytes], *, title: str = "dq-taskspace") -> str
 <div id="meshcat-pane"></div>
 <script>{js}</script>
 <script>
+if (location.hash === "#screenshot") {{  // the README's pictures: no control panel
+  var dqStyle = document.createElement("style");
+  dqStyle.textContent = ".dg {{ display: none !important; }}";
+  document.head.appendChild(dqStyle);
+}}
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 var dqCommands = [
 {blobs}

@@ -41,3 +41,29 @@ def test_a_scenario_names_its_segments_and_prints_real_digits(tmp_path, capsys) 
     assert "above the part" in table and "route to the target" not in table
     row = next(ln for ln in table.splitlines() if "above the part" in ln)
     assert "e-0" in row.split()[-2]  # the final rotation error in digits, not 0.0000
+
+
+def test_a_static_scene_carries_its_meshes_to_01_mm_and_screenshots_hide_the_controls() -> None:
+    """scene.html's Collada meshes with 4 decimals (0.1 mm; the Panda's 5 s page 16.2 -> 13.4
+    MB) and a ``#screenshot`` URL without Meshcat's control panel (the README's pictures)."""
+    import re
+
+    import numpy as np
+    import umsgpack
+
+    from dq_taskspace.robot.model import load_robot
+    from dq_taskspace.viz import scene
+
+    assert scene._short("0.004431009") == "0.0044" and scene._short("-0.00001") == "0"
+    robot = load_robot("panda")
+    vis = scene.recording_visualizer()
+    t = np.array([0.0, 0.1])
+    scene.build_scene(vis, robot, [{"name": "dq", "t": t, "q": np.tile(robot.q_home, (2, 1))}])
+    meshes = [umsgpack.unpackb(c) for c in vis.window.commands()]
+    objects = [d["object"]["object"] for d in meshes if d["type"] == "set_object"]
+    dae = [o["data"] for o in objects if isinstance(o, dict) and o.get("format") == "dae"]
+    assert len(dae) >= 8
+    arrays = " ".join(m for text in dae for m in re.findall(r"<float_array[^>]*>([^<]*)<", text))
+    assert re.search(r"\.\d{5}", arrays) is None and re.search(r"\.\d{4}", arrays)
+    html = vis.window.static_html()
+    assert 'location.hash === "#screenshot"' in html and ".dg { display: none" in html
