@@ -544,7 +544,7 @@ def write_outputs(result: ScenarioResult, out: str | Path, *, plots: bool = True
         result.track, out, scenario_json(result), plots=plots,
         scene=write_scene if scene else None, title=title,
         marks=tuple(p.end for p in result.trajectory.pieces[:-1]),
-        source=output_source(result.spec), force=force,
+        source=output_source(result.spec), force=force, obstacles=result.spec.obstacles,
     )  # fmt: skip
 
 

@@ -7,6 +7,7 @@ too.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -290,9 +291,11 @@ def write_run_files(
     marks: tuple[float, ...] = (),
     source: str = "track",
     force: bool = False,
+    obstacles: Sequence[Any] = (),
 ) -> list[Path]:
     """The files of :func:`write_outputs` with a given JSON ``document`` (``metrics.json``),
-    plot ``title`` and time ``marks`` [s] (dotted lines on the time plots), and ``scene`` a
+    plot ``title``, time ``marks`` [s] (dotted lines on the time plots), the ``obstacles`` drawn
+    on ``path.png`` (a scenario's ObstacleSpec), and ``scene`` a
     function ``(result, path)`` writing ``scene.html`` (None: no scene); ``source`` and
     ``force`` as :class:`~dq_taskspace.report.outputs.OutputDir`'s; shared with the scenario
     runner."""
@@ -316,7 +319,7 @@ def write_run_files(
             plot_errors(d.path("errors.png"), log.t, log.pos_err, log.rot_err, title, marks=marks)
             plot_torques(d.path("torques.png"), log.t, log.tau, result.robot.tau_limit, title,
                          marks=marks)  # fmt: skip
-            plot_path(d.path("path.png"), log.x, log.x_ref, title)
+            plot_path(d.path("path.png"), log.x, log.x_ref, title, obstacles=obstacles)
         if scene is not None:
             scene(result, d.path("scene.html"))
     return d.written

@@ -67,3 +67,26 @@ def test_a_static_scene_carries_its_meshes_to_01_mm_and_screenshots_hide_the_con
     assert re.search(r"\.\d{5}", arrays) is None and re.search(r"\.\d{4}", arrays)
     html = vis.window.static_html()
     assert 'location.hash === "#screenshot"' in html and ".dg { display: none" in html
+
+
+def test_path_png_draws_the_obstacles(tmp_path) -> None:
+    """A scenario's path.png shows its obstacles (sphere, box, plane) with the paths."""
+    from types import SimpleNamespace
+
+    import numpy as np
+    from PIL import Image
+
+    from dq_taskspace.geometry.dualquat import dq_from_pose7
+    from dq_taskspace.viz.plots import plot_path
+
+    x = dq_from_pose7(np.array([[0.4, 0.0, 0.3, 1, 0, 0, 0], [0.5, 0.1, 0.4, 1, 0, 0, 0]]))
+    obstacles = [
+        SimpleNamespace(kind="sphere", params={"center": [0.45, 0.05, 0.3], "radius": 0.05}),
+        SimpleNamespace(kind="box", params={"center": [0.5, 0.0, 0.35], "size": [0.05] * 3}),
+        SimpleNamespace(kind="plane", params={"point": [0, 0, 0.28], "normal": [0, 0, 1]}),
+    ]
+    bare = np.asarray(Image.open(plot_path(tmp_path / "a.png", x, x)).convert("RGB"), int)
+    drawn = plot_path(tmp_path / "b.png", x, x, obstacles=obstacles)
+    with_obstacles = np.asarray(Image.open(drawn).convert("RGB"), int)
+    orange = (with_obstacles[..., 0] > 200) & (with_obstacles[..., 2] < 120)
+    assert orange.sum() > 10 * max(((bare[..., 0] > 200) & (bare[..., 2] < 120)).sum(), 10)
