@@ -129,6 +129,19 @@ TARGETS = {
 }
 
 
+#: How the table names each of :data:`TARGETS` (the JSON keeps the keys).
+TARGET_LABELS = {
+    "step_us.median": "control step median [µs]",
+    "ratio_naive_over_step": "naive / step",
+    "ratio_step_over_floor": "step / floor",
+    "ratio_scenario_over_track": "scenario step / run step",
+    "ratio_whole_arm_over_track": "whole-arm step / run step",
+    "sim_realtime_factor": "real-time factor",
+    "mujoco_realtime_factor": "MuJoCo real-time factor",
+    "swept_volume_s": "swept volume [s]",
+}
+
+
 def _stats(ns: np.ndarray) -> dict[str, float]:
     us = np.asarray(ns, dtype=float) / 1e3
     return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
@@ -634,11 +647,11 @@ def bench_table(out: dict[str, Any]) -> str:
         return f"{d['median']:9.1f} µs median  {d['p99']:9.1f} µs p99"
 
     rows = [
-        ("State (Pinocchio bridge)", ms(out["state_us"])),
-        *[(f"law {k}", ms(v)) for k, v in out["law_us"].items()],
-        ("QP (native OSQP)", ms(out["qp_us"])),
-        ("  of which OSQP update+solve", ms(out["osqp_update_solve_us"])),
         ("whole control step, python", ms(out["python_step_us"])),
+        ("  of which State (Pinocchio bridge)", ms(out["state_us"])),
+        *[(f"  of which law {k}", ms(v)) for k, v in out["law_us"].items()],
+        ("  of which the torque QP (OSQP's API)", ms(out["qp_us"])),
+        ("    of which OSQP update+solve", ms(out["osqp_update_solve_us"])),
         *([("whole control step, native, OSQP every step",
             ms(out["native_step_osqp_every_step_us"])),
            ("  of which OSQP update+solve", ms(out["native_osqp_update_solve_us"])),
@@ -692,9 +705,12 @@ def bench_table(out: dict[str, Any]) -> str:
         if out.get("whole_arm_step_us") is not None:
             rows.append(("control step, whole arm + self rows", ms(out["whole_arm_step_us"])
                          + f"  ({out['ratio_whole_arm_over_track']:.2f}x the run's)"))  # fmt: skip
+    seen: set[str] = set()  # the backend's own step is one of the rows above: printed once
+    rows = [(k, v) for k, v in rows if not (v in seen or seen.add(v))]
     w = max(len(k) for k, _ in rows)
     lines = [f"{k:<{w}}  {v}" for k, v in rows]
-    lines.append("targets: " + ", ".join(
-        f"{k} {t['target']}: {'met' if t['met'] else 'MISSED'}" for k, t in out["targets"].items()
+    lines.append("targets: " + "; ".join(
+        f"{TARGET_LABELS.get(k, k)} {t['target']}: {'met' if t['met'] else 'not met'}"
+        for k, t in out["targets"].items()
     ))  # fmt: skip
     return "\n".join(lines)

@@ -90,3 +90,32 @@ def test_path_png_draws_the_obstacles(tmp_path) -> None:
     with_obstacles = np.asarray(Image.open(drawn).convert("RGB"), int)
     orange = (with_obstacles[..., 0] > 200) & (with_obstacles[..., 2] < 120)
     assert orange.sum() > 10 * max(((bare[..., 0] > 200) & (bare[..., 2] < 120)).sum(), 10)
+
+
+def test_bench_table_names_its_targets_prints_each_row_once_and_the_qp_in_the_step() -> None:
+    from dq_taskspace.jobs.bench import TARGETS, bench_table
+
+    timings = [
+        "state_us", "qp_us", "osqp_update_solve_us", "python_step_us", "native_step_us",
+        "native_step_osqp_every_step_us", "native_osqp_update_solve_us", "pinocchio_floor_us",
+        "naive_qpsolvers_osqp_us", "pinocchio_floor_fk_crba_nle_us", "native_step_in_module_us",
+        "pinocchio_floor_compute_all_terms_us", "step_unconstrained_first_us",
+    ]  # fmt: skip
+    out: dict = {k: {"median": float(i + 1), "p99": 2.0 * (i + 1)} for i, k in enumerate(timings)}
+    out["step_us"] = out["native_step_us"]  # the backend's step: one of the rows already
+    out.update(law_us={"dq": {"median": 0.5, "p99": 0.7}}, backend="native",
+               speedup_native_over_python=3.0, pinocchio_floor_in_module=True,
+               ratio_naive_over_step_divides="native", ratio_naive_over_step=30.0,
+               speedup_native_qp_vs_qpsolvers=5.0, ratio_step_over_floor=1.4,
+               perturbed_step_us=None, state_sets=None, sim_realtime_factor=None,
+               ratio_step_unconstrained_first_over_floor=1.2, unconstrained_first_skipped=0.9,
+               targets={k: {"target": f"{op} {v:g}", "met": k != "ratio_step_over_floor"}
+                        for k, (op, v) in TARGETS.items()})  # fmt: skip
+    table = bench_table(out)
+    assert "MISSED" not in table and "step / floor <= 1.3: not met" in table
+    assert "ratio_" not in table.splitlines()[-1]
+    native = f"{out['native_step_us']['median']:9.1f} µs median"
+    assert sum(native in line for line in table.splitlines()) == 1
+    lines = table.splitlines()
+    step = next(i for i, ln in enumerate(lines) if ln.startswith("whole control step, python"))
+    assert lines[step + 1].startswith("  of which State") and "torque QP" in lines[step + 3]
