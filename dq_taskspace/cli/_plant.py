@@ -45,9 +45,11 @@ def add_plant_flags(parser: argparse.ArgumentParser) -> None:
         )
     g.add_argument(
         "--torque-rate",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=None,
         help="the QP bounds the commanded torque's rate |dτ/dt| by the robot TOML's "
-        "[qp] torque_rate_limit (the Panda's 1,000 N·m/s, libfranka's limit)",
+        "[qp] torque_rate_limit (the Panda's 1,000 N·m/s, libfranka's limit); on by default "
+        "(run: the scenario's torque_rate, default on)",
     )
     g.add_argument(
         "--plant-noise",

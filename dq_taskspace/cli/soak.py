@@ -82,6 +82,8 @@ def _summary(res: Any) -> str:
         ("joint position / velocity violations",
          f"{res.position_limit_violations} / {res.velocity_limit_violations}"),
         ("QP fallbacks", f"{res.qp_fallbacks}"),
+        ("max |dτ/dt|, rate violations" + ("" if res.spec.torque_rate else " (rows off)"),
+         f"{res.torque_rate_max_nm_s:.0f} N·m/s, {res.torque_rate_violations}"),
         ("min self distance (raw meshes), contacts",
          "n/a" if res.min_self_distance_m is None
          else f"{res.min_self_distance_m * 1e3:.1f} mm, {res.self_collisions}"),
@@ -129,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         route=args.route,
         backend=args.backend,
         plant=plant_spec_from_args(args),
-        torque_rate=args.torque_rate,
+        torque_rate=args.torque_rate is not False,
         friction_compensation=args.friction_compensation,
     )
     check_writable(json_path=args.json)

@@ -227,7 +227,7 @@ def spec_from_args(args: argparse.Namespace):
             backend=args.backend,
             plant=plant,
             friction_compensation=args.friction_compensation,
-            torque_rate=args.torque_rate,
+            torque_rate=args.torque_rate is not False,
         )
 
 

@@ -11,7 +11,7 @@ wire it up::
                joint path is also the QP's posture reference)
     law        make_law(spec.law, kp, kd, **law_options)   (gains: the robot's TOML by default)
     qp         TorqueQP(controller model, dt=control period, solver): the default
-               constraints, TorqueRate (spec.torque_rate, off by default) and, with
+               constraints, TorqueRate (spec.torque_rate, on by default) and, with
                obstacles, ObstacleAvoidance(obstacles)
     observer   MomentumObserver(controller model) when spec.observer (one per loop: its
                estimate carries over when the loop is retargeted)
@@ -217,13 +217,12 @@ class LoopSpec:
     avoidance: bool = True
     """Keep the obstacles out of reach in the QP (their rows); False leaves them out of the QP
     (a test of what the plant does without avoidance: the MuJoCo plant still has them)."""
-    torque_rate: bool = False
+    torque_rate: bool = True
     """Bound the commanded torque's rate in the QP (:class:`~dq_taskspace.qp.constraints.
     TorqueRate`: ``|τ − τ_prev| ≤ τ̇_max Δt``, the robot TOML's ``[qp] torque_rate_limit``;
-    no rows for a robot without one). Off by default: the limit-keeping joint rows assume the
-    torque can change at once, and with the rate rows on, braking at a joint-velocity or
-    position limit overshoots it (the fault runs of tests/robustness/test_faults.py and the
-    soak do); on: ``track --torque-rate``."""
+    no rows for a robot without one). On by default; the joint-limit rows then plan their
+    braking for the bounded rate (:mod:`dq_taskspace.qp.constraints.joint_limits`). Off:
+    ``--no-torque-rate`` (the torque may change at once)."""
     avoidance_kp: float = 100.0
     """Stiffness of the obstacle inequality [1/s²], > 0."""
     avoidance_kd: float | None = None
@@ -368,8 +367,11 @@ class Loop:
     _running: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False,
                                      compare=False)  # fmt: skip
 
-    def run(self, duration: float, q0: Any = None, v0: Any = None) -> SimLog:
+    def run(self, duration: float, q0: Any = None, v0: Any = None, *, tau0: Any = None) -> SimLog:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the loop's initial state).
+        ``tau0`` (nv) [N·m]: the torque the arm holds at the start, the torque-rate rows' first
+        ``τ_prev`` (a run continued from another's end: that log's last torque); None: as the
+        rows have it (the gravity torque of the start posture on a fresh or retargeted loop).
 
         The controller is not reset: a freshly built or :meth:`retarget` ed loop starts clean.
         With the native backend the whole loop is compiled (measurement noise included) unless
@@ -386,9 +388,23 @@ class Loop:
                 f"another thread is running it (one run at a time; build one loop per thread)"
             )
         try:
+            if tau0 is not None:
+                self._hold(tau0)
             return self._run(duration, q0, v0)
         finally:
             self._running.release()
+
+    def _hold(self, tau0: Any) -> None:
+        """``tau0`` as the torque-rate rows' ``τ_prev`` on both backends."""
+        tau = np.array(tau0, dtype=float).reshape(-1)
+        if tau.shape != (self.robot.nv,) or not np.all(np.isfinite(tau)):
+            raise InvalidInput(f"tau0: expected {self.robot.nv} finite torques [N·m], got "
+                               f"{tau0!r}", name="tau0", value=tau0)  # fmt: skip
+        for c in self.qp.constraints:
+            if isinstance(c, TorqueRate):
+                c.commanded(tau)
+        if self.backend == "native":
+            self.controller.hold_torque(tau)
 
     def _run(self, duration: float, q0: Any, v0: Any) -> SimLog:
         q0 = self.q0 if q0 is None else q0

@@ -105,8 +105,8 @@ class RunSpec:
     """The simulated arm (``run --plant``; ``track``'s JSON reads it)."""
     friction_compensation: bool = False
     """The controller compensates the TOML's friction (``run --friction-compensation``)."""
-    torque_rate: bool = False
-    """The QP bounds the torque rate (``run --torque-rate``)."""
+    torque_rate: bool = True
+    """The QP bounds the torque rate (``run --no-torque-rate``: off)."""
     self_collision: bool = True
     """The scenario's ``self_collision`` (``track``'s JSON reads it)."""
 
@@ -249,7 +249,8 @@ def _safety_notes(robot: Any, spec: ScenarioSpec, traj: SegmentedTrajectory,
 def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
                  viewer: Any = None, backend: str | None = None,
                  plant: PlantSpec | None = None, friction_compensation: bool = False,
-                 avoidance: bool = True, torque_rate: bool = False) -> ScenarioResult:  # fmt: skip
+                 avoidance: bool = True,
+                 torque_rate: bool | None = None) -> ScenarioResult:  # fmt: skip
     """Run ``spec`` in closed loop (the same loop as ``track``: law, torque QP with the
     obstacle rows when there are obstacles, disturbance observer unless ``observer = false``,
     controller with its reference governor, simulator; the model errors ``mass_error`` and
@@ -260,7 +261,7 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     and counts contacts), ``friction_compensation`` as ``track``'s; ``avoidance`` False
     leaves the obstacle rows out of the QP (a test of contact: the obstacles stay in the
     plant and in the figures); ``torque_rate`` bounds the commanded torque's rate
-    (``LoopSpec.torque_rate``)."""
+    (``LoopSpec.torque_rate``; None: the scenario's ``torque_rate``)."""
     from dq_taskspace.jobs.loop import LoopSpec, build_loop, check_q0, collision_model
     from dq_taskspace.jobs.track import check_holdable
     from dq_taskspace.robot.model import load_robot
@@ -278,6 +279,7 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     obstacles = [o.obstacle() for o in spec.obstacles]
     faults = Faults(mass_error=spec.mass_error, payload=spec.payload)
     plant = PlantSpec() if plant is None else plant
+    torque_rate = spec.torque_rate if torque_rate is None else torque_rate
     tspec = RunSpec(robot=spec.robot, law=spec.law, duration=spec.duration, dt=spec.dt,
                     faults=faults, plant=plant,
                     friction_compensation=friction_compensation,
@@ -371,7 +373,8 @@ def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory
     <dq_taskspace.jobs.loop.Loop.route_to>`, route ``joint``, at least the segment's
     ``duration``), and the segment lasts the route's duration (rounded up to the control
     period) when that is longer; the next group starts where and when it ends. Every group
-    continues from the last state (q, v) and the observer's estimate (the loop's observer is
+    continues from the last state (q, v), the last torque (the torque-rate rows' τ_prev) and
+    the observer's estimate (the loop's observer is
     shared by its retargeted loops); the logs are joined into one (:func:`_join_logs`).
     Returns (the log, the placed segments with their real start and end times, the last
     loop)."""
@@ -380,7 +383,7 @@ def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory
     path = spec.path or Path("<scenario>")
     dt = loop.simulator.dt * loop.simulator.control_every
     x0 = np.array(loop.trajectory.x0)
-    x, q, v, t0 = x0, loop.q0, loop.v0, 0.0
+    x, q, v, t0, tau = x0, loop.q0, loop.v0, 0.0, None
     pieces: list[Piece] = []
     parts: list[tuple[float, Any]] = []
     groups = _groups(spec.segments)
@@ -401,10 +404,11 @@ def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory
             lp = loop.retarget(seg)
             new = [Piece(p.spec, t0 + p.start, p.trajectory) for p in seg.pieces]
         end = new[-1].end
-        log = lp.run(end - t0 + (spec.settle if gi == len(groups) - 1 else 0.0), q, v)
+        log = lp.run(end - t0 + (spec.settle if gi == len(groups) - 1 else 0.0), q, v,
+                     tau0=tau)  # fmt: skip
         parts.append((t0, log))
         pieces += new
-        q, v, x, t0 = log.q[-1], log.v[-1], new[-1].x_end, end
+        q, v, x, t0, tau = log.q[-1], log.v[-1], new[-1].x_end, end, log.tau[-1]
     return _join_logs(parts), SegmentedTrajectory(x0, pieces), lp
 
 

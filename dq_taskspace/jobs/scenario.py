@@ -128,6 +128,9 @@ class ScenarioSpec:
     """Keep the arm's bodies ``self_margin`` apart (``self_collision = false``: off)."""
     self_margin: float = DEFAULT_SELF_MARGIN
     """Clearance between two bodies of the arm [m]."""
+    torque_rate: bool = True
+    """Bound the commanded torque's rate (``torque_rate = false``: off;
+    :attr:`~dq_taskspace.jobs.loop.LoopSpec.torque_rate`)."""
     path: Path | None = None
 
     @property
@@ -143,7 +146,7 @@ class ScenarioSpec:
 _TOP = {
     "robot", "law", "kp", "kd", "dt", "q0", "observer", "mass_error", "payload", "name",
     "description", "settle", "position_tolerance", "orientation_tolerance", "avoidance_kp",
-    "avoidance_kd", "obstacle", "segment", "self_collision", "self_margin",
+    "avoidance_kd", "obstacle", "segment", "self_collision", "self_margin", "torque_rate",
 }  # fmt: skip
 _OBSTACLE_KEYS = {
     "plane": ({"point", "normal"}, set()),
@@ -364,6 +367,8 @@ def parse_scenario(text: str, path: str | Path = "<scenario>") -> ScenarioSpec:
         kw["self_collision"] = _bool(path, "self_collision", raw["self_collision"])
     if "observer" in raw:
         kw["observer"] = _bool(path, "observer", raw["observer"])
+    if "torque_rate" in raw:
+        kw["torque_rate"] = _bool(path, "torque_rate", raw["torque_rate"])
     if "mass_error" in raw:
         kw["mass_error"] = _num(path, "mass_error", raw["mass_error"], lo=0.1, lo_open=False,
                                 hi=10.0)  # fmt: skip

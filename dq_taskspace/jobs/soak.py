@@ -131,12 +131,10 @@ class SoakSpec:
     """The simulated arm (:attr:`~dq_taskspace.jobs.loop.LoopSpec.plant`)."""
     friction_compensation: bool = False
     """Compensate the robot TOML's ``[friction]`` model (as ``track``)."""
-    torque_rate: bool = False
-    """Bound the torque rate in the QP (``LoopSpec.torque_rate``). Off by default: the soak's
-    motions (0.5 s ramps across the workspace that ride the joint-velocity limits) ask the
-    limit-keeping rows for torque steps beyond 3,000 N·m/s, and with the Panda's 1,000 N·m/s
-    the arm overshoots its velocity limits (measured: 19 samples at 3,000, 130 at 1,000 on
-    3 targets of seed 5)."""
+    torque_rate: bool = True
+    """Bound the torque rate in the QP (``LoopSpec.torque_rate``; on by default,
+    ``--no-torque-rate``: off). The commanded torque's rate is checked either way: a step
+    beyond the robot's ``torque_rate_limit`` is a failure of its target."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it)."""
@@ -260,6 +258,11 @@ class SoakResult:
     closest_self: dict[str, Any] | None = None
     """Where: ``{target, links, t_s}`` (``t_s`` from that target's start)."""
     self_collisions: int = 0
+    torque_rate_max_nm_s: float = 0.0
+    """Largest commanded torque rate ``|τ_k − τ_{k−1}| / Δt`` over the run [N·m/s], target
+    changes included."""
+    torque_rate_violations: int = 0
+    """(control step, joint) pairs above the robot's ``torque_rate_limit`` (1e-3 slack)."""
     """Targets during which two bodies touched (self distance ≤ 0): failures."""
 
     @property
@@ -341,6 +344,31 @@ class _SelfContacts:
         return {"target": self.where[0], **self.where[1]}
 
 
+class _RateCheck:
+    """The soak's torque-rate figures: each target's commanded torque against the one before
+    (the first against the previous target's last torque, the run's first against the gravity
+    torque of home; :func:`~dq_taskspace.analysis.metrics.torque_rate`). A step beyond the
+    robot's ``torque_rate_limit`` fails its target when the QP has the rate rows."""
+
+    def __init__(self, robot: Any, spec: SoakSpec) -> None:
+        self.robot, self.dt, self.enforced = robot, spec.dt, spec.torque_rate
+        self.tau = robot.gravity(robot.q_home)  # the torque held before the next target
+        self.max_nm_s, self.violations = 0.0, 0
+
+    def check(self, index: int, log: Any, fails: list[str]) -> None:
+        from dq_taskspace.analysis.metrics import torque_rate
+
+        r = torque_rate(log, self.dt, self.tau, self.robot.torque_rate_limit)
+        self.tau = np.array(log.tau[-1], dtype=float)
+        if r.max_nm_s is not None and math.isfinite(r.max_nm_s):
+            self.max_nm_s = max(self.max_nm_s, r.max_nm_s)
+        if r.violations:
+            self.violations += r.violations
+            if self.enforced:
+                fails.append(f"target {index}: {r.violations} torque-rate violations "
+                             f"(max {r.max_nm_s:.0f} N·m/s)")  # fmt: skip
+
+
 def run_soak(
     spec: SoakSpec, *, progress: Callable[[TargetRecord], None] | None = None
 ) -> SoakResult:
@@ -355,15 +383,13 @@ def run_soak(
     robot = load_robot(spec.robot)
     loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
                          observer=spec.observer, backend=spec.backend,
-                         self_collision=spec.self_collision,
-                         plant=spec.plant,
+                         self_collision=spec.self_collision, plant=spec.plant,
                          friction_compensation=spec.friction_compensation,
                          torque_rate=spec.torque_rate)  # fmt: skip
     loop: Loop | None = None  # built on the first target, then retargeted (same law, QP and
     # observer: its estimate carries over from target to target, like the arm's state)
     rng = np.random.default_rng(spec.seed)
-    lim, vlim = robot.tau_limit, robot.v_limit
-    qlo, qhi = robot.q_lower, robot.q_upper
+    lim, vlim, qlo, qhi = robot.tau_limit, robot.v_limit, robot.q_lower, robot.q_upper
 
     total = spec.minutes * 60.0
     q, v = robot.q_home.copy(), np.zeros(robot.nv)
@@ -378,7 +404,7 @@ def run_soak(
     baseline = rss_mb()
     growth_max = 0.0
     index = 0
-    selfcheck = _SelfContacts(robot, spec.self_collision)
+    selfcheck, ratecheck = _SelfContacts(robot, spec.self_collision), _RateCheck(robot, spec)
     while total - elapsed > 0.5 * spec.dt:
         seg = min(spec.hold, total - elapsed)
         x_target = _sample_target(robot, rng, spec)
@@ -393,7 +419,7 @@ def run_soak(
         routes[route] += 1
         fails: list[str] = []
         try:
-            log = loop.run(seg, q, v)
+            log = loop.run(seg, q, v, tau0=ratecheck.tau)
         except SimulationError as e:
             nan_count += 1
             fails.append(f"target {index}: {e}")
@@ -414,6 +440,7 @@ def run_soak(
             q_viol += n_q
             v_viol += n_v
             selfcheck.check(index, loop, log, fails)
+            ratecheck.check(index, log, fails)
             fallbacks += log.fallback_count
             inaccurate += log.qp_inaccurate_count
             steps += log.control_steps
@@ -455,8 +482,7 @@ def run_soak(
             break
     from dq_taskspace.jobs.track import FallbackWarning, fallback_message
 
-    msg = fallback_message(fallbacks, steps)
-    if msg:
+    if msg := fallback_message(fallbacks, steps):
         warnings.warn(msg, FallbackWarning, stacklevel=2)
     return SoakResult(
         spec=spec,
@@ -490,6 +516,8 @@ def run_soak(
         min_self_distance_m=None if selfcheck.where is None else selfcheck.min_m,
         closest_self=None if selfcheck.where is None else selfcheck.closest(),
         self_collisions=selfcheck.hits,
+        torque_rate_max_nm_s=ratecheck.max_nm_s,
+        torque_rate_violations=ratecheck.violations,
     )
 
 
@@ -525,6 +553,9 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "torque_limit_violations": result.torque_limit_violations,
         "position_limit_violations": result.position_limit_violations,
         "velocity_limit_violations": result.velocity_limit_violations,
+        "torque_rate": s.torque_rate,
+        "torque_rate_max_nm_s": result.torque_rate_max_nm_s,
+        "torque_rate_violations": result.torque_rate_violations,
         "qp_fallbacks": result.qp_fallbacks,
         "qp_fallback_share": result.fallback_share,
         "qp_inaccurate": result.qp_inaccurate,

@@ -115,9 +115,9 @@ class TrackSpec:
     friction_compensation: bool = False
     """Compensate the robot TOML's ``[friction]`` model
     (:attr:`~dq_taskspace.jobs.loop.LoopSpec.friction_compensation`)."""
-    torque_rate: bool = False
-    """Bound the commanded torque's rate in the QP
-    (:attr:`~dq_taskspace.jobs.loop.LoopSpec.torque_rate`)."""
+    torque_rate: bool = True
+    """Bound the commanded torque's rate in the QP (on by default; ``--no-torque-rate``: off;
+    :attr:`~dq_taskspace.jobs.loop.LoopSpec.torque_rate`)."""
 
     def __post_init__(self) -> None:
         """Check every field (InvalidInput naming it) before any model is loaded: the run's

@@ -239,6 +239,12 @@ class NativeController:
             core.reset()
             self._sync_observer(core)
 
+    def hold_torque(self, tau: np.ndarray | None) -> None:
+        """The torque the arm holds [N·m] (nv): the torque-rate rows' ``τ_prev`` of the next
+        step (``TorqueRate.tau_prev``); None: the gravity torque of that step's posture."""
+        with self.using() as core:
+            core.hold_torque(None if tau is None else np.ascontiguousarray(tau, dtype=float))
+
     def observer_memory(self) -> ObserverMemory | None:
         """The native observer's memory (None without an observer)."""
         with self.using() as core:

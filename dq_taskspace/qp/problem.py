@@ -44,7 +44,13 @@ import numpy as np
 
 from dq_taskspace._checks import is_complex
 from dq_taskspace.errors import InvalidInput
-from dq_taskspace.qp.constraints import Constraint, ConstraintRows, default_constraints
+from dq_taskspace.qp.constraints import (
+    Constraint,
+    ConstraintRows,
+    JointLimits,
+    TorqueRate,
+    default_constraints,
+)
 from dq_taskspace.robot.model import State
 
 __all__ = ["INACCURATE", "QPAssembly", "QPProblem", "QPResult", "as_weights", "check_solve_args"]
@@ -219,6 +225,10 @@ class QPAssembly:
             )
         self.constraints: tuple[Constraint, ...] = tuple(c.bind(self.robot, self.dt) for c in given)
         self.n_rows = sum(c.n_rows for c in self.constraints)
+        rate = next((c for c in self.constraints if isinstance(c, TorqueRate) and c.n_rows), None)
+        for c in self.constraints:  # braking planned for the rate rows' bound (joint_limits.py)
+            if isinstance(c, JointLimits):
+                c.rate_aware(None if rate is None else rate.rate_per_joint)
 
     def constraint(self, name: str) -> Constraint:
         """The bound constraint called ``name``."""

@@ -54,6 +54,7 @@ def test_with_noise_the_rate_holds_and_the_json_says_so(plant: str) -> None:
     assert d["torque_rate_limit_nm_s"] == 1000.0
     assert d["torque_rate_violations"] == 0
     assert 500.0 < d["torque_rate_max_nm_s"] <= 1000.0 * (1 + 1e-6)
-    off = track_json(run_track(TrackSpec(duration=0.5, plant=PlantSpec(plant, noise=True)),
+    off = track_json(run_track(TrackSpec(duration=0.5, plant=PlantSpec(plant, noise=True),
+                                         torque_rate=False),
                                swept=False))  # fmt: skip
     assert off["torque_rate_violations"] > 0  # without the rows the noise breaks the limit

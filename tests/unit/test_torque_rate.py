@@ -84,11 +84,11 @@ def test_core_and_numpy_rate_rows_give_the_same_torques() -> None:
     assert (d.max(axis=1) > 1.0 - 1e-6).sum() > 10  # the rows were binding
 
 
-def test_a_loop_bounds_the_rate_when_asked() -> None:
-    """LoopSpec(torque_rate=True) gives the QP the rate rows; the default does not."""
-    names = [c.name for c in build_loop(LoopSpec(robot="panda", torque_rate=True)).qp.constraints]
+def test_a_loop_bounds_the_rate_by_default() -> None:
+    """The default LoopSpec gives the QP the rate rows; torque_rate=False does not."""
+    names = [c.name for c in build_loop(LoopSpec(robot="panda")).qp.constraints]
     assert names == ["torque_limits", "joint_limits", "torque_rate"]
-    off = build_loop(LoopSpec(robot="panda")).qp.constraints
+    off = build_loop(LoopSpec(robot="panda", torque_rate=False)).qp.constraints
     assert [c.name for c in off] == ["torque_limits", "joint_limits"]
     with pytest.raises(InvalidInput, match="torque_rate: expected True or False"):
         LoopSpec(torque_rate=1)

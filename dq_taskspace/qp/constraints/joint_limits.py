@@ -26,6 +26,28 @@ infeasible step falls back, see :mod:`dq_taskspace.qp.torque_qp`).
 
 ``accel_limit`` [rad/s²] and ``braking_fraction`` come from the robot's TOML (``[qp]``),
 ``v_max`` [rad/s] and the position limits [rad] from its model.
+
+**With a torque-rate bound** (the QP also has :class:`~dq_taskspace.qp.constraints.TorqueRate`
+rows, ``|τ − τ_prev| ≤ τ̇_max Δt``; the QP then calls :meth:`JointLimits.rate_aware`) the
+torque, and so ``q̈``, cannot jump: braking at a ceiling must be planned before the ceiling is
+reached. Per joint, the acceleration may change by ``J = rate_fraction · τ̇_max / Σ_k |M_ik|``
+[rad/s³] per second (the share ``rate_fraction``, default 0.5, of the rate that a change of
+``q̈_i`` alone costs on the worst torque row of ``M``; the rest is left to the task, the other
+joints and the change of ``h``). With ``e`` a velocity margin (ceiling − v) the largest
+acceleration from which ``q̈`` can still ramp down to the ceiling's own rate is
+
+    φ(e) = J (−dt + sqrt(dt² + 2 e / J))   (e ≥ 0: v⁺ + q̈²/(2J) ≤ ceiling)
+    φ(e) = e / dt                          (e < 0)
+
+and the bounds are ``q̈_hi = min(φ(v_c − v), ċ + φ(c − v), (max(d, 0)/dt − v)/dt)``: the
+velocity limit (``v_c = v_max (1 − RATED_V_MARGIN)``), the braking ceiling ``c`` and the
+no-step-past rule, with ``d = q_max − m − q``.
+The braking ceiling includes the ramp ``T = a_b / J`` to the braking deceleration: the speed
+from which a stop within ``D = max(d − dt v, 0)`` takes ``c²/(2 a_b) + c T / 2 = D``, i.e.
+``c = sqrt((a_b T/2)² + 2 a_b D) − a_b T/2``, and ``ċ = −a_b max(v, 0) / (c + a_b T/2)``
+(≥ −a_b) is the rate at which that ceiling falls as the joint moves on. Following ``q̈ = q̈_hi``
+changes ``q̈`` by at most about ``J dt`` a step, so the rows stay feasible with the rate rows.
+The lower side is mirrored. Without a rate bound (``J = ∞``) these are the bounds above.
 """
 
 from __future__ import annotations
@@ -45,6 +67,12 @@ __all__ = ["JointLimits"]
 
 _min = np.minimum.reduce
 
+#: With a bounded torque rate the velocity ceiling is ``v_max (1 − RATED_V_MARGIN)``: the
+#: approach ends on the ceiling with the acceleration ramped to 0, and what the model does not
+#: predict of that last step (a friction residual: 5.5e-5 relative on the MuJoCo soak) stays
+#: inside ``v_max``.
+RATED_V_MARGIN = 1e-3
+
 
 class JointLimits(Constraint):
     """Limit-keeping joint acceleration bounds, nv rows ``q̈_lo ≤ I q̈ ≤ q̈_hi`` [rad/s²]
@@ -63,7 +91,9 @@ class JointLimits(Constraint):
     name = "joint_limits"
     trusted_rows = True
 
-    def __init__(self, *, position_margin: float = 0.01, max_braking: float = 4.0) -> None:
+    def __init__(
+        self, *, position_margin: float = 0.01, max_braking: float = 4.0, rate_fraction: float = 0.5
+    ) -> None:
         self.position_margin = nonnegative(position_margin, "position_margin")
         self.max_braking = positive(max_braking, "max_braking")
         if self.max_braking < 1.0:
@@ -72,6 +102,27 @@ class JointLimits(Constraint):
                 name="max_braking",
                 value=max_braking,
             )
+        self.rate_fraction = positive(rate_fraction, "rate_fraction")
+        if self.rate_fraction > 1.0:
+            raise InvalidInput(
+                f"rate_fraction must be in (0, 1], got {rate_fraction!r}",
+                name="rate_fraction",
+                value=rate_fraction,
+            )
+        self._jrate: np.ndarray | None = None  # rate_fraction · τ̇_max [N·m/s], or None
+
+    def rate_aware(self, rate: np.ndarray | None) -> None:
+        """Plan the braking for a torque rate bounded by ``rate`` τ̇_max [N·m/s] (nv) per
+        joint (module docstring); None: the torque may change at once (the QP calls this
+        after binding, with its :class:`~dq_taskspace.qp.constraints.TorqueRate`'s rate)."""
+        if rate is None:
+            self._jrate = None
+            return
+        r = np.asarray(rate, dtype=float).reshape(-1)
+        if r.shape != (self._n,) or not np.all(np.isfinite(r)) or np.any(r <= 0):
+            raise InvalidInput(f"rate_aware: expected {self._n} rates > 0, got {rate!r}",
+                               name="torque_rate", value=rate)  # fmt: skip
+        self._jrate = self.rate_fraction * np.concatenate((r, r))
 
     def native_config(self) -> dict[str, Any]:
         """The compiled core's joint-row keys (the protocol of
@@ -94,6 +145,7 @@ class JointLimits(Constraint):
             "q_lower": floats(r.q_lower),
             "q_upper": floats(r.q_upper),
             "braking_fraction": r.config.qp.braking_fraction,
+            "rate_fraction": self.rate_fraction,
         }
 
     def setup(self, robot: Robot, dt: float) -> int:
@@ -137,6 +189,10 @@ class JointLimits(Constraint):
         self._nlo = np.empty(n)
         self._eye = I
         self._written: ConstraintRows | None = None  # the `out` whose A holds the identity
+        self._dt, self._lim2 = dt, lim2
+        self._ab2 = 0.5 * two_ab2  # a_b per side (2n)
+        self._sgn = np.concatenate((np.ones(n), -np.ones(n)))
+        self._jrate = None
         return n
 
     def compute(self, state: State, out: ConstraintRows) -> ConstraintRows:
@@ -146,15 +202,41 @@ class JointLimits(Constraint):
         if out is not self._written:
             out.A[...] = self._eye
             self._written = out
+        if self._jrate is not None:
+            self._rated(state)
+            return self._clipped(out)
         self._qv_q[...] = state.q
         self._qv_v[...] = state.v
         np.matmul(self._S, self._qv1, out=self._w)
-        bc, d, d_hi, d_lo = self._bc, self._d, self._d_hi, self._d_lo
+        bc, d = self._bc, self._d
         np.maximum(bc, 0.0, out=bc)
         np.sqrt(d, out=d)  # braking-distance velocity ceiling (× k)
         np.minimum(d, self._vlimk2, out=d)
         np.minimum(d, self._b, out=d)  # no step past the limit
         d -= self._vp  # raw bounds [q̈_hi; −q̈_lo]: reach the ceiling in one period
+        return self._clipped(out)
+
+    def _rated(self, state: State) -> None:
+        """The raw bounds ``[q̈_hi; −q̈_lo]`` under a bounded torque rate (module docstring)
+        into ``self._d``."""
+        dt, ab = self._dt, self._ab2
+        s = self._sgn
+        q2 = s * np.concatenate((state.q, state.q))
+        v2 = s * np.concatenate((state.v, state.v))  # velocity towards the limit
+        rs = np.abs(np.asarray(state.M)).sum(axis=1)
+        jerk = self._jrate / np.concatenate((rs, rs))  # J [rad/s³]
+        d = self._lim2 - q2
+        half = 0.5 * ab * (ab / jerk)  # a_b T / 2
+        c = np.sqrt(half * half + 2.0 * ab * np.maximum(d - dt * v2, 0.0)) - half
+        cdot = np.maximum(-ab * np.maximum(v2, 0.0) / (c + half), -ab)
+        vceil = self._vlimk2 * (dt * (1.0 - RATED_V_MARGIN))
+        hi = np.minimum(_phi(vceil - v2, jerk, dt), cdot + _phi(c - v2, jerk, dt))
+        self._d[...] = np.minimum(hi, (np.maximum(d, 0.0) / dt - v2) / dt)
+
+    def _clipped(self, out: ConstraintRows) -> ConstraintRows:
+        """``out``'s bounds from the raw ``[q̈_hi; −q̈_lo]`` in ``self._d``: capped by
+        accel_limit except where that would forbid the braking demand."""
+        d_hi, d_lo = self._d_hi, self._d_lo
         hi, nlo = out.upper, self._nlo
         np.minimum(d_hi, self._amax, out=hi)  # never accelerate harder than accel_limit ...
         np.minimum(d_lo, self._amax, out=nlo)
@@ -171,3 +253,11 @@ class JointLimits(Constraint):
             hi[bad] = h_
         np.negative(nlo, out=out.lower)
         return out
+
+
+def _phi(e: np.ndarray, jerk: np.ndarray, dt: float) -> np.ndarray:
+    """The largest ``q̈`` [rad/s²] from which ``q̈`` ramps to 0 at ``jerk`` [rad/s³] before a
+    velocity margin ``e`` [rad/s] is used up, ``J (−dt + sqrt(dt² + 2 e / J))``; ``e / dt``
+    (one-period braking) when ``e < 0``."""
+    pos = jerk * (np.sqrt(dt * dt + 2.0 * np.maximum(e, 0.0) / jerk) - dt)
+    return np.where(e > 0.0, pos, e / dt)

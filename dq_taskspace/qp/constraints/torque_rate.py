@@ -65,6 +65,11 @@ class TorqueRate(Constraint):
         self.tau_prev = None
         return int(rate.size)
 
+    @property
+    def rate_per_joint(self) -> np.ndarray:
+        """τ̇_max [N·m/s] per joint (nv; bound constraints only)."""
+        return self._rate.copy()
+
     def _prev(self, state: State) -> np.ndarray:
         if self.tau_prev is not None:
             return self.tau_prev

@@ -150,6 +150,7 @@ def _arm_run(robot, job: Job, law_name: str, geometry) -> tuple[RunRecord, Trace
         backend=job.backend,
         plant=PlantSpec(job.plant),
         friction_compensation=job.plant == "mujoco",  # the plant has friction: compensate it
+        torque_rate=False,  # the study's plain QP, as it was measured (docs/comparison.md)
     )
     # on the python backend the loop's controller (task-space route, no observer) runs inside
     # a probe that records the QP bounds and the realised task acceleration of every step; the

@@ -171,6 +171,7 @@ QPConfig read_qp(const py::dict& cfg) {
   q.max_braking = num(cfg, "max_braking");
   q.fallback_damping = num(cfg, "fallback_damping");
   q.braking_fraction = num(cfg, "braking_fraction");
+  if (cfg.contains("rate_fraction")) q.rate_fraction = num(cfg, "rate_fraction");
   q.unconstrained_first = ivalue(cfg, "unconstrained_first") != 0;
   q.active_set = cfg.contains("active_set") && ivalue(cfg, "active_set") != 0;
   q.osqp_settings = read_osqp_settings(py::cast<py::dict>(cfg["osqp_settings"]));

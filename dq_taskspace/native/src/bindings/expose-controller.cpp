@@ -1,6 +1,8 @@
 // The compiled controller and its closed loop for Python (native/__init__.py NativeController):
 // the class _core.Controller.
 #include <cstring>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -199,6 +201,13 @@ void expose_controller(py::module_& m) {
           },
           py::arg("t"), py::arg("q"), py::arg("v"))
       .def("reset", [](NativeController& nc) { nc.c.reset(); })
+      .def(
+          "hold_torque",
+          [](NativeController& nc, std::optional<Arr> tau) {
+            if (tau && tau->size() != nc.c.nv()) throw std::invalid_argument("hold_torque: expected nv torques");
+            nc.c.hold_torque(tau ? tau->data() : nullptr);
+          },
+          py::arg("tau"))
       .def("observer_memory", &observer_memory)
       .def("set_observer_memory", &set_observer_memory, py::arg("memory"))
       .def("state", &state_py, py::arg("q"), py::arg("v"))

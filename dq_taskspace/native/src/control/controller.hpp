@@ -69,6 +69,8 @@ class Controller {
 
   // everything carried between steps back to its initial value
   void reset();
+  // the torque the arm holds before the next step (TorqueQP::hold)
+  void hold_torque(const double* tau) { qp_->hold(tau); }
   // The State of robot/model.py at (q, v) into M, h, J, twist, J̇q̇ and the pose x.
   void compute_state(const double* q, const double* v);
   // One control step at time t [s] from (q, v): the torque in out()[tau] and the diagnostics;

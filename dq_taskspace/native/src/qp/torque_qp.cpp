@@ -40,7 +40,8 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   cons_.push_back(std::make_unique<TorqueLimits>(tau_lim_));
   cons_.push_back(std::make_unique<JointLimits>(vec_of(cfg.q_lower), vec_of(cfg.q_upper), vec_of(cfg.v_limit),
                                                 vec_of(cfg.accel_limit), cfg.dt, cfg.position_margin,
-                                                cfg.braking_fraction, cfg.max_braking));
+                                                cfg.braking_fraction, cfg.max_braking, vec_of(cfg.torque_rate),
+                                                cfg.rate_fraction));  // braking planned for the rate rows
   if (!cfg.torque_rate.empty()) {  // |τ − τ_prev| ≤ τ̇_max Δt (torque_rate.hpp)
     if (static_cast<int>(cfg.torque_rate.size()) != n) throw std::invalid_argument("torque_rate size");
     auto tr = std::make_unique<TorqueRate>(vec_of(cfg.torque_rate), cfg.dt);

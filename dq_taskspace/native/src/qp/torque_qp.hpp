@@ -31,7 +31,7 @@ class RobotTerms;
 struct QPConfig {
   std::vector<double> tau_limit, q_home, v_limit, accel_limit, q_lower, q_upper, task_weight;
   double w_posture = 0, w_tau = 0, posture_kp = 0, posture_kd = 0, dt = 1e-3, position_margin = 0;
-  double max_braking = 4, fallback_damping = 10, braking_fraction = 1;
+  double max_braking = 4, fallback_damping = 10, braking_fraction = 1, rate_fraction = 0.5;
   bool unconstrained_first = false;
   // a dense primal active-set solve before OSQP (issue 22 item 1), warm-started from the last
   // step's active set; OSQP stays the fallback when it does not converge
@@ -70,6 +70,12 @@ class TorqueQP {
   // start, and OSQP's internals (the set-up's placeholder data and so its scaling, ρ as set up
   // with its factorisation, zero iterates)
   void reset();
+  // the torque the arm holds [N·m] (n): the torque-rate rows' τ_prev of the next step (a loop
+  // continued from a run's end); nullptr: the gravity torque of that step's posture
+  void hold(const double* tau) {
+    have_tau_prev_ = tau != nullptr;
+    if (tau) tau_prev_ = Eigen::Map<const Vec>(tau, n_);
+  }
 
   long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0, active_set_solves = 0;
 

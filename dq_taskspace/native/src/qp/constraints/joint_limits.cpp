@@ -3,12 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace dqt {
 
 JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_limit, const Vec& accel_limit,
-                         double dt, double margin, double braking_fraction, double max_braking)
-    : n_(static_cast<int>(q_lower.size())) {
+                         double dt, double margin, double braking_fraction, double max_braking,
+                         const Vec& rate, double rate_fraction)
+    : n_(static_cast<int>(q_lower.size())), dt_(dt) {
   const int n = n_;
   const double k = 1.0 / dt;
   Vec lim2(2 * n);
@@ -52,10 +54,23 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
   amax_ = accel_limit;
   nbrake2_ = -max_braking * accel_limit;  // first half of the Python (2n) array
   nlo_ = Vec::Zero(n);
+  lim2_ = lim2;
+  ab2_ = 0.5 * two_ab2;
+  if (rate.size()) {
+    if (rate.size() != n || n > 16) throw std::invalid_argument("joint limits: torque rate size (n <= 16)");
+    jrate2_.resize(2 * n);
+    jrate2_ << rate_fraction * rate, rate_fraction * rate;
+  }
 }
 
 bool JointLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u) {
   const int n = n_;
+  if (jrate2_.size()) {  // Aᵀ = I: the TorqueQP's (ROWS_IDENTITY)
+    if (!rated(s)) return false;
+    clipped(u);
+    for (int i = 0; i < n; ++i) l[i] = -nlo_[i];
+    return true;
+  }
   // work_ = S [q; v; 1] over S's nonzeros (coef_: the same sums as the dense product, at a
   // fraction of its cost)
   double* w = work_.data();
@@ -68,7 +83,7 @@ bool JointLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u
     w[4 * n + i] = c[5] * vj;
   }
   if (!std::isfinite(work_.squaredNorm())) return false;
-  bounds(u);  // Aᵀ = I: the TorqueQP's (ROWS_IDENTITY)
+  bounds(u);
   for (int i = 0; i < n; ++i) l[i] = -nlo_[i];
   return true;
 }
@@ -86,6 +101,47 @@ void JointLimits::bounds(double* u) {
     const double di = d[i] > m * m * (1.0 + 1e-12) ? m : std::min(std::sqrt(d[i]), m);
     d[i] = di - V[i];
   }
+  clipped(u);
+}
+
+namespace {
+// φ(e): the largest q̈ from which q̈ ramps to 0 at jerk J before the velocity margin e is used up
+inline double phi(double e, double jerk, double dt) {
+  return e > 0.0 ? jerk * (std::sqrt(dt * dt + 2.0 * e / jerk) - dt) : e / dt;
+}
+}  // namespace
+
+bool JointLimits::rated(const QPState& s) {
+  const int n = n_;
+  const double dt = dt_;
+  double* d = work_.data() + 2 * n;
+  double rs[16];  // Σ_k |M_jk| per joint (n ≤ 16: the controller's joints)
+  for (int j = 0; j < n; ++j) {
+    double r = 0.0;
+    for (int k = 0; k < n; ++k) r += std::abs(s.M(j, k));
+    rs[j] = r;
+  }
+  double check = 0.0;
+  for (int i = 0; i < 2 * n; ++i) {
+    const int j = i < n ? i : i - n;
+    const double sg = i < n ? 1.0 : -1.0;
+    const double jerk = jrate2_[i] / rs[j], ab = ab2_[i];
+    const double q2 = sg * s.q[j], v2 = sg * s.v[j];
+    const double dist = lim2_[i] - q2;
+    const double half = 0.5 * ab * (ab / jerk);
+    const double c = std::sqrt(half * half + 2.0 * ab * std::max(dist - dt * v2, 0.0)) - half;
+    const double cdot = std::max(-ab * std::max(v2, 0.0) / (c + half), -ab);
+    const double vceil = vlimk2_[i] * (dt * (1.0 - RATED_V_MARGIN));
+    const double hi = std::min(phi(vceil - v2, jerk, dt), cdot + phi(c - v2, jerk, dt));
+    d[i] = std::min(hi, (std::max(dist, 0.0) / dt - v2) / dt);
+    check += d[i] * 0.0;
+  }
+  return std::isfinite(check);
+}
+
+void JointLimits::clipped(double* u) {
+  const int n = n_;
+  const double* d = work_.data() + 2 * n;
   double mn = INF;
   for (int i = 0; i < n; ++i) {
     u[i] = std::min(d[i], amax_[i]);
