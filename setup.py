@@ -111,7 +111,10 @@ def _extensions() -> list:
             library_dirs=[str(prefix / "lib")],
             libraries=["pinocchio_default", "coal", "boost_serialization", "dl"],
             runtime_library_dirs=["$ORIGIN/../../cmeel.prefix/lib"],
-            extra_compile_args=["-O3", "-Wno-deprecated-declarations"],
+            # -fno-math-errno, -fno-trapping-math: the same values (no errno after sqrt, no FP
+            # traps assumed), sqrt inlined and sin/cos of one angle shared; no -march (portable)
+            extra_compile_args=["-O3", "-fno-math-errno", "-fno-trapping-math",
+                                "-Wno-deprecated-declarations"],
             cxx_std=17,
         ),
         Pybind11Extension(

@@ -52,9 +52,9 @@ sees the states it sees in use:
   ``active_set_step_us {median, p99}`` is the random set's (bounds active: the active-set path);
 * ``step_latency_histogram`` (native backend): per-step wall-time histograms of the native step
   as the jobs run it on the three sets (``closed_loop`` from the interleaved loop above, counts
-  over :data:`HIST_EDGES_US`); ``perturbed_step_us {median, p99}`` with
-  ``perturbed_p99_over_median`` and ``perturbed_step_cpu_us`` (the thread's CPU time of the
-  same steps: a wall-time tail absent from it is preemption by other processes, not the step),
+  over :data:`HIST_EDGES_US`), ``perturbed_cpu`` the thread CPU time of the perturbed steps (a
+  wall-time tail absent from it is preemption by other processes, not the step);
+  ``perturbed_step_us {median, p99}``, ``perturbed_p99_over_median``, ``perturbed_step_cpu_us``,
   the share of perturbed steps on which OSQP ran and, to attribute the tail, the median OSQP
   iterations, the OSQP share and the bound-active share of the slowest 1 % of perturbed steps
   against the rest (``perturbed_tail``);
@@ -594,13 +594,11 @@ def _latency(sets: dict[str, dict[str, np.ndarray]], closed: np.ndarray, warmup:
     bound = r["bound_active"][warmup:]
     st = _stats(n)
     slow = n >= np.percentile(n, 99)
+    rnd = sets["random_bounds_active"]["ns"][warmup:]
+    hist = {"edges_us": HIST_EDGES_US, "closed_loop": _hist(closed[warmup:]), "perturbed": _hist(n),
+            "perturbed_cpu": _hist(c), "random_bounds_active": _hist(rnd)}  # fmt: skip
     return {
-        "step_latency_histogram": {
-            "edges_us": HIST_EDGES_US,
-            "closed_loop": _hist(closed[warmup:]),
-            "perturbed": _hist(n),
-            "random_bounds_active": _hist(sets["random_bounds_active"]["ns"][warmup:]),
-        },
+        "step_latency_histogram": hist,
         "perturbed_step_us": st,
         "perturbed_p99_over_median": st["p99"] / st["median"],
         # the thread's CPU time of the same steps: a wall-time tail that is not here is the
