@@ -163,8 +163,8 @@ def _scenario_step(robot: Any, backend: str) -> dict[str, float] | None:
 
 def mujoco_realtime_factor(robot: Any, duration: float, repeats: int = 5) -> float | None:
     """Simulated over wall time of ``track --plant mujoco`` (the native step driving the MuJoCo
-    plant, the TOML's friction compensated, ``duration`` s of the default circle), the median of
-    ``repeats`` runs; None when MuJoCo or the native module is missing."""
+    plant, friction compensated, ``duration`` s of the default circle, no post-run clearance:
+    as ``sim_realtime_factor``), median of ``repeats`` runs; None without MuJoCo or native."""
     from dq_taskspace.jobs.track import TrackSpec, run_track
     from dq_taskspace.native import native_available
     from dq_taskspace.sim.plant import PlantSpec, PlantUnavailable
@@ -177,7 +177,7 @@ def mujoco_realtime_factor(robot: Any, duration: float, repeats: int = 5) -> flo
     for _ in range(repeats):
         t0 = time.perf_counter()
         try:
-            run_track(spec, robot=robot, swept=False)
+            run_track(spec, robot=robot, swept=False, clearance=False)
         except PlantUnavailable:
             return None
         runs.append(duration / (time.perf_counter() - t0))

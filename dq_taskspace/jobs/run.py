@@ -313,9 +313,9 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     notes = _safety_notes(base, spec, traj, obstacles)
     for msg in notes:
         warnings.warn(msg, ScenarioWarning, stacklevel=2)
-    log = None
+    log = contacts = None
     if routed:
-        log, traj, loop = _run_routed(loop, spec)
+        log, traj, loop, contacts = _run_routed(loop, spec)
         tspec = replace(tspec, duration=traj.duration + spec.settle)
     log, metrics, sv = simulate_and_measure(loop, base, tspec.duration, notes, swept=swept,
                                             log=log)  # fmt: skip
@@ -337,7 +337,8 @@ def run_scenario(spec: ScenarioSpec, *, robot: Any = None, swept: bool = True,
     stats = None if loop.observer is None else loop.observer.stats()
     track = TrackResult(tspec, loop.plant, traj, log, metrics, sv, tuple(notes), loop.backend,
                         stats, notes=run_notes(loop, tspec, log),
-                        backend_note=loop.backend_note, contacts=loop.contacts(),
+                        backend_note=loop.backend_note,
+                        contacts=loop.contacts() if contacts is None else contacts,
                         clearance=clear)  # fmt: skip
     dists = None
     dmin = None if clear is None else clear.min_obstacle_distance_m
@@ -366,7 +367,7 @@ def _groups(specs: tuple[SegmentSpec, ...]) -> list[list[int]]:
     return out
 
 
-def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory, Any]:
+def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory, Any, Any]:
     """The run of a scenario with joint moves, group by group (:func:`_groups`): up to a joint
     move the segments before it run as one segmented reference; at its start the joint route
     is planned from the arm's joint positions then (:meth:`Loop.route_to
@@ -377,13 +378,13 @@ def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory
     the observer's estimate (the loop's observer is
     shared by its retargeted loops); the logs are joined into one (:func:`_join_logs`).
     Returns (the log, the placed segments with their real start and end times, the last
-    loop)."""
+    loop, the MuJoCo plant's contacts over every group or None)."""
     from dq_taskspace.trajectories.joint_route import JointPath
 
     path = spec.path or Path("<scenario>")
     dt = loop.simulator.dt * loop.simulator.control_every
     x0 = np.array(loop.trajectory.x0)
-    x, q, v, t0, tau = x0, loop.q0, loop.v0, 0.0, None
+    x, q, v, t0, tau, contacts = x0, loop.q0, loop.v0, 0.0, None, None
     pieces: list[Piece] = []
     parts: list[tuple[float, Any]] = []
     groups = _groups(spec.segments)
@@ -409,7 +410,9 @@ def _run_routed(loop: Any, spec: ScenarioSpec) -> tuple[Any, SegmentedTrajectory
         parts.append((t0, log))
         pieces += new
         q, v, x, t0, tau = log.q[-1], log.v[-1], new[-1].x_end, end, log.tau[-1]
-    return _join_logs(parts), SegmentedTrajectory(x0, pieces), lp
+        c = lp.contacts()  # each run counts its own: summed over the groups
+        contacts = c if contacts is None or c is None else contacts + c
+    return _join_logs(parts), SegmentedTrajectory(x0, pieces), lp, contacts
 
 
 def _join_logs(parts: list[tuple[float, Any]]) -> Any:

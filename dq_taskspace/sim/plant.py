@@ -181,6 +181,12 @@ class ContactReport(NamedTuple):
     """The arm's bodies that touched an obstacle (MuJoCo body names: the joint names of the
     reduced model, the body of a link being its joint's)."""
 
+    def __add__(self, other: ContactReport) -> ContactReport:  # type: ignore[override]
+        """The contacts of two consecutive runs: steps summed, the larger force, the bodies of
+        either (in order of first contact)."""
+        return ContactReport(self.steps + other.steps, max(self.max_force_n, other.max_force_n),
+                             tuple(dict.fromkeys(self.bodies + other.bodies)))  # fmt: skip
+
 
 class MujocoPlant:
     """The MuJoCo plant of ``robot`` with ``obstacles`` as geoms (module docstring).

@@ -428,3 +428,19 @@ def test_a_target_behind_a_box_is_contact_without_avoidance_and_none_with_it():
         got[avoid] = scenario_json(res)["contacts"]
     assert got[False]["steps"] > 10 and got[False]["max_force_n"] > 1.0 and got[False]["bodies"]
     assert got[True]["steps"] == 0 and got[True]["bodies"] == []
+
+
+def test_a_routed_scenario_counts_the_contacts_of_every_piece():
+    """behind_box with a joint-route move after the contact (the run in two pieces, the last
+    one clear of the wall): the JSON's contacts are those of the whole run (was: the last
+    piece's, 0 steps)."""
+    pytest.importorskip("mujoco")
+    from dq_taskspace.jobs.run import scenario_json
+    from dq_taskspace.sim.plant import PlantSpec
+
+    spec = load_scenario(HERE / "behind_box_routed.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_scenario(spec, plant=PlantSpec("mujoco"), avoidance=False, swept=False)
+    c = scenario_json(res)["contacts"]
+    assert c["steps"] > 10 and c["max_force_n"] > 1.0 and c["bodies"] == ["panda_joint7"]

@@ -95,3 +95,43 @@ def test_the_arm_collides_with_obstacles_only() -> None:
         g = {int(d2.contact.geom[k][j]) for k in range(d2.ncon) for j in range(2)}
         names = {m2.geom(i).name for i in g}
         assert "obstacle:o" in names
+
+
+def test_capsule_and_mesh_obstacles_are_geoms_where_the_controller_has_them(tmp_path) -> None:
+    """Every obstacle kind the controller knows is a MuJoCo geom: a capsule (its segment and
+    radius) and a mesh (its hull's vertices, which MuJoCo collides as their convex hull). A
+    geom's distance to probe points (mj_geomDistance against a tiny sphere) equals the
+    controller's shape distance to 1e-6 m, and the hand touching each one gives a contact."""
+    from dq_taskspace.geometry import dualquat as dq
+    from dq_taskspace.geometry.shapes import Capsule, Mesh
+
+    obj = tmp_path / "tetra.obj"
+    obj.write_text("v 0 0 0\nv 0.2 0 0\nv 0 0.2 0\nv 0 0 0.2\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    robot = load_robot("panda")
+    hand = dq.dq_translation(robot.state(robot.q_home, np.zeros(7)).x)
+    dy = np.array([0.0, 0.1, 0.0])
+    shapes = {"capsule": Capsule(hand - dy, hand + dy, 0.03),
+              "mesh": Mesh(obj, position=hand - 0.05)}  # fmt: skip
+    rng = np.random.default_rng(3)
+    for kind, shape in shapes.items():
+        xml = mjcf(robot, obstacles=[Obstacle(shape, name=kind)])
+        probe = ('<body name="probe" mocap="true">'
+                 '<geom name="probe" type="sphere" size="1e-4"/></body>')  # fmt: skip
+        m = mujoco.MjModel.from_xml_string(xml.replace("<worldbody>", "<worldbody>" + probe, 1))
+        d = mujoco.MjData(m)
+        d.qpos[:] = robot.q_home
+        g_obs, g_probe = m.geom(f"obstacle:{kind}").id, m.geom("probe").id
+        for _ in range(5):
+            p = hand + rng.uniform(-0.3, 0.3, 3)
+            d.mocap_pos[0] = p
+            mujoco.mj_forward(m, d)
+            want = shape.distance(p).d - 1e-4
+            if want > 0:  # MuJoCo's distance is for separated geoms
+                got = mujoco.mj_geomDistance(m, d, g_obs, g_probe, 1.0, None)
+                assert got == pytest.approx(want, abs=1e-6), (kind, p)
+        m2 = mujoco.MjModel.from_xml_string(xml)
+        d2 = mujoco.MjData(m2)
+        d2.qpos[:] = robot.q_home
+        mujoco.mj_forward(m2, d2)
+        names = {m2.geom(int(d2.contact.geom[k][j])).name for k in range(d2.ncon) for j in (0, 1)}
+        assert f"obstacle:{kind}" in names, kind
