@@ -87,6 +87,7 @@ def _summary(res: Any) -> str:
         ("min self distance (raw meshes), contacts",
          "n/a" if res.min_self_distance_m is None
          else f"{res.min_self_distance_m * 1e3:.1f} mm, {res.self_collisions}"),
+        ("targets redrawn (route ends in self-contact)", f"{res.redrawn_self_contact}"),
         ("QP steps inaccurate (refinement unverified)", f"{res.qp_inaccurate}"),
         ("max |v|/v_max, max |τ|/τ_max", f"{res.max_speed_ratio:.3f}, {res.max_torque_ratio:.3f}"),
         ("largest |v| at the end of a hold", f"{res.max_final_speed:.4f} rad/s"),

@@ -6,6 +6,10 @@ of **simulated** time. Each target is the end-effector pose ``T_base_ee = FK(q_t
 joint configuration ``q_t`` drawn uniformly inside the joint limits shrunk by ``margin`` rad,
 so it is kinematically reachable; targets whose origin lies below ``min_height`` or within
 ``min_radius`` of the base z axis (under the table, inside the arm's own base) are redrawn.
+With the self-collision rows on, so is a target whose joint route ends at an inverse-kinematics
+solution closer than ``self_margin`` to self-contact on the raw meshes (the rows would hold the
+arm off it, short of the target; up to :data:`REDRAWS` times, counted in
+:attr:`SoakResult.redrawn_self_contact`).
 Each target is approached along the shortest screw (ScLERP, minimum-jerk timing over ``ramp``
 seconds) from the pose where the previous one left the arm, and held until ``hold`` seconds
 have passed; the state (q, v) carries over from one target to the next, and so does the
@@ -63,6 +67,8 @@ __all__ = [
     "soak_json",
 ]
 
+#: Redraws of a target whose joint route ends in self-contact (then the last one is run).
+REDRAWS = 20
 #: Relative slack on the torque limits (as in :mod:`dq_taskspace.analysis.metrics`).
 TORQUE_RTOL = 1e-9
 #: Slack on the joint position limits [rad].
@@ -264,6 +270,9 @@ class SoakResult:
     torque_rate_violations: int = 0
     """(control step, joint) pairs above the robot's ``torque_rate_limit`` (1e-3 slack)."""
     """Targets during which two bodies touched (self distance ≤ 0): failures."""
+    redrawn_self_contact: int = 0
+    """Targets not run but redrawn: their joint route ended at an IK solution within
+    ``self_margin`` of self-contact (the rows would hold the arm off it, short of the target)."""
 
     @property
     def fallback_share(self) -> float:
@@ -319,18 +328,40 @@ class _SelfContacts:
         self.raw: Any = None  # the raw meshes, loaded on the first check
         self.min_m, self.hits = math.inf, 0  # smallest self distance [m], targets in contact
         self.where: tuple[int, dict[str, Any]] | None = None  # (target, closest_self)
+        self.redrawn = 0  # targets redrawn: their joint route ended in self-contact
+
+    def _on(self, loop: Any) -> bool:
+        from dq_taskspace.jobs.loop import collision_model
+
+        return self.enabled and collision_model(loop.spec, loop.robot) == "whole_arm"
+
+    def _raw(self) -> Any:
+        from dq_taskspace.robot.geometry import ArmGeometry, RawMeshes
+
+        if self.raw is None:
+            self.raw = RawMeshes(ArmGeometry(self.robot))
+        return self.raw
+
+    def route_clear(self, loop: Any) -> bool:
+        """Does ``loop``'s route end clear of self-contact? A joint route ends at its IK
+        solution: every self pair's raw-mesh distance there must be at least the loop's
+        ``self_margin`` (the rows keep that much; a route ending closer cannot be followed to
+        its end). A screw route, or no self rows: True."""
+        route = loop.route
+        if not self._on(loop) or route is None or route.posture is None:
+            return True
+        raw = self._raw()
+        raw.place(route.posture(route.trajectory.duration)[0])
+        margin = loop.spec.self_margin
+        return all(raw.body_body(i, j) >= margin for i, j in raw.arm.self_pairs)
 
     def check(self, index: int, loop: Any, log: Any, fails: list[str]) -> None:
         """Measure target ``index``'s log; a contact (distance ≤ 0) is appended to ``fails``."""
         from dq_taskspace.jobs.clearance import measure_clearance
-        from dq_taskspace.jobs.loop import collision_model
-        from dq_taskspace.robot.geometry import ArmGeometry, RawMeshes
 
-        if not self.enabled or collision_model(loop.spec, loop.robot) != "whole_arm":
+        if not self._on(loop):
             return
-        if self.raw is None:
-            self.raw = RawMeshes(ArmGeometry(self.robot))
-        c = measure_clearance(self.robot, (), log.t, log.q, raw=self.raw)
+        c = measure_clearance(self.robot, (), log.t, log.q, raw=self._raw())
         d = c.min_self_distance_m
         if d is not None and d < self.min_m:
             self.min_m, self.where = d, (index, c.closest_self)
@@ -407,14 +438,18 @@ def run_soak(
     selfcheck, ratecheck = _SelfContacts(robot, spec.self_collision), _RateCheck(robot, spec)
     while total - elapsed > 0.5 * spec.dt:
         seg = min(spec.hold, total - elapsed)
-        x_target = _sample_target(robot, rng, spec)
+        ramp = min(spec.ramp, 0.5 * seg)
+        for _ in range(REDRAWS + 1):  # a target whose joint route ends in self-contact: redrawn
+            x_target = _sample_target(robot, rng, spec)
+            if loop is None:  # the first target: build the loop once
+                first = PoseTarget(robot.ee_pose(q), x_target, ramp)
+                loop = build_loop(replace(loop_spec, reference=first), robot=robot)
+            loop = loop.route_to(q, x_target, ramp=ramp)
+            if selfcheck.route_clear(loop):
+                break
+            selfcheck.redrawn += 1
         xyzq = dq_to_xyzquat(x_target)
         target7 = (*xyzq[:3].tolist(), float(xyzq[6]), *xyzq[3:6].tolist())
-        ramp = min(spec.ramp, 0.5 * seg)
-        if loop is None:  # the first target: build the loop once
-            first = PoseTarget(robot.ee_pose(q), x_target, ramp)
-            loop = build_loop(replace(loop_spec, reference=first), robot=robot)
-        loop = loop.route_to(q, x_target, ramp=ramp)
         route = loop.route.route if loop.route is not None else "screw"
         routes[route] += 1
         fails: list[str] = []
@@ -518,6 +553,7 @@ def run_soak(
         self_collisions=selfcheck.hits,
         torque_rate_max_nm_s=ratecheck.max_nm_s,
         torque_rate_violations=ratecheck.violations,
+        redrawn_self_contact=selfcheck.redrawn,
     )
 
 
@@ -536,6 +572,7 @@ def soak_json(result: SoakResult, *, targets: bool = False) -> dict[str, Any]:
         "min_self_distance_m": result.min_self_distance_m,
         "closest_self": result.closest_self,
         "self_collisions": result.self_collisions,
+        "redrawn_self_contact": result.redrawn_self_contact,
         "backend": result.backend,
         "plant": s.plant.kind,
         "route": s.route,

@@ -13,7 +13,7 @@ from dq_taskspace.errors import InvalidInput
 from dq_taskspace.geometry.shapes import Ball, Box, Capsule, Mesh, Plane
 from dq_taskspace.native import native_available
 from dq_taskspace.qp.constraints.obstacles import Obstacle
-from dq_taskspace.qp.constraints.whole_arm import WholeArmAvoidance
+from dq_taskspace.qp.constraints.whole_arm import PARALLEL, WholeArmAvoidance
 from dq_taskspace.robot.geometry import ArmGeometry
 from dq_taskspace.robot.model import load_robot
 
@@ -111,24 +111,74 @@ def test_ddot_and_drift_match_finite_differences(panda, witness_rows, monkeypatc
 
 @pytest.mark.skipif(not native_available(), reason="native module not built")
 def test_compiled_rows_are_the_python_rows(panda, rows) -> None:
+    """Both rows of every pair (k: witness, P + k: look-ahead or none) equal to 1e-12."""
     from dq_taskspace.native import _core
 
     cfg = rows.native_config()
+    P = len(rows.pairs)
     rng = np.random.default_rng(5)
+    looks = 0
     for _ in range(4):
         q = panda.q_home + 0.4 * rng.standard_normal(7)
         v = rng.standard_normal(7)
         A, out = _core.whole_arm_rows(cfg, list(q), list(v))
+        assert A.shape == (2 * P, 7)
         rows._kinematics(q, v)
-        for k in range(len(rows.pairs)):
-            row, d, s, sdot, drift = rows.pair_row(k)
-            np.testing.assert_allclose(A[k], row, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(out[k], [d, sdot, drift, rows.lower_bound(k), s],
+        for k in range(P):
+            d, witness, look = rows.pair_rows(k)
+            lb = rows.lower_bound(k)
+            np.testing.assert_allclose(A[k], witness.row, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(out[k], [d, witness.sdot, witness.drift, lb, witness.s],
                                        rtol=0, atol=1e-12)  # fmt: skip
             assert out[k, 3] <= d + 1e-9  # the broad phase is a lower bound
-            assert (
-                s >= d - 1e-5
-            )  # (coal's tolerance) a vertex's separating-plane distance: at least d
+            # (coal's tolerance) a vertex's separating-plane distance: at least d
+            assert witness.s >= d - 1e-5
+            if look is None:
+                assert not A[P + k].any() and np.isnan(out[P + k, 4])
+                continue
+            looks += 1
+            np.testing.assert_allclose(A[P + k], look.row, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(out[P + k], [d, look.sdot, look.drift, lb, look.s],
+                                       rtol=0, atol=1e-12)  # fmt: skip
+            assert look.s >= d - 1e-5
+            c = look.row @ witness.row
+            assert c < PARALLEL * np.linalg.norm(look.row) * np.linalg.norm(witness.row)
+    assert looks >= 4  # the look-ahead rows were compared too
+
+
+# Found by the soak (seed 1, target 20): a joint route from rest at Q0 to an inverse-kinematics
+# solution Q1 in which panda_link5 touches panda_rightfinger (1.0 mm deep on the raw meshes).
+# With one row per pair the row flipped between coal's witness and a tied look-ahead vertex from
+# step to step (each met, the other point driven in): 10.2 mm deep at the end, the row active
+# and satisfied at every step.
+Q0 = (1.1614, -1.4828, 1.1251, -1.5488, 0.7258, 1.4873, 1.3201)
+Q1 = (2.8447, -0.6713, 2.8268, -1.7968, 1.5216, 0.1326, -1.2017)
+
+
+@pytest.mark.skipif(not native_available(), reason="native module not built")
+def test_a_route_into_self_contact_stops_at_the_self_margin(panda) -> None:
+    from dq_taskspace.jobs.clearance import measure_clearance
+    from dq_taskspace.jobs.loop import LoopSpec, build_loop
+    from dq_taskspace.reference.joint_route import JointPath
+
+    path = JointPath(panda, Q0, Q1, min_duration=1.5)
+    spec = LoopSpec(robot="panda", reference=path, self_collision=True, backend="native")
+    loop = build_loop(spec, robot=panda).retarget(path, path.posture)
+    log = loop.run(3.0, np.array(Q0), np.zeros(7))
+    c = measure_clearance(panda, (), log.t, log.q)
+    assert c.closest_self["links"] == ["panda_link5", "panda_rightfinger"]
+    assert c.min_self_distance_m >= spec.self_margin - 1e-3  # was -10.2 mm
+    # the soak does not pick such a target: its joint route ends in self-contact
+    from dataclasses import replace
+
+    from dq_taskspace.jobs.soak import _SelfContacts
+    from dq_taskspace.reference.joint_route import RouteChoice
+
+    check = _SelfContacts(panda, True)
+    for goal, clear in ((Q1, False), (panda.q_home, True)):
+        p = JointPath(panda, Q0, goal, min_duration=1.5)
+        choice = RouteChoice("joint", p, p.posture, "test", False)
+        assert check.route_clear(replace(loop, route=choice)) is clear
 
 
 def test_rows_are_inactive_far_and_active_near(panda) -> None:

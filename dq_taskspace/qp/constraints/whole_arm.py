@@ -3,8 +3,9 @@ collision geometry (:mod:`dq_taskspace.robot.geometry`: one convex hull per body
 
 Pairs. Every movable body (not on joint 0) with every obstacle (margin: the obstacle's), and,
 when ``self_collision``, every self pair of :class:`~dq_taskspace.robot.geometry.ArmGeometry`
-(margin ``self_margin``). Row ``k`` of the block is pair ``k``: the obstacle pairs first
-(obstacle-major, body-minor), then the self pairs.
+(margin ``self_margin``), ``P`` pairs: the obstacle pairs first (obstacle-major, body-minor),
+then the self pairs. Each pair has two rows: row ``k`` on its witness points, row ``P + k`` on
+its look-ahead point (below; a zero row with lower bound ``−inf`` when there is none).
 
 Row. coal's distance of the two convex shapes (a body hull at its joint placement; an obstacle
 as a coal Halfspace, Sphere, Box, Capsule or the convex hull of a mesh) gives the signed
@@ -39,7 +40,15 @@ recedes). So each row's point on a hull is the vertex whose separating-plane dis
 current rate, ``s_v + τ ṡ_v`` (``n`` and the other witness held fixed); this is linear in the
 vertex, so it is the hull's support point in the direction ``n + τ n × ω`` (``ω`` the body's
 angular velocity). ``s_v ≥ d`` with equality at the witness; the witness itself is kept when
-no vertex predicts less. The row is the vector-field inequality on that ``s``, ``ṡ``. Only
+no vertex predicts less. That vertex gets the pair's second row, the vector-field inequality
+on its ``s``, ``ṡ``, beside the witness row: both must hold. With one row per pair the choice
+flips between the two points from step to step when they tie (two faces or an edge in contact:
+a link against a finger), each step's row satisfied while the other point is driven in; the
+soak's link 5 went 10 mm into the right finger that way, its row active and met at every step
+(``tests/unit/test_whole_arm.py``). Two nearly parallel rows (cosine ≥ 0.99: the points close
+together, or a body moved by one joint) are one constraint stated twice, degenerate for the
+QP (OSQP's answers turned inaccurate on a finger pressed onto a box): then the look-ahead row
+alone, as one row per pair did. Only
 against flat surfaces (planes, boxes, a mesh's hull, the other body's hull): against a ball or
 a capsule a vertex's separating-plane distance is not its distance (the surface curves away;
 a hull face tangent to a ball would hand the row to a corner while its middle slides in), so
@@ -57,7 +66,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import coal
 import numpy as np
@@ -80,6 +89,10 @@ DEFAULT_SELF_MARGIN = 0.01
 
 #: Ties of the look-ahead vertex choice [m] go to the first candidate (the core does the same).
 _TIE = 1e-12
+
+#: Two rows of a pair whose cosine is at least this are one constraint: the look-ahead row is
+#: kept alone (the core does the same).
+PARALLEL = 0.99
 
 _KIND = {Plane: 0, Ball: 1, Box: 2, Capsule: 3, Mesh: 4}
 
@@ -151,6 +164,19 @@ def coal_obstacle(shape: Shape) -> tuple[coal.CollisionGeometry, coal.Transform3
     return _convex(shape.points, shape.triangles), tf
 
 
+class PairRow(NamedTuple):
+    """One row of a pair: ``row · q̈ ≥ −drift − k_d sdot − k_p (s − margin)``."""
+
+    row: np.ndarray
+    """(nv,) ``n·(J_b − J_a)`` at the row's points."""
+    s: float
+    """The row's distance [m] (coal's d at the witness points)."""
+    sdot: float
+    """Its rate [m/s]."""
+    drift: float
+    """``n·(b_b − b_a) + c`` [m/s²] (c: the turn term)."""
+
+
 def _skew(a: np.ndarray) -> np.ndarray:
     """``[a]×`` (3, 3): ``[a]× b = a × b``."""
     x, y, z = float(a[0]), float(a[1]), float(a[2])
@@ -182,7 +208,8 @@ class WholeArmAvoidance(Constraint):
             the default gains; 0: the witness points).
 
     Attributes (after :meth:`bind`): ``arm`` (the robot's ArmGeometry), ``pairs`` ((a, b,
-    self, margin) per row), ``last_distances`` (the rows' distances at the last
+    self, margin) per pair; rows ``k`` and ``P + k`` are pair ``k``'s), ``last_distances`` (the
+    pairs' distances at the last
     :meth:`compute`; ``inf`` where the broad phase skipped the pair).
     """
 
@@ -247,11 +274,12 @@ class WholeArmAvoidance(Constraint):
             else:
                 self._ob_sphere.append((np.zeros(3), math.inf))
         self.last_distances = np.full(len(pairs), np.inf)
-        return len(pairs)
+        return 2 * len(pairs)
 
     def label(self, k: int) -> str:
-        """Row ``k``'s pair in words (``panda_link3 / wall`` or ``panda_link1 / panda_hand``)."""
-        a, b, is_self, _ = self.pairs[k]
+        """Row ``k``'s pair in words (``panda_link3 / wall`` or ``panda_link1 / panda_hand``;
+        rows ``k`` and ``P + k`` are pair ``k``'s)."""
+        a, b, is_self, _ = self.pairs[k % len(self.pairs)]
         other = self.arm.bodies[b].name if is_self else (self.obstacles[b].name or f"obstacle {b}")
         return f"{self.arm.bodies[a].name} / {other}"
 
@@ -303,9 +331,12 @@ class WholeArmAvoidance(Constraint):
         k = int(np.argmax(gp >= gp.max() - _TIE))  # the first within _TIE (a parallel face)
         return T.rotation @ P[k] + T.translation
 
-    def pair_row(self, k: int) -> tuple[np.ndarray, float, float, float, float]:
-        """Pair ``k`` after the kinematics: (row n·(J_b − J_a) (nv,), coal's d [m], the row's
-        distance s [m] and its rate [m/s], n·(b_b − b_a) [m/s²] at the row's points)."""
+    def pair_rows(self, k: int) -> tuple[float, PairRow, PairRow | None]:
+        """Pair ``k`` after the kinematics: coal's d [m], the witness row (coal's witness points)
+        and the look-ahead row (a hull vertex predicted closer than the witness ``τ`` ahead;
+        None when the witness is kept, ``τ = 0``, or against a ball or a capsule). When the two
+        rows are nearly parallel (cosine ≥ :data:`PARALLEL`) the look-ahead row comes first
+        and alone."""
         a, b, is_self, _ = self.pairs[k]
         g2, tf2 = (self._hulls[b], self._tf(b)) if is_self else self._obs[b]
         res = coal.DistanceResult()
@@ -319,29 +350,47 @@ class WholeArmAvoidance(Constraint):
         jb = self.arm.bodies[b].joint if is_self else 0
         va, aa, Ja = self._point(ja, pa)
         vb, ab, Jb = self._point(jb, pb)
-        s, sdot = d, float(n @ (vb - va))
+        sdot = float(n @ (vb - va))
+        witness = PairRow(n @ (Jb - Ja), d, sdot,
+                          float(n @ (ab - aa)) + self._turn(k, pa, pb, n, d))  # fmt: skip
         curved = not is_self and isinstance(self.obstacles[b].shape, Ball | Capsule)
         tau = 0.0 if curved else self.lookahead
-        if tau > 0:
-            best, side, vbest = s + tau * sdot, 0, pa
-            v = self._support(a, n, 1.0)
-            pv = self._point(ja, v)[0]
-            pred = float(n @ (pb - v)) + tau * float(n @ (vb - pv))
+        if tau <= 0:
+            return d, witness, None
+        best, side, vbest = d + tau * sdot, 0, pa
+        v = self._support(a, n, 1.0)
+        pv = self._point(ja, v)[0]
+        pred = float(n @ (pb - v)) + tau * float(n @ (vb - pv))
+        if pred < best - _TIE:
+            best, side, vbest = pred, 1, v
+        if is_self:
+            v = self._support(b, n, -1.0)
+            pv = self._point(jb, v)[0]
+            pred = float(n @ (v - pa)) + tau * float(n @ (pv - va))
             if pred < best - _TIE:
-                best, side, vbest = pred, 1, v
-            if is_self:
-                v = self._support(b, n, -1.0)
-                pv = self._point(jb, v)[0]
-                pred = float(n @ (v - pa)) + tau * float(n @ (pv - va))
-                if pred < best - _TIE:
-                    best, side, vbest = pred, 2, v
-            if side:
-                pa, pb = (vbest, pb) if side == 1 else (pa, vbest)
-                va, aa, Ja = self._point(ja, pa)
-                vb, ab, Jb = self._point(jb, pb)
-                s, sdot = float(n @ (pb - pa)), float(n @ (vb - va))
-        drift = float(n @ (ab - aa)) + self._turn(k, pa, pb, n, s)
-        return n @ (Jb - Ja), d, s, sdot, drift
+                best, side, vbest = pred, 2, v
+        if not side:
+            return d, witness, None
+        pa, pb = (vbest, pb) if side == 1 else (pa, vbest)
+        va, aa, Ja = self._point(ja, pa)
+        vb, ab, Jb = self._point(jb, pb)
+        s = float(n @ (pb - pa))
+        look = PairRow(n @ (Jb - Ja), s, float(n @ (vb - va)),
+                       float(n @ (ab - aa)) + self._turn(k, pa, pb, n, s))  # fmt: skip
+        # nearly parallel rows (the two points close, or a body with one joint) are one
+        # constraint twice, degenerate for the QP: the look-ahead row alone
+        nw, nl = float(np.linalg.norm(witness.row)), float(np.linalg.norm(look.row))
+        if not float(witness.row @ look.row) < PARALLEL * nw * nl:
+            return d, look, None
+        return d, witness, look
+
+    def pair_row(self, k: int) -> tuple[np.ndarray, float, float, float, float]:
+        """Pair ``k``'s look-ahead row, or its witness row when there is none (after the
+        kinematics): (row n·(J_b − J_a) (nv,), coal's d [m], the row's distance s [m] and its
+        rate [m/s], its drift n·(b_b − b_a) + c [m/s²])."""
+        d, w, look = self.pair_rows(k)
+        r = w if look is None else look
+        return r.row, d, r.s, r.sdot, r.drift
 
     def _turn(self, k: int, pa: np.ndarray, pb: np.ndarray, n: np.ndarray, s: float) -> float:
         """Pair ``k``'s turn term ``min(0, c_a, c_b)``: ``c_F = 2 (ω_F × n)·(V_b(P) − V_a(P)) +
@@ -375,17 +424,18 @@ class WholeArmAvoidance(Constraint):
         lower[:] = -np.inf
         upper[:] = np.inf
         self.last_distances[:] = np.inf
+        P = len(self.pairs)
         for k, (_, _, is_self, margin) in enumerate(self.pairs):
             act = self.self_activation if is_self else self.activation
             if self.lower_bound(k) - margin > act:
                 continue
-            row, d, s, sdot, drift = self.pair_row(k)
+            d, witness, look = self.pair_rows(k)
             self.last_distances[k] = d
-            gap = s - margin
-            if gap > act:
-                continue
-            A[k] = row
-            lower[k] = -drift - self.kd * sdot - self.kp * gap
+            for r, row in ((k, witness), (P + k, look)):
+                if row is None or row.s - margin > act:
+                    continue
+                A[r] = row.row
+                lower[r] = -row.drift - self.kd * row.sdot - self.kp * (row.s - margin)
         return out
 
     def native_config(self) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 // The whole-arm rows for Python's tests (qp/constraints/whole_arm.py): the core's rows at one
 // (q, v), to compare with the Python rows and with finite differences.
+#include <limits>
 #include <vector>
 
 #include <pybind11/numpy.h>
@@ -20,26 +21,33 @@ void expose_geometry(py::module_& m) {
         if (static_cast<int>(q.size()) != g.nq() || static_cast<int>(v.size()) != g.nv())
           throw std::invalid_argument("whole_arm_rows: q, v sizes differ from the model's");
         const int k = g.pairs(), nv = g.nv();
-        py::array_t<double> A({k, nv}), out({k, 5});
+        py::array_t<double> A({2 * k, nv}), out({2 * k, 5});
         auto a = A.mutable_unchecked<2>();
         auto o = out.mutable_unchecked<2>();
         g.update(q.data(), v.data());
-        std::vector<double> row(nv);
+        std::vector<double> row(nv), look(nv);
         PairRow pr;
         for (int r = 0; r < k; ++r) {
-          g.row(r, row.data(), pr);
-          for (int c = 0; c < nv; ++c) a(r, c) = row[c];
-          o(r, 0) = pr.d;
-          o(r, 1) = pr.ddot;
-          o(r, 2) = pr.drift;
-          o(r, 3) = g.lower_bound(r);
-          o(r, 4) = pr.s;
+          g.row(r, row.data(), look.data(), pr);
+          const double lb = g.lower_bound(r);
+          const PointRow* pts[2] = {&pr.witness, pr.has_look ? &pr.look : nullptr};
+          for (int h = 0; h < 2; ++h) {
+            const int rr = h * k + r;
+            for (int c = 0; c < nv; ++c) a(rr, c) = pts[h] ? (h ? look[c] : row[c]) : 0.0;
+            const double nan = std::numeric_limits<double>::quiet_NaN();
+            o(rr, 0) = pr.d;
+            o(rr, 1) = pts[h] ? pts[h]->ddot : nan;
+            o(rr, 2) = pts[h] ? pts[h]->drift : nan;
+            o(rr, 3) = lb;
+            o(rr, 4) = pts[h] ? pts[h]->s : nan;
+          }
         }
         return py::make_tuple(A, out);
       },
       py::arg("config"), py::arg("q"), py::arg("v"),
-      "Every whole-arm pair at (q, v): (A (pairs, nv) = n·(J_b − J_a), [d, ḋ, n·(b_b − b_a), "
-      "bounding-sphere lower bound, the row's distance s] (pairs, 5)).");
+      "Every whole-arm pair's two rows at (q, v), rows k (witness) and P + k (look-ahead; zeros "
+      "and NaN when there is none): (A (2P, nv) = n·(J_b − J_a), [d, the row's rate, its drift, "
+      "bounding-sphere lower bound, the row's distance s] (2P, 5)).");
 }
 
 }  // namespace dqt

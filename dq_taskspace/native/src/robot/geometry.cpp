@@ -19,6 +19,7 @@ namespace dqt {
 namespace {
 using V3 = Eigen::Vector3d;
 constexpr double TIE = 1e-12;  // [m] ties of the look-ahead choice go to the first candidate
+constexpr double PARALLEL = 0.99;  // two rows of a pair this parallel are one (whole_arm.py)
 
 std::shared_ptr<coal::Convex<coal::Triangle>> make_hull(const std::vector<double>& pts, const std::vector<int>& tri,
                                                         const char* what) {
@@ -216,7 +217,7 @@ double ArmGeometry::lower_bound(int k) const {
   }
 }
 
-void ArmGeometry::row(int k, double* a, PairRow& out) {
+void ArmGeometry::row(int k, double* a, double* a_look, PairRow& out) {
   Impl& I = *impl_;
   const GeomPair& p = I.cfg.pairs[k];
   const coal::CollisionGeometry* g2 = p.self ? I.hulls[p.b].get() : I.obstacles[p.b].get();
@@ -236,56 +237,71 @@ void ArmGeometry::row(int k, double* a, PairRow& out) {
   V3 va, aa, vb, ab;
   I.point_motion(ja, pa, va, aa);
   I.point_motion(jb, pb, vb, ab);
-  V3 qa = pa, qb = pb;  // the row's points
-  double s = out.d, sdot = n.dot(vb - va);
+  const double sdot = n.dot(vb - va);
+  out.witness.s = out.d;
+  out.witness.ddot = sdot;
+  out.witness.drift = n.dot(ab - aa) + I.turn(p, pa, pb, n, out.d);
+  for (int c = 0; c < I.model.nv; ++c) a[c] = 0.0;
+  I.add_row(jb, pb, n, 1.0, a);
+  I.add_row(ja, pa, n, -1.0, a);
+  out.has_look = false;
   // the look-ahead against flat surfaces only (the planes, boxes, meshes' hulls, the other
   // body's hull): against a ball or a capsule a vertex's separating-plane distance is not its
-  // distance (the surface curves away), so the witness stays
+  // distance (the surface curves away), so the witness row is the only one
   const int kind = p.self ? GEOM_CONVEX : I.cfg.obstacles[p.b].kind;
   const double tau = kind == GEOM_SPHERE || kind == GEOM_CAPSULE ? 0.0 : I.cfg.lookahead;
-  int side = 0;  // 1: a vertex of a, 2: a vertex of b replaced the witness
-  if (tau > 0) {
-    // s_v + τ ṡ_v is linear in the vertex w: for body a (joint j, origin o, velocity v_o, ω),
-    // s_v = n·(p_b − w), ṡ_v = n·(V_b − v_o) − (w − o)·(n × ω); so the smallest is the hull's
-    // support point in the direction n + τ (n × ω) (for body b: the signs flip)
-    double best = s + tau * sdot;
-    V3 vbest = V3::Zero();
-    auto scan = [&](int body, int j, double sign, int which) {
-      const pinocchio::SE3& T = I.data.oMi[j];
-      const V3 w = j == 0 ? V3::Zero() : V3(T.rotation() * I.wvel[j]);
-      const V3 g = T.rotation().transpose() * (sign * (n + tau * n.cross(w)));  // maximise g·p
-      const std::vector<double>& P = I.cfg.bodies[body].points;
-      double top = -INF;
-      for (std::size_t i = 0; i + 2 < P.size(); i += 3) top = std::max(top, g[0] * P[i] + g[1] * P[i + 1] + g[2] * P[i + 2]);
-      std::size_t k = 0;  // the first vertex within TIE of the top (ties: a face parallel to n)
-      while (k + 2 < P.size() && g[0] * P[k] + g[1] * P[k + 1] + g[2] * P[k + 2] < top - TIE) k += 3;
-      const V3 v = T.rotation() * V3(P[k], P[k + 1], P[k + 2]) + T.translation();
-      V3 pv, pacc;
-      I.point_motion(j, v, pv, pacc);
-      const double pred = which == 1 ? n.dot(pb - v) + tau * n.dot(vb - pv) : n.dot(v - pa) + tau * n.dot(pv - va);
-      if (pred < best - TIE) {
-        best = pred;
-        side = which;
-        vbest = v;
-      }
-    };
-    scan(p.a, ja, 1.0, 1);
-    if (p.self) scan(p.b, jb, -1.0, 2);
-    if (side == 1) qa = vbest;
-    if (side == 2) qb = vbest;
-    if (side != 0) {
-      I.point_motion(ja, qa, va, aa);
-      I.point_motion(jb, qb, vb, ab);
-      s = n.dot(qb - qa);
-      sdot = n.dot(vb - va);
+  if (!(tau > 0)) return;
+  // s_v + τ ṡ_v is linear in the vertex w: for body a (joint j, origin o, velocity v_o, ω),
+  // s_v = n·(p_b − w), ṡ_v = n·(V_b − v_o) − (w − o)·(n × ω); so the smallest is the hull's
+  // support point in the direction n + τ (n × ω) (for body b: the signs flip)
+  double best = out.d + tau * sdot;
+  int side = 0;  // 1: a vertex of a, 2: a vertex of b predicts less than the witness
+  V3 vbest = V3::Zero();
+  auto scan = [&](int body, int j, double sign, int which) {
+    const pinocchio::SE3& T = I.data.oMi[j];
+    const V3 w = j == 0 ? V3::Zero() : V3(T.rotation() * I.wvel[j]);
+    const V3 g = T.rotation().transpose() * (sign * (n + tau * n.cross(w)));  // maximise g·p
+    const std::vector<double>& P = I.cfg.bodies[body].points;
+    double top = -INF;
+    for (std::size_t i = 0; i + 2 < P.size(); i += 3) top = std::max(top, g[0] * P[i] + g[1] * P[i + 1] + g[2] * P[i + 2]);
+    std::size_t k = 0;  // the first vertex within TIE of the top (ties: a face parallel to n)
+    while (k + 2 < P.size() && g[0] * P[k] + g[1] * P[k + 1] + g[2] * P[k + 2] < top - TIE) k += 3;
+    const V3 v = T.rotation() * V3(P[k], P[k + 1], P[k + 2]) + T.translation();
+    V3 pv, pacc;
+    I.point_motion(j, v, pv, pacc);
+    const double pred = which == 1 ? n.dot(pb - v) + tau * n.dot(vb - pv) : n.dot(v - pa) + tau * n.dot(pv - va);
+    if (pred < best - TIE) {
+      best = pred;
+      side = which;
+      vbest = v;
     }
+  };
+  scan(p.a, ja, 1.0, 1);
+  if (p.self) scan(p.b, jb, -1.0, 2);
+  if (side == 0) return;
+  const V3 qa = side == 1 ? vbest : pa, qb = side == 2 ? vbest : pb;  // the look-ahead row's points
+  I.point_motion(ja, qa, va, aa);
+  I.point_motion(jb, qb, vb, ab);
+  out.has_look = true;
+  out.look.s = n.dot(qb - qa);
+  out.look.ddot = n.dot(vb - va);
+  out.look.drift = n.dot(ab - aa) + I.turn(p, qa, qb, n, out.look.s);
+  for (int c = 0; c < I.model.nv; ++c) a_look[c] = 0.0;
+  I.add_row(jb, qb, n, 1.0, a_look);
+  I.add_row(ja, qa, n, -1.0, a_look);
+  // nearly parallel rows (the two points close, or a body with one joint) are one constraint
+  // twice, degenerate for the QP: the look-ahead row alone, in the witness row's place
+  double dot = 0.0, nw = 0.0, nl = 0.0;
+  for (int c = 0; c < I.model.nv; ++c) {
+    dot += a[c] * a_look[c];
+    nw += a[c] * a[c];
+    nl += a_look[c] * a_look[c];
   }
-  out.s = s;
-  out.ddot = sdot;
-  out.drift = n.dot(ab - aa) + I.turn(p, qa, qb, n, s);
-  for (int c = 0; c < I.model.nv; ++c) a[c] = 0.0;
-  I.add_row(jb, qb, n, 1.0, a);
-  I.add_row(ja, qa, n, -1.0, a);
+  if (!(dot < PARALLEL * std::sqrt(nw) * std::sqrt(nl))) {
+    for (int c = 0; c < I.model.nv; ++c) a[c] = a_look[c];
+    out.witness = out.look;
+    out.has_look = false;
+  }
 }
 
 }  // namespace dqt

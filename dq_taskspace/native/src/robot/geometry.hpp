@@ -15,8 +15,12 @@
 // body turns, and with it ḋ. So the row's point on each hull is, among the hull's vertices v,
 // the one whose separating-plane distance s_v = n·(p_b − v) (body a; n·(w − p_a) for a vertex w
 // of body b in a self pair) is smallest after τ at its current rate, s_v + τ ṡ_v (n and the
-// other witness held fixed); s_v ≥ d, with equality at the witness vertex. The row then holds
-// that vertex's s_v, ṡ_v and drift; τ = 0 keeps the witness points.
+// other witness held fixed); s_v ≥ d, with equality at the witness vertex. When a vertex other
+// than the witness predicts less, it gets the pair's second row (its s_v, ṡ_v and drift) beside
+// the witness row: both must hold (one row that flips between two tied points lets the other be
+// driven in). τ = 0, or a ball or capsule obstacle: the witness row only. Two rows with a cosine
+// ≥ 0.99 are one constraint twice (degenerate for the QP): the look-ahead row alone, in the
+// witness row's place.
 //
 // Broad phase: each body's bounding sphere (centre in its joint frame, radius) and each
 // obstacle's (plane: none); a pair whose bounding-sphere distance is already beyond
@@ -66,13 +70,20 @@ struct WholeArmConfig {
   double lookahead = 0.1;  // τ [s]
 };
 
-// one pair's distance and row data
-struct PairRow {
-  double d = 0;        // signed distance (coal) [m]
-  double s = 0;        // the row's distance (the look-ahead vertex's s_v; d at τ = 0) [m]
+// one row of a pair: row·q̈ ≥ −drift − k_d ddot − k_p (s − margin)
+struct PointRow {
+  double s = 0;        // the row's distance [m]
   double ddot = 0;     // its rate [m/s]
   double drift = 0;    // n·(b_b − b_a) at the row's points plus the turn term [m/s²]
-  double pa[3] = {}, pb[3] = {}, n[3] = {};
+};
+
+// one pair's distance and its two rows' data
+struct PairRow {
+  double d = 0;        // signed distance (coal) [m]
+  PointRow witness;    // on coal's witness points (s = d), or the look-ahead row (parallel)
+  PointRow look;       // on the look-ahead vertex (when has_look)
+  bool has_look = false;
+  double pa[3] = {}, pb[3] = {}, n[3] = {};  // coal's witness points and normal
 };
 
 class ArmGeometry {
@@ -89,8 +100,10 @@ class ArmGeometry {
   void update(const double* q, const double* v);
   // after update: a lower bound of pair k's distance [m] from the bounding spheres (−∞: none)
   double lower_bound(int k) const;
-  // after update: pair k's distance, witness points, ḋ, drift and the row n·(J_b − J_a) (nv)
-  void row(int k, double* a, PairRow& out);
+  // after update: pair k's distance, witness points, and its rows n·(J_b − J_a) (nv each):
+  // `a` on the witness points (or the look-ahead vertex when the two are nearly parallel),
+  // `a_look` on the look-ahead vertex (when out.has_look)
+  void row(int k, double* a, double* a_look, PairRow& out);
 
  private:
   struct Impl;

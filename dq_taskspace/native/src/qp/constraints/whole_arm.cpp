@@ -17,28 +17,35 @@ WholeArmAvoidance::WholeArmAvoidance(const WholeArmConfig& cfg)
     act_.push_back(p.self ? cfg.self_activation : cfg.activation);
   }
   row_.assign(geom_->nv(), 0.0);
+  look_.assign(geom_->nv(), 0.0);
 }
 
 bool WholeArmAvoidance::update(const QPState& s, Eigen::Ref<Mat> At, double* lower, double* upper) {
   geom_->update(s.q, s.v);
-  const int nv = geom_->nv();
+  const int nv = geom_->nv(), P = geom_->pairs();
   bool ok = true;
   PairRow pr;
-  for (int r = 0; r < geom_->pairs(); ++r) {
+  auto put = [&](int r, const double* a, const PointRow& pt, int k) {
+    const double gap = pt.s - margin_[k];
+    if (gap > act_[k]) return;
+    for (int c = 0; c < nv; ++c) {
+      At(c, r) = a[c];
+      ok = ok && std::isfinite(a[c]);
+    }
+    const double lo = -pt.drift - kd_ * pt.ddot - kp_ * gap;
+    if (!(INF - lo >= 0.0)) ok = false;
+    lower[r] = std::max(lo, -OSQP_INF);
+  };
+  for (int r = 0; r < 2 * P; ++r) {
     for (int c = 0; c < nv; ++c) At(c, r) = 0.0;
     lower[r] = -OSQP_INF;
     upper[r] = OSQP_INF;
-    if (geom_->lower_bound(r) - margin_[r] > act_[r]) continue;
-    geom_->row(r, row_.data(), pr);
-    const double gap = pr.s - margin_[r];
-    if (gap > act_[r]) continue;
-    for (int c = 0; c < nv; ++c) {
-      At(c, r) = row_[c];
-      ok = ok && std::isfinite(row_[c]);
-    }
-    const double lo = -pr.drift - kd_ * pr.ddot - kp_ * gap;
-    if (!(INF - lo >= 0.0)) ok = false;
-    lower[r] = std::max(lo, -OSQP_INF);
+  }
+  for (int k = 0; k < P; ++k) {
+    if (geom_->lower_bound(k) - margin_[k] > act_[k]) continue;
+    geom_->row(k, row_.data(), look_.data(), pr);
+    put(k, row_.data(), pr.witness, k);
+    if (pr.has_look) put(P + k, look_.data(), pr.look, k);
   }
   return ok;
 }

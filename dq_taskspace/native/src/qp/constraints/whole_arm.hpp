@@ -1,6 +1,8 @@
 // Whole-arm and self-collision rows of the torque QP (qp/constraints/whole_arm.py
 // WholeArmAvoidance): one row per pair of robot/geometry.hpp, the second-order vector-field
-// inequality on the pair's signed distance d (convex hulls, coal):
+// inequality on the pair's signed distance d (convex hulls, coal), on two points per pair:
+// row k on coal's witness points, row P + k (P pairs) on the look-ahead vertex when one predicts
+// less than the witness (robot/geometry.hpp; else a zero row):
 //
 //   d̈ + k_d ḋ + k_p (d − margin) ≥ 0
 //   ⇔  n·(J_b − J_a) q̈ ≥ −n·(b_b − b_a) − k_d ḋ − k_p (d − margin)
@@ -23,7 +25,7 @@ namespace dqt {
 class WholeArmAvoidance : public Constraint {
  public:
   explicit WholeArmAvoidance(const WholeArmConfig& cfg);
-  int rows() const override { return geom_->pairs(); }
+  int rows() const override { return 2 * geom_->pairs(); }
   int active_scalar() const override { return S_ACTIVE_OBSTACLES; }
   int nv() const { return geom_->nv(); }
   bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
@@ -32,7 +34,7 @@ class WholeArmAvoidance : public Constraint {
   std::unique_ptr<ArmGeometry> geom_;
   std::vector<double> margin_, act_;
   double kp_, kd_;
-  std::vector<double> row_;
+  std::vector<double> row_, look_;
 };
 
 }  // namespace dqt
