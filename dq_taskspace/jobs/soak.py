@@ -264,12 +264,12 @@ class SoakResult:
     closest_self: dict[str, Any] | None = None
     """Where: ``{target, links, t_s}`` (``t_s`` from that target's start)."""
     self_collisions: int = 0
+    """Targets during which two bodies touched (self distance ≤ 0): failures."""
     torque_rate_max_nm_s: float = 0.0
     """Largest commanded torque rate ``|τ_k − τ_{k−1}| / Δt`` over the run [N·m/s], target
     changes included."""
     torque_rate_violations: int = 0
     """(control step, joint) pairs above the robot's ``torque_rate_limit`` (1e-3 slack)."""
-    """Targets during which two bodies touched (self distance ≤ 0): failures."""
     redrawn_self_contact: int = 0
     """Targets not run but redrawn: their joint route ended at an IK solution within
     ``self_margin`` of self-contact (the rows would hold the arm off it, short of the target)."""
@@ -400,6 +400,28 @@ class _RateCheck:
                              f"(max {r.max_nm_s:.0f} N·m/s)")  # fmt: skip
 
 
+def _next_target(
+    loop: Any, loop_spec: Any, robot: Any, rng: np.random.Generator, spec: SoakSpec,
+    q: np.ndarray, ramp: float, selfcheck: _SelfContacts,
+) -> tuple[Any, np.ndarray]:  # fmt: skip
+    """The next target and the loop routed to it from ``q`` (built on the first target); a
+    target whose joint route ends in self-contact is redrawn (:meth:`_SelfContacts.route_clear`,
+    up to :data:`REDRAWS` times)."""
+    from dq_taskspace.jobs.loop import build_loop
+    from dq_taskspace.trajectories.trajectory import PoseTarget
+
+    for _ in range(REDRAWS + 1):
+        x_target = _sample_target(robot, rng, spec)
+        if loop is None:  # the first target: build the loop once
+            first = PoseTarget(robot.ee_pose(q), x_target, ramp)
+            loop = build_loop(replace(loop_spec, reference=first), robot=robot)
+        loop = loop.route_to(q, x_target, ramp=ramp)
+        if selfcheck.route_clear(loop):
+            break
+        selfcheck.redrawn += 1
+    return loop, x_target
+
+
 def run_soak(
     spec: SoakSpec, *, progress: Callable[[TargetRecord], None] | None = None
 ) -> SoakResult:
@@ -407,9 +429,8 @@ def run_soak(
     if not isinstance(spec, SoakSpec):
         raise InvalidInput(f"spec: expected a SoakSpec, got {spec!r}", name="spec", value=spec)
     from dq_taskspace.geometry.dualquat import dq_to_xyzquat
-    from dq_taskspace.jobs.loop import Loop, LoopSpec, build_loop
+    from dq_taskspace.jobs.loop import Loop, LoopSpec
     from dq_taskspace.robot.model import load_robot
-    from dq_taskspace.trajectories.trajectory import PoseTarget
 
     robot = load_robot(spec.robot)
     loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
@@ -439,15 +460,7 @@ def run_soak(
     while total - elapsed > 0.5 * spec.dt:
         seg = min(spec.hold, total - elapsed)
         ramp = min(spec.ramp, 0.5 * seg)
-        for _ in range(REDRAWS + 1):  # a target whose joint route ends in self-contact: redrawn
-            x_target = _sample_target(robot, rng, spec)
-            if loop is None:  # the first target: build the loop once
-                first = PoseTarget(robot.ee_pose(q), x_target, ramp)
-                loop = build_loop(replace(loop_spec, reference=first), robot=robot)
-            loop = loop.route_to(q, x_target, ramp=ramp)
-            if selfcheck.route_clear(loop):
-                break
-            selfcheck.redrawn += 1
+        loop, x_target = _next_target(loop, loop_spec, robot, rng, spec, q, ramp, selfcheck)
         xyzq = dq_to_xyzquat(x_target)
         target7 = (*xyzq[:3].tolist(), float(xyzq[6]), *xyzq[3:6].tolist())
         route = loop.route.route if loop.route is not None else "screw"

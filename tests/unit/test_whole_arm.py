@@ -159,7 +159,7 @@ Q1 = (2.8447, -0.6713, 2.8268, -1.7968, 1.5216, 0.1326, -1.2017)
 def test_a_route_into_self_contact_stops_at_the_self_margin(panda) -> None:
     from dq_taskspace.jobs.clearance import measure_clearance
     from dq_taskspace.jobs.loop import LoopSpec, build_loop
-    from dq_taskspace.reference.joint_route import JointPath
+    from dq_taskspace.trajectories.joint_route import JointPath
 
     path = JointPath(panda, Q0, Q1, min_duration=1.5)
     spec = LoopSpec(robot="panda", reference=path, self_collision=True, backend="native")
@@ -172,7 +172,7 @@ def test_a_route_into_self_contact_stops_at_the_self_margin(panda) -> None:
     from dataclasses import replace
 
     from dq_taskspace.jobs.soak import _SelfContacts
-    from dq_taskspace.reference.joint_route import RouteChoice
+    from dq_taskspace.trajectories.joint_route import RouteChoice
 
     check = _SelfContacts(panda, True)
     for goal, clear in ((Q1, False), (panda.q_home, True)):
