@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 import warnings
 from typing import Any
 
@@ -49,6 +50,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--no-scene", action="store_true", help="do not write scene.html")
     p.add_argument("--quiet", action="store_true", help="no summary table")
+    p.add_argument("--picture", default=None, metavar="PATH.png",
+                   help="write a static picture: the obstacles, the end-effector path, the arm "
+                   "at its closest approach to each obstacle (raw meshes) and ghosted at each "
+                   "segment's end (matplotlib, headless)")  # fmt: skip
+    p.add_argument("--hulls", action="store_true",
+                   help="with --picture: draw every body's collision hull (what the QP keeps "
+                   "apart) at the nearest approach")  # fmt: skip
     add_view_flags(p)
     add_backend_flag(p)
     add_plant_flags(p)
@@ -80,6 +88,11 @@ def run(args: argparse.Namespace) -> int:
     from dq_taskspace.jobs.scenario_library import resolve_scenario
     from dq_taskspace.jobs.track import OUTPUT_NAMES, CollisionWarning, FallbackWarning
 
+    if args.picture is not None and not args.picture.lower().endswith(".png"):
+        raise InvalidInput(f"--picture: {args.picture!r} must end in .png", name="--picture",
+                           value=args.picture)  # fmt: skip
+    if args.hulls and args.picture is None:
+        raise InvalidInput("--hulls: only with --picture", name="--hulls")
     spec = load_scenario(resolve_scenario(args.file))
     if args.no_self_collision:
         spec = dataclasses.replace(spec, self_collision=False)
@@ -115,6 +128,14 @@ def run(args: argparse.Namespace) -> int:
             viewer,
             video=(robot, result.track.log),
         )
+    if args.picture is not None:
+        from dq_taskspace.viz.picture import write_picture
+
+        log = result.track.log
+        write_picture(robot, log.t, log.q, args.picture, hulls=args.hulls, title=spec.name,
+                      obstacles=[o.obstacle() for o in spec.obstacles],
+                      segment_ends=[s.end_s for s in result.segments])  # fmt: skip
+        print(f"wrote {args.picture}", file=sys.stderr if args.json == "-" else sys.stdout)
     return 1 if result.track.fell_back or result.track.touched else 0
 
 

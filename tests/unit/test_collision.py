@@ -192,3 +192,52 @@ def test_sphere_on_a_missing_frame(tmp_path):
     p.write_text(text)
     with pytest.raises(ConfigError, match="no_such_link"):
         load_robot(p)
+
+
+def test_a_robot_without_collision_geometry_runs_on_its_spheres(tmp_path):
+    """A URDF without <collision> tags: the obstacle rows are the TOML's spheres, no self pairs,
+    and the scenario's JSON says ``collision_model = "spheres"``."""
+    import re
+    import warnings
+    from pathlib import Path
+
+    from example_robot_data.robots_loader import ROBOTS
+    from example_robot_data.utils import getModelPath
+
+    from dq_taskspace.jobs.loop import LoopSpec, collision_model
+    from dq_taskspace.jobs.run import parse_scenario, run_scenario, scenario_json
+    from dq_taskspace.qp.constraints.obstacles import Obstacle
+    from dq_taskspace.robot.geometry import ArmGeometry
+
+    L = ROBOTS["panda"]
+    rel = Path(L.path) / L.urdf_subpath / L.urdf_filename
+    urdf = (Path(getModelPath(str(rel))) / rel).read_text()
+    bare = re.sub(r"<(collision|visual)>.*?</\1>", "", urdf, flags=re.S)
+    assert "<collision" not in bare
+    (tmp_path / "bare.urdf").write_text(bare)
+    text = (Path(__file__).resolve().parents[2] / "robots" / "panda.toml").read_text()
+    text = text.replace('loader = "panda"', 'urdf = "bare.urdf"')
+    # the hand's collision geometries are gone: a box for the swept volume instead
+    text = re.sub(r"collision = \[.*?\]\n", "box = [0.1, 0.25, 0.1]\n", text, count=1, flags=re.S)
+    (tmp_path / "bare.toml").write_text(text)
+    robot = load_robot(tmp_path / "bare.toml")
+    assert robot.collision_model.ngeoms == 0 and len(robot.config.collision_spheres) == 13
+    with pytest.raises(ConfigError, match="no collision geometry"):
+        ArmGeometry(robot)
+    ball = Obstacle(Ball([0.55, 0.0, 0.28], 0.08), 0.02, "ball")
+    assert collision_model(LoopSpec(robot=str(tmp_path / "bare.toml"), obstacles=(ball,)),
+                           robot) == "spheres"  # fmt: skip
+    assert collision_model(LoopSpec(robot=str(tmp_path / "bare.toml")), robot) == "none"
+    spec = parse_scenario(
+        f'robot = "{tmp_path / "bare.toml"}"\nsettle = 0.2\n'
+        '[[obstacle]]\nkind = "sphere"\ncenter = [0.55, 0.0, 0.28]\nradius = 0.08\n'
+        'margin = 0.02\n[[segment]]\nkind = "move"\n'
+        "target = [0.55, 0.0, 0.30, 0.0, 1.0, 0.0, 0.0]\nduration = 1.0\n"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the target inside the ball's margin
+        res = run_scenario(spec, swept=False)
+    js = scenario_json(res)
+    assert js["collision_model"] == "spheres"
+    assert js["min_self_distance_m"] is None  # no self pairs without collision geometry
+    assert res.min_obstacle_distance_m >= 0.02 - 1e-3  # the spheres' distance, kept
