@@ -101,7 +101,11 @@ def _ours(robot, sets: dict, warmup: int) -> dict:
 
     out = {}
     for name, st in sets.items():
-        loop = build_loop(LoopSpec(robot="panda", law="dq", backend="python"), robot=robot)
+        # the torque-rate rows (the default) only where the rows form a trajectory: their bound
+        # is the previous step's torque (PlaCo has no such rows)
+        rate = name == "closed_loop"
+        spec = LoopSpec(robot="panda", law="dq", backend="python", torque_rate=rate)
+        loop = build_loop(spec, robot=robot)
         r = timed_native_steps(native_controller(loop.controller, unconstrained_first=True), st)
         us = r["ns"][warmup:] / 1e3
         out[name] = {

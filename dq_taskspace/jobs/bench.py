@@ -1,7 +1,9 @@
 """Performance benchmark of the control step on one robot (the job of ``dq-taskspace bench``).
 
 Measured in one run, along a real closed-loop trajectory (the default circle), so every piece
-sees the states it sees in use:
+sees the states it sees in use, with the QP's default rows (``qp_constraints``: torque limits,
+joint limits and torque rate; on the perturbed and random state sets, which are not
+trajectories, without the torque-rate rows, whose bound is the previous step's torque):
 
 * ``state_us``: :meth:`Robot.state` (computeAllTerms, frame placement, Jacobian, J̇q̇);
 * ``law_us``: each law's ``compute`` on those states;
@@ -288,14 +290,16 @@ def run_bench(
     states = (log.t[:total], log.q[:total], log.v[:total])
     sl = slice(warmup, total)
     py = _python_pieces(robot, loop, states, warmup)
-    out: dict[str, Any] = {"robot": robot.name, "backend": backend, "steps": steps,
-                           "warmup": warmup, **py.pop("figures")}  # fmt: skip
+    # the timed step's constraint rows (the torque-rate rows are on by default)
+    cons = [type(c).__name__ for c in loop.controller.qp.constraints if c.n_rows]
+    out: dict[str, Any] = {"robot": robot.name, "backend": backend, "qp_constraints": cons,
+                           "steps": steps, "warmup": warmup, **py.pop("figures")}  # fmt: skip
     nat_out: dict[str, Any] = {}
     if backend == "native":
 
-        def twin(first: bool):  # each on its own QP: its own warm-start sequence
-            py_loop = build_loop(LoopSpec(robot=str(robot_name), law="dq", backend="python"),
-                                 robot=robot)  # fmt: skip
+        def twin(first: bool, rate: bool = True):  # each on its own QP: its own warm start
+            spec = LoopSpec(robot=str(robot_name), law="dq", backend="python", torque_rate=rate)
+            py_loop = build_loop(spec, robot=robot)
             return native_controller(py_loop.controller, unconstrained_first=first)
 
         nat_out = _native_figures(twin, robot, states, warmup, py["python_step_median"])
@@ -457,7 +461,9 @@ def _native_figures(twin: Any, robot: Any, states: tuple, warmup: int,
         fallbacks += int(i >= warmup and nat.last_fallback)
     sl = slice(warmup, total)
     every = _stats(n_every[sl])
-    sets = {name: timed_native_steps(twin(True), st)
+    # the torque-rate rows bound τ against the previous step's: only the closed loop is a
+    # trajectory; the perturbed and random sets' rows are unrelated states (rate rows off)
+    sets = {name: timed_native_steps(twin(True, rate=name == "closed_loop"), st)
             for name, st in state_sets(robot, *states).items()}  # fmt: skip
     per_set = {name: _set_figures(r, warmup) for name, r in sets.items()}
     rnd = per_set["random_bounds_active"]

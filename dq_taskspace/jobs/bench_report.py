@@ -28,6 +28,7 @@ def bench_table(out: dict[str, Any]) -> str:
         return f"{d['median']:9.1f} µs median  {d['p99']:9.1f} µs p99"
 
     rows = [
+        ("QP rows of the circle's timed steps", ", ".join(out.get("qp_constraints") or ())),
         ("whole control step, python", ms(out["python_step_us"])),
         ("  of which State (Pinocchio bridge)", ms(out["state_us"])),
         *[(f"  of which law {k}", ms(v)) for k, v in out["law_us"].items()],
