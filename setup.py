@@ -25,14 +25,28 @@ has already loaded (an editable install; the wrapper imports pinocchio first).
 
 ``DQ_TASKSPACE_NO_NATIVE=1`` skips the extension (a pure-Python install: the Python backend,
 with a warning when the native one is asked for).
+
+A build cache (:class:`CachedBuildExt`) keeps each compiled module under
+``~/.cache/dq-taskspace/native/<key>/`` (``DQ_TASKSPACE_BUILD_CACHE=DIR`` elsewhere, ``=0`` off),
+keyed by the SHA-256 of everything that goes into it: every source and header of
+``native/src``, this file, the compile and link commands (``CFLAGS`` and the like included) and
+the compiler's ``--version``, the Python ABI, and the versions of
+pin, coal, osqp, mujoco, pybind11 and cmeel-eigen in the build environment. A second install of
+the same sources against the same versions (``pip install .`` after ``pip install -e .``)
+copies the module instead of compiling it again; anything changed is a new key, a new compile.
+``build_ext --force`` and ``--dry-run`` never use it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import importlib.util
 import os
+import shutil
+import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 from setuptools import setup
@@ -126,4 +140,73 @@ def _extensions() -> list:
     ]
 
 
-setup(ext_modules=_extensions())
+_CACHE_VERSIONS = ("pin", "coal", "osqp", "mujoco", "pybind11", "cmeel-eigen")
+
+
+def _cache_dir() -> Path | None:
+    where = os.environ.get("DQ_TASKSPACE_BUILD_CACHE", "")
+    if where in ("0", "off", "no"):
+        return None
+    return Path(where) if where else Path.home() / ".cache" / "dq-taskspace" / "native"
+
+
+def _cache_key(ext, compiler: list[str]) -> str:
+    """SHA-256 of everything the module ``ext`` is built from (module doc)."""
+    h = hashlib.sha256()
+    src = Path("dq_taskspace") / "native" / "src"
+    # paths relative to the project (the same key from any clone), this file by its name
+    files = sorted({*map(Path, ext.sources), *(p for p in src.rglob("*") if p.is_file())})
+    for f in [*files, Path(__file__)]:
+        name = f.name if f == Path(__file__) else f.as_posix()
+        h.update(name.encode() + b"\0" + f.read_bytes() + b"\0")
+    for name in _CACHE_VERSIONS:
+        try:
+            h.update(f"{name}={importlib.metadata.version(name)}\0".encode())
+        except importlib.metadata.PackageNotFoundError:
+            h.update(f"{name}=-\0".encode())
+    h.update(f"{sys.version}\0{sysconfig.get_config_var('EXT_SUFFIX')}\0".encode())
+    h.update(repr((ext.name, ext.extra_compile_args, ext.define_macros, ext.libraries)).encode())
+    h.update(repr(compiler).encode())  # the compile and link commands, CFLAGS etc. included
+    try:
+        version = subprocess.run([compiler[0], "--version"], capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        version = b"unknown compiler"
+    h.update(version)
+    return h.hexdigest()[:32]
+
+
+def _cmdclass() -> dict:
+    if os.environ.get("DQ_TASKSPACE_NO_NATIVE", "") not in ("", "0"):
+        return {}
+    from pybind11.setup_helpers import build_ext
+
+    class CachedBuildExt(build_ext):
+        """``build_ext`` that copies a module compiled before from the same inputs (module
+        doc) instead of compiling it again, and stores each module it compiles."""
+
+        def build_extension(self, ext) -> None:
+            cache = _cache_dir()
+            if cache is None or self.force or self.dry_run:
+                super().build_extension(ext)
+                return
+            target = Path(self.get_ext_fullpath(ext.name))
+            key = _cache_key(ext, [*self.compiler.compiler_so, *self.compiler.linker_so])
+            cached = cache / key / target.name
+            if cached.is_file():
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(cached, target)
+                print(f"dq-taskspace: {ext.name} from the build cache {cached}")
+                return
+            super().build_extension(ext)
+            try:  # a cache that cannot be written is no error: the module is built
+                cached.parent.mkdir(parents=True, exist_ok=True)
+                tmp = cached.with_name(f".{cached.name}.{os.getpid()}")
+                shutil.copyfile(target, tmp)
+                os.replace(tmp, cached)
+            except OSError:
+                pass
+
+    return {"build_ext": CachedBuildExt}
+
+
+setup(ext_modules=_extensions(), cmdclass=_cmdclass())

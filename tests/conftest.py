@@ -14,6 +14,8 @@ robot.
 from __future__ import annotations
 
 import os
+import signal
+import warnings
 from collections.abc import Callable
 
 import pytest
@@ -52,3 +54,30 @@ def panda(shipped_robot) -> Robot:
 def robot(request, shipped_robot) -> Robot:
     """Each shipped robot in turn (a parametrised fixture)."""
     return shipped_robot(request.param)
+
+
+# -- test hygiene --------------------------------------------------------------------------------
+
+_HELD_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                      if hasattr(signal, n))  # fmt: skip
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers_restored(request):
+    """A test that leaves a signal handler changed in the test process (SIGINT ignored, say)
+    would change every child process started after it: a child inherits an ignored SIGINT, and
+    Python keeps it ignored, so a later test's Ctrl-C to its child would be lost. Each test's
+    handlers are put back as they were, and a change is a warning in the run's summary."""
+    before = {sig: signal.getsignal(sig) for sig in _HELD_SIGNALS}
+    yield
+    for sig, handler in before.items():
+        if signal.getsignal(sig) is not handler and handler is not None:
+            signal.signal(sig, handler)
+            warnings.warn(f"{request.node.nodeid} left the {signal.Signals(sig).name} handler "
+                          "changed (restored)", stacklevel=1)  # fmt: skip
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """The longest test (a wheel built and installed into an empty venv) first, so that on
+    ``-n 2`` it overlaps the rest of the suite instead of running alone at its end."""
+    items.sort(key=lambda item: 0 if item.nodeid.startswith("tests/test_install.py") else 1)

@@ -2,10 +2,13 @@
 then the CLI from another directory. The robot TOMLs must come from the wheel (package data),
 not from the clone or the working directory.
 
-Slow (a few minutes with a warm pip cache: the wheel compiles the native module): it builds the
-wheel and installs every dependency into an empty venv (no ``--system-site-packages``, so a
-dependency missing from pyproject.toml fails here). It tests the committed ``HEAD`` of this
-checkout (``git clone`` copies commits, not the working tree).
+Slow: it builds the wheel and installs every dependency into an empty venv (no
+``--system-site-packages``, so a dependency missing from pyproject.toml fails here). The wheel's
+native module comes from setup.py's build cache when this checkout's own install compiled the
+same sources against the same versions (CI: ``make test``'s ``pip install -e``), else it is
+compiled (a few minutes); either way it must load from site-packages and run the default track
+natively. It tests the committed ``HEAD`` of this checkout (``git clone`` copies commits, not
+the working tree).
 """
 
 from __future__ import annotations

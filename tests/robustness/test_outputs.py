@@ -54,6 +54,15 @@ def _sys_unwritable() -> bool:
 needs_unwritable_sys = pytest.mark.skipif(not _sys_unwritable(), reason="/sys is writable here")
 
 
+def _signal_status(pid: int) -> str:
+    """The SigIgn/SigCgt masks of ``pid`` (Linux ``/proc``), or '' elsewhere."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError:
+        return ""
+    return " ".join(line for line in lines if line.startswith(("SigIgn", "SigCgt")))
+
+
 def _interrupt_when_writing(proc: subprocess.Popen, out: Path, sig: int) -> None:
     """Send ``sig`` to ``proc`` the moment its first temporary file appears in ``out`` (the
     writing has begun); it must exit 130 (SIGINT) or 143 (SIGTERM) without a traceback."""
@@ -62,9 +71,10 @@ def _interrupt_when_writing(proc: subprocess.Popen, out: Path, sig: int) -> None
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.002)
+    status = _signal_status(proc.pid)  # what the child does with signals, for the message
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert proc.returncode == (130 if sig == signal.SIGINT else 143), f"{status}\n{err}"
     assert "Traceback" not in err
 
 

@@ -3,7 +3,8 @@
 controller's buffers ended in ``malloc_consolidate(): unaligned fastbin chunk``, exit 134/139).
 
 The races run in a subprocess (a crash must fail the test, not end the test session), 20 rounds
-each; every call either completes or raises :class:`~dq_taskspace.errors.Busy`.
+each (8 shorter ones on the Python loop); every call either completes or raises
+:class:`~dq_taskspace.errors.Busy`.
 """
 
 from __future__ import annotations
@@ -49,9 +50,11 @@ RACE = textwrap.dedent(
         for t in threads:
             t.join()
 
-    for _ in range(20):
+    # the Python loop is ~100x slower: fewer, shorter rounds still overlap its two calls
+    rounds, seconds = (20, 0.5) if backend == "native" else (8, 0.2)
+    for _ in range(rounds):
         loop = build_loop(LoopSpec(robot="panda", backend=backend))
-        race(lambda: loop.run(0.5), lambda: loop.run(0.5))
+        race(lambda: loop.run(seconds), lambda: loop.run(seconds))
         if backend == "native":
             ctrl = loop.controller
             q, v = loop.q0, np.zeros(loop.plant.nv)
@@ -72,8 +75,9 @@ def test_two_threads_on_one_loop_get_busy_never_a_crash(backend: str) -> None:
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     ok, busy = map(int, proc.stdout.split())
-    rounds = 20 * (2 if backend == "python" else 5)
-    assert ok + busy == rounds and ok >= 20  # each round: at least the first call ran
+    rounds = 8 * 2 if backend == "python" else 20 * 5
+    assert ok + busy == rounds and ok >= rounds // (2 if backend == "python" else 5)
+    # each round: at least the first call ran
 
 
 def test_busy_names_the_loop_and_the_controller() -> None:
