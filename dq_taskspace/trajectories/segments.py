@@ -94,7 +94,7 @@ class StraightLine(Trajectory):
         return self._xs
 
     def native_config(self) -> dict[str, Any]:
-        """The compiled core's keys of this piece (``native/src/reference/segments.hpp``
+        """The compiled core's keys of this piece (``native/src/trajectories/segments.hpp``
         StraightLine): duration ``T`` [s], start rotation ``q0``, body rotation vector ``phi``
         [rad], start ``t0`` and displacement ``delta`` [m] (base frame)."""
         self._native_own_maths(StraightLine)
@@ -284,7 +284,7 @@ class SegmentedTrajectory(Trajectory):
         return self._last.end
 
     def native_config(self) -> dict[str, Any]:
-        """The compiled core's reference keys (kind 6, ``native/src/reference/segments.hpp``):
+        """The compiled core's reference keys (kind 6, ``native/src/trajectories/segments.hpp``):
         the start pose ``seg_x0``, the last end pose ``seg_xend`` and ``seg_pieces``, one dict
         per piece: its ``start`` and ``end`` [s] and its own trajectory's keys (a curve's
         ``stop`` [s] too: it ramps out and stops). Raises

@@ -140,7 +140,7 @@ def test_obstacle_rows_give_the_same_torques_on_the_same_states(kind: str) -> No
     cp, cn = controller("python"), controller("native")
     assert type(cn).__name__ == "NativeController"
     active = 0
-    for t, q, v in zip(log.t[:-1:5], log.q[:-1:5], log.v[:-1:5], strict=True):
+    for t, q, v in zip(log.t[:-1:3], log.q[:-1:3], log.v[:-1:3], strict=True):
         tp = cp(float(t), cp.robot.state(q, v))
         tn = cn.step(float(t), q, v)
         rp, rn = cp.last_qp, cn.last_qp

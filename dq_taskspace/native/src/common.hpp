@@ -5,7 +5,7 @@
 //   geometry/dualquat.hpp      plain-double quaternion / dual-quaternion algebra (inline)
 //   robot/                     every Pinocchio call (the only folder that includes Pinocchio):
 //                              the arm (robot.*), its collision spheres (collision.*)
-//   reference/                 trajectory kinds (trajectory.*), the joint route (joint_route.*),
+//   trajectories/              trajectory kinds (trajectory.*), the joint route (joint_route.*),
 //                              a scenario's segmented reference (segments.*)
 //   laws/                      error terms and the law dispatch (law.*), one file per law
 //   control/                   observer, governor, the controller (one control step)

@@ -7,7 +7,7 @@
 
 #include <pybind11/stl.h>
 
-#include "reference/segments.hpp"
+#include "trajectories/segments.hpp"
 
 namespace dqt {
 
@@ -122,7 +122,7 @@ std::shared_ptr<WholeArmConfig> read_whole_arm(const py::dict& cfg) {
 }
 
 namespace {
-// the segmented reference (reference/segments.py SegmentedTrajectory.native_config)
+// the segmented reference (trajectories/segments.py SegmentedTrajectory.native_config)
 std::shared_ptr<Segments> read_segments(const py::dict& cfg) {
   auto sg = std::make_shared<Segments>();
   cfg_copy(cfg, "seg_x0", sg->x0, 8);

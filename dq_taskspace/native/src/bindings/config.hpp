@@ -6,7 +6,7 @@
 
 #include "control/controller.hpp"
 #include "laws/law.hpp"
-#include "reference/trajectory.hpp"
+#include "trajectories/trajectory.hpp"
 #include "robot/geometry.hpp"
 
 namespace dqt {

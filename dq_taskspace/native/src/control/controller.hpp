@@ -2,7 +2,7 @@
 //   State     RobotTerms::state (robot/robot.hpp): M, h, LOCAL J, body twist, J̇q̇, pose x;
 //   sign      the pose's sign kept continuous along the run;
 //   observer  the disturbance observer's bounded estimate taken off h (control/observer.hpp);
-//   reference the trajectory kind at t (reference/trajectory.hpp, joint_route.hpp);
+//   reference the trajectory kind at t (trajectories/trajectory.hpp, joint_route.hpp);
 //   governor  the reference governor and its posture-weight filter (control/governor.hpp);
 //   law       the task-space law's a* (laws/law.hpp);
 //   QP        the torque QP under its constraint objects (qp/torque_qp.hpp).
@@ -21,7 +21,7 @@
 #include "control/observer.hpp"
 #include "laws/law.hpp"
 #include "qp/torque_qp.hpp"
-#include "reference/trajectory.hpp"
+#include "trajectories/trajectory.hpp"
 
 namespace dqt {
 

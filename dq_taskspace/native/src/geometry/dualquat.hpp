@@ -1,5 +1,5 @@
 // Plain-double quaternion and dual-quaternion algebra of the compiled core (the formulas of
-// geometry/dualquat.py, laws/_kernel.py and reference/trajectory.py, in the same order of
+// geometry/dualquat.py, laws/_kernel.py and trajectories/trajectory.py, in the same order of
 // operations). Quaternions [w, x, y, z]; dual quaternions x = q + ε ½ t ∘ q as 8 doubles
 // [q; q°]; screws and twists [ω; v] (DESIGN.md §3). All inline, no allocation.
 #pragma once

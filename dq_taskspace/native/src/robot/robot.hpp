@@ -44,7 +44,7 @@ class RobotTerms {
   void aba(const double* q, const double* v, const double* tau, double* a);
   // forward kinematics to second order (own data): the EE pose at q, the LOCAL frame
   // velocity [ω; v] and the LOCAL spatial frame acceleration [ω̇; a] for (q, q̇, q̈)
-  // (reference/joint_route.py JointPath.__call__)
+  // (trajectories/joint_route.py JointPath.__call__)
   void motion(const double* q, const double* v, const double* a, double* x8, double* twist6, double* dtwist6);
   // q ⊕ dv on the configuration manifold
   void integrate(const double* q, const double* dv, double* q_out);

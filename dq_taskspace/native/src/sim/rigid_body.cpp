@@ -6,7 +6,7 @@
 
 #include "geometry/dualquat.hpp"
 #include "laws/law.hpp"
-#include "reference/trajectory.hpp"
+#include "trajectories/trajectory.hpp"
 
 namespace dqt {
 

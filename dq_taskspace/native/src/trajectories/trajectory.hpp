@@ -1,11 +1,11 @@
-// The Cartesian references (reference/trajectory.py): a pose held or reached by a minimum-jerk
+// The Cartesian references (trajectories/trajectory.py): a pose held or reached by a minimum-jerk
 // screw (pose), a line, a circle and a figure eight (planar), each time-warped by a minimum-jerk
 // speed ramp; the joint route's path (joint_route.hpp, kind TRAJ_JOINT) and a constant pose
 // (rigid_body.constant_reference). eval gives the reference pose x_d (8), its LOCAL body twist
 // [ω; v] (6) [rad/s, m/s] and the twist's derivative (6) [rad/s², m/s²] at t [s].
 //
 // A new trajectory kind: a TrajKind value and one branch in Trajectory::eval (trajectory.cpp)
-// with its own file; or, for a reference with state of its own (reference/segments.cpp), a
+// with its own file; or, for a reference with state of its own (trajectories/segments.cpp), a
 // ReferenceSource installed as Trajectory::source with kind TRAJ_SOURCE.
 #pragma once
 
@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "common.hpp"
-#include "reference/joint_route.hpp"
+#include "trajectories/joint_route.hpp"
 
 namespace dqt {
 

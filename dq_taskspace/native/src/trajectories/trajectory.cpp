@@ -1,5 +1,5 @@
-// The Cartesian references (trajectory.hpp), the formulas of reference/trajectory.py.
-#include "reference/trajectory.hpp"
+// The Cartesian references (trajectory.hpp), the formulas of trajectories/trajectory.py.
+#include "trajectories/trajectory.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
-// The segmented reference of a scenario (reference/segments.py): pieces placed end to end, each
+// The segmented reference of a scenario (trajectories/segments.py): pieces placed end to end, each
 // a reference of its own local time t − start, and the straight-line piece (StraightLine).
 //
-// A piece is one of the Cartesian kinds of reference/trajectory.hpp (pose: a move along the
+// A piece is one of the Cartesian kinds of trajectories/trajectory.hpp (pose: a move along the
 // screw, or a hold = a pose step to the start pose; circle and figure8 with their ramp-out and
 // stop) or a StraightLine. Before t = 0 the reference is the start pose at rest; from the end
 // of the last piece on, its end pose at rest; in between, the piece with the largest start
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "common.hpp"
-#include "reference/trajectory.hpp"
+#include "trajectories/trajectory.hpp"
 
 namespace dqt {
 

@@ -1,5 +1,5 @@
 // The joint route's path and its reference (joint_route.hpp).
-#include "reference/joint_route.hpp"
+#include "trajectories/joint_route.hpp"
 
 #include <cmath>
 

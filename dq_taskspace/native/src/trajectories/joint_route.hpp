@@ -1,4 +1,4 @@
-// The joint route's path (reference/joint_route.py JointPath): q(t) = q₀ + s(t) Δq, all joints
+// The joint route's path (trajectories/joint_route.py JointPath): q(t) = q₀ + s(t) Δq, all joints
 // on one time scaling s (half-sine acceleration phases, cruise, mirrored deceleration), and the
 // reference it gives: the forward kinematics of that path (pose, LOCAL twist and its derivative),
 // the pose's sign taken from a table of references along the path.

@@ -1,5 +1,5 @@
 // The segmented reference: see segments.hpp.
-#include "reference/segments.hpp"
+#include "trajectories/segments.hpp"
 
 #include <algorithm>
 #include <cstring>
