@@ -309,6 +309,13 @@ class NativeController:
                 raise InvalidInput(f"state_terms: bad (q, v): {_one_line(e)}",
                                    name="q") from None  # fmt: skip
 
+    def last_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The last step's QP row bounds ``(lower, upper)`` (m,) of ``l ≤ A q̈ ≤ u``, the
+        constraints' rows in the order of the Python twin's ``qp.constraints`` (for tests:
+        the core's rows against the Python ones)."""
+        with self.using() as core:
+            return core.last_bounds()
+
     def record_probe(self, on: bool = True) -> None:
         """Record the per-control-step probe (:meth:`probe`) in the following native
         :func:`simulate` runs; off by default (it keeps 25 bytes a control step)."""

@@ -112,3 +112,46 @@ def test_core_and_python_rated_rows_agree_on_the_drive() -> None:
         worst = max(worst, float(np.abs(tn - tp).max()))
     assert worst <= 1e-9
     assert py_ctrl.qp.active_counts["joint_limits"] > 0
+
+
+@pytest.mark.skipif(not native_available(), reason="native module unavailable")
+def test_core_rated_rows_equal_the_python_formula_near_and_far_from_the_limits() -> None:
+    """The core's joint rows under the rate (its test that skips the formula on joints far
+    from their limits, joint_limits.cpp rated()) against the Python formula on 600 states:
+    each joint's position drawn near its limits (within 0.1 rad, past them included) or
+    anywhere between, its velocity up to 1.2 v_max either way; the bounds equal to 1e-9
+    (relative), and both kinds of joint are met (rows below a_max and rows at it)."""
+    from dq_taskspace.control.controller import TaskSpaceController
+    from dq_taskspace.laws import make_law
+    from dq_taskspace.native import native_controller
+    from dq_taskspace.trajectories.trajectory import make_trajectory
+
+    robot = load_robot("panda")
+    law = make_law("dq", robot.config.kp, robot.config.kd)
+    traj = make_trajectory("circle", robot.ee_pose(robot.q_home))
+    qp = TorqueQP(robot, constraints=(*default_constraints(), TorqueRate()))
+    py_ctrl = TaskSpaceController(robot, law, traj, qp)
+    nat = native_controller(py_ctrl)
+    jl = qp.constraint("joint_limits")
+    r0 = 0
+    for c in qp.constraints:
+        if c is jl:
+            break
+        r0 += c.n_rows
+    n = robot.nv
+    rng = np.random.default_rng(7)
+    lo, hi = robot.q_lower, robot.q_upper
+    at_cap = below = 0
+    for k in range(600):
+        near = rng.random(n) < 0.5
+        edge = np.where(rng.random(n) < 0.5, lo, hi)
+        q = np.where(near, edge + rng.uniform(-0.1, 0.1, n), rng.uniform(lo, hi))
+        v = rng.uniform(-1.2, 1.2, n) * robot.v_limit
+        rows = jl.rows_at(robot.state(q, v))
+        nat.step(k * DT, q, v)
+        lower, upper = nat.last_bounds()
+        for mine, theirs in ((lower[r0 : r0 + n], rows.lower), (upper[r0 : r0 + n], rows.upper)):
+            np.testing.assert_allclose(mine, theirs, rtol=1e-9, atol=1e-9)
+        at_cap += int(np.sum(np.isclose(rows.upper, robot.accel_limit, rtol=0, atol=0)))
+        below += int(np.sum(rows.upper < robot.accel_limit))
+    assert at_cap > 500 and below > 500, (at_cap, below)

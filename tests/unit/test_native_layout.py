@@ -94,6 +94,7 @@ def test_the_tree_mirrors_the_package() -> None:
         "control/controller.cpp",
         "qp/osqp_api.cpp",
         "qp/torque_qp.cpp",
+        "qp/problem.cpp",
         "qp/constraints/torque_limits.cpp",
         "qp/constraints/joint_limits.cpp",
         "sim/closed_loop.cpp",

@@ -9,7 +9,7 @@
 //                              a scenario's segmented reference (segments.*)
 //   laws/                      error terms and the law dispatch (law.*), one file per law
 //   control/                   observer, governor, the controller (one control step)
-//   qp/                        the OSQP C API (osqp_api.*), the torque QP (torque_qp.*) and its
+//   qp/                        the OSQP C API (osqp_api.*), the torque QP (torque_qp.*, its cost problem.cpp) and its
 //                              constraint objects (qp/constraints/: rows over q̈; torque and
 //                              joint limits, obstacles, torque rate)
 //   sim/                       the closed loop (closed_loop.*), the rigid body (rigid_body.*),

@@ -201,6 +201,12 @@ void expose_controller(py::module_& m) {
           },
           py::arg("t"), py::arg("q"), py::arg("v"))
       .def("reset", [](NativeController& nc) { nc.c.reset(); })
+      .def("last_bounds",
+           [](const NativeController& nc) {
+             const auto& qp = nc.c.qp();
+             return py::make_tuple(to_numpy(qp.lower().data(), qp.lower().size()),
+                                   to_numpy(qp.upper().data(), qp.upper().size()));
+           })
       .def(
           "hold_torque",
           [](NativeController& nc, std::optional<Arr> tau) {

@@ -93,6 +93,8 @@ class Controller {
   const Mat& M() const { return M_; }
   const Vec& h() const { return h_; }
   long lambda_switches() const { return law_.switches; }
+  // the last step's QP
+  const TorqueQP& qp() const { return *qp_; }
   // the observer's memory (MomentumObserver.memory / restore)
   Observer& observer() { return obs_; }
   const Observer& observer() const { return obs_; }

@@ -34,8 +34,9 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   unconstrained_first_ = cfg.unconstrained_first;
   active_set_ = cfg.active_set;
   for (int i = 0; i < 6; ++i) sw_[i] = std::sqrt(cfg.task_weight[i]);
-  unit_w_ = true;
-  for (int i = 0; i < 6; ++i) unit_w_ = unit_w_ && cfg.task_weight[i] == 1.0;
+  sqrt_w_tau_ = std::sqrt(cfg.w_tau);
+  std::fill(G_, G_ + GP_LD * NMAX, 0.0);  // the padding rows stay 0
+  std::fill(g_, g_ + GP_LD, 0.0);
   // the constraint objects, stacked in this order
   cons_.push_back(std::make_unique<TorqueLimits>(tau_lim_));
   cons_.push_back(std::make_unique<JointLimits>(vec_of(cfg.q_lower), vec_of(cfg.q_upper), vec_of(cfg.v_limit),
@@ -65,7 +66,6 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
     m_ += c->rows();
   }
   const int m = m_;
-  Jw_ = Mat::Zero(6, n);
   act_tol_ = -1e-6 * tau_lim_;
   l_ = Vec::Zero(m);
   u_ = Vec::Zero(m);
@@ -132,6 +132,7 @@ void TorqueQP::setup_osqp(const std::vector<std::pair<std::string, double>>& set
 
 void TorqueQP::reset() {
   fallbacks = solves = skipped = inaccurates = active_set_solves = 0;
+  have_chol_ = false;
   have_last_qdd_ = false;
   have_tau_prev_ = false;
   last_side_.setZero();
@@ -143,53 +144,6 @@ void TorqueQP::reset() {
                         static_cast<OSQPInt>(Ax_.size()));
   osqp_.update_rho(solver_, rho0_);
   osqp_.warm_start(solver_, zeros_.data(), zeros_.data());
-}
-
-// P, p of the stacked least squares (torque_qp.hpp) from its blocks, without forming G:
-//   P = (W½J)ᵀ(W½J) + w_τ M M + w_p I   (M symmetric),
-//   p = (W½J)ᵀ W½(J̇q̇ − a*) + w_τ M h + w_p (k_p (q − q_home) + k_d v − δ),
-// the upper triangle's dot products over contiguous columns, mirrored (a 20 × 7 GᵀG through
-// Eigen's product took 0.5 µs here, a quarter of the step outside Pinocchio); false when an
-// input is not finite (a NaN or ∞ in J, M, h, q, v, J̇q̇ or a* reaches a diagonal of P or p)
-bool TorqueQP::qp_data(const QPInput& in) {
-  return n_ == 7 ? qp_data_n<7>(in) : n_ == 6 ? qp_data_n<6>(in) : qp_data_n<0>(in);
-}
-
-// qp_data for n = N (N > 0: fixed-size columns, each dot product Eigen's vectorised, unrolled
-// sum; a quarter fewer instructions than plain loops) or the run-time n (N = 0)
-template <int N>
-bool TorqueQP::qp_data_n(const QPInput& in) {
-  constexpr int NE = N > 0 ? N : Eigen::Dynamic;
-  const int n = N > 0 ? N : n_;
-  const double wp = w_posture_ * in.posture_scale, wt = w_tau_;
-  Eigen::Matrix<double, 6, 1> r6;
-  for (int i = 0; i < 6; ++i) r6[i] = in.jdqd[i] - in.accel[i];
-  const double* Jd = in.J.data();  // 6 × n, column-major
-  if (!unit_w_) {
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < 6; ++i) Jw_(i, j) = in.J(i, j) * sw_[i];
-    for (int i = 0; i < 6; ++i) r6[i] *= sw_[i];
-    Jd = Jw_.data();
-  }
-  const Eigen::Map<const Eigen::Matrix<double, 6, NE>> J(Jd, 6, n);
-  const Eigen::Map<const Eigen::Matrix<double, NE, NE>> M(in.M.data(), n, n);
-  const Eigen::Map<const Eigen::Matrix<double, NE, 1>> h(in.h.data(), n);
-  double* P = P_.data();
-  double* p = p_.data();
-  double chk = 0.0;
-  for (int j = 0; j < n; ++j) {
-    for (int i = 0; i <= j; ++i) {
-      const double pij = J.col(i).dot(J.col(j)) + wt * M.col(i).dot(M.col(j));
-      P[i + n * j] = pij;
-      P[j + n * i] = pij;
-    }
-    P[j + n * j] += wp;
-    double post = posture_kp_ * (in.q[j] - q_home_[j]) + posture_kd_ * in.v[j];
-    if (in.posture_delta) post -= (*in.posture_delta)[j];  // the posture reference: q̈_post += δ
-    p[j] = J.col(j).dot(r6) + wt * M.col(j).dot(h) + wp * post;
-    chk += P[j + n * j] + p[j];
-  }
-  return std::isfinite(chk);
 }
 
 // every constraint's rows of this step into At_, l_, u_; false when one had a non-finite input
@@ -261,7 +215,11 @@ bool TorqueQP::unconstrained(long iters, double dt_s) {
 template <int N>
 bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const int n = N > 0 ? N : n_;
-  if (!chol<N>(P_.data(), n, n, cholP_)) return false;
+  if (!have_chol_) {  // P factored once a step (the closed form after OSQP reuses it)
+    chol_ok_ = chol<N>(P_.data(), n, n, cholP_);
+    have_chol_ = true;
+  }
+  if (!chol_ok_) return false;
   double* x = xr_.data();
   for (int i = 0; i < n; ++i) x[i] = -p_[i];
   chol_forward<N>(cholP_, n, x);
@@ -501,12 +459,13 @@ void TorqueQP::solve(const QPInput& in) {
   in_ = &in;
   ++solves;
   have_x0_ = false;
+  have_chol_ = false;
   if (!have_tau_prev_ && rate_step_.size()) {  // the first step: the gravity torque an arm at rest holds
     robot_.gravity(in.q, tau_prev_);
     for (int i = 0; i < n_; ++i) tau_prev_[i] = std::min(std::max(tau_prev_[i], -tau_lim_[i]), tau_lim_[i]);
     have_tau_prev_ = true;
   }
-  if (!qp_data(in)) {
+  if (!qp_matrix(in) || !qp_vector(in)) {
     fallback(ST_FB_NONFINITE, 0, 0, 0.0);
     return;
   }

@@ -78,12 +78,18 @@ class TorqueQP {
   }
 
   long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0, active_set_solves = 0;
+  // the last step's row bounds l ≤ A q̈ ≤ u (m each; the constraints' rows in their order)
+  const Vec& lower() const { return l_; }
+  const Vec& upper() const { return u_; }
 
  private:
   void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
-  bool qp_data(const QPInput& in);
+  bool qp_matrix(const QPInput& in);
+  bool qp_vector(const QPInput& in);
   template <int N>
-  bool qp_data_n(const QPInput& in);
+  bool qp_matrix_n(const QPInput& in);
+  template <int N>
+  bool qp_vector_n(const QPInput& in);
   bool constraint_rows(const QPInput& in);
   void mass_rows();
   template <typename VecT>
@@ -121,12 +127,18 @@ class TorqueQP {
   Vec tau_lim_, q_home_, act_tol_;
   double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, damp_ = 10;
   double sw_[6] = {};
-  bool unit_w_ = true, unconstrained_first_ = false, have_last_qdd_ = false, active_set_ = false;
+  // qp_matrix's G = [W½J; √w_τ M] and qp_vector's g = [W½(J̇q̇ − a*); √w_τ h], column by column, each
+  // padded to an even length with zeros (GP_LD rows: 6 + NMAX)
+  static constexpr int GP_LD = 6 + NMAX + (NMAX % 2);
+  alignas(16) double G_[GP_LD * NMAX];
+  alignas(16) double g_[GP_LD];
+  double sqrt_w_tau_ = 0.0;
+  bool unconstrained_first_ = false, have_last_qdd_ = false, active_set_ = false;
   Vec last_side_;  // the last solved step's active set (the active-set solve's warm start)
   // the torque-rate rows' bound τ̇_max Δt [N·m] (empty: no such rows) and the last command
   Vec rate_step_, tau_prev_;
   bool have_tau_prev_ = false;
-  Mat Jw_, P_, At_;  // W½ J (non-unit task weights), P, Aᵀ
+  Mat P_, At_;  // P, Aᵀ
   Vec p_, l_, u_, last_qdd_, x_osqp_, y_osqp_, xr_, tau_, qdd_, excess_, Mv_, Axv_, side_;
   Vec Mx_;                   // M q̈ of the closed form (the ROWS_MASS rows' A q̈)
   bool mass_rows_ = false;   // this step's M written into At_ for the ROWS_MASS rows
@@ -138,6 +150,8 @@ class TorqueQP {
   double cholP_[NMAX * NMAX] = {};  // P's, from the closed form (the active-set solve's)
   Vec x0_;                          // the unconstrained optimum −P⁻¹p of this step
   bool have_x0_ = false;
+  // P's Cholesky factor of this step in cholP_ (made once a step), and positive definite
+  bool have_chol_ = false, chol_ok_ = false;
   double schurV_[NMAX * NMAX] = {}, schurS_[NMAX * NMAX] = {}, schurL_[NMAX * NMAX] = {}, nu_[NMAX] = {},
          schurB_[NMAX] = {};  // the active-set solve's Schur form (schur_add)
   KMat K_;

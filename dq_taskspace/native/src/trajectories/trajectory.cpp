@@ -160,7 +160,7 @@ void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double
   const double rq[4] = {ca * cb, sa * cb, -sa * sb, ca * sb};
   double qd[4];
   qmul(q, rq, qd);
-  const double cB = std::cos(be), sB = std::sin(be);
+  const double cB = 1.0 - 2.0 * sb * sb, sB = 2.0 * sb * cb;  // cos β, sin β from β/2's (one sin/cos pair fewer)
   const double om[3] = {ald * cB, -ald * sB, bed};
   const double dom[3] = {aldd * cB - ald * bed * sB, -aldd * sB - ald * bed * cB, bedd};
   double v[3], ra[3], wv[3];

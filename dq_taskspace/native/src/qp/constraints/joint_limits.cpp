@@ -7,6 +7,10 @@
 
 namespace dqt {
 
+namespace {
+constexpr double FAST_MARGIN = 1e-9;  // rated()'s test: thresholds raised against round-off
+}  // namespace
+
 JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_limit, const Vec& accel_limit,
                          double dt, double margin, double braking_fraction, double max_braking,
                          const Vec& rate, double rate_fraction)
@@ -57,9 +61,28 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
   lim2_ = lim2;
   ab2_ = 0.5 * two_ab2;
   if (rate.size()) {
-    if (rate.size() != n || n > 16) throw std::invalid_argument("joint limits: torque rate size (n <= 16)");
+    if (rate.size() != n || n > NMAX) throw std::invalid_argument("joint limits: torque rate size (n <= NMAX)");
     jrate2_.resize(2 * n);
     jrate2_ << rate_fraction * rate, rate_fraction * rate;
+    // rated()'s test of the joints far from their limits, per row i (a = a_max, J = J_rs / rs):
+    // [a (1 + m), dt a (1 + m), a²/(2 J_rs) (1 + m), dt (a + a_b) (1 + m),
+    //  (a + a_b)²/(2 J_rs) (1 + m), a_b²/(2 J_rs)]
+    const double up = 1.0 + FAST_MARGIN;
+    fast_.resize(12 * n);
+    vceil_.resize(2 * n);
+    const int n2 = 2 * n;
+    for (int i = 0; i < n2; ++i) {
+      const double a = accel_limit[i % n], ab = ab2_[i], jr = jrate2_[i], aab = a + ab;
+      double* f = fast_.data() + i;  // six arrays of 2n (rated() reads them row by row)
+      f[0] = a * up;
+      f[n2] = dt * a * up;
+      f[2 * n2] = a * a / (2.0 * jr) * up;
+      f[3 * n2] = dt * aab * up;
+      f[4 * n2] = aab * aab / (2.0 * jr) * up;
+      f[5 * n2] = 0.5 * ab * ab / jr;
+      vceil_[i] = vlimk2_[i] * (dt * (1.0 - RATED_V_MARGIN));
+    }
+    kdt_ = k;
   }
 }
 
@@ -111,30 +134,68 @@ inline double phi(double e, double jerk, double dt) {
 }
 }  // namespace
 
+// The rows of one joint j (the upper side i = j, the lower i = n + j) whose both raw bounds
+// are at least a_max need no more than that: clipped() then gives u = −l = a_max whatever their
+// values (the braking branch needs u + (−l) < 0). Each of the three terms of q̈_hi (the
+// module's formula) is ≥ a_max when (a sufficient test, without a root or a division; the
+// thresholds are raised by FAST_MARGIN against round-off, so a state the test passes is inside
+// them by far more than the full formula's rounding):
+//   (max(d, 0)/dt − v)/dt ≥ a_max;
+//   φ(v_c − v) ≥ a_max  ⇔  v_c − v ≥ dt a_max + a_max²/(2J);
+//   ċ + φ(c − v) ≥ a_max  ⇐  ċ ≥ −a_b and c − v ≥ E = dt (a_max + a_b) + (a_max + a_b)²/(2J),
+//     c ≥ v + E  ⇔  v + E + a_b T/2 ≤ 0  or  (v + E + a_b T/2)² ≤ (a_b T/2)² + 2 a_b D.
+// The other joints (near a limit, or moving fast towards it) take the formula itself; the
+// bounds are the same as the formula's in every case (tests/unit/test_joint_limits_rate.py).
 bool JointLimits::rated(const QPState& s) {
-  const int n = n_;
+  const int n = n_, n2 = 2 * n;
   const double dt = dt_;
   double* d = work_.data() + 2 * n;
-  double rs[16];  // Σ_k |M_jk| per joint (n ≤ 16: the controller's joints)
-  for (int j = 0; j < n; ++j) {
-    double r = 0.0;
-    for (int k = 0; k < n; ++k) r += std::abs(s.M(j, k));
-    rs[j] = r;
+  // per row i (upper sides, then the mirrored lower): rs = Σ_k |M_jk|, q and v towards the
+  // limit, the test's margin (≥ 0: far); plain loops over arrays (vectorised)
+  double rs[2 * NMAX], q2[2 * NMAX], v2[2 * NMAX], far[2 * NMAX];
+  for (int j = 0; j < n; ++j) rs[j] = 0.0;
+  for (int k = 0; k < n; ++k) {  // M symmetric: the row sums are column sums, column by column
+    const double* mk = s.M.data() + static_cast<Eigen::Index>(n) * k;
+    for (int j = 0; j < n; ++j) rs[j] += std::abs(mk[j]);
   }
   double check = 0.0;
-  for (int i = 0; i < 2 * n; ++i) {
-    const int j = i < n ? i : i - n;
-    const double sg = i < n ? 1.0 : -1.0;
-    const double jerk = jrate2_[i] / rs[j], ab = ab2_[i];
-    const double q2 = sg * s.q[j], v2 = sg * s.v[j];
-    const double dist = lim2_[i] - q2;
-    const double half = 0.5 * ab * (ab / jerk);
-    const double c = std::sqrt(half * half + 2.0 * ab * std::max(dist - dt * v2, 0.0)) - half;
-    const double cdot = std::max(-ab * std::max(v2, 0.0) / (c + half), -ab);
-    const double vceil = vlimk2_[i] * (dt * (1.0 - RATED_V_MARGIN));
-    const double hi = std::min(phi(vceil - v2, jerk, dt), cdot + phi(c - v2, jerk, dt));
-    d[i] = std::min(hi, (std::max(dist, 0.0) / dt - v2) / dt);
-    check += d[i] * 0.0;
+  for (int j = 0; j < n; ++j) {
+    rs[n + j] = rs[j];
+    q2[j] = s.q[j];
+    q2[n + j] = -s.q[j];
+    v2[j] = s.v[j];
+    v2[n + j] = -s.v[j];
+    check += (s.q[j] + s.v[j] + rs[j]) * 0.0;  // a NaN or ∞ among them: not finite
+  }
+  const double* f0 = fast_.data();
+  const double *f1 = f0 + n2, *f2 = f1 + n2, *f3 = f2 + n2, *f4 = f3 + n2, *f5 = f4 + n2;
+  const double kdt = kdt_;
+  for (int i = 0; i < n2; ++i) {
+    const double dist = lim2_[i] - q2[i];
+    const double half = f5[i] * rs[i];  // a_b T/2
+    const double e3 = v2[i] + f3[i] + f4[i] * rs[i] + half;
+    const double D = std::max(dist - dt * v2[i], 0.0);
+    const double t1 = (std::max(dist, 0.0) * kdt - v2[i]) * kdt - f0[i];
+    const double t2 = vceil_[i] - v2[i] - (f1[i] + f2[i] * rs[i]);
+    const double t3 = std::max(-e3, (half * half + 2.0 * ab2_[i] * D) * (1.0 - FAST_MARGIN) - e3 * e3);
+    far[i] = std::min(std::min(t1, t2), t3);
+  }
+  for (int j = 0; j < n; ++j) {
+    if (far[j] >= 0.0 && far[n + j] >= 0.0) {
+      d[j] = amax_[j];
+      d[n + j] = amax_[j];
+      continue;
+    }
+    for (int i = j; i < n2; i += n) {
+      const double jerk = jrate2_[i] / rs[i], ab = ab2_[i];
+      const double dist = lim2_[i] - q2[i];
+      const double half = 0.5 * ab * (ab / jerk);
+      const double c = std::sqrt(half * half + 2.0 * ab * std::max(dist - dt * v2[i], 0.0)) - half;
+      const double cdot = std::max(-ab * std::max(v2[i], 0.0) / (c + half), -ab);
+      const double hi = std::min(phi(vceil_[i] - v2[i], jerk, dt), cdot + phi(c - v2[i], jerk, dt));
+      d[i] = std::min(hi, (std::max(dist, 0.0) / dt - v2[i]) / dt);
+      check += d[i] * 0.0;
+    }
   }
   return std::isfinite(check);
 }

@@ -44,7 +44,9 @@ class JointLimits : public Constraint {
   Vec work_;      // S s, then the bounds' work
   Vec vlimk2_, amax_, nbrake2_, nlo_;
   double dt_;
-  Vec lim2_, ab2_, jrate2_;  // the limits less the margin (signed), a_b and rate_fraction τ̇_max per side (2n)
+  Vec lim2_, ab2_, jrate2_;
+  Vec fast_, vceil_;  // rated()'s test of the joints far from their limits (6 per row), v_c per row
+  double kdt_ = 0.0;  // 1/dt  // the limits less the margin (signed), a_b and rate_fraction τ̇_max per side (2n)
 };
 
 }  // namespace dqt
