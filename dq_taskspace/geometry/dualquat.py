@@ -23,85 +23,16 @@ axes; each returns a new array. The functions do not validate (they are the hot 
 :class:`DualQuaternion` class validates at construction.
 """
 
-from dq_taskspace.geometry.algebra import (
-    Array,  # noqa: F401 (the arrays' type, kept importable)
-    cross,
-    derivative_from_twist,
-    dq_ad,
-    dq_conj,
-    dq_error,
-    dq_exp,
-    dq_exp_screw,
-    dq_from_pose7,
-    dq_from_rt,
-    dq_from_se3,
-    dq_from_xyzquat,
-    dq_from_xyzquat_list,
-    dq_inverse,
-    dq_log,
-    dq_log_screw,
-    dq_mul,
-    dq_norm,
-    dq_normalize,
-    dq_rotation,
-    dq_to_matrix,
-    dq_to_se3,
-    dq_to_xyzquat,
-    dq_transform_points,
-    dq_translation,
-    dq_translation_body,
-    dual_cross,
-    quat_conj,
-    quat_exp,
-    quat_from_matrix,
-    quat_log,
-    quat_mul,
-    quat_rotate,
-    quat_to_matrix,
-    rotation_angle,
-    sclerp,
-    special_dot,
-    twist_from_derivative,
-)
-from dq_taskspace.geometry.dual_quaternion import DualQuaternion
+# The face re-exports both modules' public names: their own ``__all__`` lists are the one place
+# those names are listed (``+=`` of a module's ``__all__`` is the form type checkers follow).
+from dq_taskspace.geometry import algebra as _algebra
+from dq_taskspace.geometry import dual_quaternion as _dual_quaternion
+from dq_taskspace.geometry.algebra import *  # noqa: F403 (the names of algebra.__all__)
+from dq_taskspace.geometry.algebra import Array  # noqa: F401 (the arrays' type, kept importable)
+from dq_taskspace.geometry.dual_quaternion import *  # noqa: F403 (DualQuaternion)
 
-__all__ = [
-    "DualQuaternion",
-    "cross",
-    "derivative_from_twist",
-    "dq_ad",
-    "dq_conj",
-    "dq_error",
-    "dq_exp",
-    "dq_exp_screw",
-    "dq_from_pose7",
-    "dq_from_rt",
-    "dq_from_se3",
-    "dq_from_xyzquat",
-    "dq_from_xyzquat_list",
-    "dq_inverse",
-    "dq_log",
-    "dq_log_screw",
-    "dq_mul",
-    "dq_norm",
-    "dq_normalize",
-    "dq_rotation",
-    "dq_to_matrix",
-    "dq_to_se3",
-    "dq_to_xyzquat",
-    "dq_transform_points",
-    "dq_translation",
-    "dq_translation_body",
-    "dual_cross",
-    "quat_conj",
-    "quat_exp",
-    "quat_from_matrix",
-    "quat_log",
-    "quat_mul",
-    "quat_rotate",
-    "quat_to_matrix",
-    "rotation_angle",
-    "sclerp",
-    "special_dot",
-    "twist_from_derivative",
-]
+__all__: list[str] = []
+__all__ += _dual_quaternion.__all__
+__all__ += _algebra.__all__
+# algebra's read-only-array helper is there for the class module, not part of this face
+__all__.remove("frozen")
