@@ -48,7 +48,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -56,6 +56,9 @@ from dq_taskspace._checks import integer, number_in
 from dq_taskspace.errors import InvalidInput, SimulationError
 from dq_taskspace.laws import ARM_LAWS, Law, law_class
 from dq_taskspace.sim.plant import PlantSpec
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dq_taskspace.jobs.loop import LoopSpec
 
 __all__ = [
     "SoakResult",
@@ -143,7 +146,8 @@ class SoakSpec:
     beyond the robot's ``torque_rate_limit`` is a failure of its target."""
 
     def __post_init__(self) -> None:
-        """Check every field (InvalidInput naming it)."""
+        """Check every field (InvalidInput naming it): the soak's own here, the loop's by
+        building :meth:`loop_spec` (as :class:`~dq_taskspace.jobs.track.TrackSpec` does)."""
         for name in ("minutes", "hold", "dt", "memory_limit_mb", "reach_tol_m", "reach_tol_rad"):
             number_in(getattr(self, name), name, 0.0, lo_open=True)
         for name in ("ramp", "margin", "min_height", "min_radius"):
@@ -160,17 +164,17 @@ class SoakSpec:
         law_class(self.law, choices=ARM_LAWS)
         for name in ("seed", "warmup_targets"):
             integer(getattr(self, name), name, 0)
-        from dq_taskspace.trajectories.joint_route import ROUTES
+        self.loop_spec()
 
-        if not isinstance(self.route, str) or self.route not in ROUTES:
-            raise InvalidInput(f"route: expected one of {', '.join(ROUTES)}, got {self.route!r}",
-                               name="route", value=self.route)  # fmt: skip
-        if not isinstance(self.observer, bool):
-            raise InvalidInput(f"observer: expected True or False, got {self.observer!r}",
-                               name="observer", value=self.observer)  # fmt: skip
-        if self.backend is not None and self.backend not in ("native", "python"):
-            raise InvalidInput(f"backend: expected native or python, got {self.backend!r}",
-                               name="backend", value=self.backend)  # fmt: skip
+    def loop_spec(self) -> LoopSpec:
+        """The closed loop of this soak (its reference is each target's, set when it is run)."""
+        from dq_taskspace.jobs.loop import LoopSpec
+
+        return LoopSpec(robot=self.robot, law=self.law, dt=self.dt, route=self.route,
+                        observer=self.observer, backend=self.backend,
+                        self_collision=self.self_collision, plant=self.plant,
+                        friction_compensation=self.friction_compensation,
+                        torque_rate=self.torque_rate)  # fmt: skip
 
     @property
     def law_name(self) -> str:
@@ -429,15 +433,11 @@ def run_soak(
     if not isinstance(spec, SoakSpec):
         raise InvalidInput(f"spec: expected a SoakSpec, got {spec!r}", name="spec", value=spec)
     from dq_taskspace.geometry.dualquat import dq_to_xyzquat
-    from dq_taskspace.jobs.loop import Loop, LoopSpec
+    from dq_taskspace.jobs.loop import Loop
     from dq_taskspace.robot.model import load_robot
 
     robot = load_robot(spec.robot)
-    loop_spec = LoopSpec(robot=spec.robot, law=spec.law, dt=spec.dt, route=spec.route,
-                         observer=spec.observer, backend=spec.backend,
-                         self_collision=spec.self_collision, plant=spec.plant,
-                         friction_compensation=spec.friction_compensation,
-                         torque_rate=spec.torque_rate)  # fmt: skip
+    loop_spec = spec.loop_spec()
     loop: Loop | None = None  # built on the first target, then retargeted (same law, QP and
     # observer: its estimate carries over from target to target, like the arm's state)
     rng = np.random.default_rng(spec.seed)
