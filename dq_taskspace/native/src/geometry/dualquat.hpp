@@ -186,13 +186,18 @@ inline void dq_log_screw(const double* x_in, double* xi) {
 }
 
 // laws/_kernel.py rotation_log
-inline void rotation_log(double qw, double qx, double qy, double qz, double* r) {
+// (half: when not null, the rotation angle's half atan2(|q_v|, |q_w|) [rad], from the same
+// atan2 where one was computed)
+inline void rotation_log(double qw, double qx, double qy, double qz, double* r, double* half = nullptr) {
   const double s = std::sqrt(qx * qx + qy * qy + qz * qz);
   double f;
   if (s < 1e-9) {
     f = qw > 0.0 ? 2.0 / qw : 0.0;
+    if (half) *half = std::atan2(s, std::abs(qw));
   } else {
-    f = 2.0 * std::atan2(s, qw) / s;
+    const double a = std::atan2(s, qw);
+    f = 2.0 * a / s;
+    if (half) *half = qw >= 0.0 ? a : 3.14159265358979323846 - a;  // atan2(s, −w) = π − atan2(s, w)
   }
   r[0] = f * qx;
   r[1] = f * qy;

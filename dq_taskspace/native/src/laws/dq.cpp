@@ -9,7 +9,7 @@
 namespace dqt {
 
 void dq_accel(const ErrorTerms& e, const double* kp, const double* kd, double delta, bool paper_sign, int& lam,
-              long& switches, double* acc) {
+              long& switches, double* acc, double* half) {
   const double k0 = kp[0], k1 = kp[1], k2 = kp[2], k3 = kp[3], k4 = kp[4], k5 = kp[5];
   const double d0 = kd[0], d1 = kd[1], d2 = kd[2], d3 = kd[3], d4 = kd[4], d5 = kd[5];
   double th[3];
@@ -19,8 +19,8 @@ void dq_accel(const ErrorTerms& e, const double* kp, const double* kd, double de
     lam = -lam;
     ++switches;
   }
-  if (lam > 0) rotation_log(e.qw, e.qx, e.qy, e.qz, th);
-  else rotation_log(-e.qw, -e.qx, -e.qy, -e.qz, th);
+  if (lam > 0) rotation_log(e.qw, e.qx, e.qy, e.qz, th, half);
+  else rotation_log(-e.qw, -e.qx, -e.qy, -e.qz, th, half);
   double g = 1.0;
   if (paper_sign && lam < 0) g = -1.0;
   acc[0] = e.u0 - (g * k0) * th[0] - d0 * e.we0;

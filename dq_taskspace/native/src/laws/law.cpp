@@ -82,8 +82,9 @@ ErrorTerms error_terms(const double* x, const double* tw, const double* xd, cons
 void Law::compute(const double* x, const double* tw, const double* xd, const double* twd, const double* dtwd,
                   double* acc, double& pos_err, double& rot_err) {
   const ErrorTerms e = error_terms(x, tw, xd, twd, dtwd);
+  double half = -1.0;  // the rotation error's half angle, when the law computed it
   if (kind == LAW_DQ) {
-    dq_accel(e, kp, kd, delta, paper_sign, lam, switches, acc);
+    dq_accel(e, kp, kd, delta, paper_sign, lam, switches, acc, &half);
   } else if (kind == LAW_SE3) {
     se3_accel(e, kp, kd, acc);
   } else if (kind == LAW_GEODESIC) {
@@ -92,7 +93,7 @@ void Law::compute(const double* x, const double* tw, const double* xd, const dou
     decoupled_accel(e, kp, kd, acc);
   }
   pos_err = std::sqrt(e.p0 * e.p0 + e.p1 * e.p1 + e.p2 * e.p2);
-  rot_err = 2.0 * std::atan2(std::sqrt(e.qx * e.qx + e.qy * e.qy + e.qz * e.qz), std::abs(e.qw));
+  rot_err = 2.0 * (half >= 0.0 ? half : std::atan2(std::sqrt(e.qx * e.qx + e.qy * e.qy + e.qz * e.qz), std::abs(e.qw)));
 }
 
 }  // namespace dqt

@@ -22,8 +22,9 @@ struct ErrorTerms {
 ErrorTerms error_terms(const double* x, const double* tw, const double* xd, const double* twd, const double* dtwd);
 
 // one law each (its own file); acc: the desired body-twist derivative (6)
+// (dq_accel's half: the rotation error's half angle atan2(|q_v|, |q_w|) [rad] of its logarithm)
 void dq_accel(const ErrorTerms& e, const double* kp, const double* kd, double delta, bool paper_sign, int& lam,
-              long& switches, double* acc);
+              long& switches, double* acc, double* half);
 void se3_accel(const ErrorTerms& e, const double* kp, const double* kd, double* acc);
 void geodesic_accel(const ErrorTerms& e, const double* x, const double* tw, const double* twd, const double* dtwd,
                     const double* kp, const double* kd, bool iso, double* acc);

@@ -63,6 +63,9 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   m_ = 0;
   for (const auto& c : cons_) {
     row0_.push_back(m_);
+    nrows_.push_back(c->rows());
+    kind_.push_back(c->rows_kind());
+    slot_.push_back(c->active_scalar());
     m_ += c->rows();
   }
   const int m = m_;
@@ -151,7 +154,7 @@ bool TorqueQP::constraint_rows(const QPInput& in) {
   const QPState s{in.M, in.h, in.J, in.q, in.v, tau_prev_.data()};
   mass_rows_ = false;
   for (size_t c = 0; c < cons_.size(); ++c) {
-    const int r0 = row0_[c], k = cons_[c]->rows();
+    const int r0 = row0_[c], k = nrows_[c];
     if (!cons_[c]->update(s, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0)) return false;
   }
   return true;
@@ -185,11 +188,11 @@ void TorqueQP::result(const Vec& tau, const Vec& qdd, int status, int osqp_statu
   os[S_SOLVE_TIME] = dt_s;
   os[S_FALLBACK] = fallback ? 1.0 : 0.0;
   // QPResult.active_constraints: the constraints with a row in the refined active set
-  for (const auto& c : cons_) os[c->active_scalar()] = 0.0;
+  for (const int slot : slot_) os[slot] = 0.0;
   if (!have_side) return;
   for (size_t c = 0; c < cons_.size(); ++c) {
-    for (int r = row0_[c]; r < row0_[c] + cons_[c]->rows(); ++r)
-      if (side_[r] != 0.0) os[cons_[c]->active_scalar()] = 1.0;
+    for (int r = row0_[c]; r < row0_[c] + nrows_[c]; ++r)
+      if (side_[r] != 0.0) os[slot_[c]] = 1.0;
   }
 }
 
@@ -240,7 +243,7 @@ bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   }
   if (!(emax <= 0.0)) return false;
   for (size_t c = 0; c < cons_.size(); ++c) {
-    const int r0 = row0_[c], k = cons_[c]->rows(), kind = cons_[c]->rows_kind();
+    const int r0 = row0_[c], k = nrows_[c], kind = kind_[c];
     const bool ok = kind == ROWS_MASS ? rows_met(Mx, l_.data() + r0, u_.data() + r0, k)
                     : kind == ROWS_IDENTITY
                         ? rows_met(x, l_.data() + r0, u_.data() + r0, k)

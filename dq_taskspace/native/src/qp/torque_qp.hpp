@@ -123,6 +123,7 @@ class TorqueQP {
   int n_ = 0, m_ = 0;  // variables, stacked rows
   std::vector<std::unique_ptr<Constraint>> cons_;
   std::vector<int> row0_;  // first row of each constraint
+  std::vector<int> nrows_, kind_, slot_;  // each constraint's rows(), rows_kind(), active_scalar() (fixed)
   const QPInput* in_ = nullptr;
   Vec tau_lim_, q_home_, act_tol_;
   double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, damp_ = 10;

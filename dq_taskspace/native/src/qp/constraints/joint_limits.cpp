@@ -146,8 +146,11 @@ inline double phi(double e, double jerk, double dt) {
 //     c ≥ v + E  ⇔  v + E + a_b T/2 ≤ 0  or  (v + E + a_b T/2)² ≤ (a_b T/2)² + 2 a_b D.
 // The other joints (near a limit, or moving fast towards it) take the formula itself; the
 // bounds are the same as the formula's in every case (tests/unit/test_joint_limits_rate.py).
-bool JointLimits::rated(const QPState& s) {
-  const int n = n_, n2 = 2 * n;
+bool JointLimits::rated(const QPState& s) { return n_ == 7 ? rated_n<7>(s) : rated_n<0>(s); }
+
+template <int N>
+bool JointLimits::rated_n(const QPState& s) {
+  const int n = N > 0 ? N : n_, n2 = 2 * n;
   const double dt = dt_;
   double* d = work_.data() + 2 * n;
   // per row i (upper sides, then the mirrored lower): rs = Σ_k |M_jk|, q and v towards the

@@ -36,6 +36,8 @@ class JointLimits : public Constraint {
  private:
   void bounds(double* u);  // TorqueQP._accel_bounds: q̈_hi into u, −q̈_lo into nlo_
   bool rated(const QPState& s);  // the raw bounds under a bounded torque rate into work_'s d (false: not finite)
+  template <int N>
+  bool rated_n(const QPState& s);  // rated for n = N (N > 0: fixed trip counts) or the run-time n (N = 0)
   void clipped(double* u);       // the accel_limit cap and the braking demand (both paths)
 
   int n_;
@@ -44,9 +46,9 @@ class JointLimits : public Constraint {
   Vec work_;      // S s, then the bounds' work
   Vec vlimk2_, amax_, nbrake2_, nlo_;
   double dt_;
-  Vec lim2_, ab2_, jrate2_;
-  Vec fast_, vceil_;  // rated()'s test of the joints far from their limits (6 per row), v_c per row
-  double kdt_ = 0.0;  // 1/dt  // the limits less the margin (signed), a_b and rate_fraction τ̇_max per side (2n)
+  Vec lim2_, ab2_, jrate2_;  // the limits less the margin (signed), a_b and rate_fraction τ̇_max per side (2n)
+  Vec fast_, vceil_;  // rated()'s test of the joints far from their limits (six arrays of 2n), v_c per row
+  double kdt_ = 0.0;  // 1/dt
 };
 
 }  // namespace dqt
