@@ -26,6 +26,7 @@ from dq_taskspace.native import native_available, native_controller, unavailable
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "examples" / "scenarios").glob("*.toml"))
+SCENARIOS = ROOT / "tests" / "jobs" / "scenarios"
 TAU_TOL = 1e-9  # N·m, as tests/unit/test_native.py
 
 if not native_available():
@@ -35,8 +36,9 @@ if not native_available():
     pytest.skip(f"native module unavailable: {unavailable_reason()}", allow_module_level=True)
 
 # one short scenario per obstacle shape, each pressing the hand against its obstacle (the
-# reference goes into the margin: the rows are active for part of the run)
-SHAPES = {
+# reference goes into the margin: the rows are active for part of the run): its obstacle and
+# segments (robot panda, settle 0.2 s) or a whole scenario file of the tests' own
+SHAPES: dict[str, str | Path] = {
     "plane": """
         [[obstacle]]
         kind = "plane"
@@ -47,17 +49,7 @@ SHAPES = {
         offset = [0.2, 0.0, 0.0]
         duration = 1.0
         """,
-    "sphere": """
-        [[obstacle]]
-        kind = "sphere"
-        center = [0.55, 0.0, 0.28]
-        radius = 0.08
-        margin = 0.02
-        [[segment]]
-        kind = "move"
-        target = [0.55, 0.0, 0.30, 0.0, 1.0, 0.0, 0.0]
-        duration = 1.0
-        """,
+    "sphere": SCENARIOS / "near_ball.toml",  # a file: tests/viz/test_picture.py draws it
     "box": """
         [[obstacle]]
         kind = "box"
@@ -75,10 +67,13 @@ SHAPES = {
 
 
 def shape_spec(kind: str):
-    from dq_taskspace.jobs.run import parse_scenario
+    from dq_taskspace.jobs.run import load_scenario, parse_scenario
 
+    shape = SHAPES[kind]
+    if isinstance(shape, Path):
+        return load_scenario(shape)
     text = 'robot = "panda"\nsettle = 0.2\nname = "' + kind + '"\n'
-    return parse_scenario(text + "\n".join(x.strip() for x in SHAPES[kind].splitlines()))
+    return parse_scenario(text + "\n".join(x.strip() for x in shape.splitlines()))
 
 
 @functools.cache

@@ -5,35 +5,22 @@ end."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dq_taskspace.cli import main
 
-SCENARIO = """robot = "panda"
-settle = 0.2
-name = "near_ball"
-[[obstacle]]
-kind = "sphere"
-name = "ball"
-center = [0.55, 0.0, 0.28]
-radius = 0.08
-margin = 0.02
-[[segment]]
-kind = "move"
-target = [0.55, 0.0, 0.30, 0.0, 1.0, 0.0, 0.0]
-duration = 1.0
-"""
+#: the hand sent into a ball (a file shared with tests/unit/test_native_scenario.py)
+SCENARIO = Path(__file__).resolve().parents[1] / "jobs" / "scenarios" / "near_ball.toml"
 
 
 def test_run_picture_shows_the_closest_approach(tmp_path, capsys) -> None:
     from PIL import Image
 
-    f = tmp_path / "near_ball.toml"
-    f.write_text(SCENARIO)
     png, js = tmp_path / "scene.png", tmp_path / "run.json"
-    argv = ["run", str(f), "--out", str(tmp_path / "out"), "--no-plots", "--no-scene",
+    argv = ["run", str(SCENARIO), "--out", str(tmp_path / "out"), "--no-plots", "--no-scene",
             "--quiet", "--json", str(js), "--picture", str(png), "--hulls"]  # fmt: skip
     assert main(argv) == 0
     out = json.loads(js.read_text())
@@ -51,7 +38,7 @@ def test_run_picture_shows_the_closest_approach(tmp_path, capsys) -> None:
     from dq_taskspace.viz.picture import closest_approaches
 
     log = np.load(tmp_path / "out" / "run.npz")
-    spec = load_scenario(f)
+    spec = load_scenario(SCENARIO)
     (ap,) = closest_approaches(load_robot("panda"), [o.obstacle() for o in spec.obstacles],
                                log["t"], log["q"])  # fmt: skip
     assert ap.obstacle == "ball" and ap.link == out["closest_obstacle"]["link"]
