@@ -168,7 +168,7 @@ def write_picture(robot: Any, t: Any, q: Any, path: str | os.PathLike[str], *,
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from dq_taskspace.robot.geometry import ArmGeometry
-    from dq_taskspace.viz.video import arm_points
+    from dq_taskspace.viz.video import arm_axes, arm_points
 
     path = Path(path)
     if path.suffix.lower() != ".png":
@@ -181,24 +181,13 @@ def write_picture(robot: Any, t: Any, q: Any, path: str | os.PathLike[str], *,
     ends = [r for r in ends if r not in {a.row for a in approaches}]
     ee = arm_points(robot, q[:: max(1, len(q) // 1500)])[:, -1]
     poses = arm_points(robot, q[[*ends, *(a.row for a in approaches), 0]])
-    lo = np.minimum(poses.min((0, 1)), ee.min(0))
-    hi = np.maximum(poses.max((0, 1)), ee.max(0))
-    centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 0.15) * 1.05
-
-    fig = Figure(figsize=(6.4, 5.2), dpi=110)
-    ax = fig.add_subplot(projection="3d")
-    for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
-        set_lim(c - half, c + half)
-    ax.set_box_aspect((1, 1, 1))
     azim = -60.0
     side = [a for a in approaches if math.hypot(a.normal[0], a.normal[1]) > 0.5]
     if side:  # look along the surface of the closest side approach, so its gap shows
         n = min(side, key=lambda a: a.distance_m).normal
         azim = math.degrees(math.atan2(n[1], n[0])) - 75.0
-    ax.view_init(elev=18, azim=azim)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    fig = Figure(figsize=(6.4, 5.2), dpi=110)
+    ax, centre, half = arm_axes(fig, [poses, ee], min_half=0.15, pad=1.05, elev=18, azim=azim)
     for ob in obstacles:
         _draw_obstacle(ax, ob.shape, centre, half)
     ax.plot(*ee.T, color="tab:blue", lw=2, label="end-effector path")

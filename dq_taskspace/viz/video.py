@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import shutil
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,15 @@ import numpy as np
 
 from dq_taskspace.errors import InvalidInput
 
-__all__ = ["MAX_FRAMES", "SUFFIXES", "arm_points", "check_video_path", "ffmpeg_exe", "write_video"]
+__all__ = [
+    "MAX_FRAMES",
+    "SUFFIXES",
+    "arm_axes",
+    "arm_points",
+    "check_video_path",
+    "ffmpeg_exe",
+    "write_video",
+]
 
 #: most frames a video gets (a longer run is sampled evenly)
 MAX_FRAMES = 600
@@ -76,6 +85,27 @@ def arm_points(robot: Any, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def arm_axes(fig: Any, points: Sequence[np.ndarray], *, min_half: float, pad: float,
+             elev: float, azim: float) -> tuple[Any, np.ndarray, float]:  # fmt: skip
+    """A 3-D axes on ``fig`` (a matplotlib Figure) for the arm, base frame, metres: an
+    equal-sided box centred on the bounding box of ``points`` (arrays of shape (..., 3) [m]),
+    half side ``max(half its largest extent, min_half) × pad`` [m], the axes labelled, the
+    camera at elevation ``elev`` and azimuth ``azim`` [deg]. Returns (axes, the box's centre
+    (3,) [m], its half side [m]); the video's and the picture's (:mod:`.picture`) set-up."""
+    lo = np.min([p.reshape(-1, 3).min(0) for p in points], axis=0)
+    hi = np.max([p.reshape(-1, 3).max(0) for p in points], axis=0)
+    centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, min_half) * pad
+    ax = fig.add_subplot(projection="3d")
+    for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        set_lim(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    return ax, centre, half
+
+
 def _frames(t: np.ndarray, fps: float) -> np.ndarray:
     """Log rows at ``fps`` of simulated time, at most :data:`MAX_FRAMES`, the last row last."""
     times = np.arange(t[0], t[-1], 1.0 / fps)
@@ -101,18 +131,8 @@ def write_video(robot: Any, t: Any, q: Any, path: str | os.PathLike[str], *, fps
     idx = _frames(t, fps)
     pts = arm_points(robot, q[idx])
     ee = arm_points(robot, q[:: max(1, len(q) // 2000)])[:, -1]
-    lo, hi = np.minimum(pts.min((0, 1)), ee.min(0)), np.maximum(pts.max((0, 1)), ee.max(0))
-    centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 0.1) * 1.1
-
     fig = Figure(figsize=(6.4, 4.8), dpi=100)
-    ax = fig.add_subplot(projection="3d")
-    for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
-        set_lim(c - half, c + half)
-    ax.set_box_aspect((1, 1, 1))
-    ax.view_init(elev=25, azim=-60)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    ax, _, _ = arm_axes(fig, [pts, ee], min_half=0.1, pad=1.1, elev=25, azim=-60)
     ax.plot(*ee.T, color="0.75", lw=1)
     (arm,) = ax.plot([], [], [], "-o", color="0.2", lw=3, ms=4)
     (trail,) = ax.plot([], [], [], color="tab:blue", lw=2)
