@@ -70,6 +70,10 @@ __all__ = [
     "soak_json",
 ]
 
+#: The soak's loop has a pose reference (so that every route applies, the joint route
+#: included); this one only stands for its kind: each target's pose replaces it when it is run.
+_ANY_POSE = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+
 #: Redraws of a target whose joint route ends in self-contact (then the last one is run).
 REDRAWS = 20
 #: Relative slack on the torque limits (as in :mod:`dq_taskspace.analysis.metrics`).
@@ -167,10 +171,12 @@ class SoakSpec:
         self.loop_spec()
 
     def loop_spec(self) -> LoopSpec:
-        """The closed loop of this soak (its reference is each target's, set when it is run)."""
-        from dq_taskspace.jobs.loop import LoopSpec
+        """The closed loop of this soak: its reference a pose target, each target's, set when
+        it is run (so that every route applies, the joint route included)."""
+        from dq_taskspace.jobs.loop import LoopSpec, ReferenceSpec
 
         return LoopSpec(robot=self.robot, law=self.law, dt=self.dt, route=self.route,
+                        reference=ReferenceSpec(kind="pose", target=_ANY_POSE),
                         observer=self.observer, backend=self.backend,
                         self_collision=self.self_collision, plant=self.plant,
                         friction_compensation=self.friction_compensation,

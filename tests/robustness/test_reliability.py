@@ -68,6 +68,19 @@ def test_short_soak_passes_and_reports_the_counts(tmp_path, capsys) -> None:
     assert mem["rss_baseline_mb"] > 0.0
 
 
+def test_soak_takes_the_joint_route_when_asked(tmp_path, capsys) -> None:
+    """``soak --route joint`` (refused before: its loop's reference was the default circle, for
+    which the joint route does not apply) routes every target by the joint route and passes."""
+    out = tmp_path / "soak.json"
+    code, _, err = _main(["soak", "--route", "joint", "--minutes", "0.05", "--hold", "1.5",
+                          "--ramp", "0.8", "--seed", "3", "--json", str(out), "--quiet"],
+                         capsys)  # fmt: skip
+    assert code == 0, err
+    data = json.loads(out.read_text())
+    assert data["passed"] is True and data["failures"] == []
+    assert data["targets"] == 2 and data["routes"] == {"screw": 0, "joint": 2}
+
+
 def test_soak_fails_with_exit_1_when_the_arm_cannot_hold_itself(tmp_path, capsys) -> None:
     """A Panda whose torque limits are 5 % of the model's (joint 4 needs 22 N·m at home, gets
     4.35 N·m) falls; the soak reports the joint-limit violations and exits 1."""
