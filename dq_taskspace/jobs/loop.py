@@ -63,7 +63,7 @@ from dq_taskspace.robot.model import Robot, load_robot
 from dq_taskspace.sim.arm import SimLog, Simulator, fault_models
 from dq_taskspace.sim.plant import ContactReport, PlantSpec
 from dq_taskspace.trajectories.joint_route import ROUTES, RouteChoice, choose_route
-from dq_taskspace.trajectories.trajectory import KINDS, PoseTarget, Trajectory, make_trajectory
+from dq_taskspace.trajectories.trajectory import KINDS, Trajectory, make_trajectory
 
 __all__ = ["Faults", "Loop", "LoopSpec", "ReferenceSpec", "build_loop", "run_loop"]
 
@@ -263,8 +263,7 @@ class LoopSpec:
             raise InvalidInput(f"route: expected one of {', '.join(ROUTES)}, got {self.route!r}",
                                name="route", value=self.route)  # fmt: skip
         if self.route == "joint" and not (
-            (isinstance(self.reference, ReferenceSpec) and self.reference.kind == "pose")
-            or isinstance(self.reference, PoseTarget)
+            isinstance(self.reference, ReferenceSpec) and self.reference.kind == "pose"
         ):
             raise InvalidInput("route: the joint route is for pose targets (--trajectory pose)",
                                name="route", value=self.route)  # fmt: skip

@@ -422,10 +422,10 @@ def _next_target(
 
     for _ in range(REDRAWS + 1):
         x_target = _sample_target(robot, rng, spec)
-        if loop is None:  # the first target: build the loop once
+        if loop is None:  # the first target: build the loop once (as given: routed below)
             first = PoseTarget(robot.ee_pose(q), x_target, ramp)
-            loop = build_loop(replace(loop_spec, reference=first), robot=robot)
-        loop = loop.route_to(q, x_target, ramp=ramp)
+            loop = build_loop(replace(loop_spec, reference=first, route="screw"), robot=robot)
+        loop = loop.route_to(q, x_target, ramp=ramp, route=spec.route)
         if selfcheck.route_clear(loop):
             break
         selfcheck.redrawn += 1

@@ -11,9 +11,9 @@ namespace dqt {
 //   G = [W½J; √w_τ M] ((6 + n) × n),  g = [W½(J̇q̇ − a*); √w_τ h],
 // G and g stored column by column with a zero row that pads each column to an even length
 // (GP_LD rows), so that every entry of P's upper triangle (mirrored) and of p is one
-// vectorised dot product over the padded column: qp_matrix (P, from the State alone), then
-// qp_vector (p, with a*). Each is false when an input is not finite (a NaN or ∞ in J, M, h, q
-// or v reaches P's diagonal or qp_matrix's check; in J̇q̇ or a*, p)
+// vectorised dot product over the padded column: qp_matrix (P, from the State and the posture
+// scale), then qp_vector (p, with a*). Each is false when an input is not finite (a NaN or ∞
+// in J, M, h, q or v reaches P's diagonal or qp_matrix's check; in J̇q̇ or a*, p)
 bool TorqueQP::qp_matrix(const QPInput& in) {
   return n_ == 7 ? qp_matrix_n<7>(in) : n_ == 6 ? qp_matrix_n<6>(in) : qp_matrix_n<0>(in);
 }

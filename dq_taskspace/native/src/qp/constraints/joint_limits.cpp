@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace dqt {
@@ -157,7 +158,7 @@ bool JointLimits::rated_n(const QPState& s) {
   // limit, the test's margin (≥ 0: far); plain loops over arrays (vectorised)
   double rs[2 * NMAX], q2[2 * NMAX], v2[2 * NMAX], far[2 * NMAX];
   for (int j = 0; j < n; ++j) rs[j] = 0.0;
-  for (int k = 0; k < n; ++k) {  // M symmetric: the row sums are column sums, column by column
+  for (int k = 0; k < n; ++k) {  // the row sums, column by column (mk[j] = M(j, k))
     const double* mk = s.M.data() + static_cast<Eigen::Index>(n) * k;
     for (int j = 0; j < n; ++j) rs[j] += std::abs(mk[j]);
   }
@@ -181,7 +182,10 @@ bool JointLimits::rated_n(const QPState& s) {
     const double t1 = (std::max(dist, 0.0) * kdt - v2[i]) * kdt - f0[i];
     const double t2 = vceil_[i] - v2[i] - (f1[i] + f2[i] * rs[i]);
     const double t3 = std::max(-e3, (half * half + 2.0 * ab2_[i] * D) * (1.0 - FAST_MARGIN) - e3 * e3);
-    far[i] = std::min(std::min(t1, t2), t3);
+    // a row of M of (near) zero sum: J = τ̇/rs overflows and the formula gives NaN, reported
+    // by the check below as before; such a joint is never "far"
+    const double big = rs[i] * std::numeric_limits<double>::max() > jrate2_[i] ? 0.0 : -1.0;
+    far[i] = std::min(std::min(std::min(t1, t2), t3), big);
   }
   for (int j = 0; j < n; ++j) {
     if (far[j] >= 0.0 && far[n + j] >= 0.0) {
