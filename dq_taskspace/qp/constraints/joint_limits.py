@@ -257,7 +257,9 @@ class JointLimits(Constraint):
 
 def _phi(e: np.ndarray, jerk: np.ndarray, dt: float) -> np.ndarray:
     """The largest ``q̈`` [rad/s²] from which ``q̈`` ramps to 0 at ``jerk`` [rad/s³] before a
-    velocity margin ``e`` [rad/s] is used up, ``J (−dt + sqrt(dt² + 2 e / J))``; ``e / dt``
-    (one-period braking) when ``e < 0``."""
-    pos = jerk * (np.sqrt(dt * dt + 2.0 * np.maximum(e, 0.0) / jerk) - dt)
+    velocity margin ``e`` [rad/s] is used up, ``J (−dt + sqrt(dt² + 2 e / J))``, computed as
+    ``2 e / (dt + sqrt(dt² + 2 e / J))`` (the same value without the cancellation of the first
+    form when ``2 e / J ≪ dt²``); ``e / dt`` (one-period braking) when ``e < 0``."""
+    ep = np.maximum(e, 0.0)
+    pos = 2.0 * ep / (dt + np.sqrt(dt * dt + 2.0 * ep / jerk))
     return np.where(e > 0.0, pos, e / dt)

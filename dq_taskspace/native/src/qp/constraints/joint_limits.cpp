@@ -129,9 +129,11 @@ void JointLimits::bounds(double* u) {
 }
 
 namespace {
-// φ(e): the largest q̈ from which q̈ ramps to 0 at jerk J before the velocity margin e is used up
+// φ(e): the largest q̈ from which q̈ ramps to 0 at jerk J before the velocity margin e is used
+// up, J (√(dt² + 2e/J) − dt) written 2e / (dt + √(dt² + 2e/J)) (the same value without the
+// cancellation of the first form when 2e/J ≪ dt²; e/dt as J → ∞)
 inline double phi(double e, double jerk, double dt) {
-  return e > 0.0 ? jerk * (std::sqrt(dt * dt + 2.0 * e / jerk) - dt) : e / dt;
+  return e > 0.0 ? 2.0 * e / (dt + std::sqrt(dt * dt + 2.0 * e / jerk)) : e / dt;
 }
 }  // namespace
 
@@ -182,8 +184,8 @@ bool JointLimits::rated_n(const QPState& s) {
     const double t1 = (std::max(dist, 0.0) * kdt - v2[i]) * kdt - f0[i];
     const double t2 = vceil_[i] - v2[i] - (f1[i] + f2[i] * rs[i]);
     const double t3 = std::max(-e3, (half * half + 2.0 * ab2_[i] * D) * (1.0 - FAST_MARGIN) - e3 * e3);
-    // a row of M of (near) zero sum: J = τ̇/rs overflows and the formula gives NaN, reported
-    // by the check below as before; such a joint is never "far"
+    // a row of M of (near) zero sum: J = τ̇/rs overflows; such a joint is never "far" (it
+    // takes the formula, as the Python's does)
     const double big = rs[i] * std::numeric_limits<double>::max() > jrate2_[i] ? 0.0 : -1.0;
     far[i] = std::min(std::min(std::min(t1, t2), t3), big);
   }
