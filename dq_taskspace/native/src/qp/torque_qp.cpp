@@ -468,7 +468,7 @@ void TorqueQP::solve(const QPInput& in) {
     for (int i = 0; i < n_; ++i) tau_prev_[i] = std::min(std::max(tau_prev_[i], -tau_lim_[i]), tau_lim_[i]);
     have_tau_prev_ = true;
   }
-  if (!qp_matrix(in) || !qp_vector(in)) {
+  if (!qp_data(in)) {
     fallback(ST_FB_NONFINITE, 0, 0, 0.0);
     return;
   }

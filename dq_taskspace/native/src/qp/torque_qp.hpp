@@ -84,12 +84,9 @@ class TorqueQP {
 
  private:
   void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
-  bool qp_matrix(const QPInput& in);
-  bool qp_vector(const QPInput& in);
+  bool qp_data(const QPInput& in);
   template <int N>
-  bool qp_matrix_n(const QPInput& in);
-  template <int N>
-  bool qp_vector_n(const QPInput& in);
+  bool qp_data_n(const QPInput& in);
   bool constraint_rows(const QPInput& in);
   void mass_rows();
   template <typename VecT>
@@ -128,7 +125,7 @@ class TorqueQP {
   Vec tau_lim_, q_home_, act_tol_;
   double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, damp_ = 10;
   double sw_[6] = {};
-  // qp_matrix's G = [W½J; √w_τ M] and qp_vector's g = [W½(J̇q̇ − a*); √w_τ h], column by column, each
+  // qp_data's G = [W½J; √w_τ M] and g = [W½(J̇q̇ − a*); √w_τ h], column by column, each
   // padded to an even length with zeros (GP_LD rows: 6 + NMAX)
   static constexpr int GP_LD = 6 + NMAX + (NMAX % 2);
   alignas(16) double G_[GP_LD * NMAX];
