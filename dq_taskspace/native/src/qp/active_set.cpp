@@ -23,6 +23,10 @@ bool TorqueQP::active_set_solve() {
     chol_forward(cholP_, n_, x0_.data());
     chol_backward(cholP_, n_, x0_.data());
     have_x0_ = true;
+    have_cholP_ = true;
+  } else if (!have_cholP_) {  // the closed form's LDLᵀ factor as L diag(√D)
+    ldlt_to_chol(ldlL_, ldlDinv_, n_, cholP_);
+    have_cholP_ = true;
   }
   side_ = last_side_;
   if (!active_set_loop(4 * n_)) return false;

@@ -60,4 +60,72 @@ inline void chol_backward(const double* L, int n_rt, double* x) {  // Lᵀ x ←
   }
 }
 
+// The LDLᵀ factor of the n × n symmetric A (column-major, leading dimension lda; its lower
+// triangle is read): the unit lower L (strictly lower part, row-major, row stride NMAX) and
+// dinv = 1 / D, with the forward solve fused in: z ← L⁻¹ z. False when a pivot D_i is not > 0
+// (as chol: A not positive definite). The closed form's kernel: no square root, and the rows'
+// dependency chain (a pivot's reciprocal, then the next row's terms) is about half chol's.
+// N as chol's.
+template <int N = 0>
+inline bool ldlt(const double* A, int lda, int n_rt, double* L, double* dinv, double* z) {
+  const int n = N > 0 ? N : n_rt;
+  double u[NMAX];  // row i of L D
+#pragma GCC unroll 12
+  for (int i = 0; i < n; ++i) {
+    double* Li = L + i * NMAX;
+#pragma GCC unroll 12
+    for (int j = 0; j < i; ++j) {
+      const double* Lj = L + j * NMAX;
+      double s = A[i + j * lda];
+      for (int k = 0; k < j; ++k) s -= u[k] * Lj[k];
+      u[j] = s;
+      Li[j] = s * dinv[j];
+    }
+    double d = A[i + i * lda], zi = z[i];
+    for (int k = 0; k < i; ++k) {
+      d -= u[k] * Li[k];
+      zi -= Li[k] * z[k];
+    }
+    if (!(d > 0.0)) return false;
+    dinv[i] = 1.0 / d;
+    z[i] = zi;
+  }
+  return true;
+}
+
+template <int N = 0>
+inline void ldlt_forward(const double* L, int n_rt, double* z) {  // z ← L⁻¹ z (unit L)
+  const int n = N > 0 ? N : n_rt;
+#pragma GCC unroll 12
+  for (int i = 1; i < n; ++i) {
+    const double* Li = L + i * NMAX;
+    double s = z[i];
+    for (int k = 0; k < i; ++k) s -= Li[k] * z[k];
+    z[i] = s;
+  }
+}
+
+// x ← L⁻ᵀ D⁻¹ z (the newest x_k last in each row's sum: one multiply-subtract per row on the
+// dependency chain)
+template <int N = 0>
+inline void ldlt_backward(const double* L, const double* dinv, int n_rt, double* x) {
+  const int n = N > 0 ? N : n_rt;
+#pragma GCC unroll 12
+  for (int i = n - 1; i >= 0; --i) {
+    double s = x[i] * dinv[i];
+    for (int k = n - 1; k > i; --k) s -= L[k * NMAX + i] * x[k];
+    x[i] = s;
+  }
+}
+
+// chol's factor of the same A from its LDLᵀ factor: L diag(√D), its diagonal 1 / √D_j
+inline void ldlt_to_chol(const double* L, const double* dinv, int n, double* C) {
+  double sd[NMAX];
+  for (int j = 0; j < n; ++j) sd[j] = std::sqrt(dinv[j]);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < i; ++j) C[i * NMAX + j] = L[i * NMAX + j] / sd[j];
+    C[i * NMAX + i] = sd[i];
+  }
+}
+
 }  // namespace dqt

@@ -212,28 +212,30 @@ bool TorqueQP::unconstrained(long iters, double dt_s) {
 }
 
 // unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = −P⁻¹p by
-// P's Cholesky factor (kept in cholP_ with q̈ in x0_: the active-set solve starts there), τ =
+// P's LDLᵀ factor (kept in ldlL_, ldlDinv_ with q̈ in x0_: the active-set solve starts there), τ =
 // M q̈ + h with M q̈ kept, the torque check without tolerance, then every constraint's rows: the
 // ROWS_MASS rows on M q̈, the ROWS_IDENTITY rows on q̈, the others by their feasible()
 template <int N>
 bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const int n = N > 0 ? N : n_;
-  if (!have_chol_) {  // P factored once a step (the closed form after OSQP reuses it)
-    chol_ok_ = chol<N>(P_.data(), n, n, cholP_);
-    have_chol_ = true;
-  }
-  if (!chol_ok_) return false;
   double* x = xr_.data();
   for (int i = 0; i < n; ++i) x[i] = -p_[i];
-  chol_forward<N>(cholP_, n, x);
-  chol_backward<N>(cholP_, n, x);
+  if (!have_chol_) {  // P factored once a step (the closed form after OSQP reuses it)
+    chol_ok_ = ldlt<N>(P_.data(), n, n, ldlL_, ldlDinv_, x);
+    have_chol_ = true;
+    have_cholP_ = false;
+  } else if (chol_ok_) {
+    ldlt_forward<N>(ldlL_, n, x);
+  }
+  if (!chol_ok_) return false;
+  ldlt_backward<N>(ldlL_, ldlDinv_, n, x);
   x0_ = xr_;
   have_x0_ = true;
   const double* M = in_->M.data();
   const double* h = in_->h.data();
   double* Mx = Mx_.data();
-  for (int i = 0; i < n; ++i) Mx[i] = M[i] * x[0];
-  for (int j = 1; j < n; ++j)
+  for (int i = 0; i < n; ++i) Mx[i] = M[i + n * (n - 1)] * x[n - 1];
+  for (int j = n - 2; j >= 0; --j)  // x_0, the backward solve's last, last
     for (int i = 0; i < n; ++i) Mx[i] += M[i + n * j] * x[j];
   double emax = -INF;
   for (int i = 0; i < n; ++i) {
@@ -463,6 +465,7 @@ void TorqueQP::solve(const QPInput& in) {
   ++solves;
   have_x0_ = false;
   have_chol_ = false;
+  have_cholP_ = false;
   if (!have_tau_prev_ && rate_step_.size()) {  // the first step: the gravity torque an arm at rest holds
     robot_.gravity(in.q, tau_prev_);
     for (int i = 0; i < n_; ++i) tau_prev_[i] = std::min(std::max(tau_prev_[i], -tau_lim_[i]), tau_lim_[i]);

@@ -145,11 +145,12 @@ class TorqueQP {
   std::vector<double> ones_, lo0_, hi0_;  // OSQP's placeholder data: P, A entries 1, l = −1, u = 1
   double rho0_ = 0.1;                     // ρ of the settings
   double chol_[NMAX * NMAX] = {};   // dposv's Cholesky factor, row-major
-  double cholP_[NMAX * NMAX] = {};  // P's, from the closed form (the active-set solve's)
+  double cholP_[NMAX * NMAX] = {};  // P's Cholesky factor (the active-set solve's)
+  double ldlL_[NMAX * NMAX] = {}, ldlDinv_[NMAX] = {};  // P's LDLᵀ factor (the closed form's)
   Vec x0_;                          // the unconstrained optimum −P⁻¹p of this step
   bool have_x0_ = false;
-  // P's Cholesky factor of this step in cholP_ (made once a step), and positive definite
-  bool have_chol_ = false, chol_ok_ = false;
+  // P's LDLᵀ factor of this step made (once a step), and P positive definite; cholP_ made
+  bool have_chol_ = false, chol_ok_ = false, have_cholP_ = false;
   double schurV_[NMAX * NMAX] = {}, schurS_[NMAX * NMAX] = {}, schurL_[NMAX * NMAX] = {}, nu_[NMAX] = {},
          schurB_[NMAX] = {};  // the active-set solve's Schur form (schur_add)
   KMat K_;
