@@ -37,15 +37,17 @@ inline bool chol(const double* A, int lda, int n_rt, double* L, double tol = 0.0
   return true;
 }
 
-template <int N = 0>
-inline void chol_forward(const double* L, int n_rt, double* y) {  // L y ← y
+// L y ← y (chol's factor: its diagonal holds 1 / L_jj) or, UNIT, the unit lower L y ← y
+// (ldlt's factor)
+template <int N = 0, bool UNIT = false>
+inline void chol_forward(const double* L, int n_rt, double* y) {
   const int n = N > 0 ? N : n_rt;
 #pragma GCC unroll 12
-  for (int i = 0; i < n; ++i) {
+  for (int i = UNIT ? 1 : 0; i < n; ++i) {
     const double* Li = L + i * NMAX;
     double s = y[i];
     for (int k = 0; k < i; ++k) s -= Li[k] * y[k];
-    y[i] = s * Li[i];
+    y[i] = UNIT ? s : s * Li[i];
   }
 }
 
@@ -91,18 +93,6 @@ inline bool ldlt(const double* A, int lda, int n_rt, double* L, double* dinv, do
     z[i] = zi;
   }
   return true;
-}
-
-template <int N = 0>
-inline void ldlt_forward(const double* L, int n_rt, double* z) {  // z ← L⁻¹ z (unit L)
-  const int n = N > 0 ? N : n_rt;
-#pragma GCC unroll 12
-  for (int i = 1; i < n; ++i) {
-    const double* Li = L + i * NMAX;
-    double s = z[i];
-    for (int k = 0; k < i; ++k) s -= Li[k] * z[k];
-    z[i] = s;
-  }
 }
 
 // x ← L⁻ᵀ D⁻¹ z (the newest x_k last in each row's sum: one multiply-subtract per row on the

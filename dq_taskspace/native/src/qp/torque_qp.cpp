@@ -211,26 +211,34 @@ bool TorqueQP::unconstrained(long iters, double dt_s) {
                                                              : unconstrained_n<0>(iters, dt_s);
 }
 
-// unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = −P⁻¹p by
-// P's LDLᵀ factor (kept in ldlL_, ldlDinv_ with q̈ in x0_: the active-set solve starts there), τ =
-// M q̈ + h with M q̈ kept, the torque check without tolerance, then every constraint's rows: the
-// ROWS_MASS rows on M q̈, the ROWS_IDENTITY rows on q̈, the others by their feasible()
+void TorqueQP::closed_form() { n_ == 7 ? closed_form_n<7>() : n_ == 6 ? closed_form_n<6>() : closed_form_n<0>(); }
+
+// the unconstrained optimum x0 = −P⁻¹p by P's LDLᵀ factor (ldlL_, ldlDinv_; made once a step:
+// chol_ok_ false when P is not positive definite), for n = N (N > 0: fixed trip counts) or the
+// run-time n (N = 0)
+template <int N>
+void TorqueQP::closed_form_n() {
+  const int n = N > 0 ? N : n_;
+  double* x = x0_.data();
+  for (int i = 0; i < n; ++i) x[i] = -p_[i];
+  chol_ok_ = ldlt<N>(P_.data(), n, n, ldlL_, ldlDinv_, x);
+  have_chol_ = true;
+  have_cholP_ = false;
+  if (chol_ok_) ldlt_backward<N>(ldlL_, ldlDinv_, n, x);
+  have_x0_ = chol_ok_;
+}
+
+// unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = x0 (the
+// active-set solve starts there too), τ = M q̈ + h with M q̈ kept, the torque check without
+// tolerance, then every constraint's rows: the ROWS_MASS rows on M q̈, the ROWS_IDENTITY rows on
+// q̈, the others by their feasible()
 template <int N>
 bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const int n = N > 0 ? N : n_;
-  double* x = xr_.data();
-  for (int i = 0; i < n; ++i) x[i] = -p_[i];
-  if (!have_chol_) {  // P factored once a step (the closed form after OSQP reuses it)
-    chol_ok_ = ldlt<N>(P_.data(), n, n, ldlL_, ldlDinv_, x);
-    have_chol_ = true;
-    have_cholP_ = false;
-  } else if (chol_ok_) {
-    ldlt_forward<N>(ldlL_, n, x);
-  }
+  if (!have_chol_) closed_form_n<N>();
   if (!chol_ok_) return false;
-  ldlt_backward<N>(ldlL_, ldlDinv_, n, x);
-  x0_ = xr_;
-  have_x0_ = true;
+  double* x = xr_.data();
+  for (int i = 0; i < n; ++i) x[i] = x0_[i];
   const double* M = in_->M.data();
   const double* h = in_->h.data();
   double* Mx = Mx_.data();
@@ -475,6 +483,9 @@ void TorqueQP::solve(const QPInput& in) {
     fallback(ST_FB_NONFINITE, 0, 0, 0.0);
     return;
   }
+  // the closed form first when it will be asked for: the dependency chain of its 7 × 7 solve
+  // then runs while the rows (which do not depend on it) are computed
+  if (unconstrained_first_ || active_set_) closed_form();
   if (!constraint_rows(in)) {  // finite data, rows not usable (torque_qp.py _rows_ok)
     fallback(ST_FB_BAD_ROWS, 0, 0, 0.0);
     return;

@@ -96,6 +96,9 @@ class TorqueQP {
   bool unconstrained(long iters, double dt_s);
   template <int N>
   bool unconstrained_n(long iters, double dt_s);
+  void closed_form();
+  template <int N>
+  void closed_form_n();
   double violation(const Vec& xr);
   void active_guess(const Vec& y);
   bool refine(const Vec& y);

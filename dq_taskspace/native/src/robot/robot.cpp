@@ -30,7 +30,8 @@ struct RobotTerms::Impl {
   pinocchio::FrameIndex fid = 0;
   Eigen::Matrix<double, 6, Eigen::Dynamic> Jp;
   Eigen::VectorXd zero;  // q̈ = 0
-  double sink = 0.0;     // pinocchio_calls' results, so that they are computed
+  double sink[12] = {};  // pinocchio_calls' frame velocity and acceleration, stored as state()
+                         // stores them (a result left unused would not be computed in full)
 
   // the kinematics and dynamics of state() in two passes: crba (WORLD convention) gives M (upper
   // triangle), oMi and the joint Jacobians; nonLinearEffects gives nle, the joint velocities v
@@ -212,9 +213,7 @@ void RobotTerms::pinocchio_calls(const double* q, const double* v, int which) {
   else impl_->terms(qm, vm);
   pinocchio::updateFramePlacement(m, d, fid);
   pinocchio::getFrameJacobian(m, d, fid, pinocchio::LOCAL, impl_->Jp);
-  const pinocchio::Motion vel = pinocchio::getFrameVelocity(m, d, fid, pinocchio::LOCAL);
-  const pinocchio::Motion acc = pinocchio::getFrameAcceleration(m, d, fid, pinocchio::LOCAL);
-  impl_->sink += vel.linear()[0] + acc.linear()[0] + impl_->Jp(0, 0);  // the results are used
+  frame_motion(m, d, fid, impl_->sink, impl_->sink + 6);
 }
 
 void RobotTerms::gravity(const double* q, Eigen::VectorXd& g) {
