@@ -44,14 +44,34 @@ bool TorqueQP::qp_data_n(const QPInput& in) {
   double* g = g_;
   const double* Jd = in.J.data();
   const double* Md = in.M.data();
+  if constexpr (N > 0) {
+    // two entries at a time (the dot products below load G in pairs: two 8-byte stores read
+    // back by one 16-byte load would not be forwarded from the store buffer)
+    using P2 = Eigen::Matrix<double, 2, 1>;
+    using A2 = Eigen::Map<P2, Eigen::Aligned16>;
+    const P2 w01(sw_[0], sw_[1]), w23(sw_[2], sw_[3]), w45(sw_[4], sw_[5]);
+    auto column = [&](double* Gj, const double* Jj, const double* Mj) {
+      A2{Gj} = Eigen::Map<const P2>(Jj).cwiseProduct(w01);
+      A2{Gj + 2} = Eigen::Map<const P2>(Jj + 2).cwiseProduct(w23);
+      A2{Gj + 4} = Eigen::Map<const P2>(Jj + 4).cwiseProduct(w45);
 #pragma GCC unroll 12
-  for (int j = 0; j < n; ++j) {
-    double* Gj = G + GP_LD * j;
-    for (int i = 0; i < 6; ++i) Gj[i] = Jd[6 * j + i] * sw_[i];
-    for (int k = 0; k < n; ++k) Gj[6 + k] = swt * Md[n * j + k];
+      for (int k = 0; k + 1 < N; k += 2) A2{Gj + 6 + k} = swt * Eigen::Map<const P2>(Mj + k);
+      if constexpr (N % 2 == 1) A2{Gj + 5 + N} = P2(swt * Mj[N - 1], 0.0);  // and the padding 0
+    };
+#pragma GCC unroll 12
+    for (int j = 0; j < N; ++j) column(G + GP_LD * j, Jd + 6 * j, Md + N * j);
+    const double r[6] = {in.jdqd[0] - in.accel[0], in.jdqd[1] - in.accel[1], in.jdqd[2] - in.accel[2],
+                         in.jdqd[3] - in.accel[3], in.jdqd[4] - in.accel[4], in.jdqd[5] - in.accel[5]};
+    column(g, r, in.h.data());
+  } else {
+    for (int j = 0; j < n; ++j) {
+      double* Gj = G + GP_LD * j;
+      for (int i = 0; i < 6; ++i) Gj[i] = Jd[6 * j + i] * sw_[i];
+      for (int k = 0; k < n; ++k) Gj[6 + k] = swt * Md[n * j + k];
+    }
+    for (int i = 0; i < 6; ++i) g[i] = (in.jdqd[i] - in.accel[i]) * sw_[i];
+    for (int k = 0; k < n; ++k) g[6 + k] = swt * in.h[k];
   }
-  for (int i = 0; i < 6; ++i) g[i] = (in.jdqd[i] - in.accel[i]) * sw_[i];
-  for (int k = 0; k < n; ++k) g[6 + k] = swt * in.h[k];
   double* P = P_.data();
   double* p = p_.data();
   double chk = 0.0;

@@ -242,9 +242,11 @@ bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const double* M = in_->M.data();
   const double* h = in_->h.data();
   double* Mx = Mx_.data();
-  for (int i = 0; i < n; ++i) Mx[i] = M[i + n * (n - 1)] * x[n - 1];
+  double mx[NMAX];  // a local sum (no aliasing with M: the loop over i vectorises)
+  for (int i = 0; i < n; ++i) mx[i] = M[i + n * (n - 1)] * x[n - 1];
   for (int j = n - 2; j >= 0; --j)  // x_0, the backward solve's last, last
-    for (int i = 0; i < n; ++i) Mx[i] += M[i + n * j] * x[j];
+    for (int i = 0; i < n; ++i) mx[i] += M[i + n * j] * x[j];
+  for (int i = 0; i < n; ++i) Mx[i] = mx[i];
   double emax = -INF;
   for (int i = 0; i < n; ++i) {
     tau_[i] = Mx[i] + h[i];
