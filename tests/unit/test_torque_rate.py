@@ -5,6 +5,7 @@ gravity torque, the compiled step equal to the Python one."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from dq_taskspace import InvalidInput
@@ -82,6 +83,40 @@ def test_core_and_numpy_rate_rows_give_the_same_torques() -> None:
     d = np.abs(tn - prev)[:-1]  # the last row holds the last command
     assert d.max() <= 1.0 + 1e-8
     assert (d.max(axis=1) > 1.0 - 1e-6).sum() > 10  # the rows were binding
+
+
+def test_core_makes_the_torque_type_rows_only_for_a_solve() -> None:
+    """The core's closed form tests its torque against the torque-type rows' bounds on τ
+    without making the rows; a step that needs a solve makes them. On the step target (solves
+    while the rate binds, then closed forms): after a solve the rows are the formulas',
+    −τ_max − h ≤ M q̈ ≤ τ_max − h and τ_prev ∓ τ̇_max Δt − h (to 1e-9 N·m), after a closed form
+    they read NaN (``last_bounds``); both kinds of step are met."""
+    loop = _step_loop("native")
+    nat, robot = loop.controller, load_robot("panda")
+    n, dt = robot.nv, loop.simulator.dt
+    q, v = robot.q_home.copy(), np.zeros(n)
+    tau_prev = robot.gravity(q)
+    data = robot.model.createData()
+    solved = closed = 0
+    for k in range(600):
+        skipped = nat.skipped_count
+        tau = nat.step(k * dt, q, v)
+        h = nat.state_terms(q, v)[5]
+        lower, upper = nat.last_bounds()
+        tl, tr = slice(0, n), slice(lower.size - n, lower.size)  # first and last constraints
+        if nat.skipped_count > skipped:
+            assert np.isnan(lower[tl]).all() and np.isnan(upper[tr]).all()
+            closed += 1
+        else:
+            np.testing.assert_allclose(lower[tl], -robot.tau_limit - h, atol=1e-9)
+            np.testing.assert_allclose(upper[tl], robot.tau_limit - h, atol=1e-9)
+            np.testing.assert_allclose(lower[tr], tau_prev - RATE * dt - h, atol=1e-9)
+            np.testing.assert_allclose(upper[tr], tau_prev + RATE * dt - h, atol=1e-9)
+            solved += 1
+        tau_prev = tau
+        v = v + dt * pin.aba(robot.model, data, q, v, tau)  # semi-implicit Euler
+        q = pin.integrate(robot.model, q, dt * v)
+    assert solved > 10 and closed > 10, (solved, closed)
 
 
 def test_a_loop_bounds_the_rate_by_default() -> None:

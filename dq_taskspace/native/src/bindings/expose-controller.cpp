@@ -203,9 +203,9 @@ void expose_controller(py::module_& m) {
       .def("reset", [](NativeController& nc) { nc.c.reset(); })
       .def("last_bounds",
            [](const NativeController& nc) {
-             const auto& qp = nc.c.qp();
-             return py::make_tuple(to_numpy(qp.lower().data(), qp.lower().size()),
-                                   to_numpy(qp.upper().data(), qp.upper().size()));
+             Vec lo, hi;
+             nc.c.qp().last_bounds(lo, hi);
+             return py::make_tuple(to_numpy(lo.data(), lo.size()), to_numpy(hi.data(), hi.size()));
            })
       .def(
           "hold_torque",

@@ -88,7 +88,6 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   excess_ = Vec::Zero(n);
   Mv_ = Vec::Zero(n);
   Axv_ = Vec::Zero(m);
-  Mx_ = Vec::Zero(n);
   side_ = Vec::Zero(m);
   last_side_ = Vec::Zero(m);
   act_.assign(m, 0);
@@ -149,15 +148,29 @@ void TorqueQP::reset() {
   osqp_.warm_start(solver_, zeros_.data(), zeros_.data());
 }
 
-// every constraint's rows of this step into At_, l_, u_; false when one had a non-finite input
-bool TorqueQP::constraint_rows(const QPInput& in) {
+// this step's rows into At_, l_, u_: of the torque-type (ROWS_MASS) constraints when tau_rows,
+// else of the others; false when one had a non-finite input
+bool TorqueQP::constraint_rows(const QPInput& in, bool tau_rows) {
   const QPState s{in.M, in.h, in.J, in.q, in.v, tau_prev_.data()};
-  mass_rows_ = false;
+  if (tau_rows) tau_rows_made_ = true;
+  else mass_rows_ = tau_rows_made_ = false;
   for (size_t c = 0; c < cons_.size(); ++c) {
+    if ((kind_[c] == ROWS_MASS) != tau_rows) continue;
     const int r0 = row0_[c], k = nrows_[c];
     if (!cons_[c]->update(s, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0)) return false;
   }
   return true;
+}
+
+void TorqueQP::last_bounds(Vec& lower, Vec& upper) const {
+  lower = l_;
+  upper = u_;
+  if (tau_rows_made_) return;
+  for (size_t c = 0; c < cons_.size(); ++c)
+    if (kind_[c] == ROWS_MASS) {
+      lower.segment(row0_[c], nrows_[c]).setConstant(NaN);
+      upper.segment(row0_[c], nrows_[c]).setConstant(NaN);
+    }
 }
 
 // the ROWS_MASS rows' Aᵀ = M of this step into At_ (once a step, before a solve reads At_)
@@ -229,9 +242,9 @@ void TorqueQP::closed_form_n() {
 }
 
 // unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = x0 (the
-// active-set solve starts there too), τ = M q̈ + h with M q̈ kept, the torque check without
-// tolerance, then every constraint's rows: the ROWS_MASS rows on M q̈, the ROWS_IDENTITY rows on
-// q̈, the others by their feasible()
+// active-set solve starts there too), τ = M q̈ + h, the torque check without tolerance, then
+// every constraint: the ROWS_MASS ones by their tau_feasible(τ) (their rows not made yet), the
+// ROWS_IDENTITY rows on q̈, the others by their feasible()
 template <int N>
 bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const int n = N > 0 ? N : n_;
@@ -241,22 +254,21 @@ bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   for (int i = 0; i < n; ++i) x[i] = x0_[i];
   const double* M = in_->M.data();
   const double* h = in_->h.data();
-  double* Mx = Mx_.data();
-  double mx[NMAX];  // a local sum (no aliasing with M: the loop over i vectorises)
+  double mx[NMAX];  // M q̈, a local sum (no aliasing with M: the loop over i vectorises)
   for (int i = 0; i < n; ++i) mx[i] = M[i + n * (n - 1)] * x[n - 1];
   for (int j = n - 2; j >= 0; --j)  // x_0, the backward solve's last, last
     for (int i = 0; i < n; ++i) mx[i] += M[i + n * j] * x[j];
-  for (int i = 0; i < n; ++i) Mx[i] = mx[i];
   double emax = -INF;
   for (int i = 0; i < n; ++i) {
-    tau_[i] = Mx[i] + h[i];
+    tau_[i] = mx[i] + h[i];
     excess_[i] = std::abs(tau_[i]) - tau_lim_[i];
     emax = std::max(emax, excess_[i]);
   }
   if (!(emax <= 0.0)) return false;
+  const QPState s{in_->M, in_->h, in_->J, in_->q, in_->v, tau_prev_.data()};
   for (size_t c = 0; c < cons_.size(); ++c) {
     const int r0 = row0_[c], k = nrows_[c], kind = kind_[c];
-    const bool ok = kind == ROWS_MASS ? rows_met(Mx, l_.data() + r0, u_.data() + r0, k)
+    const bool ok = kind == ROWS_MASS ? cons_[c]->tau_feasible(s, tau_.data())
                     : kind == ROWS_IDENTITY
                         ? rows_met(x, l_.data() + r0, u_.data() + r0, k)
                         : cons_[c]->feasible(xr_, At_.middleCols(r0, k), l_.data() + r0, u_.data() + r0);
@@ -488,7 +500,9 @@ void TorqueQP::solve(const QPInput& in) {
   // the closed form first when it will be asked for: the dependency chain of its 7 × 7 solve
   // then runs while the rows (which do not depend on it) are computed
   if (unconstrained_first_ || active_set_) closed_form();
-  if (!constraint_rows(in)) {  // finite data, rows not usable (torque_qp.py _rows_ok)
+  // finite data, rows not usable (torque_qp.py _rows_ok): the fallback; the torque-type rows
+  // only after a closed form that does not meet them (it tests τ against their bounds)
+  if (!constraint_rows(in, false)) {
     fallback(ST_FB_BAD_ROWS, 0, 0, 0.0);
     return;
   }
@@ -499,6 +513,10 @@ void TorqueQP::solve(const QPInput& in) {
       have_last_qdd_ = true;
       return;
     }
+  }
+  if (!constraint_rows(in, true)) {
+    fallback(ST_FB_BAD_ROWS, 0, 0, 0.0);
+    return;
   }
   mass_rows();  // the solves below read At_
   if (active_set_ && active_set_solve()) return;

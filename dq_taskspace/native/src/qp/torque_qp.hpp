@@ -78,16 +78,16 @@ class TorqueQP {
   }
 
   long fallbacks = 0, solves = 0, skipped = 0, inaccurates = 0, active_set_solves = 0;
-  // the last step's row bounds l ≤ A q̈ ≤ u (m each; the constraints' rows in their order)
-  const Vec& lower() const { return l_; }
-  const Vec& upper() const { return u_; }
+  // the last step's row bounds l ≤ A q̈ ≤ u (m each; the constraints' rows in their order),
+  // NaN on the torque-type rows of a step whose closed form met them without making them
+  void last_bounds(Vec& lower, Vec& upper) const;
 
  private:
   void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
   bool qp_data(const QPInput& in);
   template <int N>
   bool qp_data_n(const QPInput& in);
-  bool constraint_rows(const QPInput& in);
+  bool constraint_rows(const QPInput& in, bool tau_rows);
   void mass_rows();
   template <typename VecT>
   bool dposv(const Mat& A, const VecT& b, Vec& x, double* L);
@@ -141,8 +141,8 @@ class TorqueQP {
   bool have_tau_prev_ = false;
   Mat P_, At_;  // P, Aᵀ
   Vec p_, l_, u_, last_qdd_, x_osqp_, y_osqp_, xr_, tau_, qdd_, excess_, Mv_, Axv_, side_;
-  Vec Mx_;                   // M q̈ of the closed form (the ROWS_MASS rows' A q̈)
   bool mass_rows_ = false;   // this step's M written into At_ for the ROWS_MASS rows
+  bool tau_rows_made_ = false;  // this step's ROWS_MASS l_, u_ made (a step that needs a solve)
   std::vector<int> act_;
   std::vector<double> Ax_, Px_, zeros_;
   std::vector<double> ones_, lo0_, hi0_;  // OSQP's placeholder data: P, A entries 1, l = −1, u = 1

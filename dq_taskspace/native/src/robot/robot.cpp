@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -190,17 +191,16 @@ void RobotTerms::state(const double* q, const double* v, double* x, double* twis
   if (h.size() != n) h.resize(n);
   const double* jp = Jp.data();  // [linear; angular] → [angular; linear], column by column
   double* jo = J.data();
-  for (int j = 0; j < 6 * n; j += 6)
-    for (int i = 0; i < 3; ++i) {
-      jo[j + i] = jp[j + 3 + i];
-      jo[j + 3 + i] = jp[j + i];
-    }
+  for (int j = 0; j < 6 * n; j += 6) {
+    std::memcpy(jo + j, jp + j + 3, 3 * sizeof(double));
+    std::memcpy(jo + j + 3, jp + j, 3 * sizeof(double));
+  }
   frame_motion(m, d, fid, twist, jdqd);
-  const double* dm = d.M.data();  // Pinocchio fills the upper triangle: mirrored
-  double* mo = M.data();
+  double* mo = M.data();  // Pinocchio fills the upper triangle: copied whole, then mirrored
+  std::memcpy(mo, d.M.data(), static_cast<std::size_t>(n) * n * sizeof(double));
   for (int j = 0; j < n; ++j)
-    for (int i = 0; i <= j; ++i) mo[i + n * j] = mo[j + n * i] = dm[i + n * j];
-  std::copy(d.nle.data(), d.nle.data() + n, h.data());
+    for (int i = j + 1; i < n; ++i) mo[i + n * j] = mo[j + n * i];
+  std::memcpy(h.data(), d.nle.data(), static_cast<std::size_t>(n) * sizeof(double));
 }
 
 void RobotTerms::pinocchio_calls(const double* q, const double* v, int which) {

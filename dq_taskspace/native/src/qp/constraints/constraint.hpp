@@ -29,8 +29,9 @@ struct QPState {
 // what A of a constraint's rows is: its own (update() writes Aᵀ), the step's mass matrix M
 // (torque-type rows, τ = M q̈ + h) or the identity (box rows on q̈). For the last two, update()
 // writes l and u alone and the TorqueQP writes Aᵀ (M, or I once at construction) only when a
-// solve needs it; the closed form's check then tests l ≤ M q̈ or q̈ ≤ u itself (to FEAS_TOL),
-// with the M q̈ of its torque
+// solve needs it. The closed form's check tests the ROWS_IDENTITY rows q̈ ≤ u itself (to
+// FEAS_TOL) and the ROWS_MASS rows by their tau_feasible() on its torque, before their update():
+// the TorqueQP makes the torque-type rows only on a step that needs a solve
 enum RowsKind { ROWS_OWN = 0, ROWS_MASS = 1, ROWS_IDENTITY = 2 };
 
 class Constraint {
@@ -46,6 +47,10 @@ class Constraint {
   virtual bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) = 0;
   // whether q̈ = x meets this step's rows (the QP's closed-form shortcut, checked before OSQP;
   // called for ROWS_OWN only); by default max over rows of max(l − A x, A x − u) ≤ FEAS_TOL
+  // ROWS_MASS only: whether the torque τ = M q̈ + h (n) [N·m] meets this step's rows to
+  // FEAS_TOL, from their bounds on τ (the rows l ≤ M q̈ ≤ u less h); false too when an input is
+  // not finite. By default false: the step then goes to the solvers, which see the rows
+  virtual bool tau_feasible(const QPState&, const double*) const { return false; }
   virtual bool feasible(const Vec& x, const Eigen::Ref<const Mat>& At, const double* l, const double* u) const {
     for (Eigen::Index r = 0; r < At.cols(); ++r) {
       const double ax = At.col(r).dot(x);

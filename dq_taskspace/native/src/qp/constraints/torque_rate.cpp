@@ -15,4 +15,14 @@ bool TorqueRate::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u)
   return true;
 }
 
+bool TorqueRate::tau_feasible(const QPState& s, const double* tau) const {
+  if (!s.tau_prev) return false;
+  const Eigen::Index n = step_.size();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double tp = s.tau_prev[i];  // a NaN or ∞ here fails the test (and update())
+    if (!(std::max(tp - step_[i] - tau[i], tau[i] - (tp + step_[i])) <= FEAS_TOL)) return false;
+  }
+  return true;
+}
+
 }  // namespace dqt

@@ -19,6 +19,7 @@ class TorqueRate : public Constraint {
   int rows_kind() const override { return ROWS_MASS; }  // A = M
   int active_scalar() const override { return S_ACTIVE_TORQUE_RATE; }
   bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
+  bool tau_feasible(const QPState& s, const double* tau) const override;  // |τ − τ_prev| ≤ τ̇_max Δt
   // the largest torque change of one control period, τ̇_max Δt [N·m] (n)
   const Vec& step() const { return step_; }
 
