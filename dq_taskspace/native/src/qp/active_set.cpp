@@ -17,7 +17,7 @@ namespace dqt {
 // form (schur). OSQP + refinement run when it does not converge or a KKT system is singular.
 bool TorqueQP::active_set_solve() {
   const auto t0 = std::chrono::steady_clock::now();
-  if (!have_x0_) {  // the closed form did not run: P's factor and −P⁻¹p here
+  if (!have_x0_) {  // no closed form this step (P's LDLᵀ failed): P's factor and −P⁻¹p here
     if (!chol(P_.data(), n_, n_, cholP_)) return false;
     x0_ = -p_;
     chol_forward(cholP_, n_, x0_.data());

@@ -37,17 +37,15 @@ inline bool chol(const double* A, int lda, int n_rt, double* L, double tol = 0.0
   return true;
 }
 
-// L y ← y (chol's factor: its diagonal holds 1 / L_jj) or, UNIT, the unit lower L y ← y
-// (ldlt's factor)
-template <int N = 0, bool UNIT = false>
-inline void chol_forward(const double* L, int n_rt, double* y) {
+template <int N = 0>
+inline void chol_forward(const double* L, int n_rt, double* y) {  // L y ← y
   const int n = N > 0 ? N : n_rt;
 #pragma GCC unroll 12
-  for (int i = UNIT ? 1 : 0; i < n; ++i) {
+  for (int i = 0; i < n; ++i) {
     const double* Li = L + i * NMAX;
     double s = y[i];
     for (int k = 0; k < i; ++k) s -= Li[k] * y[k];
-    y[i] = UNIT ? s : s * Li[i];
+    y[i] = s * Li[i];
   }
 }
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "qp/cholesky.hpp"
@@ -188,11 +189,15 @@ void TorqueQP::result(const Vec& tau, const Vec& qdd, int status, int osqp_statu
   const int n = n_;
   tau_prev_ = tau;  // the torque-rate rows' τ_prev of the next step
   have_tau_prev_ = true;
-  for (int i = 0; i < n; ++i) {
-    o[L.tau + i] = tau[i];
-    o[L.qdd + i] = qdd[i];
-    if (excess_mode) o[L.active + i] = excess_or_tau[i] >= act_tol_[i] ? 1.0 : 0.0;
-    else o[L.active + i] = std::abs(tau[i]) >= tau_lim_[i] * (1 - 1e-6) ? 1.0 : 0.0;
+  const auto bytes = static_cast<std::size_t>(n) * sizeof(double);
+  std::memcpy(o + L.tau, tau.data(), bytes);
+  std::memcpy(o + L.qdd, qdd.data(), bytes);
+  double* act = o + L.active;  // plain pointers: the loops vectorise
+  const double *t = tau.data(), *e = excess_or_tau.data(), *tol = act_tol_.data(), *lim = tau_lim_.data();
+  if (excess_mode) {
+    for (int i = 0; i < n; ++i) act[i] = e[i] >= tol[i] ? 1.0 : 0.0;
+  } else {
+    for (int i = 0; i < n; ++i) act[i] = std::abs(t[i]) >= lim[i] * (1 - 1e-6) ? 1.0 : 0.0;
   }
   double* os = o + L.scalars;
   os[S_STATUS] = status;
