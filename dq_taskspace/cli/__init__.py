@@ -87,6 +87,22 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _interruption(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C or terminating signal (:class:`KeyboardInterrupt`) that ``exc`` was raised
+    while handling, if any: a library's clean-up can fail as an interrupt unwinds through it
+    (``zipfile``'s close inside ``np.savez_compressed`` raises ``ValueError`` over it when the
+    interrupt lands inside a member's write), and the interrupt, not that error, is what ended
+    the run."""
+    seen: set[int] = set()
+    ctx = exc.__context__
+    while ctx is not None and id(ctx) not in seen:
+        if isinstance(ctx, KeyboardInterrupt):
+            return ctx
+        seen.add(id(ctx))
+        ctx = ctx.__context__
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``dq-taskspace`` console script.
 
@@ -103,8 +119,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.argv = argv  # for subcommands that re-run themselves (bench)
     try:
-        with terminate_on_signals():  # a signal unwinds through the except clauses below
-            return int(args.func(args) or 0)
+        try:
+            with terminate_on_signals():  # a signal unwinds through the except clauses below
+                return int(args.func(args) or 0)
+        except Exception as exc:
+            stop = _interruption(exc)
+            if stop is None:
+                raise
+            raise stop from None  # a clean-up that failed as the interrupt unwound (below)
     except DQTaskspaceError as exc:
         sys.stderr.write(f"dq-taskspace {args.command}: error: {printable(exc)}\n")
         return int(getattr(exc, "exit_status", 2))

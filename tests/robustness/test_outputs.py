@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dq_taskspace._process import Terminated
+from dq_taskspace.cli import main as cli_main
 from dq_taskspace.errors import InvalidInput
 from dq_taskspace.report.outputs import MANIFEST, OutputDir, check_outputs
 
@@ -61,6 +63,32 @@ def _signal_status(pid: int) -> str:
     except OSError:
         return ""
     return " ".join(line for line in lines if line.startswith(("SigIgn", "SigCgt")))
+
+
+@pytest.mark.parametrize(
+    "stop", [KeyboardInterrupt(), Terminated(signal.SIGTERM)], ids=["SIGINT", "SIGTERM"]
+)
+def test_a_clean_up_failing_under_the_interrupt_still_ends_as_interrupted(
+    monkeypatch, capsys, stop
+) -> None:
+    """The interrupt landing inside a library call whose clean-up then raises over it
+    (``zipfile``'s close inside ``np.savez_compressed`` raised ``ValueError`` when SIGINT hit a
+    member's write: exit 1 and a traceback, found by the test below under load): the run still
+    ends as interrupted, 130 (SIGTERM 143), one stderr line, no traceback."""
+    import dq_taskspace.cli.track as track
+
+    def run(args) -> int:
+        try:
+            raise stop
+        finally:
+            raise ValueError(
+                "Can't close the ZIP file while there is an open writing handle on it."
+            )
+
+    monkeypatch.setattr(track, "run", run)
+    assert cli_main(["track", "--quiet"]) == (130 if type(stop) is KeyboardInterrupt else 143)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "ZIP" not in err and len(err.splitlines()) == 1, err
 
 
 def _interrupt_when_writing(proc: subprocess.Popen, out: Path, sig: int) -> None:
