@@ -135,7 +135,7 @@ void TorqueQP::setup_osqp(const std::vector<std::pair<std::string, double>>& set
 
 void TorqueQP::reset() {
   fallbacks = solves = skipped = inaccurates = active_set_solves = 0;
-  have_chol_ = false;
+  have_ldlt_ = false;
   have_last_qdd_ = false;
   have_tau_prev_ = false;
   last_side_.setZero();
@@ -232,18 +232,18 @@ bool TorqueQP::unconstrained(long iters, double dt_s) {
 void TorqueQP::closed_form() { n_ == 7 ? closed_form_n<7>() : n_ == 6 ? closed_form_n<6>() : closed_form_n<0>(); }
 
 // the unconstrained optimum x0 = −P⁻¹p by P's LDLᵀ factor (ldlL_, ldlDinv_; made once a step:
-// chol_ok_ false when P is not positive definite), for n = N (N > 0: fixed trip counts) or the
+// ldlt_ok_ false when P is not positive definite), for n = N (N > 0: fixed trip counts) or the
 // run-time n (N = 0)
 template <int N>
 void TorqueQP::closed_form_n() {
   const int n = N > 0 ? N : n_;
   double* x = x0_.data();
   for (int i = 0; i < n; ++i) x[i] = -p_[i];
-  chol_ok_ = ldlt<N>(P_.data(), n, n, ldlL_, ldlDinv_, x);
-  have_chol_ = true;
+  ldlt_ok_ = ldlt<N>(P_.data(), n, n, ldlL_, ldlDinv_, x);
+  have_ldlt_ = true;
   have_cholP_ = false;
-  if (chol_ok_) ldlt_backward<N>(ldlL_, ldlDinv_, n, x);
-  have_x0_ = chol_ok_;
+  if (ldlt_ok_) ldlt_backward<N>(ldlL_, ldlDinv_, n, x);
+  have_x0_ = ldlt_ok_;
 }
 
 // unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = x0 (the
@@ -253,8 +253,8 @@ void TorqueQP::closed_form_n() {
 template <int N>
 bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const int n = N > 0 ? N : n_;
-  if (!have_chol_) closed_form_n<N>();
-  if (!chol_ok_) return false;
+  if (!have_ldlt_) closed_form_n<N>();
+  if (!ldlt_ok_) return false;
   double* x = xr_.data();
   for (int i = 0; i < n; ++i) x[i] = x0_[i];
   const double* M = in_->M.data();
@@ -491,7 +491,7 @@ void TorqueQP::solve(const QPInput& in) {
   in_ = &in;
   ++solves;
   have_x0_ = false;
-  have_chol_ = false;
+  have_ldlt_ = false;
   have_cholP_ = false;
   if (!have_tau_prev_ && rate_step_.size()) {  // the first step: the gravity torque an arm at rest holds
     robot_.gravity(in.q, tau_prev_);

@@ -153,7 +153,7 @@ class TorqueQP {
   Vec x0_;                          // the unconstrained optimum −P⁻¹p of this step
   bool have_x0_ = false;
   // P's LDLᵀ factor of this step made (once a step), and P positive definite; cholP_ made
-  bool have_chol_ = false, chol_ok_ = false, have_cholP_ = false;
+  bool have_ldlt_ = false, ldlt_ok_ = false, have_cholP_ = false;
   double schurV_[NMAX * NMAX] = {}, schurS_[NMAX * NMAX] = {}, schurL_[NMAX * NMAX] = {}, nu_[NMAX] = {},
          schurB_[NMAX] = {};  // the active-set solve's Schur form (schur_add)
   KMat K_;
