@@ -90,9 +90,9 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
 def _interruption(exc: BaseException) -> KeyboardInterrupt | None:
     """The Ctrl-C or terminating signal (:class:`KeyboardInterrupt`) that ``exc`` was raised
     while handling, if any: a library's clean-up can fail as an interrupt unwinds through it
-    (``zipfile``'s close inside ``np.savez_compressed`` raises ``ValueError`` over it when the
-    interrupt lands inside a member's write), and the interrupt, not that error, is what ended
-    the run."""
+    (``zipfile``'s close raises ``ValueError`` over it when the interrupt lands inside a
+    member's write; :meth:`~dq_taskspace.report.outputs.OutputDir.save_npz` holds signals back
+    for that reason), and the interrupt, not that error, is what ended the run."""
     seen: set[int] = set()
     ctx = exc.__context__
     while ctx is not None and id(ctx) not in seen:

@@ -305,8 +305,8 @@ def write_run_files(
     log = result.log
     with OutputDir(out, stale=OUTPUT_NAMES, source=source, force=force) as d:
         d.write_text("metrics.json", json_text(document))
-        np.savez_compressed(
-            d.path("run.npz"), t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
+        d.save_npz(
+            "run.npz", t=log.t, q=log.q, v=log.v, tau=log.tau, x=log.x, x_ref=log.x_ref,
             pos_err=log.pos_err, rot_err=log.rot_err, robot=np.array(result.robot.name),
             robot_config=np.array(_config_path(result.robot)),
             law=np.array(result.spec.law_name),

@@ -49,6 +49,8 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from dq_taskspace.errors import InvalidInput
 
 __all__ = [
@@ -256,7 +258,7 @@ class OutputDir:
     Usage::
 
         with OutputDir(out, stale=("metrics.json", "*.png")) as d:
-            np.savez(d.path("run.npz"), ...)
+            d.save_npz("run.npz", t=t, q=q)
             fig.savefig(d.path("errors.png"))
             d.write_text_to(md_path, text, flag="--md")   # a file outside ``out`` (--md)
         d.written   # the final paths, once committed
@@ -322,6 +324,18 @@ class OutputDir:
     def write_text(self, name: str, text: str) -> None:
         """Write ``text`` (UTF-8) as ``name``."""
         self.path(name).write_text(text, encoding="utf-8")
+
+    def save_npz(self, name: str, *, compressed: bool = True, **arrays: Any) -> None:
+        """Write ``arrays`` as the NumPy archive ``name`` (``np.savez_compressed``, or
+        ``np.savez`` without ``compressed``), with SIGINT, SIGTERM and SIGHUP held back until
+        the archive is closed: ``zipfile`` cannot be unwound from inside a member's write (its
+        ``close``, run again by the garbage collector, raises over the interrupt and prints a
+        traceback), so a signal lands after the archive is whole and then discards it with
+        the rest of the run."""
+        save = np.savez_compressed if compressed else np.savez
+        path = self.path(name)
+        with _signals_deferred():
+            save(path, **arrays)
 
     def write_text_to(self, target: str | os.PathLike[str], text: str, *, flag: str) -> None:
         """Write ``text`` (UTF-8) as the single file ``target`` (:meth:`file`)."""

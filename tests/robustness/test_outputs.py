@@ -134,6 +134,33 @@ def test_output_dir_commits_together_and_discards_on_interrupt(tmp_path) -> None
     assert (tmp_path / "a.txt").read_text() == "new a"
 
 
+class _InterruptsWhenPickled:
+    """An object that sends this process SIGINT when it is pickled: a Ctrl-C landing inside
+    a member's write of a NumPy archive."""
+
+    def __reduce__(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        return (int, (7,))
+
+
+def test_save_npz_holds_an_interrupt_back_until_the_archive_is_whole(tmp_path) -> None:
+    """A Ctrl-C during :meth:`OutputDir.save_npz` is raised after the archive is closed,
+    every member written (``zipfile`` cannot be unwound from inside a member's write: its
+    close raised over the interrupt and printed a traceback, found by
+    test_interrupted_track_leaves_the_earlier_run_intact under load)."""
+    interrupted = False
+    with OutputDir(tmp_path) as d:
+        try:
+            d.save_npz("run.npz", first=np.array([_InterruptsWhenPickled()], dtype=object),
+                       second=np.arange(3.0))  # fmt: skip
+        except KeyboardInterrupt:
+            interrupted = True
+    assert interrupted
+    with np.load(tmp_path / "run.npz", allow_pickle=True) as z:
+        assert sorted(z.files) == ["first", "second"]
+        assert z["first"].tolist() == [7] and z["second"].tolist() == [0.0, 1.0, 2.0]
+
+
 def test_output_dir_removes_the_temporary_files_of_a_killed_run(tmp_path) -> None:
     (tmp_path / ".metrics.partial-12345.json").write_text("{")
     with OutputDir(tmp_path) as d:
