@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 namespace dqt {
@@ -34,6 +35,22 @@ using NMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, NMAX, NMAX
 using NVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, NMAX, 1>;
 constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+
+// DQT_AVX2 marks the second copy of a kernel: the same body (an always-inline template) compiled
+// once for the baseline x86-64 (SSE2) and once for AVX2 (4-lane vectors), the copy chosen at run
+// time by have_avx2(): the CPU has AVX2 and DQ_TASKSPACE_NO_AVX2 is not set (read once). No FMA
+// and no reassociation in either copy: lane by lane the same operations, so the same results,
+// bit for bit (tests/unit/test_native_kernels.py). Elsewhere than x86-64 the copies are one.
+#if defined(__GNUC__) && defined(__x86_64__)
+#define DQT_AVX2 __attribute__((target("avx2")))
+inline bool have_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2") && !std::getenv("DQ_TASKSPACE_NO_AVX2");
+  return yes;
+}
+#else
+#define DQT_AVX2
+inline bool have_avx2() { return false; }
+#endif
 
 // constants of qp/torque_qp.py
 constexpr double TAU_VIOLATION_TOL = 1e-3;

@@ -1,93 +1,131 @@
 // The torque QP's cost of one step (qp/problem.py: P and p of the stacked least squares),
 // TorqueQP's qp_data (torque_qp.hpp).
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 
 #include "qp/torque_qp.hpp"
+
+// V4 values are passed by value only to inlined functions here: no call crosses an ABI (GCC
+// warns that a 32-byte vector argument's ABI differs without AVX)
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace dqt {
 
 // P, p of the stacked least squares (torque_qp.hpp):
 //   P = GᵀG + w_p I,  p = Gᵀg + w_p (k_p (q − q_home) + k_d v − δ),
-//   G = [W½J; √w_τ M] ((6 + n) × n),  g = [W½(J̇q̇ − a*); √w_τ h],
-// G and g stored column by column with a zero row that pads each column to an even length
-// (GP_LD rows), so that every entry of P's upper triangle (mirrored) and of p is one
-// vectorised dot product over the padded column; false when an input is not finite (a NaN or
-// ∞ in J, M, h, q, v, J̇q̇ or a* reaches P's diagonal or p)
+//   G = [W½J; √w_τ M] ((6 + n) × n),  g = [W½(J̇q̇ − a*); √w_τ h];
+// false when an input is not finite (a NaN or ∞ in J, M, h, q, v, J̇q̇ or a* reaches P's
+// diagonal or p). For the arm's n = 7 in two copies, the baseline's and AVX2's (common.hpp).
 bool TorqueQP::qp_data(const QPInput& in) {
-  return n_ == 7 ? qp_data_n<7>(in) : n_ == 6 ? qp_data_n<6>(in) : qp_data_n<0>(in);
+  if (n_ == 7) return have_avx2() ? qp_data_avx2<7>(in) : qp_data_n<7>(in);
+  return n_ == 6 ? qp_data_n<6>(in) : qp_data_n<0>(in);
+}
+
+template <int N>
+DQT_AVX2 bool TorqueQP::qp_data_avx2(const QPInput& in) {
+  return qp_data_n<N>(in);
 }
 
 namespace {
-// x · y over L entries (L > 0 fixed: Eigen's unrolled, vectorised sum; L = 0: run-time len)
-template <int L>
-inline double dot_n(const double* x, const double* y, int len) {
-  if constexpr (L > 0) {
-    return Eigen::Map<const Eigen::Matrix<double, L, 1>, Eigen::Aligned16>(x).dot(
-        Eigen::Map<const Eigen::Matrix<double, L, 1>, Eigen::Aligned16>(y));
-  } else {
-    return Eigen::Map<const Vec, Eigen::Aligned16>(x, len).dot(Eigen::Map<const Vec, Eigen::Aligned16>(y, len));
-  }
-}
+// 4 lanes: one AVX register, or two SSE2 ones (the compiler splits each operation in two)
+using V4 = double __attribute__((vector_size(32)));
+using I4 = long long __attribute__((vector_size(32)));  // a shuffle's lane indices
 
-// the padded column length of G for n joints
-constexpr int g_len(int n) { return ((6 + n + 1) / 2) * 2; }
+[[gnu::always_inline]] inline V4 load4(const double* x) {  // x[0 .. 3], any alignment
+  V4 r;
+  std::memcpy(&r, x, sizeof r);
+  return r;
+}
 }  // namespace
 
-// qp_data for n = N (N > 0: fixed sizes, the loops unrolled) or the run-time n (N = 0)
+// qp_data for n = N (N > 0: fixed sizes, the loops unrolled) or the run-time n (N = 0).
+// Gᵀ is held row by row in vectors of 4 lanes, Gt[k][v] = G[k, 4v .. 4v + 3] (lanes past n are
+// 0), so that P's column j is a sum of rows of Gᵀ scaled by G[k, j], vectorised over the rows
+// i of P and summed in the order of k: P[i, j] and P[j, i] are the same products in the same
+// order, P exactly symmetric. Only the vectors up to row j's are summed; the rest of column j
+// is the row j of the later columns. Then p = Gᵀg the same way.
 template <int N>
 bool TorqueQP::qp_data_n(const QPInput& in) {
   const int n = N > 0 ? N : n_;
-  constexpr int LN = N > 0 ? g_len(N) : 0;
-  const int len = g_len(n);
+  constexpr int NV = ((N > 0 ? N : NMAX) + 3) / 4;  // vectors per row of Gᵀ (the capacity's for N = 0)
+  static_assert(NV <= 3, "qp_data: at most 12 joints");
   const double wp = w_posture_ * in.posture_scale, swt = sqrt_w_tau_;
-  double* G = G_;
-  double* g = g_;
   const double* Jd = in.J.data();
   const double* Md = in.M.data();
-  if constexpr (N > 0) {
-    // two entries at a time (the dot products below load G in pairs: two 8-byte stores read
-    // back by one 16-byte load would not be forwarded from the store buffer)
-    using P2 = Eigen::Matrix<double, 2, 1>;
-    using A2 = Eigen::Map<P2, Eigen::Aligned16>;
-    const P2 w01(sw_[0], sw_[1]), w23(sw_[2], sw_[3]), w45(sw_[4], sw_[5]);
-    auto column = [&](double* Gj, const double* Jj, const double* Mj) {
-      A2{Gj} = Eigen::Map<const P2>(Jj).cwiseProduct(w01);
-      A2{Gj + 2} = Eigen::Map<const P2>(Jj + 2).cwiseProduct(w23);
-      A2{Gj + 4} = Eigen::Map<const P2>(Jj + 4).cwiseProduct(w45);
-#pragma GCC unroll 12
-      for (int k = 0; k + 1 < N; k += 2) A2{Gj + 6 + k} = swt * Eigen::Map<const P2>(Mj + k);
-      if constexpr (N % 2 == 1) A2{Gj + 5 + N} = P2(swt * Mj[N - 1], 0.0);  // and the padding 0
-    };
-#pragma GCC unroll 12
-    for (int j = 0; j < N; ++j) column(G + GP_LD * j, Jd + 6 * j, Md + N * j);
-    const double r[6] = {in.jdqd[0] - in.accel[0], in.jdqd[1] - in.accel[1], in.jdqd[2] - in.accel[2],
-                         in.jdqd[3] - in.accel[3], in.jdqd[4] - in.accel[4], in.jdqd[5] - in.accel[5]};
-    column(g, r, in.h.data());
-  } else {
-    for (int j = 0; j < n; ++j) {
-      double* Gj = G + GP_LD * j;
-      for (int i = 0; i < 6; ++i) Gj[i] = Jd[6 * j + i] * sw_[i];
-      for (int k = 0; k < n; ++k) Gj[6 + k] = swt * Md[n * j + k];
+  V4 Gt[6 + 4 * NV][NV];
+  double gv[6 + 4 * NV];
+  if constexpr (N == 7) {
+    // W½J's rows from J's columns (6 entries each, contiguous) by 4 × 4 transposes: rows 0-3
+    // from the columns' entries 0-3, rows 4-5 from their entries 2-5 (rows 2-5, two kept)
+    const V4 zero = {0.0, 0.0, 0.0, 0.0};
+    for (int half = 0; half < 2; ++half) {    // columns 0-3, then 4-6 and a zero column
+      for (int part = 0; part < 2; ++part) {  // rows 0-3, then rows 2-5
+        V4 c[4];
+        for (int l = 0; l < 4; ++l) {
+          const int i = 4 * half + l;
+          c[l] = i < N ? load4(Jd + 6 * i + 2 * part) : zero;
+        }
+        const V4 t0 = __builtin_shuffle(c[0], c[1], I4{0, 4, 2, 6});
+        const V4 t1 = __builtin_shuffle(c[0], c[1], I4{1, 5, 3, 7});
+        const V4 t2 = __builtin_shuffle(c[2], c[3], I4{0, 4, 2, 6});
+        const V4 t3 = __builtin_shuffle(c[2], c[3], I4{1, 5, 3, 7});
+        const int r = 2 * part;  // the first row of this part
+        if (part == 0) {
+          Gt[0][half] = __builtin_shuffle(t0, t2, I4{0, 1, 4, 5}) * sw_[0];
+          Gt[1][half] = __builtin_shuffle(t1, t3, I4{0, 1, 4, 5}) * sw_[1];
+        }
+        Gt[r + 2][half] = __builtin_shuffle(t0, t2, I4{2, 3, 6, 7}) * sw_[r + 2];
+        Gt[r + 3][half] = __builtin_shuffle(t1, t3, I4{2, 3, 6, 7}) * sw_[r + 3];
+      }
     }
-    for (int i = 0; i < 6; ++i) g[i] = (in.jdqd[i] - in.accel[i]) * sw_[i];
-    for (int k = 0; k < n; ++k) g[6 + k] = swt * in.h[k];
+    // M symmetric (RobotTerms::state mirrors it): row k of √w_τ M is its column k (entries
+    // 0-3, then 3-6 moved down a lane: no read past M's last entry)
+    for (int k = 0; k < N; ++k) {
+      Gt[6 + k][0] = load4(Md + N * k) * swt;
+      Gt[6 + k][1] = __builtin_shuffle(load4(Md + N * k + 3), zero, I4{1, 2, 3, 4}) * swt;
+    }
+  } else {
+    for (int k = 0; k < 6; ++k)
+      for (int v = 0; v < NV; ++v)
+        for (int l = 0; l < 4; ++l) Gt[k][v][l] = 4 * v + l < n ? Jd[k + 6 * (4 * v + l)] * sw_[k] : 0.0;
+    for (int k = 0; k < n; ++k)
+      for (int v = 0; v < NV; ++v)
+        for (int l = 0; l < 4; ++l) Gt[6 + k][v][l] = 4 * v + l < n ? Md[4 * v + l + n * k] * swt : 0.0;
   }
+  for (int k = 0; k < 6; ++k) gv[k] = (in.jdqd[k] - in.accel[k]) * sw_[k];
+  for (int k = 0; k < n; ++k) gv[6 + k] = swt * in.h[k];
   double* P = P_.data();
   double* p = p_.data();
-  double chk = 0.0;
-#pragma GCC unroll 12
-  for (int j = 0; j < n; ++j) {
-    const double* Gj = G + GP_LD * j;
-#pragma GCC unroll 12
-    for (int i = 0; i <= j; ++i) {
-      const double pij = dot_n<LN>(G + GP_LD * i, Gj, len);
-      P[i + n * j] = pij;
-      P[j + n * i] = pij;
+  auto column = [&](auto nv_c, int j) {  // P's column j (j = n: p) over its first nv vectors
+    constexpr int nv = decltype(nv_c)::value;
+    const int n = N > 0 ? N : n_;  // N > 0: a constant here too (fixed trip counts)
+    V4 col[nv] = {};
+    for (int k = 0; k < 6 + n; ++k) {
+      const double b = j < n ? Gt[k][j / 4][j % 4] : gv[k];
+      for (int v = 0; v < nv; ++v) col[v] += Gt[k][v] * b;
     }
+    double* out = j < n ? P + n * j : p;
+    for (int i = 0; i < std::min(4 * nv, n); ++i) out[i] = col[i / 4][i % 4];
+    if (j < n)
+      for (int i = 0; i < 4 * (nv - 1); ++i) P[j + n * i] = col[i / 4][i % 4];  // P[j, i] = P[i, j]
+  };
+  auto block = [&](auto nv_c) {  // the columns whose row j lies in vector nv − 1
+    constexpr int nv = decltype(nv_c)::value;
+    const int n = N > 0 ? N : n_;
+    for (int j = 4 * (nv - 1); j < std::min(4 * nv, n); ++j) column(nv_c, j);
+  };
+  block(std::integral_constant<int, 1>{});
+  if constexpr (NV >= 2) block(std::integral_constant<int, 2>{});
+  if constexpr (NV >= 3) block(std::integral_constant<int, 3>{});
+  column(std::integral_constant<int, NV>{}, n);
+  double chk = 0.0;
+  for (int j = 0; j < n; ++j) {
     P[j + n * j] += wp;
     double post = posture_kp_ * (in.q[j] - q_home_[j]) + posture_kd_ * in.v[j];
     if (in.posture_delta) post -= (*in.posture_delta)[j];  // the posture reference: q̈_post += δ
-    p[j] = dot_n<LN>(Gj, g, len) + wp * post;
+    p[j] += wp * post;
     chk += P[j + n * j] + p[j];
   }
   return std::isfinite(chk);

@@ -36,8 +36,6 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   active_set_ = cfg.active_set;
   for (int i = 0; i < 6; ++i) sw_[i] = std::sqrt(cfg.task_weight[i]);
   sqrt_w_tau_ = std::sqrt(cfg.w_tau);
-  std::fill(G_, G_ + GP_LD * NMAX, 0.0);  // the padding rows stay 0
-  std::fill(g_, g_ + GP_LD, 0.0);
   // the constraint objects, stacked in this order
   cons_.push_back(std::make_unique<TorqueLimits>(tau_lim_));
   cons_.push_back(std::make_unique<JointLimits>(vec_of(cfg.q_lower), vec_of(cfg.q_upper), vec_of(cfg.v_limit),
@@ -225,8 +223,8 @@ bool rows_met(const double* y, const double* l, const double* u, int k) {
 
 // TorqueQP._unconstrained: the closed form if feasible (the torque check, then every constraint)
 bool TorqueQP::unconstrained(long iters, double dt_s) {
-  return n_ == 7 ? unconstrained_n<7>(iters, dt_s) : n_ == 6 ? unconstrained_n<6>(iters, dt_s)
-                                                             : unconstrained_n<0>(iters, dt_s);
+  if (n_ == 7) return have_avx2() ? unconstrained_avx2<7>(iters, dt_s) : unconstrained_n<7>(iters, dt_s);
+  return n_ == 6 ? unconstrained_n<6>(iters, dt_s) : unconstrained_n<0>(iters, dt_s);
 }
 
 void TorqueQP::closed_form() { n_ == 7 ? closed_form_n<7>() : n_ == 6 ? closed_form_n<6>() : closed_form_n<0>(); }
@@ -281,6 +279,11 @@ bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   }
   result(tau_, xr_, ST_SOLVED, 0, iters, dt_s, false, excess_, true);
   return true;
+}
+
+template <int N>
+DQT_AVX2 bool TorqueQP::unconstrained_avx2(long iters, double dt_s) {
+  return unconstrained_n<N>(iters, dt_s);
 }
 
 // Cholesky solve A x = b (LAPACK dposv's rule: false when A is not positive definite), in plain

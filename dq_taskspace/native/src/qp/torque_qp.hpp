@@ -86,7 +86,9 @@ class TorqueQP {
   void setup_osqp(const std::vector<std::pair<std::string, double>>& settings);
   bool qp_data(const QPInput& in);
   template <int N>
-  bool qp_data_n(const QPInput& in);
+  [[gnu::always_inline]] inline bool qp_data_n(const QPInput& in);
+  template <int N>
+  DQT_AVX2 bool qp_data_avx2(const QPInput& in);  // qp_data_n's AVX2 copy (common.hpp)
   bool constraint_rows(const QPInput& in, bool tau_rows);
   void mass_rows();
   template <typename VecT>
@@ -95,7 +97,9 @@ class TorqueQP {
               const Vec& excess_or_tau, bool excess_mode, bool have_side = false);
   bool unconstrained(long iters, double dt_s);
   template <int N>
-  bool unconstrained_n(long iters, double dt_s);
+  [[gnu::always_inline]] inline bool unconstrained_n(long iters, double dt_s);
+  template <int N>
+  DQT_AVX2 bool unconstrained_avx2(long iters, double dt_s);  // its AVX2 copy (common.hpp)
   void closed_form();
   template <int N>
   void closed_form_n();
@@ -128,11 +132,6 @@ class TorqueQP {
   Vec tau_lim_, q_home_, act_tol_;
   double w_posture_ = 0, w_tau_ = 0, posture_kp_ = 0, posture_kd_ = 0, damp_ = 10;
   double sw_[6] = {};
-  // qp_data's G = [W½J; √w_τ M] and g = [W½(J̇q̇ − a*); √w_τ h], column by column, each
-  // padded to an even length with zeros (GP_LD rows: 6 + NMAX)
-  static constexpr int GP_LD = 6 + NMAX + (NMAX % 2);
-  alignas(16) double G_[GP_LD * NMAX];
-  alignas(16) double g_[GP_LD];
   double sqrt_w_tau_ = 0.0;
   bool unconstrained_first_ = false, have_last_qdd_ = false, active_set_ = false;
   Vec last_side_;  // the last solved step's active set (the active-set solve's warm start)

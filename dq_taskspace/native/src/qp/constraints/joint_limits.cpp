@@ -149,7 +149,15 @@ inline double phi(double e, double jerk, double dt) {
 //     c ≥ v + E  ⇔  v + E + a_b T/2 ≤ 0  or  (v + E + a_b T/2)² ≤ (a_b T/2)² + 2 a_b D.
 // The other joints (near a limit, or moving fast towards it) take the formula itself; the
 // bounds are the same as the formula's in every case (tests/unit/test_joint_limits_rate.py).
-bool JointLimits::rated(const QPState& s) { return n_ == 7 ? rated_n<7>(s) : rated_n<0>(s); }
+bool JointLimits::rated(const QPState& s) {
+  if (n_ == 7) return have_avx2() ? rated_avx2<7>(s) : rated_n<7>(s);
+  return rated_n<0>(s);
+}
+
+template <int N>
+DQT_AVX2 bool JointLimits::rated_avx2(const QPState& s) {
+  return rated_n<N>(s);
+}
 
 template <int N>
 bool JointLimits::rated_n(const QPState& s) {

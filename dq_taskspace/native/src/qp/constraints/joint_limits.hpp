@@ -37,7 +37,10 @@ class JointLimits : public Constraint {
   void bounds(double* u);  // TorqueQP._accel_bounds: q̈_hi into u, −q̈_lo into nlo_
   bool rated(const QPState& s);  // the raw bounds under a bounded torque rate into work_'s d (false: not finite)
   template <int N>
-  bool rated_n(const QPState& s);  // rated for n = N (N > 0: fixed trip counts) or the run-time n (N = 0)
+  [[gnu::always_inline]] inline bool rated_n(const QPState& s);  // rated for n = N (N > 0: fixed trip
+                                                                  // counts) or the run-time n (N = 0)
+  template <int N>
+  DQT_AVX2 bool rated_avx2(const QPState& s);  // its AVX2 copy (common.hpp)
   void clipped(double* u);       // the accel_limit cap and the braking demand (both paths)
 
   int n_;
