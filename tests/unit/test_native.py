@@ -161,6 +161,27 @@ def test_step_matches_python_other_references(kind: str) -> None:
     compare(py_ctrl, nat, log.t[:-1], log.q[:-1], log.v[:-1])
 
 
+@pytest.mark.parametrize("kind", ["circle", "figure8"])
+@pytest.mark.parametrize("tilt", [0.3, -1.2, 2.5, np.pi, -np.pi])
+def test_tilted_references_match_python_to_round_off(kind: str, tilt: float) -> None:
+    """The native reference of a tilted circle or figure eight (its tilt's half angles by the
+    core's own sine and cosine, trajectory.cpp sincos_small) against the Python path's
+    (``np.sin``, ``np.cos``), over two periods and the ramps: the pose to 2 ulp, the twist and
+    its derivative to round-off of their size."""
+    r = robot()
+    x0 = r.state(r.q_home, np.zeros(r.nv)).x
+    traj = make_trajectory(kind, x0, tilt=tilt, period=1.7)
+    _, nat = pair(r, "dq", traj=traj)
+    q, v = r.q_home, np.zeros(r.nv)
+    for t in np.linspace(0.0, 6.0, 601):
+        nat.step(float(t), q, v)
+        got, want = nat.last_ref, traj(float(t))
+        x = got.x_d if got.x_d @ want.x_d >= 0 else -got.x_d
+        np.testing.assert_allclose(x, want.x_d, rtol=0, atol=4.5e-16)
+        np.testing.assert_allclose(got.twist_d, want.twist_d, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(got.dtwist_d, want.dtwist_d, rtol=0, atol=1e-13)
+
+
 def test_active_limits_governor_and_fallbacks_match() -> None:
     """Random states with reduced torque limits, a far step target (the governor saturates)
     and fast joints (acceleration bounds and braking): constraints active on most steps."""

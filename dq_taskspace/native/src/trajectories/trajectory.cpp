@@ -9,6 +9,38 @@
 
 namespace dqt {
 
+namespace {
+// sin x and cos x of the tilt's half angles, |α/2| ≤ |A|/2 and |β/2| ≤ |A| with |A| ≤ π (the
+// reduction is exact to 1e-20 for |x| up to 1e5): x = k π/2 + r, |r| ≤ π/4, π/2 in two parts;
+// then fdlibm's kernels __kernel_sin and __kernel_cos on r (each under 1 ulp) and the quadrant
+// k. Within 1-2 ulp of libm's sin and cos (tests/unit/test_native.py, the tilted references
+// against the Python path's) at a fraction of the cost of two calls.
+inline void sincos_small(double x, double& s, double& c) {
+  constexpr double two_over_pi = 6.36619772367581382433e-01;
+  constexpr double pio2_hi = 1.57079632673412561417e+00;  // π/2's first 33 bits
+  constexpr double pio2_lo = 6.07710050650619224932e-11;  // π/2 − pio2_hi
+  constexpr double shifter = 6755399441055744.0;  // 1.5 · 2⁵²: adding it rounds to an integer
+  const double k = (x * two_over_pi + shifter) - shifter;  // the nearest integer (no libm call)
+  const double r = (x - k * pio2_hi) - k * pio2_lo;
+  const double z = r * r;
+  const double sr = r + r * z * (-1.66666666666666324348e-01 +
+                                 z * (8.33333333332248946124e-03 +
+                                      z * (-1.98412698298579493134e-04 +
+                                           z * (2.75573137070700676789e-06 +
+                                                z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+  const double cz = z * z * (4.16666666666666019037e-02 +
+                             z * (-1.38888888888741095749e-03 +
+                                  z * (2.48015872894767294178e-05 +
+                                       z * (-2.75573143513906633035e-07 +
+                                            z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+  const double hz = 0.5 * z, w = 1.0 - hz;
+  const double cr = w + (((1.0 - w) - hz) + cz);
+  const int q = static_cast<int>(k) & 3;  // the quadrant (two's complement: −1 → 3, −2 → 2)
+  s = q == 0 ? sr : q == 1 ? cr : q == 2 ? -sr : -cr;
+  c = q == 0 ? cr : q == 1 ? -sr : q == 2 ? -cr : sr;
+}
+}  // namespace
+
 // _warp: time warp g with speed ramped 0 -> 1 (minimum jerk) over ramp
 void Trajectory::warp(double t, double ramp, double& g, double& gd, double& gdd) {
   if (ramp == 0.0) {
@@ -155,8 +187,9 @@ void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double
   const double bed = A * sn * thd;
   const double aldd = A * (cs * thdd - sn * thd * thd);
   const double bedd = A * (sn * thdd + cs * thd * thd);
-  const double ca = std::cos(0.5 * al), sa = std::sin(0.5 * al);
-  const double cb = std::cos(0.5 * be), sb = std::sin(0.5 * be);
+  double ca, sa, cb, sb;
+  sincos_small(0.5 * al, sa, ca);
+  sincos_small(0.5 * be, sb, cb);
   const double rq[4] = {ca * cb, sa * cb, -sa * sb, ca * sb};
   double qd[4];
   qmul(q, rq, qd);
