@@ -3,11 +3,14 @@
 
 #include <cmath>
 
+#include "common.hpp"
 #include "geometry/dualquat.hpp"
 
 namespace dqt {
 
-ErrorTerms error_terms(const double* x, const double* tw, const double* xd, const double* twd, const double* dtwd) {
+namespace {
+[[gnu::always_inline]] inline ErrorTerms terms(const double* x, const double* tw, const double* xd, const double* twd,
+                                              const double* dtwd) {
   const double b0 = x[0], b1 = x[1], b2 = x[2], b3 = x[3], c0 = x[4], c1 = x[5], c2 = x[6], c3 = x[7];
   const double a0 = xd[0], a1 = xd[1], a2 = xd[2], a3 = xd[3], d0 = xd[4], d1 = xd[5], d2 = xd[6], d3 = xd[7];
   const double w0 = tw[0], w1 = tw[1], w2 = tw[2], v0 = tw[3], v1 = tw[4], v2 = tw[5];
@@ -77,6 +80,18 @@ ErrorTerms error_terms(const double* x, const double* tw, const double* xd, cons
   e.r21 = r21;
   e.r22 = r22;
   return e;
+}
+
+DQT_AVX2 ErrorTerms terms_avx2(const double* x, const double* tw, const double* xd, const double* twd,
+                               const double* dtwd) {
+  return terms(x, tw, xd, twd, dtwd);
+}
+}  // namespace
+
+// in two copies, the baseline's and AVX2's (common.hpp: the same results bit for bit; the VEX
+// encoding's three operands spare this scalar code its register copies)
+ErrorTerms error_terms(const double* x, const double* tw, const double* xd, const double* twd, const double* dtwd) {
+  return have_avx2() ? terms_avx2(x, tw, xd, twd, dtwd) : terms(x, tw, xd, twd, dtwd);
 }
 
 void Law::compute(const double* x, const double* tw, const double* xd, const double* twd, const double* dtwd,

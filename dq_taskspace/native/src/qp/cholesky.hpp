@@ -67,7 +67,7 @@ inline void chol_backward(const double* L, int n_rt, double* x) {  // Lᵀ x ←
 // dependency chain (a pivot's reciprocal, then the next row's terms) is about half chol's.
 // N as chol's.
 template <int N = 0>
-inline bool ldlt(const double* A, int lda, int n_rt, double* L, double* dinv, double* z) {
+[[gnu::always_inline]] inline bool ldlt(const double* A, int lda, int n_rt, double* L, double* dinv, double* z) {
   const int n = N > 0 ? N : n_rt;
   double u[NMAX];  // row i of L D
 #pragma GCC unroll 12
@@ -96,7 +96,7 @@ inline bool ldlt(const double* A, int lda, int n_rt, double* L, double* dinv, do
 // x ← L⁻ᵀ D⁻¹ z (the newest x_k last in each row's sum: one multiply-subtract per row on the
 // dependency chain)
 template <int N = 0>
-inline void ldlt_backward(const double* L, const double* dinv, int n_rt, double* x) {
+[[gnu::always_inline]] inline void ldlt_backward(const double* L, const double* dinv, int n_rt, double* x) {
   const int n = N > 0 ? N : n_rt;
 #pragma GCC unroll 12
   for (int i = n - 1; i >= 0; --i) {

@@ -227,7 +227,15 @@ bool TorqueQP::unconstrained(long iters, double dt_s) {
   return n_ == 6 ? unconstrained_n<6>(iters, dt_s) : unconstrained_n<0>(iters, dt_s);
 }
 
-void TorqueQP::closed_form() { n_ == 7 ? closed_form_n<7>() : n_ == 6 ? closed_form_n<6>() : closed_form_n<0>(); }
+void TorqueQP::closed_form() {
+  if (n_ == 7) have_avx2() ? closed_form_avx2<7>() : closed_form_n<7>();
+  else n_ == 6 ? closed_form_n<6>() : closed_form_n<0>();
+}
+
+template <int N>
+DQT_AVX2 void TorqueQP::closed_form_avx2() {
+  closed_form_n<N>();
+}
 
 // the unconstrained optimum x0 = −P⁻¹p by P's LDLᵀ factor (ldlL_, ldlDinv_; made once a step:
 // ldlt_ok_ false when P is not positive definite), for n = N (N > 0: fixed trip counts) or the

@@ -102,7 +102,9 @@ class TorqueQP {
   DQT_AVX2 bool unconstrained_avx2(long iters, double dt_s);  // its AVX2 copy (common.hpp)
   void closed_form();
   template <int N>
-  void closed_form_n();
+  [[gnu::always_inline]] inline void closed_form_n();
+  template <int N>
+  DQT_AVX2 void closed_form_avx2();  // its AVX2 copy (common.hpp)
   double violation(const Vec& xr);
   void active_guess(const Vec& y);
   bool refine(const Vec& y);

@@ -149,8 +149,18 @@ void Trajectory::eval_line(double g, double gd, double gdd, double* x8, double* 
   }
 }
 
-// planar: circle or figure eight in the plane (e1, e2) of radius r, the tool tilted by tilt
+// planar: circle or figure eight in the plane (e1, e2) of radius r, the tool tilted by tilt; in
+// two copies, the baseline's and AVX2's (common.hpp: the same results bit for bit)
 void Trajectory::eval_planar(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const {
+  if (have_avx2()) planar_avx2(g, gd, gdd, x8, tw, dtw);
+  else planar(g, gd, gdd, x8, tw, dtw);
+}
+
+DQT_AVX2 void Trajectory::planar_avx2(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const {
+  planar(g, gd, gdd, x8, tw, dtw);
+}
+
+void Trajectory::planar(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const {
   const double th = w0 * g, thd = w0 * gd, thdd = w0 * gdd;
   const double sn = std::sin(th), cs = std::cos(th);  // both shapes' and the tilt's
   double a, b, da, db, dda, ddb;

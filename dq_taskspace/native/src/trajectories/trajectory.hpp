@@ -57,6 +57,9 @@ struct Trajectory {
   void eval_pose(double t, double* x8, double* tw, double* dtw) const;
   void eval_line(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const;
   void eval_planar(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const;
+  [[gnu::always_inline]] inline void planar(double g, double gd, double gdd, double* x8, double* tw,
+                                            double* dtw) const;  // eval_planar's body
+  DQT_AVX2 void planar_avx2(double g, double gd, double gdd, double* x8, double* tw, double* dtw) const;
 };
 
 }  // namespace dqt
