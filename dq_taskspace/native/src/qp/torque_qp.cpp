@@ -37,7 +37,7 @@ TorqueQP::TorqueQP(const QPConfig& cfg, const std::string& osqp_path, RobotTerms
   for (int i = 0; i < 6; ++i) sw_[i] = std::sqrt(cfg.task_weight[i]);
   sqrt_w_tau_ = std::sqrt(cfg.w_tau);
   // the constraint objects, stacked in this order
-  cons_.push_back(std::make_unique<TorqueLimits>(tau_lim_));
+  cons_.push_back(std::make_unique<TorqueLimits>(tau_lim_));  // first: unconstrained_n skips its test
   cons_.push_back(std::make_unique<JointLimits>(vec_of(cfg.q_lower), vec_of(cfg.q_upper), vec_of(cfg.v_limit),
                                                 vec_of(cfg.accel_limit), cfg.dt, cfg.position_margin,
                                                 cfg.braking_fraction, cfg.max_braking, vec_of(cfg.torque_rate),
@@ -253,9 +253,10 @@ void TorqueQP::closed_form_n() {
 }
 
 // unconstrained for n = N (N > 0: fixed trip counts) or the run-time n (N = 0): q̈ = x0 (the
-// active-set solve starts there too), τ = M q̈ + h, the torque check without tolerance, then
-// every constraint: the ROWS_MASS ones by their tau_feasible(τ) (their rows not made yet), the
-// ROWS_IDENTITY rows on q̈, the others by their feasible()
+// active-set solve starts there too), τ = M q̈ + h, the torque check without tolerance (which
+// implies the torque limits' rows), then every other constraint: the ROWS_MASS ones by their
+// tau_feasible(τ) (their rows not made yet), the ROWS_IDENTITY rows on q̈, the others by their
+// feasible()
 template <int N>
 bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   const int n = N > 0 ? N : n_;
@@ -269,15 +270,17 @@ bool TorqueQP::unconstrained_n(long iters, double dt_s) {
   for (int i = 0; i < n; ++i) mx[i] = M[i + n * (n - 1)] * x[n - 1];
   for (int j = n - 2; j >= 0; --j)  // x_0, the backward solve's last, last
     for (int i = 0; i < n; ++i) mx[i] += M[i + n * j] * x[j];
-  double emax = -INF;
+  bool within = true;  // |τ_i| ≤ τ_max,i for every i (false on a NaN)
   for (int i = 0; i < n; ++i) {
     tau_[i] = mx[i] + h[i];
     excess_[i] = std::abs(tau_[i]) - tau_lim_[i];
-    emax = std::max(emax, excess_[i]);
+    within &= excess_[i] <= 0.0;
   }
-  if (!(emax <= 0.0)) return false;
+  if (!within) return false;
+  // cons_[0] is the TorqueLimits of tau_lim_ (the constructor): its test, |τ| ≤ τ_max to
+  // FEAS_TOL, is implied by the one above, so the constraints' tests start after it
   const QPState s{in_->M, in_->h, in_->J, in_->q, in_->v, tau_prev_.data()};
-  for (size_t c = 0; c < cons_.size(); ++c) {
+  for (size_t c = 1; c < cons_.size(); ++c) {
     const int r0 = row0_[c], k = nrows_[c], kind = kind_[c];
     const bool ok = kind == ROWS_MASS ? cons_[c]->tau_feasible(s, tau_.data())
                     : kind == ROWS_IDENTITY
