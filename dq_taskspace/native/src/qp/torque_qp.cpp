@@ -185,11 +185,15 @@ void TorqueQP::result(const Vec& tau, const Vec& qdd, int status, int osqp_statu
   const Layout& L = lay_;
   double* o = out_;
   const int n = n_;
-  tau_prev_ = tau;  // the torque-rate rows' τ_prev of the next step
+  // n doubles from src to dst: a copy of fixed size for the arm's n = 7 (inlined), else memcpy
+  auto copy = [n](double* dst, const double* src) {
+    if (n == 7) std::memcpy(dst, src, 7 * sizeof(double));
+    else std::memcpy(dst, src, static_cast<std::size_t>(n) * sizeof(double));
+  };
+  copy(tau_prev_.data(), tau.data());  // the torque-rate rows' τ_prev of the next step (n, sized once)
   have_tau_prev_ = true;
-  const auto bytes = static_cast<std::size_t>(n) * sizeof(double);
-  std::memcpy(o + L.tau, tau.data(), bytes);
-  std::memcpy(o + L.qdd, qdd.data(), bytes);
+  copy(o + L.tau, tau.data());
+  copy(o + L.qdd, qdd.data());
   double* act = o + L.active;  // plain pointers: the loops vectorise
   const double *t = tau.data(), *e = excess_or_tau.data(), *tol = act_tol_.data(), *lim = tau_lim_.data();
   if (excess_mode) {

@@ -9,7 +9,7 @@
 namespace dqt {
 
 namespace {
-constexpr double FAST_MARGIN = 1e-9;  // rated()'s test: thresholds raised against round-off
+constexpr double FAST_MARGIN = 1e-9;  // rated_n's test: thresholds raised against round-off
 }  // namespace
 
 JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_limit, const Vec& accel_limit,
@@ -65,7 +65,7 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
     if (rate.size() != n || n > NMAX) throw std::invalid_argument("joint limits: torque rate size (n <= NMAX)");
     jrate2_.resize(2 * n);
     jrate2_ << rate_fraction * rate, rate_fraction * rate;
-    // rated()'s test of the joints far from their limits, per row i (a = a_max, J = J_rs / rs):
+    // rated_n's test of the joints far from their limits, per row i (a = a_max, J = J_rs / rs):
     // [a (1 + m), dt a (1 + m), a²/(2 J_rs) (1 + m), dt (a + a_b) (1 + m),
     //  (a + a_b)²/(2 J_rs) (1 + m), a_b²/(2 J_rs)]
     const double up = 1.0 + FAST_MARGIN;
@@ -74,7 +74,7 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
     const int n2 = 2 * n;
     for (int i = 0; i < n2; ++i) {
       const double a = accel_limit[i % n], ab = ab2_[i], jr = jrate2_[i], aab = a + ab;
-      double* f = fast_.data() + i;  // six arrays of 2n (rated() reads them row by row)
+      double* f = fast_.data() + i;  // six arrays of 2n (rated_n reads them row by row)
       f[0] = a * up;
       f[n2] = dt * a * up;
       f[2 * n2] = a * a / (2.0 * jr) * up;
@@ -90,10 +90,8 @@ JointLimits::JointLimits(const Vec& q_lower, const Vec& q_upper, const Vec& v_li
 bool JointLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* u) {
   const int n = n_;
   if (jrate2_.size()) {  // Aᵀ = I: the TorqueQP's (ROWS_IDENTITY)
-    if (!rated(s)) return false;
-    clipped(u);
-    for (int i = 0; i < n; ++i) l[i] = -nlo_[i];
-    return true;
+    if (n == 7) return have_avx2() ? rated_rows_avx2<7>(s, l, u) : rated_rows<7>(s, l, u);
+    return rated_rows<0>(s, l, u);
   }
   // work_ = S [q; v; 1] over S's nonzeros (coef_: the same sums as the dense product, at a
   // fraction of its cost)
@@ -149,14 +147,21 @@ inline double phi(double e, double jerk, double dt) {
 //     c ≥ v + E  ⇔  v + E + a_b T/2 ≤ 0  or  (v + E + a_b T/2)² ≤ (a_b T/2)² + 2 a_b D.
 // The other joints (near a limit, or moving fast towards it) take the formula itself; the
 // bounds are the same as the formula's in every case (tests/unit/test_joint_limits_rate.py).
-bool JointLimits::rated(const QPState& s) {
-  if (n_ == 7) return have_avx2() ? rated_avx2<7>(s) : rated_n<7>(s);
-  return rated_n<0>(s);
+// the rows under a bounded torque rate: rated, then clipped, for n = N (N > 0: fixed trip
+// counts) or the run-time n (N = 0); in two copies for n = 7, the baseline's and AVX2's
+// (common.hpp: the same results bit for bit)
+template <int N>
+bool JointLimits::rated_rows(const QPState& s, double* l, double* u) {
+  const int n = N > 0 ? N : n_;
+  if (!rated_n<N>(s)) return false;
+  clipped(u);
+  for (int i = 0; i < n; ++i) l[i] = -nlo_[i];
+  return true;
 }
 
 template <int N>
-DQT_AVX2 bool JointLimits::rated_avx2(const QPState& s) {
-  return rated_n<N>(s);
+DQT_AVX2 bool JointLimits::rated_rows_avx2(const QPState& s, double* l, double* u) {
+  return rated_rows<N>(s, l, u);
 }
 
 template <int N>
@@ -217,7 +222,7 @@ bool JointLimits::rated_n(const QPState& s) {
   return std::isfinite(check);
 }
 
-void JointLimits::clipped(double* u) {
+inline void JointLimits::clipped(double* u) {
   const int n = n_;
   const double* d = work_.data() + 2 * n;
   double mn = INF;

@@ -35,13 +35,15 @@ class JointLimits : public Constraint {
 
  private:
   void bounds(double* u);  // TorqueQP._accel_bounds: q̈_hi into u, −q̈_lo into nlo_
-  bool rated(const QPState& s);  // the raw bounds under a bounded torque rate into work_'s d (false: not finite)
+  // the raw bounds under a bounded torque rate into work_'s d (false: not finite), for n = N
+  // (N > 0: fixed trip counts) or the run-time n (N = 0)
   template <int N>
-  [[gnu::always_inline]] inline bool rated_n(const QPState& s);  // rated for n = N (N > 0: fixed trip
-                                                                  // counts) or the run-time n (N = 0)
+  [[gnu::always_inline]] inline bool rated_n(const QPState& s);
   template <int N>
-  DQT_AVX2 bool rated_avx2(const QPState& s);  // its AVX2 copy (common.hpp)
-  void clipped(double* u);       // the accel_limit cap and the braking demand (both paths)
+  [[gnu::always_inline]] inline bool rated_rows(const QPState& s, double* l, double* u);  // rated + clipped
+  template <int N>
+  DQT_AVX2 bool rated_rows_avx2(const QPState& s, double* l, double* u);  // its AVX2 copy (common.hpp)
+  [[gnu::always_inline]] inline void clipped(double* u);  // the accel_limit cap and the braking demand (both paths)
 
   int n_;
   Vec coef_;      // [B'; C'; V] = S s (S: 6n × (2n + 1)) by its nonzeros, 6 per row i < 2n
@@ -50,7 +52,7 @@ class JointLimits : public Constraint {
   Vec vlimk2_, amax_, nbrake2_, nlo_;
   double dt_;
   Vec lim2_, ab2_, jrate2_;  // the limits less the margin (signed), a_b and rate_fraction τ̇_max per side (2n)
-  Vec fast_, vceil_;  // rated()'s test of the joints far from their limits (six arrays of 2n), v_c per row
+  Vec fast_, vceil_;  // rated_n's test of the joints far from their limits (six arrays of 2n), v_c per row
   double kdt_ = 0.0;  // 1/dt
 };
 
