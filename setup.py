@@ -16,6 +16,8 @@ A second module, ``dq_taskspace.native._sweep`` (``analysis/sweep.cpp``: the swe
 marking), needs neither Pinocchio nor OSQP; it is compiled with ``-ffp-contract=off`` so that its
 floating-point operations are the numpy reference's, one by one (no fused multiply-add), and
 ``-fno-trapping-math``, which changes no result and lets the compiler vectorise its comparisons.
+``_core`` is compiled with ``-ffp-contract=off`` too: its kernels' baseline and AVX2 copies
+(``native/src/common.hpp``) then give the same results bit for bit whatever CFLAGS bring.
 
 The ``pin`` and ``osqp`` of the build must be the ones installed at run time (the same pinned
 versions in ``[build-system] requires`` and ``dependencies``): the extension uses Pinocchio's C++
@@ -126,8 +128,11 @@ def _extensions() -> list:
             libraries=["pinocchio_default", "coal", "boost_serialization", "dl"],
             runtime_library_dirs=["$ORIGIN/../../cmeel.prefix/lib"],
             # -fno-math-errno, -fno-trapping-math: the same values (no errno after sqrt, no FP
-            # traps assumed), sqrt inlined and sin/cos of one angle shared; no -march (portable)
-            extra_compile_args=["-O3", "-fno-math-errno", "-fno-trapping-math",
+            # traps assumed), sqrt inlined and sin/cos of one angle shared; no -march (portable:
+            # the AVX2 copies of the kernels are chosen at run time, native/src/common.hpp);
+            # -ffp-contract=off: no FMA whatever CFLAGS bring, so that both copies give the same
+            # results bit for bit
+            extra_compile_args=["-O3", "-fno-math-errno", "-fno-trapping-math", "-ffp-contract=off",
                                 "-Wno-deprecated-declarations"],
             cxx_std=17,
         ),

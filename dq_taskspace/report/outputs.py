@@ -332,6 +332,8 @@ class OutputDir:
         ``close``, run again by the garbage collector, raises over the interrupt and prints a
         traceback), so a signal lands after the archive is whole and then discards it with
         the rest of the run."""
+        if not name.endswith(".npz"):  # NumPy would append ".npz" to the temporary name
+            raise InvalidInput(f"output name {name!r} must end in .npz", name="name", value=name)
         save = np.savez_compressed if compressed else np.savez
         path = self.path(name)
         with _signals_deferred():

@@ -159,6 +159,9 @@ def test_save_npz_holds_an_interrupt_back_until_the_archive_is_whole(tmp_path) -
     with np.load(tmp_path / "run.npz", allow_pickle=True) as z:
         assert sorted(z.files) == ["first", "second"]
         assert z["first"].tolist() == [7] and z["second"].tolist() == [0.0, 1.0, 2.0]
+    # a name NumPy would extend (".npz" appended to the temporary file): refused, naming it
+    with pytest.raises(InvalidInput, match=r"'run' must end in \.npz"), OutputDir(tmp_path) as d:
+        d.save_npz("run", x=np.zeros(2))
 
 
 def test_output_dir_removes_the_temporary_files_of_a_killed_run(tmp_path) -> None:

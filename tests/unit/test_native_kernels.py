@@ -1,9 +1,10 @@
 """The compiled core's two copies of its vector kernels give the same results bit for bit.
 
-``native/src/common.hpp``: the QP's cost (``qp_data``), the joint-limit bounds under a torque
-rate (``JointLimits::rated``) and the closed form's checks (``unconstrained``) are compiled
-twice, for the baseline x86-64 and for AVX2, the copy chosen when the module loads
-(``_core.KERNELS``; ``DQ_TASKSPACE_NO_AVX2=1`` picks the baseline). Both copies do the same
+``native/src/common.hpp``: the QP's cost (``qp_data``), the joint-limit rows under a torque
+rate (``JointLimits::rated_rows``), the closed form and its own checks (``closed_form``,
+``unconstrained``), the law's error terms and the planar reference are compiled twice, for the
+baseline x86-64 and for AVX2, the copy chosen when the module loads (``_core.KERNELS``;
+``DQ_TASKSPACE_NO_AVX2=1`` picks the baseline). Both copies do the same
 operations lane by lane, without FMA or reassociation, so a controller must return the same
 torques, statuses and iteration counts from either, on the circle's closed loop (the closed
 form every step) and on random states where the bounds bind (the dense active set, OSQP; the
@@ -82,7 +83,7 @@ def _run(tmp_path: Path, baseline: bool) -> dict[str, np.ndarray]:
 
 def test_the_avx2_and_the_baseline_kernels_return_the_same_torques_bit_for_bit(tmp_path) -> None:
     default, baseline = _run(tmp_path, False), _run(tmp_path, True)
-    assert str(baseline["kernels"]) == "sse2"
+    assert str(baseline["kernels"]) == "baseline"
     if str(default["kernels"]) != "avx2":
         pytest.skip("this CPU has no AVX2: the module has one copy of its kernels")
     for name in ("circle", "bound", "limits"):

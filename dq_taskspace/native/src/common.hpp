@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
 namespace dqt {
@@ -38,13 +39,17 @@ constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
 // DQT_AVX2 marks the second copy of a kernel: the same body (an always-inline template) compiled
 // once for the baseline x86-64 (SSE2) and once for AVX2 (4-lane vectors), the copy chosen at run
-// time by have_avx2(): the CPU has AVX2 and DQ_TASKSPACE_NO_AVX2 is not set (read once). No FMA
+// time by have_avx2(): the CPU has AVX2 and DQ_TASKSPACE_NO_AVX2 is unset, empty or "0" (read
+// once). No FMA (and -ffp-contract=off, setup.py, whatever CFLAGS bring)
 // and no reassociation in either copy: lane by lane the same operations, so the same results,
 // bit for bit (tests/unit/test_native_kernels.py). Elsewhere than x86-64 the copies are one.
 #if defined(__GNUC__) && defined(__x86_64__)
 #define DQT_AVX2 __attribute__((target("avx2")))
 inline bool have_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2") && !std::getenv("DQ_TASKSPACE_NO_AVX2");
+  static const bool yes = [] {
+    const char* no = std::getenv("DQ_TASKSPACE_NO_AVX2");
+    return __builtin_cpu_supports("avx2") && !(no && *no && std::strcmp(no, "0") != 0);
+  }();
   return yes;
 }
 #else

@@ -21,7 +21,7 @@ PYBIND11_MODULE(_core, m) {
   m.attr("NMAX") = dqt::NMAX;
   m.attr("BUILD_PIN_VERSION") = DQ_BUILD_PIN_VERSION;
   m.attr("BUILD_OSQP_VERSION") = DQ_BUILD_OSQP_VERSION;
-  m.attr("KERNELS") = dqt::have_avx2() ? "avx2" : "sse2";  // the copy of the kernels in use (common.hpp)
+  m.attr("KERNELS") = dqt::have_avx2() ? "avx2" : "baseline";  // the copy of the kernels in use (common.hpp)
   dqt::expose_rigid_body(m);
   dqt::expose_plant(m);
   dqt::expose_controller(m);

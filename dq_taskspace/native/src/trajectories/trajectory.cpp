@@ -10,12 +10,19 @@
 namespace dqt {
 
 namespace {
-// sin x and cos x of the tilt's half angles, |α/2| ≤ |A|/2 and |β/2| ≤ |A| with |A| ≤ π (the
-// reduction is exact to 1e-20 for |x| up to 1e5): x = k π/2 + r, |r| ≤ π/4, π/2 in two parts;
-// then fdlibm's kernels __kernel_sin and __kernel_cos on r (each under 1 ulp) and the quadrant
-// k. Within 1-2 ulp of libm's sin and cos (tests/unit/test_native.py, the tilted references
-// against the Python path's) at a fraction of the cost of two calls.
+// sin x and cos x of the tilt's half angles, |α/2| ≤ |A|/2 and |β/2| ≤ |A| with |A| ≤ π: for
+// |x| ≤ 1e5, x = k π/2 + r with |r| ≤ π/4, π/2 in two parts (r then within about 1e-26 of the
+// exact remainder), fdlibm's kernels __kernel_sin and __kernel_cos on r (each under 1 ulp) and
+// the quadrant k: within 1 ulp of libm's sin and cos, or about 1e-26 where the result is near 0
+// (x near a multiple of π/2: one reduction step, not fdlibm's three), and +0 for sin(−0)
+// (tests/unit/test_native.py, the tilted references against the Python path's); at a fraction
+// of the cost of two calls. Any other x (larger, ∞, NaN): libm's.
 inline void sincos_small(double x, double& s, double& c) {
+  if (!(std::abs(x) <= 1e5)) {
+    s = std::sin(x);
+    c = std::cos(x);
+    return;
+  }
   constexpr double two_over_pi = 6.36619772367581382433e-01;
   constexpr double pio2_hi = 1.57079632673412561417e+00;  // π/2's first 33 bits
   constexpr double pio2_lo = 6.07710050650619224932e-11;  // π/2 − pio2_hi
