@@ -12,11 +12,4 @@ bool TorqueLimits::update(const QPState& s, Eigen::Ref<Mat>, double* l, double* 
   return true;
 }
 
-bool TorqueLimits::tau_feasible(const QPState&, const double* tau) const {
-  const Eigen::Index n = lim_.size();
-  for (Eigen::Index i = 0; i < n; ++i)
-    if (!(std::max(-lim_[i] - tau[i], tau[i] - lim_[i]) <= FEAS_TOL)) return false;
-  return true;
-}
-
 }  // namespace dqt

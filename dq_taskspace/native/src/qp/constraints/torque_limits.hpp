@@ -13,7 +13,8 @@ class TorqueLimits : public Constraint {
   int rows_kind() const override { return ROWS_MASS; }  // A = M
   int active_scalar() const override { return S_ACTIVE_TORQUE; }
   bool update(const QPState& s, Eigen::Ref<Mat> At, double* l, double* u) override;
-  bool tau_feasible(const QPState& s, const double* tau) const override;  // |τ| ≤ τ_max
+  // no tau_feasible: the TorqueQP's closed form tests |τ| ≤ τ_max itself, without tolerance
+  // (TorqueQP::unconstrained_n), for the TorqueLimits it builds first from the same limits
 
  private:
   Vec lim_;  // τ_max [N·m]
